@@ -1,0 +1,43 @@
+cmake_minimum_required(VERSION 3.25)
+project(panoptes VERSION 0.1.0 LANGUAGES C CXX
+  DESCRIPTION "Multi-camera surveillance tracker over DDS")
+
+# idlc emits C, so C is enabled (without it the link misses <Type>_desc).
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+include(CTest)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(PanoptesWarnings)
+
+find_package(Threads REQUIRED)
+find_package(fastcdr REQUIRED)
+find_package(fastrtps 2.9 REQUIRED)
+find_package(CycloneDDS REQUIRED)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs videoio video calib3d features2d)
+find_package(Protobuf 3.21 REQUIRED)
+find_package(spdlog 1.10 REQUIRED)
+find_package(fmt REQUIRED)
+find_program(FASTDDSGEN fastddsgen REQUIRED)
+
+if(BUILD_TESTING)
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+find_package(benchmark QUIET)
+
+add_subdirectory(idl)
+add_subdirectory(common)
+add_subdirectory(camera_node)
+add_subdirectory(tracker_node)
+add_subdirectory(fusion_node)
+add_subdirectory(alarm_node)
+add_subdirectory(bench)
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,59 @@
+# common/: libraries every node shares.
+#   panoptes_util    time helpers (no DDS, no logging; cores may use it)
+#   panoptes_config  site/scenario loading and checks (no DDS; cores may use it)
+#   panoptes_logging the one spdlog format
+#   panoptes_bus     the bus API with the Fast DDS and Cyclone DDS backends
+#   panoptes_node    flags, status, shutdown, runNode (what every main uses)
+#   panoptes         the operator tool (topic list/echo/hz, config check)
+
+add_library(panoptes_util STATIC src/time.cpp)
+target_include_directories(panoptes_util PUBLIC include)
+target_compile_features(panoptes_util PUBLIC cxx_std_20)
+panoptes_warnings(panoptes_util)
+
+add_library(panoptes_config STATIC src/config.cpp src/config_checks.cpp)
+target_include_directories(panoptes_config PUBLIC include)
+target_link_libraries(panoptes_config PUBLIC panoptes_proto panoptes_util)
+panoptes_warnings(panoptes_config)
+
+add_library(panoptes_logging STATIC src/logging.cpp)
+target_include_directories(panoptes_logging PUBLIC include)
+target_link_libraries(panoptes_logging PUBLIC spdlog::spdlog panoptes_util)
+panoptes_warnings(panoptes_logging)
+
+# The default loopback profiles are compiled in from deploy/dds/, so there is
+# one copy of each (a participant opened without a profile stays on loopback).
+set(_profiles_cpp ${CMAKE_CURRENT_BINARY_DIR}/default_profiles.cpp)
+add_custom_command(
+  OUTPUT ${_profiles_cpp}
+  COMMAND ${CMAKE_COMMAND}
+    -DFASTDDS_XML=${PROJECT_SOURCE_DIR}/deploy/dds/fastdds-loopback.xml
+    -DCYCLONEDDS_XML=${PROJECT_SOURCE_DIR}/deploy/dds/cyclonedds-loopback.xml
+    -DOUT=${_profiles_cpp}
+    -P ${PROJECT_SOURCE_DIR}/cmake/EmbedProfiles.cmake
+  DEPENDS ${PROJECT_SOURCE_DIR}/deploy/dds/fastdds-loopback.xml
+          ${PROJECT_SOURCE_DIR}/deploy/dds/cyclonedds-loopback.xml
+          ${PROJECT_SOURCE_DIR}/cmake/EmbedProfiles.cmake
+  COMMENT "Embedding deploy/dds loopback profiles")
+
+add_library(panoptes_bus STATIC
+  src/bus/topics.cpp
+  src/bus/participant.cpp
+  src/bus/payload_checks.cpp
+  src/bus/fastdds_backend.cpp
+  src/bus/cyclone_backend.cpp
+  ${_profiles_cpp})
+target_include_directories(panoptes_bus PUBLIC include PRIVATE src)
+target_link_libraries(panoptes_bus
+  PUBLIC panoptes_proto panoptes_util
+  PRIVATE panoptes_envelope_fastdds panoptes_envelope_cyclone panoptes_logging Threads::Threads)
+panoptes_warnings(panoptes_bus)
+
+add_library(panoptes_node STATIC src/flags.cpp src/node.cpp)
+target_include_directories(panoptes_node PUBLIC include)
+target_link_libraries(panoptes_node PUBLIC panoptes_bus panoptes_config panoptes_logging Threads::Threads)
+panoptes_warnings(panoptes_node)
+
+add_executable(panoptes cli/panoptes_cli.cpp)
+target_link_libraries(panoptes PRIVATE panoptes_node)
+panoptes_warnings(panoptes)

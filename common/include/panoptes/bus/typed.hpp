@@ -1,0 +1,206 @@
+#pragma once
+// Typed publishers and subscribers over a protobuf message bound to a topic.
+//
+//   bus::Publisher<msg::Frame> pub(participant, bus::Topic::Frames);
+//   pub.publish(frame, frame.camera_id(), frame.capture_time_ns());
+//
+//   bus::Subscriber<msg::Frame> sub(participant, bus::Topic::Frames);
+//   if (auto s = sub.wait(100ms)) use(s->msg, s->info);
+//
+// A payload that does not parse, or parses but fails its topic's checks
+// (checkPayload), is counted as malformed and logged; delivery goes on.
+
+#include <algorithm>
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <mutex>
+#include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
+
+#include <google/protobuf/message_lite.h>
+
+#include "panoptes/bus/bus.hpp"
+
+namespace google::protobuf {
+class Message;
+}
+
+namespace panoptes::bus {
+
+// Semantic checks of a parsed payload (a Frame whose data size disagrees
+// with width, height and encoding, a non-finite coordinate, ...). Returns ""
+// when the message is fine, else what is wrong.
+std::string checkPayload(const google::protobuf::Message& msg);
+
+// Logs a malformed sample (rate-limited: the first few, then every 100th).
+void reportMalformed(std::string_view topic, std::string_view key, std::uint64_t count,
+                     std::string_view why);
+
+std::int64_t wallNs();  // ns since the Unix epoch
+
+struct SampleInfo {
+  std::string key;
+  std::uint64_t seq = 0;
+  std::int64_t stamp_ns = 0;    // capture time (Envelope.stamp_ns)
+  std::int64_t sent_ns = 0;     // publisher's send time
+  std::int64_t receive_ns = 0;  // wall clock at delivery
+};
+
+template <class Msg>
+struct Sample {
+  Msg msg;
+  SampleInfo info;
+};
+
+struct SubscriberStats {
+  std::uint64_t received = 0;    // samples delivered to the application
+  std::uint64_t drops = 0;       // gaps in a key's sequence
+  std::uint64_t malformed = 0;   // payloads that did not parse or failed checks
+  std::uint64_t overflow = 0;    // samples pushed out of a full wait queue (oldest first)
+  std::uint64_t restarts = 0;    // a key's sequence went back (publisher restarted)
+};
+
+// Counts sequence gaps per key. Not thread-safe; used under the
+// subscriber's lock.
+class SequenceTracker {
+ public:
+  // Returns how many samples were skipped before `seq` (0 when in order).
+  // A sequence that goes back is a restart of the publisher, not a drop.
+  std::uint64_t observe(std::string_view key, std::uint64_t seq, bool* restarted = nullptr);
+  void forget(std::string_view key);
+
+ private:
+  std::unordered_map<std::string, std::uint64_t> last_;
+};
+
+template <class Msg>
+class Publisher {
+ public:
+  Publisher(Participant& participant, Topic topic)
+      : topic_(topic), writer_(participant.createWriter(topic)) {}
+
+  // Publishes `msg` under instance `key` with capture time `stamp_ns`.
+  // Sequence numbers are per key, from 1. False when the middleware refused.
+  bool publish(const Msg& msg, std::string_view key, std::int64_t stamp_ns) {
+    std::lock_guard lock(mutex_);
+    const std::size_t size = msg.ByteSizeLong();
+    buffer_.resize(size);
+    if (size > 0 && !msg.SerializeToArray(buffer_.data(), static_cast<int>(size))) return false;
+    auto [it, inserted] = seq_.try_emplace(std::string(key), 0);
+    const std::uint64_t seq = ++it->second;
+    const bool ok = writer_->write(key, seq, stamp_ns, wallNs(), buffer_);
+    if (ok) ++published_;
+    return ok;
+  }
+
+  std::uint64_t published() const { return published_.load(); }
+  int matchedReaders() const { return writer_->matchedReaders(); }
+  Topic topic() const { return topic_; }
+
+ private:
+  Topic topic_;
+  std::unique_ptr<RawWriter> writer_;
+  std::mutex mutex_;
+  std::vector<std::uint8_t> buffer_;
+  std::unordered_map<std::string, std::uint64_t> seq_;
+  std::atomic<std::uint64_t> published_{0};
+};
+
+template <class Msg>
+class Subscriber {
+ public:
+  using Callback = std::function<void(Sample<Msg>&&)>;
+
+  // With a callback, samples are handed to it on a middleware thread. Without
+  // one, they queue (at most `queue_capacity`, the oldest pushed out and
+  // counted as overflow) for wait()/take().
+  Subscriber(Participant& participant, Topic topic, Callback callback = {},
+             std::size_t queue_capacity = 64)
+      : topic_(topic), callback_(std::move(callback)), capacity_(std::max<std::size_t>(1, queue_capacity)) {
+    reader_ = participant.createReader(topic, [this](const RawSample& raw) { onRaw(raw); });
+  }
+
+  ~Subscriber() { reader_.reset(); }  // stop deliveries before members go
+  Subscriber(const Subscriber&) = delete;
+  Subscriber& operator=(const Subscriber&) = delete;
+
+  // Waits up to `timeout` for a sample; nullopt on timeout.
+  template <class Rep, class Period>
+  std::optional<Sample<Msg>> wait(std::chrono::duration<Rep, Period> timeout) {
+    std::unique_lock lock(mutex_);
+    if (!cv_.wait_for(lock, timeout, [&] { return !queue_.empty() || closed_; })) return std::nullopt;
+    return popLocked();
+  }
+  std::optional<Sample<Msg>> take() {
+    std::lock_guard lock(mutex_);
+    return popLocked();
+  }
+  // Wakes every wait() (used on shutdown).
+  void close() {
+    { std::lock_guard lock(mutex_); closed_ = true; }
+    cv_.notify_all();
+  }
+
+  SubscriberStats stats() const {
+    std::lock_guard lock(mutex_);
+    return stats_;
+  }
+  int matchedWriters() const { return reader_->matchedWriters(); }
+  Topic topic() const { return topic_; }
+
+ private:
+  std::optional<Sample<Msg>> popLocked() {
+    if (queue_.empty()) return std::nullopt;
+    Sample<Msg> s = std::move(queue_.front());
+    queue_.pop_front();
+    return s;
+  }
+
+  void onRaw(const RawSample& raw) {
+    Sample<Msg> s;
+    bool parsed = s.msg.ParseFromArray(raw.payload.data(), static_cast<int>(raw.payload.size()));
+    std::string why = parsed ? checkPayload(s.msg) : std::string("payload does not parse as ") + s.msg.GetTypeName();
+    {
+      std::unique_lock lock(mutex_);
+      if (!why.empty()) {
+        const auto n = ++stats_.malformed;
+        lock.unlock();
+        reportMalformed(spec(topic_).name, raw.key, n, why);
+        return;
+      }
+      bool restarted = false;
+      stats_.drops += seq_.observe(raw.key, raw.seq, &restarted);
+      if (restarted) ++stats_.restarts;
+      ++stats_.received;
+      s.info = SampleInfo{std::string(raw.key), raw.seq, raw.stamp_ns, raw.sent_ns, raw.receive_ns};
+      if (!callback_) {
+        if (queue_.size() >= capacity_) {
+          queue_.pop_front();
+          ++stats_.overflow;
+        }
+        queue_.push_back(std::move(s));
+        lock.unlock();
+        cv_.notify_one();
+        return;
+      }
+    }
+    callback_(std::move(s));
+  }
+
+  Topic topic_;
+  Callback callback_;
+  std::size_t capacity_;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  std::deque<Sample<Msg>> queue_;
+  bool closed_ = false;
+  SubscriberStats stats_;
+  SequenceTracker seq_;
+  std::unique_ptr<RawReader> reader_;  // last: destroyed first
+};
+
+}  // namespace panoptes::bus

@@ -1,0 +1,55 @@
+#pragma once
+// Time helpers. Capture times are ns since the Unix epoch on the camera
+// host's (or simulator's) clock; durations are measured on the steady clock.
+
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <string>
+#include <vector>
+
+namespace panoptes {
+
+using Nanos = std::int64_t;
+constexpr Nanos kNsPerSecond = 1'000'000'000;
+constexpr Nanos kNsPerMs = 1'000'000;
+
+Nanos wallNs();     // system clock, ns since the Unix epoch
+Nanos steadyNs();   // steady clock, ns since an arbitrary start
+inline double toSeconds(Nanos ns) { return static_cast<double>(ns) * 1e-9; }
+inline double toMs(Nanos ns) { return static_cast<double>(ns) * 1e-6; }
+inline Nanos fromSeconds(double s) { return static_cast<Nanos>(s * 1e9); }
+// "2026-12-13T09:46:25.123Z"
+std::string formatIso(Nanos wall_ns);
+
+// Events per second over a sliding window.
+class RateMeter {
+ public:
+  explicit RateMeter(double window_s = 2.0) : window_(fromSeconds(window_s)) {}
+  void tick(Nanos now_ns, std::uint64_t n = 1);
+  double rate(Nanos now_ns);
+  std::uint64_t total() const { return total_; }
+
+ private:
+  Nanos window_;
+  std::deque<std::pair<Nanos, std::uint64_t>> events_;
+  std::uint64_t total_ = 0;
+};
+
+// Percentiles of the values added since the last reset (bounded reservoir).
+class Percentiles {
+ public:
+  explicit Percentiles(std::size_t capacity = 4096) : capacity_(capacity) {}
+  void add(double v);
+  // p in [0, 100]; 0 when empty.
+  double percentile(double p) const;
+  std::size_t count() const { return values_.size(); }
+  void reset() { values_.clear(); seen_ = 0; }
+
+ private:
+  std::size_t capacity_;
+  std::size_t seen_ = 0;
+  std::vector<double> values_;
+};
+
+}  // namespace panoptes

@@ -1,0 +1,25 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  Cyclone DDS default config of Panoptes: all traffic stays on this host.
+  Bound to the loopback interface, no multicast, discovery by unicast to
+  127.0.0.1 (participant indices 0..40, probed on their well-known ports).
+  Socket buffers and message size stay at Cyclone's defaults: raising them
+  made 1 MB latency worse here (DDS-NOTES.md).
+-->
+<CycloneDDS xmlns="https://cdds.io/config">
+  <Domain id="any">
+    <General>
+      <Interfaces>
+        <NetworkInterface name="lo"/>
+      </Interfaces>
+      <AllowMulticast>false</AllowMulticast>
+    </General>
+    <Discovery>
+      <ParticipantIndex>auto</ParticipantIndex>
+      <MaxAutoParticipantIndex>40</MaxAutoParticipantIndex>
+      <Peers>
+        <Peer address="127.0.0.1"/>
+      </Peers>
+    </Discovery>
+  </Domain>
+</CycloneDDS>

@@ -1,0 +1,50 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!--
+  Fast DDS default profile of Panoptes: all traffic stays on this host.
+  UDP only on 127.0.0.1 (4 MB socket buffers: untuned Fast DDS lost 7-69% of
+  1 MB best-effort samples, DDS-NOTES.md) plus shared memory (8 MB segment,
+  room for 640x480x3 frames), discovery by unicast to 127.0.0.1 only.
+  maxInitialPeersRange 40: the participants of one host get ids 0..39 and
+  each is probed (the default 4 would miss the 6th node of the demo).
+  Multi-host profiles (unicast peers, discovery server) are beside this file.
+-->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>panoptes_udp_lo</transport_id>
+        <type>UDPv4</type>
+        <sendBufferSize>4194304</sendBufferSize>
+        <receiveBufferSize>4194304</receiveBufferSize>
+        <maxInitialPeersRange>40</maxInitialPeersRange>
+        <interfaceWhiteList>
+          <address>127.0.0.1</address>
+        </interfaceWhiteList>
+      </transport_descriptor>
+      <transport_descriptor>
+        <transport_id>panoptes_shm</transport_id>
+        <type>SHM</type>
+        <segment_size>8388608</segment_size>
+      </transport_descriptor>
+    </transport_descriptors>
+
+    <participant profile_name="panoptes" is_default_profile="true">
+      <rtps>
+        <userTransports>
+          <transport_id>panoptes_shm</transport_id>
+          <transport_id>panoptes_udp_lo</transport_id>
+        </userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
+        <builtin>
+          <initialPeersList>
+            <locator>
+              <udpv4>
+                <address>127.0.0.1</address>
+              </udpv4>
+            </locator>
+          </initialPeersList>
+        </builtin>
+      </rtps>
+    </participant>
+  </profiles>
+</dds>

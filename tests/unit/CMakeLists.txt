@@ -1,0 +1,5 @@
+add_subdirectory(common)
+add_subdirectory(sim)
+add_subdirectory(tracker)
+add_subdirectory(fusion)
+add_subdirectory(alarm)
