@@ -1,0 +1,68 @@
+#include "panoptes/common/time.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+
+namespace panoptes {
+
+Nanos wallNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+Nanos steadyNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+std::string formatIso(Nanos wall_ns) {
+  const std::time_t secs = static_cast<std::time_t>(wall_ns / kNsPerSecond);
+  const long ms = static_cast<long>((wall_ns % kNsPerSecond) / kNsPerMs);
+  std::tm tm{};
+  gmtime_r(&secs, &tm);
+  char buf[40];
+  const std::size_t n = std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
+  char out[64];
+  std::snprintf(out, sizeof out, "%.*s.%03ldZ", static_cast<int>(n), buf, ms);
+  return out;
+}
+
+void RateMeter::tick(Nanos now_ns, std::uint64_t n) {
+  events_.emplace_back(now_ns, n);
+  total_ += n;
+  while (!events_.empty() && events_.front().first < now_ns - window_) events_.pop_front();
+}
+
+double RateMeter::rate(Nanos now_ns) {
+  while (!events_.empty() && events_.front().first < now_ns - window_) events_.pop_front();
+  std::uint64_t n = 0;
+  for (const auto& e : events_) n += e.second;
+  return static_cast<double>(n) / toSeconds(window_);
+}
+
+void Percentiles::add(double v) {
+  ++seen_;
+  if (values_.size() < capacity_) {
+    values_.push_back(v);
+    return;
+  }
+  // Deterministic reservoir: overwrite in round-robin order so the window
+  // holds the most recent `capacity_` values.
+  values_[seen_ % capacity_] = v;
+}
+
+double Percentiles::percentile(double p) const {
+  if (values_.empty()) return 0.0;
+  std::vector<double> sorted = values_;
+  std::sort(sorted.begin(), sorted.end());
+  const double rank = std::clamp(p, 0.0, 100.0) / 100.0 * static_cast<double>(sorted.size() - 1);
+  const auto lo = static_cast<std::size_t>(std::floor(rank));
+  const auto hi = std::min(lo + 1, sorted.size() - 1);
+  const double frac = rank - static_cast<double>(lo);
+  return sorted[lo] * (1.0 - frac) + sorted[hi] * frac;
+}
+
+}  // namespace panoptes

@@ -8,17 +8,15 @@
 #include <string_view>
 #include <vector>
 
+#include <google/protobuf/message.h>
+#include <google/protobuf/text_format.h>
+
 #include "panoptes/config/scenario.pb.h"
 #include "panoptes/config/site.pb.h"
 
-namespace google::protobuf {
-class Message;
-namespace io {
-class ParseInfoTree;
-}
-}  // namespace google::protobuf
-
 namespace panoptes::config {
+
+using ParseInfoTree = google::protobuf::TextFormat::ParseInfoTree;
 
 // One problem in a config file. line and column are 1-based; 0 when the
 // place is unknown (a field that is missing altogether).
@@ -35,7 +33,7 @@ struct Diagnostic {
 class Locations {
  public:
   Locations() = default;
-  Locations(std::string file, const google::protobuf::io::ParseInfoTree* tree,
+  Locations(std::string file, const ParseInfoTree* tree,
             const google::protobuf::Message* root)
       : file_(std::move(file)), tree_(tree), root_(root) {}
   // `path` like "cameras[1].calibration.intrinsics.fx". The location is the
@@ -48,7 +46,7 @@ class Locations {
  private:
   std::string file_;
   std::string prefix_;
-  const google::protobuf::io::ParseInfoTree* tree_ = nullptr;
+  const ParseInfoTree* tree_ = nullptr;
   const google::protobuf::Message* root_ = nullptr;
 };
 
@@ -68,7 +66,7 @@ class Diagnostics {
 // is given, it is filled so that semantic checks can name places; it must
 // outlive the Locations made from it.
 bool parseTextProto(std::string_view text, const std::string& file, google::protobuf::Message* out,
-                    Diagnostics* errors, google::protobuf::io::ParseInfoTree* where = nullptr);
+                    Diagnostics* errors, ParseInfoTree* where = nullptr);
 
 // Semantic checks: unique camera ids, sane calibration, polygons with at
 // least 3 points, rules that name existing zones, ... Appends to `errors`.
