@@ -1,0 +1,64 @@
+#pragma once
+// Foreground detection: Gaussian blur (done by the caller, shared with the
+// matching), background subtraction (MOG2 or KNN) on a possibly downscaled
+// image, threshold (drops shadows), opening and closing, connected
+// components, and the rejection of regions that are not objects.
+
+#include <memory>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "panoptes/config/tracker.pb.h"
+
+namespace cv {
+class BackgroundSubtractor;
+}
+
+namespace panoptes::tracker {
+
+// Limits on a connected component, in full-resolution pixels.
+struct BlobLimits {
+  double min_area = 0;    // pixels^2 (component pixels)
+  double max_area = 0;
+  double min_aspect = 0;  // height / width of its box
+  double max_aspect = 0;
+  double min_fill = 0;    // component pixels / box area
+  static BlobLimits from(const config::TrackerConfig& config);
+};
+
+struct Blob {
+  cv::Rect2d box;   // full-resolution pixels
+  double area = 0;  // component pixels, full resolution
+};
+
+// Components of a binary mask (non-zero = foreground) that pass the limits.
+// `scale` is mask size / image size: boxes and areas are returned in image
+// pixels. labels/stats/centroids are buffers kept by the caller.
+std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, double scale,
+                            cv::Mat& labels, cv::Mat& stats, cv::Mat& centroids);
+
+class ForegroundDetector {
+ public:
+  explicit ForegroundDetector(const config::TrackerConfig& config);
+  ~ForegroundDetector();
+  ForegroundDetector(ForegroundDetector&&) noexcept;
+  ForegroundDetector& operator=(ForegroundDetector&&) noexcept;
+
+  // `image`: the blurred frame (gray or BGR). Learns the background and
+  // returns the blobs; empty during the warm-up frames.
+  std::vector<Blob> detect(const cv::Mat& image);
+  const cv::Mat& mask() const { return mask_; }
+  double scale() const { return scale_; }
+
+ private:
+  config::TrackerConfig config_;
+  BlobLimits limits_;
+  double scale_ = 1;
+  cv::Ptr<cv::BackgroundSubtractor> model_;
+  cv::Mat small_, raw_mask_, mask_, open_kernel_, close_kernel_, ignore_mask_;
+  cv::Mat labels_, stats_, centroids_;
+  long frames_ = 0;
+};
+
+}  // namespace panoptes::tracker

@@ -1,0 +1,81 @@
+#include "panoptes/tracker/detection.hpp"
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/background_segm.hpp>
+
+namespace panoptes::tracker {
+
+BlobLimits BlobLimits::from(const config::TrackerConfig& config) {
+  return {config.min_area(), config.max_area(), config.min_aspect(), config.max_aspect(), config.min_fill()};
+}
+
+std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, double scale, cv::Mat& labels,
+                            cv::Mat& stats, cv::Mat& centroids) {
+  std::vector<Blob> blobs;
+  const int count = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+  const double to_image = 1.0 / scale;
+  for (int i = 1; i < count; ++i) {  // 0 is the background
+    const int* s = stats.ptr<int>(i);
+    const double w = s[cv::CC_STAT_WIDTH], h = s[cv::CC_STAT_HEIGHT];
+    const double pixels = s[cv::CC_STAT_AREA];
+    const double area = pixels * to_image * to_image;
+    const double aspect = h / w;
+    const double fill = pixels / (w * h);
+    if (area < limits.min_area || area > limits.max_area) continue;
+    if (aspect < limits.min_aspect || aspect > limits.max_aspect) continue;
+    if (fill < limits.min_fill) continue;
+    blobs.push_back({cv::Rect2d(s[cv::CC_STAT_LEFT] * to_image, s[cv::CC_STAT_TOP] * to_image, w * to_image,
+                                h * to_image),
+                     area});
+  }
+  return blobs;
+}
+
+ForegroundDetector::ForegroundDetector(const config::TrackerConfig& config)
+    : config_(config), limits_(BlobLimits::from(config)), scale_(config.detect_scale()) {
+  if (config.background() == config::BG_KNN) {
+    model_ = cv::createBackgroundSubtractorKNN(config.history(), config.var_threshold(), config.detect_shadows());
+  } else {
+    model_ = cv::createBackgroundSubtractorMOG2(config.history(), config.var_threshold(), config.detect_shadows());
+  }
+  // Kernels are sized in image pixels; the mask may be smaller.
+  auto kernel = [&](int size) {
+    const int k = std::max(1, static_cast<int>(std::lround(size * scale_)));
+    return size > 0 ? cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)) : cv::Mat();
+  };
+  open_kernel_ = kernel(config.morph_open());
+  close_kernel_ = kernel(config.morph_close());
+}
+
+ForegroundDetector::~ForegroundDetector() = default;
+ForegroundDetector::ForegroundDetector(ForegroundDetector&&) noexcept = default;
+ForegroundDetector& ForegroundDetector::operator=(ForegroundDetector&&) noexcept = default;
+
+std::vector<Blob> ForegroundDetector::detect(const cv::Mat& image) {
+  const cv::Mat* input = &image;
+  if (scale_ != 1.0) {
+    cv::resize(image, small_, cv::Size(), scale_, scale_, cv::INTER_AREA);
+    input = &small_;
+  }
+  model_->apply(*input, raw_mask_, config_.learning_rate());
+  // Shadows are marked 127 by both models: the threshold drops them.
+  cv::threshold(raw_mask_, mask_, config_.foreground_threshold() - 1, 255, cv::THRESH_BINARY);
+  if (config_.ignore_size() > 0) {
+    if (ignore_mask_.size() != mask_.size()) {
+      ignore_mask_ = cv::Mat(mask_.size(), CV_8U, cv::Scalar(255));
+      for (const auto& r : config_.ignore()) {
+        cv::Rect box(static_cast<int>(r.x() * scale_), static_cast<int>(r.y() * scale_),
+                     static_cast<int>(std::ceil(r.w() * scale_)), static_cast<int>(std::ceil(r.h() * scale_)));
+        ignore_mask_(box & cv::Rect(0, 0, mask_.cols, mask_.rows)).setTo(0);
+      }
+    }
+    cv::bitwise_and(mask_, ignore_mask_, mask_);
+  }
+  if (!open_kernel_.empty()) cv::morphologyEx(mask_, mask_, cv::MORPH_OPEN, open_kernel_);
+  if (!close_kernel_.empty()) cv::morphologyEx(mask_, mask_, cv::MORPH_CLOSE, close_kernel_);
+  ++frames_;
+  if (frames_ <= config_.warmup_frames()) return {};
+  return findBlobs(mask_, limits_, scale_, labels_, stats_, centroids_);
+}
+
+}  // namespace panoptes::tracker

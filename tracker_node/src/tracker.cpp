@@ -1,0 +1,530 @@
+#include "panoptes/tracker/tracker.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "color_model.hpp"
+#include "panoptes/tracker/assignment.hpp"
+#include "panoptes/tracker/detection.hpp"
+#include "panoptes/tracker/template_match.hpp"
+
+namespace panoptes::tracker {
+
+const char* name(MatchMethod method) {
+  switch (method) {
+    case MatchMethod::kSqdiff: return "SQDIFF";
+    case MatchMethod::kSqdiffNormed: return "SQDIFF_NORMED";
+    case MatchMethod::kCcorr: return "CCORR";
+    case MatchMethod::kCcorrNormed: return "CCORR_NORMED";
+    case MatchMethod::kCcoeff: return "CCOEFF";
+    case MatchMethod::kCcoeffNormed: return "CCOEFF_NORMED";
+    case MatchMethod::kColor: return "COLOR";
+    case MatchMethod::kDetection: return "DETECTION";
+    case MatchMethod::kPrediction: return "PREDICTION";
+  }
+  return "?";
+}
+
+const char* name(TrackState state) {
+  switch (state) {
+    case TrackState::kTentative: return "TENTATIVE";
+    case TrackState::kConfirmed: return "CONFIRMED";
+    case TrackState::kCoasting: return "COASTING";
+    case TrackState::kDeleted: return "DELETED";
+  }
+  return "?";
+}
+
+double iou(const cv::Rect2d& a, const cv::Rect2d& b) {
+  const double inter = (a & b).area();
+  const double uni = a.area() + b.area() - inter;
+  return uni > 0 ? inter / uni : 0.0;
+}
+
+namespace {
+
+constexpr double kForbidden = 1e6;
+constexpr double kMinVisible = 0.25;       // share of a box inside the image to search for it
+constexpr double kDuplicateIou = 0.5;      // two tracks matched onto one place
+constexpr double kBirthOverlap = 0.3;      // share of a detection covered by a track: no birth
+constexpr double kCleanIou = 0.05;         // a detection touching another track is not "clean"
+constexpr double kInitialSpeedSigma = 150; // px/s, velocity uncertainty of a new track
+constexpr double kColorBlend = 0.1;        // weight of a new hue histogram
+
+MatchMethod fromConfig(config::MatchMethodConfig m) { return static_cast<MatchMethod>(static_cast<int>(m)); }
+
+cv::Rect2d boxOf(const cv::Mat& state) {
+  const double cx = state.at<double>(0), cy = state.at<double>(1);
+  const double w = std::max(4.0, state.at<double>(2)), h = std::max(4.0, state.at<double>(3));
+  return {cx - w / 2, cy - h / 2, w, h};
+}
+
+cv::Mat measurementOf(const cv::Rect2d& b) {
+  return (cv::Mat_<double>(4, 1) << b.x + b.width / 2, b.y + b.height / 2, b.width, b.height);
+}
+
+double visibleShare(const cv::Rect2d& box, cv::Size image) {
+  const double area = box.area();
+  return area > 0 ? (box & cv::Rect2d(0, 0, image.width, image.height)).area() / area : 0.0;
+}
+
+cv::Rect2d blend(const cv::Rect2d& a, const cv::Rect2d& b, double wb) {
+  const double wa = 1 - wb;
+  const double cx = wa * (a.x + a.width / 2) + wb * (b.x + b.width / 2);
+  const double cy = wa * (a.y + a.height / 2) + wb * (b.y + b.height / 2);
+  const double w = wa * a.width + wb * b.width, h = wa * a.height + wb * b.height;
+  return {cx - w / 2, cy - h / 2, w, h};
+}
+
+struct TrackData {
+  Track out;
+  cv::KalmanFilter kf{6, 4, 0, CV_64F};
+  cv::Mat templ;        // CV_8U, matched
+  cv::Mat templ_float;  // CV_32F, blended
+  cv::Mat anchor;       // the template when the track was confirmed
+  ColorModel color;
+  TemplateSearch searcher;
+  std::deque<cv::Point2d> path;
+  std::int64_t last_measured_ns = 0;
+  int template_index = -1;  // MODE_TEMPLATE_ONLY: which given template
+  // This frame:
+  cv::Rect2d predicted;
+  double sigma_x = 0, sigma_y = 0;
+  std::optional<Match> match;
+  MatchMethod match_method = MatchMethod::kPrediction;
+  int detection = -1;
+};
+
+}  // namespace
+
+struct Tracker::Impl {
+  config::TrackerConfig config;
+  MatchMethod method;
+  SearchSettings settings;
+  std::vector<cv::Mat> given_templates;
+  std::vector<int> pending_templates;
+  std::optional<ForegroundDetector> detector;
+  std::vector<std::unique_ptr<TrackData>> tracks;
+  std::uint64_t next_id = 1;
+  std::int64_t frames = 0;
+  std::int64_t last_ns = 0;
+  cv::Size size;
+  cv::Mat gray, blurred, blurred_bgr;
+  const cv::Mat* match_image = nullptr;
+  const cv::Mat* bgr = nullptr;
+  cv::Mat empty;
+
+  bool colorMode() const { return config.mode() == config::MODE_COLOR; }
+  bool templateOnly() const { return config.mode() == config::MODE_TEMPLATE_ONLY; }
+
+  void initKalman(TrackData& t, const cv::Rect2d& box) const {
+    cv::setIdentity(t.kf.transitionMatrix);
+    t.kf.measurementMatrix = cv::Mat::zeros(4, 6, CV_64F);
+    for (int i = 0; i < 4; ++i) t.kf.measurementMatrix.at<double>(i, i) = 1;
+    const double r = config.measurement_noise() * config.measurement_noise();
+    t.kf.measurementNoiseCov = cv::Mat::diag((cv::Mat_<double>(4, 1) << r, r, 4 * r, 4 * r));
+    const double v = kInitialSpeedSigma * kInitialSpeedSigma;
+    t.kf.errorCovPost = cv::Mat::diag((cv::Mat_<double>(6, 1) << r, r, 4 * r, 4 * r, v, v));
+    const cv::Mat z = measurementOf(box);
+    t.kf.statePost = (cv::Mat_<double>(6, 1) << z.at<double>(0), z.at<double>(1), z.at<double>(2),
+                      z.at<double>(3), 0, 0);
+  }
+
+  void predict(TrackData& t, double dt) const {
+    cv::Mat& f = t.kf.transitionMatrix;
+    f.at<double>(0, 4) = dt;
+    f.at<double>(1, 5) = dt;
+    const double q = config.process_noise() * config.process_noise();
+    const double s = config.size_noise() * config.size_noise();
+    cv::Mat& n = t.kf.processNoiseCov;
+    n = cv::Mat::zeros(6, 6, CV_64F);
+    for (int i = 0; i < 2; ++i) {
+      n.at<double>(i, i) = q * std::pow(dt, 4) / 4;
+      n.at<double>(i, i + 4) = n.at<double>(i + 4, i) = q * std::pow(dt, 3) / 2;
+      n.at<double>(i + 4, i + 4) = q * dt * dt;
+    }
+    n.at<double>(2, 2) = n.at<double>(3, 3) = s * dt;
+    t.kf.predict();
+    t.predicted = boxOf(t.kf.statePre);
+    t.sigma_x = std::sqrt(t.kf.errorCovPre.at<double>(0, 0));
+    t.sigma_y = std::sqrt(t.kf.errorCovPre.at<double>(1, 1));
+  }
+
+  cv::Mat cut(const cv::Mat& image, const cv::Rect2d& box) const {
+    const cv::Rect r = cv::Rect(cv::Point(static_cast<int>(std::lround(box.x)), static_cast<int>(std::lround(box.y))),
+                                cv::Size(static_cast<int>(std::lround(box.width)),
+                                         static_cast<int>(std::lround(box.height)))) &
+                       cv::Rect(0, 0, image.cols, image.rows);
+    if (r.width < 4 || r.height < 4) return {};
+    return image(r).clone();
+  }
+
+  void setTemplate(TrackData& t, const cv::Mat& patch) const {
+    patch.copyTo(t.templ);
+    patch.convertTo(t.templ_float, CV_32F);
+  }
+
+  // Blends `patch` into the template unless it has drifted from the anchor.
+  bool updateTemplate(TrackData& t, const cv::Mat& patch) const {
+    if (patch.empty()) return false;
+    if (!t.anchor.empty() && normalizedCorrelation(t.anchor, patch) < 1.0 - config.max_drift()) return false;
+    const double b = config.update_blend();
+    if (b >= 1.0 || t.templ_float.empty()) {
+      setTemplate(t, patch);
+      return true;
+    }
+    cv::Mat old;
+    if (t.templ_float.size() != patch.size()) {
+      cv::resize(t.templ_float, old, patch.size(), 0, 0, cv::INTER_LINEAR);
+    } else {
+      old = t.templ_float;
+    }
+    cv::Mat fresh;
+    patch.convertTo(fresh, CV_32F);
+    cv::addWeighted(old, 1.0 - b, fresh, b, 0.0, t.templ_float);
+    t.templ_float.convertTo(t.templ, CV_8U);
+    return true;
+  }
+
+  cv::Rect searchWindow(const TrackData& t) const {
+    const cv::Rect2d& p = t.predicted;
+    const double cap = 2.0 * std::max(p.width, p.height) + config.min_search_px();
+    const double grow = std::pow(config.scale_step(), config.scale_levels()) - 1.0;
+    const double mx = std::min(cap, std::max(config.min_search_px(), config.search_sigmas() * t.sigma_x)) +
+                      grow * p.width / 2;
+    const double my = std::min(cap, std::max(config.min_search_px(), config.search_sigmas() * t.sigma_y)) +
+                      grow * p.height / 2;
+    return cv::Rect(cv::Point(static_cast<int>(std::floor(p.x - mx)), static_cast<int>(std::floor(p.y - my))),
+                    cv::Point(static_cast<int>(std::ceil(p.x + p.width + mx)),
+                              static_cast<int>(std::ceil(p.y + p.height + my))));
+  }
+
+  void search(TrackData& t) {
+    t.match.reset();
+    t.match_method = MatchMethod::kPrediction;
+    if (visibleShare(t.predicted, size) < kMinVisible) return;
+    const cv::Rect window = searchWindow(t);
+    const double threshold =
+        t.out.state == TrackState::kCoasting ? config.reacquire_threshold() : config.match_threshold();
+    std::optional<Match> m;
+    if (colorMode()) {
+      m = t.color.search(*bgr, t.predicted, window);
+      if (m && m->score >= threshold) {
+        t.match = m;
+        t.match_method = MatchMethod::kColor;
+      }
+      return;
+    }
+    m = t.searcher.search(*match_image, t.templ, t.predicted.size(), window, settings);
+    if (m && m->score >= threshold) {
+      t.match = m;
+      t.match_method = method;
+      return;
+    }
+    if (config.color_fallback() && t.color.valid() && t.out.state != TrackState::kTentative) {
+      m = t.color.search(*bgr, t.predicted, window);
+      if (m && m->score >= threshold) {
+        t.match = m;
+        t.match_method = MatchMethod::kColor;
+      }
+    }
+  }
+
+  // Two tracks matched onto one place: the weaker keeps its prediction.
+  void resolveDuplicates() {
+    for (auto& a : tracks) {
+      for (auto& b : tracks) {
+        if (a == b || !a->match || !b->match) continue;
+        if (iou(a->match->box, b->match->box) <= kDuplicateIou) continue;
+        TrackData& weaker = a->match->score < b->match->score ? *a : *b;
+        weaker.match.reset();
+        weaker.match_method = MatchMethod::kPrediction;
+      }
+    }
+  }
+
+  cv::Rect2d reference(const TrackData& t) const { return t.match ? t.match->box : t.predicted; }
+
+  std::vector<double> associate(const std::vector<Blob>& detections) {
+    const int nt = static_cast<int>(tracks.size()), nd = static_cast<int>(detections.size());
+    std::vector<double> cost(static_cast<std::size_t>(nt) * nd, kForbidden);
+    const double w = config.appearance_weight();
+    for (int i = 0; i < nt; ++i) {
+      TrackData& t = *tracks[i];
+      t.detection = -1;
+      const cv::Rect2d ref = reference(t);
+      for (int j = 0; j < nd; ++j) {
+        const double overlap = iou(ref, detections[j].box);
+        if (overlap < config.min_iou()) continue;
+        double appearance = 1.0;
+        if (w > 0 && !t.templ.empty()) {
+          const cv::Mat patch = cut(*match_image, detections[j].box);
+          appearance = patch.empty() ? 0.0 : std::max(0.0, normalizedCorrelation(t.templ, patch));
+        }
+        cost[static_cast<std::size_t>(i) * nd + j] = (1 - w) * (1 - overlap) + w * (1 - appearance);
+      }
+    }
+    const auto assigned = minCostAssignment(cost, nt, nd);
+    for (int i = 0; i < nt; ++i) {
+      if (assigned[i] >= 0 && cost[static_cast<std::size_t>(i) * nd + assigned[i]] < kForbidden / 2) {
+        tracks[i]->detection = assigned[i];
+      }
+    }
+    return cost;
+  }
+
+  // A detection that overlaps no other track: its box can correct size.
+  bool clean(const TrackData& t, const Blob& d) const {
+    for (const auto& o : tracks) {
+      if (o.get() == &t || o->out.state == TrackState::kTentative) continue;
+      if (iou(reference(*o), d.box) > kCleanIou) return false;
+    }
+    return true;
+  }
+
+  std::unique_ptr<TrackData> newTrack(const cv::Rect2d& box, const cv::Mat& templ, std::int64_t t_ns) {
+    auto t = std::make_unique<TrackData>();
+    t->out.id = next_id++;
+    initKalman(*t, box);
+    setTemplate(*t, templ);
+    if (bgr->channels() == 3) t->color.learn(*bgr, box, config.hue_bins(), config.min_saturation(), 1.0);
+    t->last_measured_ns = t_ns;
+    t->predicted = box;
+    return t;
+  }
+
+  void acquireTemplates(std::int64_t t_ns) {
+    SearchSettings full = settings;
+    full.scale_levels = std::max(settings.scale_levels, 2);
+    for (auto it = pending_templates.begin(); it != pending_templates.end();) {
+      cv::Mat templ = given_templates[static_cast<std::size_t>(*it)];
+      if (templ.channels() != match_image->channels()) {
+        cv::cvtColor(templ, templ, templ.channels() == 3 ? cv::COLOR_BGR2GRAY : cv::COLOR_GRAY2BGR);
+      }
+      TemplateSearch searcher;
+      const auto m = searcher.search(*match_image, templ, templ.size(), cv::Rect(0, 0, size.width, size.height), full);
+      if (!m || m->score < config.match_threshold()) {
+        ++it;
+        continue;
+      }
+      const cv::Mat patch = cut(*match_image, m->box);
+      auto t = newTrack(m->box, patch.empty() ? templ : patch, t_ns);
+      t->anchor = templ;
+      t->template_index = *it;
+      t->out.state = TrackState::kConfirmed;
+      t->out.hits = 1;
+      t->out.score = m->score;
+      t->out.method = method;
+      tracks.push_back(std::move(t));
+      it = pending_templates.erase(it);
+    }
+  }
+
+  void preprocess(const cv::Mat& frame) {
+    if (frame.channels() == 3) {
+      cv::cvtColor(frame, gray, cv::COLOR_BGR2GRAY);
+    } else {
+      gray = frame;
+    }
+    bgr = &frame;
+    const int k = config.blur_kernel();
+    if (k > 1) {
+      cv::GaussianBlur(gray, blurred, cv::Size(k, k), config.blur_sigma());
+    } else {
+      blurred = gray;
+    }
+    match_image = &blurred;
+    if (config.match_in_color() && frame.channels() == 3) {
+      if (k > 1) {
+        cv::GaussianBlur(frame, blurred_bgr, cv::Size(k, k), config.blur_sigma());
+      } else {
+        blurred_bgr = frame;
+      }
+      match_image = &blurred_bgr;
+    }
+  }
+
+  void restart(cv::Size new_size) {
+    tracks.clear();
+    size = new_size;
+    if (!templateOnly()) detector.emplace(config);
+    pending_templates.clear();
+    for (int i = 0; i < static_cast<int>(given_templates.size()); ++i) pending_templates.push_back(i);
+  }
+
+  Tracks step(const cv::Mat& frame, std::int64_t t_ns) {
+    if (frame.empty() || (frame.type() != CV_8UC3 && frame.type() != CV_8UC1)) return {};
+    if (frame.size() != size) restart(frame.size());
+    const double dt = frames == 0 ? 0.0 : std::max(0.0, static_cast<double>(t_ns - last_ns) * 1e-9);
+    last_ns = t_ns;
+    ++frames;
+    preprocess(frame);
+    std::vector<Blob> detections;
+    if (detector) detections = detector->detect(blurred);
+
+    for (auto& t : tracks) {
+      predict(*t, dt);
+      search(*t);
+    }
+    resolveDuplicates();
+    const auto cost = associate(detections);
+    const int nd = static_cast<int>(detections.size());
+    std::vector<char> used(detections.size(), 0);
+
+    for (std::size_t i = 0; i < tracks.size(); ++i) {
+      TrackData& t = *tracks[i];
+      const Blob* d = t.detection >= 0 ? &detections[static_cast<std::size_t>(t.detection)] : nullptr;
+      if (d) used[static_cast<std::size_t>(t.detection)] = 1;
+      const bool d_clean = d && clean(t, *d);
+      std::optional<cv::Rect2d> z;
+      double score = 0;
+      MatchMethod how = MatchMethod::kPrediction;
+      if (t.out.state == TrackState::kTentative) {
+        // A tentative track lives on detections only, so that a patch of
+        // background cannot confirm itself by matching its own template.
+        if (d) {
+          z = d->box;
+          how = MatchMethod::kDetection;
+          score = 1 - cost[i * static_cast<std::size_t>(nd) + static_cast<std::size_t>(t.detection)];
+        }
+      } else if (t.match && d) {
+        z = d_clean ? blend(t.match->box, d->box, 0.5) : t.match->box;
+        how = t.match_method;
+        score = t.match->score;
+      } else if (t.match) {
+        z = t.match->box;
+        how = t.match_method;
+        score = t.match->score;
+      } else if (d) {
+        z = d->box;
+        how = MatchMethod::kDetection;
+        score = 1 - cost[i * static_cast<std::size_t>(nd) + static_cast<std::size_t>(t.detection)];
+      }
+      ++t.out.age;
+      if (!z) {
+        t.kf.statePost = t.kf.statePre.clone();
+        t.kf.errorCovPost = t.kf.errorCovPre.clone();
+        t.out.coast_s = static_cast<double>(t_ns - t.last_measured_ns) * 1e-9;
+        t.out.method = MatchMethod::kPrediction;
+        t.out.score = 0;
+        if (t.out.state == TrackState::kTentative || t.out.coast_s > config.max_coast_s() ||
+            visibleShare(t.predicted, size) < kMinVisible) {
+          t.out.state = TrackState::kDeleted;
+        } else {
+          t.out.state = TrackState::kCoasting;
+        }
+        continue;
+      }
+      t.kf.correct(measurementOf(*z));
+      t.last_measured_ns = t_ns;
+      t.out.coast_s = 0;
+      t.out.score = std::clamp(score, 0.0, 1.0);
+      t.out.method = how;
+      ++t.out.hits;
+      if (t.out.state == TrackState::kTentative) {
+        setTemplate(t, cut(*match_image, *z));
+        if (bgr->channels() == 3) t.color.learn(*bgr, *z, config.hue_bins(), config.min_saturation(), 1.0);
+        if (static_cast<int>(t.out.hits) >= config.confirm_hits()) {
+          t.out.state = TrackState::kConfirmed;
+          t.anchor = t.templ.clone();
+        }
+        continue;
+      }
+      t.out.state = TrackState::kConfirmed;
+      const bool confident = t.match && t.match->score >= config.update_threshold();
+      if (confident || (!t.match && d_clean)) {
+        updateTemplate(t, cut(*match_image, *z));
+      }
+      if ((confident || d_clean) && bgr->channels() == 3) {
+        t.color.learn(*bgr, *z, config.hue_bins(), config.min_saturation(), kColorBlend);
+      }
+    }
+
+    // Births from detections no track took or covers.
+    if (!templateOnly()) {
+      for (std::size_t j = 0; j < detections.size(); ++j) {
+        if (used[j]) continue;
+        const cv::Rect2d& box = detections[j].box;
+        bool covered = false;
+        for (const auto& t : tracks) {
+          if (t->out.state == TrackState::kDeleted) continue;
+          if ((reference(*t) & box).area() > kBirthOverlap * box.area()) covered = true;
+        }
+        if (covered) continue;
+        const cv::Mat patch = cut(*match_image, box);
+        if (patch.empty()) continue;
+        auto t = newTrack(box, patch, t_ns);
+        t->out.hits = 1;
+        t->out.age = 1;
+        t->out.score = 1;
+        t->out.method = MatchMethod::kDetection;
+        t->out.state = config.confirm_hits() <= 1 ? TrackState::kConfirmed : TrackState::kTentative;
+        if (t->out.state == TrackState::kConfirmed) t->anchor = t->templ.clone();
+        tracks.push_back(std::move(t));
+      }
+    } else {
+      acquireTemplates(t_ns);
+    }
+
+    Tracks out;
+    out.reserve(tracks.size());
+    for (auto& t : tracks) {
+      const cv::Rect2d box = t->out.state == TrackState::kDeleted ? t->predicted : boxOf(t->kf.statePost);
+      t->out.box = box;
+      t->out.foot = footPoint(box);
+      t->out.velocity = {t->kf.statePost.at<double>(4), t->kf.statePost.at<double>(5)};
+      if (t->out.state != TrackState::kDeleted && config.max_path() > 0) {
+        t->path.push_back(t->out.foot);
+        while (static_cast<int>(t->path.size()) > config.max_path()) t->path.pop_front();
+      }
+      t->out.path.assign(t->path.begin(), t->path.end());
+      out.push_back(t->out);
+      if (t->out.state == TrackState::kDeleted && t->template_index >= 0) {
+        pending_templates.push_back(t->template_index);
+      }
+    }
+    tracks.erase(std::remove_if(tracks.begin(), tracks.end(),
+                                [](const auto& t) { return t->out.state == TrackState::kDeleted; }),
+                 tracks.end());
+    return out;
+  }
+};
+
+Result<Tracker> Tracker::create(const config::TrackerConfig& config, std::vector<cv::Mat> templates) {
+  if (auto e = checkConfig(config)) return *e;
+  if (config.mode() == config::MODE_TEMPLATE_ONLY) {
+    if (templates.empty()) return Error{"template_images", "MODE_TEMPLATE_ONLY needs at least one template"};
+    for (std::size_t i = 0; i < templates.size(); ++i) {
+      const auto& t = templates[i];
+      if (t.empty() || (t.type() != CV_8UC3 && t.type() != CV_8UC1) || t.cols < 4 || t.rows < 4) {
+        return Error{"template_images[" + std::to_string(i) + "]", "must be an 8-bit gray or BGR image of at least 4x4"};
+      }
+    }
+  }
+  auto impl = std::make_unique<Impl>();
+  impl->config = config;
+  impl->method = fromConfig(config.method());
+  impl->settings.method = impl->method;
+  impl->settings.scale_levels = config.scale_levels();
+  impl->settings.scale_step = config.scale_step();
+  impl->settings.max_template_area = config.max_template_area();
+  if (config.mode() == config::MODE_TEMPLATE_ONLY) impl->given_templates = std::move(templates);
+  return Tracker(std::move(impl));
+}
+
+Tracker::Tracker(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Tracker::Tracker(Tracker&&) noexcept = default;
+Tracker& Tracker::operator=(Tracker&&) noexcept = default;
+Tracker::~Tracker() = default;
+
+Tracks Tracker::update(const cv::Mat& frame, std::int64_t capture_time_ns) { return impl_->step(frame, capture_time_ns); }
+
+const cv::Mat& Tracker::foreground() const { return impl_->detector ? impl_->detector->mask() : impl_->empty; }
+
+std::int64_t Tracker::frames() const { return impl_->frames; }
+
+}  // namespace panoptes::tracker
