@@ -1,1 +1,10 @@
-# fusion tests
+# fusion tests: the fusion core in memory (suites Fusion*, Calib*)
+add_executable(fusion_unit_tests
+  camera_model_test.cpp
+  chessboard_test.cpp
+  fusion_test.cpp
+  triangulation_test.cpp)
+target_link_libraries(fusion_unit_tests PRIVATE panoptes_fusion opencv_calib3d opencv_imgproc opencv_imgcodecs
+  GTest::gtest_main)
+panoptes_warnings(fusion_unit_tests)
+gtest_discover_tests(fusion_unit_tests PROPERTIES LABELS unit)

@@ -1,0 +1,70 @@
+#pragma once
+// The fusion core: 2-D tracks of N calibrated cameras in, 3-D targets with
+// global identities out. No DDS, no logging, no clock: the caller passes the
+// step time (capture-time clock).
+//
+// One step function:
+//
+//   Targets fuse(const Observations& arrived, Nanos step_time_ns);
+//
+// `arrived` holds the CameraTracks received since the previous call (any
+// cameras, any order, possibly none); they are buffered per camera by
+// capture time, so the node adapter only collects messages between steps
+// and calls fuse() at the fusion rate with step_time_ns a little behind the
+// newest capture time (latency_budget_s) so late cameras still make it.
+// Each step then:
+//   1. time alignment: per camera the frame nearest to the step time within
+//      sync_window_s, its tracks moved to the step time with their image
+//      velocity; a camera silent for camera_timeout_s is left out and its
+//      track memory forgotten;
+//   2. prediction of every 3-D target to the step time (Kalman, constant
+//      velocity);
+//   3. association: a 2-D track already known to belong to a target keeps
+//      it while it stays within the gates; the others are assigned per
+//      camera by the Hungarian method against the predicted targets (cost:
+//      ground-plane distance of the foot point over gate_ground_m plus foot
+//      reprojection error over gate_reprojection_px, both gated); what is
+//      left is clustered across cameras (same gates, one track per camera)
+//      and each cluster starts a tentative target;
+//   4. triangulation of each seen target: the foot point on the ground
+//      (reprojection error minimised over x, y with z = 0), the head (top
+//      centre of the box) for the height; one camera: ground intersection
+//      with single_camera_noise_m;
+//   5. Kalman update, lifecycle (tentative -> confirmed after confirm_hits
+//      steps seen -> coasting when unseen -> deleted after max_coast_s,
+//      reported once with state kDeleted).
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "panoptes/config/fusion.pb.h"
+#include "panoptes/fusion/camera_model.hpp"
+#include "panoptes/fusion/expected.hpp"
+#include "panoptes/fusion/types.hpp"
+
+namespace panoptes::fusion {
+
+class Fusion {
+ public:
+  // Errors: no cameras, duplicate camera ids, bad config values.
+  static Expected<Fusion> create(const config::FusionConfig& config, std::vector<CameraModel> cameras);
+
+  Fusion(Fusion&&) noexcept;
+  Fusion& operator=(Fusion&&) noexcept;
+  ~Fusion();
+
+  Targets fuse(const Observations& arrived, Nanos step_time_ns);
+
+  // Frames from cameras fusion does not know, and frames that arrived after
+  // the steps that could have used them; both are dropped.
+  std::uint64_t unknownCameraFrames() const;
+  std::uint64_t lateFrames() const;
+
+ private:
+  struct State;
+  explicit Fusion(std::unique_ptr<State> state);
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace panoptes::fusion

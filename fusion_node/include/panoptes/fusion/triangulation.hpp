@@ -1,0 +1,40 @@
+#pragma once
+// Triangulation from undistorted (normalized) image points of N cameras.
+
+#include <optional>
+#include <span>
+
+#include <opencv2/core.hpp>
+
+#include "panoptes/fusion/camera_model.hpp"
+
+namespace panoptes::fusion {
+
+// One camera's view of a point: the camera and the point in normalized
+// undistorted coordinates (CameraModel::undistort).
+struct PointView {
+  const CameraModel* camera = nullptr;
+  cv::Point2d normalized;
+};
+
+struct PointEstimate {
+  cv::Point3d point;
+  double rms_px = 0;  // RMS reprojection error, pixels (normalized error * focal)
+};
+
+// Linear N-view DLT (SVD of the 2N x 4 system), then Gauss-Newton on the
+// reprojection error (a few iterations, stops when the step is below 1e-9 m).
+// Needs >= 2 views; nullopt when the views are degenerate.
+std::optional<PointEstimate> triangulatePoint(std::span<const PointView> views);
+
+// A point on the ground plane z = 0 from N >= 1 views: starts at the
+// information-weighted mean of the views' ground intersections, then
+// minimises the reprojection error over (x, y) with z = 0 held (Gauss-
+// Newton). With one view it is the ground intersection itself.
+std::optional<PointEstimate> triangulateOnGround(std::span<const PointView> views);
+
+// A point straight above `ground` (x, y fixed) seen by N >= 1 views: the
+// height minimising the reprojection error (closed form, 1-D least squares).
+std::optional<double> heightAbove(const cv::Point2d& ground, std::span<const PointView> views);
+
+}  // namespace panoptes::fusion

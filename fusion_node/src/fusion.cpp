@@ -1,0 +1,557 @@
+#include "panoptes/fusion/fusion.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "ground_kalman.hpp"
+#include "hungarian.hpp"
+#include "panoptes/fusion/time_alignment.hpp"
+#include "panoptes/fusion/triangulation.hpp"
+
+namespace panoptes::fusion {
+namespace {
+
+constexpr std::size_t kMaxCameras = 64;  // cameras of a target are a 64-bit mask
+// A coasting target's gate grows with its predicted uncertainty: gate =
+// sqrt(gate_ground^2 + (kGateSigmas * sigma)^2).
+constexpr double kGateSigmas = 3.0;
+// Height estimate: running mean over the first kHeightSamples, then an
+// exponential average with that window.
+constexpr double kHeightSamples = 15;
+
+using CameraMask = std::uint64_t;
+
+// One 2-D track of one camera, moved to the step time.
+struct Observation {
+  int camera = 0;
+  std::uint64_t track_id = 0;
+  cv::Point2d foot_px, head_px;  // distorted pixels
+  cv::Point2d foot_n, head_n;    // normalized undistorted
+  GroundHit ground;
+  int target = -1;  // index into targets_ once assigned
+  double cost = 0;  // association cost with that target
+  double reprojection_px = 0;
+};
+
+struct Track3D {
+  std::uint64_t id = 0;
+  TargetState state = TargetState::kTentative;
+  detail::GroundKalman filter;
+  Nanos time_ns = 0;  // time the filter state is at
+  Nanos first_seen_ns = 0;
+  Nanos last_seen_ns = 0;
+  int hits = 0;
+  double height_m = 0;
+  double height_samples = 0;
+  // This step:
+  cv::Point2d predicted;
+  double gate_m = 0;
+  CameraMask cameras = 0;
+  std::vector<int> observations;
+  double residual_px = 0;
+};
+
+struct Memory {
+  std::uint64_t global_id = 0;
+  Nanos last_seen_ns = 0;
+};
+
+Nanos nsFromSeconds(double s) { return static_cast<Nanos>(std::llround(s * 1e9)); }
+
+double distance(const cv::Point2d& a, const cv::Point2d& b) { return std::hypot(a.x - b.x, a.y - b.y); }
+
+Expected<bool> checkConfig(const config::FusionConfig& c) {
+  const auto positive = [](double v) { return v > 0 && std::isfinite(v); };
+  if (!positive(c.sync_window_s())) return Error{"fusion.sync_window_s must be > 0"};
+  if (!positive(c.camera_timeout_s())) return Error{"fusion.camera_timeout_s must be > 0"};
+  if (!positive(c.gate_ground_m())) return Error{"fusion.gate_ground_m must be > 0"};
+  if (!positive(c.gate_reprojection_px())) return Error{"fusion.gate_reprojection_px must be > 0"};
+  if (c.confirm_hits() < 1) return Error{"fusion.confirm_hits must be >= 1"};
+  if (!(c.max_coast_s() >= 0)) return Error{"fusion.max_coast_s must be >= 0"};
+  if (!(c.tentative_max_coast_s() >= 0)) return Error{"fusion.tentative_max_coast_s must be >= 0"};
+  if (!positive(c.process_noise())) return Error{"fusion.process_noise must be > 0"};
+  if (!positive(c.measurement_noise_m())) return Error{"fusion.measurement_noise_m must be > 0"};
+  if (!positive(c.single_camera_noise_m())) return Error{"fusion.single_camera_noise_m must be > 0"};
+  if (!positive(c.pixel_noise())) return Error{"fusion.pixel_noise must be > 0"};
+  if (!positive(c.initial_speed_sigma())) return Error{"fusion.initial_speed_sigma must be > 0"};
+  return true;
+}
+
+}  // namespace
+
+struct Fusion::State {
+  config::FusionConfig config;
+  std::vector<CameraModel> cameras;
+  std::vector<CameraBuffer> buffers;
+  std::unordered_map<std::string, int> camera_index;
+  std::vector<std::unordered_map<std::uint64_t, Memory>> memory;  // per camera: 2-D track id -> target
+  std::vector<Track3D> targets;
+  std::uint64_t next_id = 1;
+  std::uint64_t step = 0;
+  Nanos last_step_ns = std::numeric_limits<Nanos>::min();
+  std::uint64_t unknown_camera_frames = 0;
+  std::uint64_t late_frames = 0;
+
+  // Per-step scratch, kept to avoid allocations.
+  std::vector<Observation> observations;
+  std::vector<cv::Point2d> pixels, normalized;
+  std::vector<int> unassigned;
+  std::vector<double> costs;
+  std::vector<int> assignment;
+  detail::HungarianScratch hungarian;
+  std::unordered_map<std::uint64_t, int> target_of_id;
+  std::vector<PointView> views;
+
+  Targets fuse(const Observations& arrived, Nanos step_ns);
+  void buffer(const Observations& arrived);
+  void align(Nanos step_ns, Targets* out);
+  void predict(Nanos step_ns);
+  bool gateAndCost(const Observation& o, const Track3D& t, double* cost) const;
+  void assignRemembered();
+  void assignByHungarian();
+  void startTargets(Nanos step_ns);
+  void updateTargets(Nanos step_ns);
+  bool measure(Track3D& t, cv::Vec2d* z, cv::Matx22d* R);
+  void rememberAndPrune(Nanos step_ns);
+  void report(Targets* out);
+};
+
+Expected<Fusion> Fusion::create(const config::FusionConfig& config, std::vector<CameraModel> cameras) {
+  if (cameras.empty()) return Error{"fusion: no calibrated cameras"};
+  if (cameras.size() > kMaxCameras)
+    return Error{"fusion: at most " + std::to_string(kMaxCameras) + " cameras, got " + std::to_string(cameras.size())};
+  auto ok = checkConfig(config);
+  if (!ok) return Error{ok.error()};
+  auto state = std::make_unique<State>();
+  state->config = config;
+  for (std::size_t i = 0; i < cameras.size(); ++i) {
+    if (!state->camera_index.emplace(cameras[i].id(), static_cast<int>(i)).second)
+      return Error{"fusion: duplicate camera id '" + cameras[i].id() + "'"};
+    state->buffers.emplace_back(cameras[i].id());
+  }
+  state->memory.resize(cameras.size());
+  state->cameras = std::move(cameras);
+  return Fusion(std::move(state));
+}
+
+Fusion::Fusion(std::unique_ptr<State> state) : state_(std::move(state)) {}
+Fusion::Fusion(Fusion&&) noexcept = default;
+Fusion& Fusion::operator=(Fusion&&) noexcept = default;
+Fusion::~Fusion() = default;
+
+Targets Fusion::fuse(const Observations& arrived, Nanos step_time_ns) { return state_->fuse(arrived, step_time_ns); }
+std::uint64_t Fusion::unknownCameraFrames() const { return state_->unknown_camera_frames; }
+std::uint64_t Fusion::lateFrames() const { return state_->late_frames; }
+
+Targets Fusion::State::fuse(const Observations& arrived, Nanos step_ns) {
+  Targets out;
+  out.time_ns = step_ns;
+  out.step = ++step;
+  buffer(arrived);
+  align(step_ns, &out);
+  predict(step_ns);
+  assignRemembered();
+  assignByHungarian();
+  startTargets(step_ns);
+  updateTargets(step_ns);
+  rememberAndPrune(step_ns);
+  report(&out);
+  last_step_ns = step_ns;
+  return out;
+}
+
+void Fusion::State::buffer(const Observations& arrived) {
+  const Nanos window = nsFromSeconds(config.sync_window_s());
+  for (const auto& frame : arrived) {
+    const auto it = camera_index.find(frame.camera_id);
+    if (it == camera_index.end()) {
+      ++unknown_camera_frames;
+      continue;
+    }
+    // Too old for any step from now on (steps only move forward).
+    if (last_step_ns != std::numeric_limits<Nanos>::min() && frame.capture_time_ns < last_step_ns - window) {
+      ++late_frames;
+      continue;
+    }
+    buffers[static_cast<std::size_t>(it->second)].add(frame);
+  }
+}
+
+void Fusion::State::align(Nanos step_ns, Targets* out) {
+  const Nanos window = nsFromSeconds(config.sync_window_s());
+  const Nanos timeout = nsFromSeconds(config.camera_timeout_s());
+  observations.clear();
+  out->cameras.resize(cameras.size());
+  for (std::size_t c = 0; c < cameras.size(); ++c) {
+    CameraBuffer& buf = buffers[c];
+    CameraTiming& timing = out->cameras[c];
+    if (buf.silent(step_ns, timeout)) memory[c].clear();  // its trackers' ids may not come back
+    const CameraTracks* frame = buf.nearest(step_ns, window, &timing);
+    if (frame != nullptr) {
+      if (out->oldest_capture_ns == 0 || frame->capture_time_ns < out->oldest_capture_ns)
+        out->oldest_capture_ns = frame->capture_time_ns;
+      const double dt = static_cast<double>(step_ns - frame->capture_time_ns) * 1e-9;
+      const std::size_t first = observations.size();
+      pixels.clear();
+      for (const Track2D& track : frame->tracks) {
+        if (track.state == TrackState::kDeleted) {
+          memory[c].erase(track.id);
+          continue;
+        }
+        // A coasting 2-D track's box is its tracker's prediction, not a
+        // measurement; its memory entry is kept.
+        if (track.state == TrackState::kCoasting) continue;
+        const Track2D moved = predictTrack(track, dt);
+        Observation o;
+        o.camera = static_cast<int>(c);
+        o.track_id = track.id;
+        o.foot_px = moved.foot;
+        o.head_px = {moved.box.x + moved.box.width / 2, moved.box.y};
+        observations.push_back(o);
+        pixels.push_back(o.foot_px);
+        pixels.push_back(o.head_px);
+      }
+      normalized.resize(pixels.size());
+      cameras[c].undistort(pixels, normalized);
+      std::size_t keep = first;
+      for (std::size_t i = first; i < observations.size(); ++i) {
+        Observation& o = observations[i];
+        o.foot_n = normalized[2 * (i - first)];
+        o.head_n = normalized[2 * (i - first) + 1];
+        const auto hit = cameras[c].groundHitNormalized(o.foot_n);
+        if (!hit) continue;  // foot at or above the horizon: no ground point
+        o.ground = *hit;
+        observations[keep++] = o;
+      }
+      observations.resize(keep);
+    }
+    buf.dropOlderThan(step_ns - window);
+  }
+}
+
+void Fusion::State::predict(Nanos step_ns) {
+  target_of_id.clear();
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    Track3D& t = targets[i];
+    t.filter.predict(static_cast<double>(step_ns - t.time_ns) * 1e-9, config.process_noise());
+    t.time_ns = step_ns;
+    const cv::Vec2d p = t.filter.position();
+    t.predicted = {p[0], p[1]};
+    const cv::Matx22d P = t.filter.positionCovariance();
+    // Largest eigenvalue of the 2x2 covariance.
+    const double mean = (P(0, 0) + P(1, 1)) / 2;
+    const double spread = std::sqrt(std::max(0.0, (P(0, 0) - P(1, 1)) * (P(0, 0) - P(1, 1)) / 4 + P(0, 1) * P(0, 1)));
+    const double sigma = std::sqrt(mean + spread);
+    t.gate_m = std::hypot(config.gate_ground_m(), kGateSigmas * sigma);
+    t.cameras = 0;
+    t.observations.clear();
+    target_of_id[t.id] = static_cast<int>(i);
+  }
+}
+
+// Gates: foot point on the ground within the target's gate, and the target's
+// predicted foot reprojected into the camera within the pixel gate (scaled
+// like the ground gate for an uncertain target).
+bool Fusion::State::gateAndCost(const Observation& o, const Track3D& t, double* cost) const {
+  const double ground = distance(o.ground.point, t.predicted);
+  if (ground > t.gate_m) return false;
+  const auto projected = cameras[static_cast<std::size_t>(o.camera)].project({t.predicted.x, t.predicted.y, 0});
+  if (!projected) return false;
+  const double px = distance(*projected, o.foot_px);
+  const double gate_px = config.gate_reprojection_px() * t.gate_m / config.gate_ground_m();
+  if (px > gate_px) return false;
+  *cost = (ground / t.gate_m) * (ground / t.gate_m) + (px / gate_px) * (px / gate_px);
+  return true;
+}
+
+void Fusion::State::assignRemembered() {
+  for (std::size_t i = 0; i < observations.size(); ++i) {
+    Observation& o = observations[i];
+    const auto& mem = memory[static_cast<std::size_t>(o.camera)];
+    const auto m = mem.find(o.track_id);
+    if (m == mem.end()) continue;
+    const auto t = target_of_id.find(m->second.global_id);
+    if (t == target_of_id.end()) continue;
+    Track3D& target = targets[static_cast<std::size_t>(t->second)];
+    double cost = 0;
+    if (!gateAndCost(o, target, &cost)) continue;
+    const CameraMask bit = CameraMask{1} << o.camera;
+    if (target.cameras & bit) {
+      // Two tracks of one camera remembered for the same target (the
+      // tracker split it): the cheaper one stays.
+      auto other = std::find_if(target.observations.begin(), target.observations.end(), [&](int k) {
+        return observations[static_cast<std::size_t>(k)].camera == o.camera;
+      });
+      Observation& rival = observations[static_cast<std::size_t>(*other)];
+      if (rival.cost <= cost) continue;
+      rival.target = -1;
+      *other = static_cast<int>(i);
+    } else {
+      target.cameras |= bit;
+      target.observations.push_back(static_cast<int>(i));
+    }
+    o.target = t->second;
+    o.cost = cost;
+  }
+}
+
+void Fusion::State::assignByHungarian() {
+  if (targets.empty()) return;
+  std::vector<int> open_targets;
+  for (std::size_t c = 0; c < cameras.size(); ++c) {
+    unassigned.clear();
+    for (std::size_t i = 0; i < observations.size(); ++i)
+      if (observations[i].camera == static_cast<int>(c) && observations[i].target < 0)
+        unassigned.push_back(static_cast<int>(i));
+    if (unassigned.empty()) continue;
+    const CameraMask bit = CameraMask{1} << c;
+    open_targets.clear();
+    for (std::size_t k = 0; k < targets.size(); ++k)
+      if (!(targets[k].cameras & bit)) open_targets.push_back(static_cast<int>(k));
+    if (open_targets.empty()) continue;
+    const int rows = static_cast<int>(unassigned.size()), cols = static_cast<int>(open_targets.size());
+    costs.assign(static_cast<std::size_t>(rows * cols), detail::kInfeasible);
+    bool any = false;
+    for (int r = 0; r < rows; ++r)
+      for (int k = 0; k < cols; ++k) {
+        double cost = 0;
+        if (gateAndCost(observations[static_cast<std::size_t>(unassigned[static_cast<std::size_t>(r)])],
+                        targets[static_cast<std::size_t>(open_targets[static_cast<std::size_t>(k)])], &cost)) {
+          costs[static_cast<std::size_t>(r * cols + k)] = cost;
+          any = true;
+        }
+      }
+    if (!any) continue;
+    detail::solveAssignment(costs, rows, cols, &hungarian, &assignment);
+    for (int r = 0; r < rows; ++r) {
+      const int k = assignment[static_cast<std::size_t>(r)];
+      if (k < 0) continue;
+      const int ti = open_targets[static_cast<std::size_t>(k)];
+      const int oi = unassigned[static_cast<std::size_t>(r)];
+      Observation& o = observations[static_cast<std::size_t>(oi)];
+      o.target = ti;
+      o.cost = costs[static_cast<std::size_t>(r * cols + k)];
+      targets[static_cast<std::size_t>(ti)].cameras |= bit;
+      targets[static_cast<std::size_t>(ti)].observations.push_back(oi);
+    }
+  }
+}
+
+// Left-over observations are clustered across cameras: pairs within the
+// ground gate whose two-view ground triangulation reprojects within the
+// pixel gate in both cameras, merged cheapest first (complete linkage, one
+// track per camera). Each cluster starts a tentative target.
+void Fusion::State::startTargets(Nanos step_ns) {
+  unassigned.clear();
+  for (std::size_t i = 0; i < observations.size(); ++i)
+    if (observations[i].target < 0) unassigned.push_back(static_cast<int>(i));
+  if (unassigned.empty()) return;
+  const std::size_t n = unassigned.size();
+  std::vector<char> compatible(n * n, 0);
+  struct Edge {
+    double cost;
+    std::size_t a, b;
+  };
+  std::vector<Edge> edges;
+  for (std::size_t a = 0; a < n; ++a) {
+    const Observation& oa = observations[static_cast<std::size_t>(unassigned[a])];
+    for (std::size_t b = a + 1; b < n; ++b) {
+      const Observation& ob = observations[static_cast<std::size_t>(unassigned[b])];
+      if (oa.camera == ob.camera) continue;
+      const double ground = distance(oa.ground.point, ob.ground.point);
+      if (ground > config.gate_ground_m()) continue;
+      const PointView pair[2] = {{&cameras[static_cast<std::size_t>(oa.camera)], oa.foot_n},
+                                 {&cameras[static_cast<std::size_t>(ob.camera)], ob.foot_n}};
+      const auto point = triangulateOnGround(pair);
+      if (!point) continue;
+      // rms of two views <= gate means neither is far beyond it; check both.
+      bool within = true;
+      for (const auto& v : pair) {
+        const auto p = v.camera->projectNormalized(point->point);
+        within = within && p && distance(*p, v.normalized) * v.camera->focalPx() <= config.gate_reprojection_px();
+      }
+      if (!within) continue;
+      compatible[a * n + b] = compatible[b * n + a] = 1;
+      edges.push_back({ground / config.gate_ground_m() + point->rms_px / config.gate_reprojection_px(), a, b});
+    }
+  }
+  std::sort(edges.begin(), edges.end(), [](const Edge& x, const Edge& y) { return x.cost < y.cost; });
+  std::vector<std::size_t> cluster(n);
+  std::iota(cluster.begin(), cluster.end(), std::size_t{0});
+  std::vector<CameraMask> mask(n);
+  std::vector<std::vector<std::size_t>> members(n);
+  for (std::size_t a = 0; a < n; ++a) {
+    mask[a] = CameraMask{1} << observations[static_cast<std::size_t>(unassigned[a])].camera;
+    members[a] = {a};
+  }
+  for (const Edge& e : edges) {
+    const std::size_t ca = cluster[e.a], cb = cluster[e.b];
+    if (ca == cb || (mask[ca] & mask[cb])) continue;
+    bool all = true;
+    for (std::size_t x : members[ca])
+      for (std::size_t y : members[cb]) all = all && compatible[x * n + y];
+    if (!all) continue;
+    for (std::size_t y : members[cb]) {
+      cluster[y] = ca;
+      members[ca].push_back(y);
+    }
+    members[cb].clear();
+    mask[ca] |= mask[cb];
+  }
+  for (std::size_t c = 0; c < n; ++c) {
+    if (members[c].empty()) continue;
+    Track3D t;
+    t.id = next_id++;
+    t.first_seen_ns = step_ns;
+    t.time_ns = step_ns;
+    t.cameras = mask[c];
+    const int index = static_cast<int>(targets.size());
+    for (std::size_t m : members[c]) {
+      const int oi = unassigned[m];
+      t.observations.push_back(oi);
+      observations[static_cast<std::size_t>(oi)].target = index;
+    }
+    // The filter starts at the first measurement (updateTargets).
+    t.hits = 0;
+    t.filter.init({0, 0}, cv::Matx22d::eye(), config.initial_speed_sigma());
+    targets.push_back(std::move(t));
+  }
+}
+
+// Triangulates a target's observations into a ground measurement z with
+// covariance R. Views reprojecting beyond the pixel gate are dropped (worst
+// first) until the rest agree. False when nothing is left.
+bool Fusion::State::measure(Track3D& t, cv::Vec2d* z, cv::Matx22d* R) {
+  while (!t.observations.empty()) {
+    views.clear();
+    for (int oi : t.observations) {
+      const Observation& o = observations[static_cast<std::size_t>(oi)];
+      views.push_back({&cameras[static_cast<std::size_t>(o.camera)], o.foot_n});
+    }
+    const auto foot = triangulateOnGround(views);
+    if (!foot) return false;
+    double worst = -1;
+    std::size_t worst_k = 0;
+    for (std::size_t k = 0; k < views.size(); ++k) {
+      Observation& o = observations[static_cast<std::size_t>(t.observations[k])];
+      const auto p = views[k].camera->projectNormalized(foot->point);
+      o.reprojection_px = p ? distance(*p, o.foot_n) * views[k].camera->focalPx() : 1e9;
+      if (o.reprojection_px > worst) {
+        worst = o.reprojection_px;
+        worst_k = k;
+      }
+    }
+    if (views.size() > 1 && worst > config.gate_reprojection_px()) {
+      observations[static_cast<std::size_t>(t.observations[worst_k])].target = -1;
+      t.observations.erase(t.observations.begin() + static_cast<std::ptrdiff_t>(worst_k));
+      continue;
+    }
+    // Each camera's ground point: pixel noise through the ground Jacobian
+    // plus the per-camera (or single-camera) ground noise; combined by
+    // information.
+    const double sigma_m = views.size() == 1 ? config.single_camera_noise_m() : config.measurement_noise_m();
+    const double px2 = config.pixel_noise() * config.pixel_noise();
+    cv::Matx22d info = cv::Matx22d::zeros();
+    for (int oi : t.observations) {
+      const Observation& o = observations[static_cast<std::size_t>(oi)];
+      const cv::Matx22d C = o.ground.jacobian * o.ground.jacobian.t() * px2 + cv::Matx22d::eye() * (sigma_m * sigma_m);
+      info += C.inv();
+    }
+    *R = info.inv();
+    *z = {foot->point.x, foot->point.y};
+    t.residual_px = foot->rms_px;
+    t.cameras = 0;
+    for (int oi : t.observations) t.cameras |= CameraMask{1} << observations[static_cast<std::size_t>(oi)].camera;
+    // Height from the head points (top centre of the boxes).
+    views.clear();
+    for (int oi : t.observations) {
+      const Observation& o = observations[static_cast<std::size_t>(oi)];
+      views.push_back({&cameras[static_cast<std::size_t>(o.camera)], o.head_n});
+    }
+    std::optional<double> height;
+    if (views.size() >= 2) {
+      if (const auto head = triangulatePoint(views)) height = head->point.z;
+    }
+    if (!height) height = heightAbove({foot->point.x, foot->point.y}, views);
+    if (height && *height > 0) {
+      t.height_samples = std::min(t.height_samples + 1, kHeightSamples);
+      t.height_m += (*height - t.height_m) / t.height_samples;
+    }
+    return true;
+  }
+  return false;
+}
+
+void Fusion::State::updateTargets(Nanos step_ns) {
+  for (Track3D& t : targets) {
+    cv::Vec2d z;
+    cv::Matx22d R;
+    if (!t.observations.empty() && measure(t, &z, &R)) {
+      if (t.hits == 0)
+        t.filter.init(z, R, config.initial_speed_sigma());
+      else
+        t.filter.update(z, R);
+      ++t.hits;
+      t.last_seen_ns = step_ns;
+      if (t.state == TargetState::kCoasting || t.hits >= config.confirm_hits()) t.state = TargetState::kConfirmed;
+      continue;
+    }
+    t.cameras = 0;
+    t.observations.clear();
+    t.residual_px = 0;
+    const double unseen_s = static_cast<double>(step_ns - t.last_seen_ns) * 1e-9;
+    if (t.hits == 0 || (t.state == TargetState::kTentative && unseen_s > config.tentative_max_coast_s()) ||
+        (t.state != TargetState::kTentative && unseen_s > config.max_coast_s()))
+      t.state = TargetState::kDeleted;
+    else if (t.state == TargetState::kConfirmed)
+      t.state = TargetState::kCoasting;
+  }
+}
+
+void Fusion::State::rememberAndPrune(Nanos step_ns) {
+  for (const Observation& o : observations) {
+    if (o.target < 0) continue;
+    const Track3D& t = targets[static_cast<std::size_t>(o.target)];
+    memory[static_cast<std::size_t>(o.camera)][o.track_id] = {t.id, step_ns};
+  }
+  // A 2-D track not seen for as long as a target coasts is gone.
+  const Nanos forget_before = step_ns - nsFromSeconds(config.max_coast_s() + config.sync_window_s());
+  std::unordered_set<std::uint64_t> deleted;
+  for (const Track3D& t : targets)
+    if (t.state == TargetState::kDeleted) deleted.insert(t.id);
+  for (auto& mem : memory)
+    std::erase_if(mem, [&](const auto& entry) {
+      return entry.second.last_seen_ns < forget_before || deleted.count(entry.second.global_id) > 0;
+    });
+}
+
+void Fusion::State::report(Targets* out) {
+  out->targets.reserve(targets.size());
+  for (const Track3D& t : targets) {
+    if (t.hits == 0) continue;  // started and rejected in the same step: never existed
+    Target& r = out->targets.emplace_back();
+    r.global_id = t.id;
+    const cv::Vec2d p = t.filter.position(), v = t.filter.velocity();
+    r.position = {p[0], p[1], 0};
+    r.velocity = {v[0], v[1], 0};
+    const cv::Matx22d P = t.filter.positionCovariance();
+    r.covariance = {P(0, 0), P(0, 1), 0, P(1, 0), P(1, 1), 0, 0, 0, 0};
+    r.residual_px = t.residual_px;
+    r.state = t.state;
+    r.height_m = t.height_m;
+    r.first_seen_ns = t.first_seen_ns;
+    for (std::size_t c = 0; c < cameras.size(); ++c)
+      if (t.cameras & (CameraMask{1} << c)) r.cameras.push_back(cameras[c].id());
+    for (int oi : t.observations) {
+      const Observation& o = observations[static_cast<std::size_t>(oi)];
+      r.tracks.push_back({cameras[static_cast<std::size_t>(o.camera)].id(), o.track_id, o.reprojection_px});
+    }
+  }
+  std::erase_if(targets, [](const Track3D& t) { return t.state == TargetState::kDeleted; });
+}
+
+}  // namespace panoptes::fusion

@@ -1,0 +1,403 @@
+#include "panoptes/fusion/fusion.hpp"
+
+#include <functional>
+#include <map>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "panoptes/fusion/time_alignment.hpp"
+#include "scene.hpp"
+
+namespace panoptes::fusion {
+namespace {
+
+using testing::atSeconds;
+using testing::observe;
+using testing::ringRig;
+
+struct Walker {
+  std::function<cv::Point2d(double)> at;  // ground position at time s
+  cv::Point2d velocity(double s) const { return (at(s + 1e-3) - at(s - 1e-3)) / 2e-3; }
+};
+
+// Which 2-D track id camera c gives walker w at time s (0: not seen).
+using Visibility = std::function<std::uint64_t(std::size_t camera, std::size_t walker, double s)>;
+
+std::uint64_t alwaysSeen(std::size_t camera, std::size_t walker, double) {
+  return 100 * (camera + 1) + walker + 1;
+}
+
+CameraTracks frameOf(const std::vector<CameraModel>& rig, std::size_t c, const std::vector<Walker>& walkers,
+                     double s, const Visibility& visible) {
+  CameraTracks f;
+  f.camera_id = rig[c].id();
+  f.capture_time_ns = atSeconds(s);
+  for (std::size_t w = 0; w < walkers.size(); ++w) {
+    const std::uint64_t id = visible(c, w, s);
+    if (id == 0) continue;
+    if (auto t = observe(rig[c], walkers[w].at(s), id, walkers[w].velocity(s))) f.tracks.push_back(*t);
+  }
+  return f;
+}
+
+Fusion makeFusion(std::vector<CameraModel> rig, config::FusionConfig cfg = {}) {
+  auto f = Fusion::create(cfg, std::move(rig));
+  EXPECT_TRUE(f.ok()) << f.error();
+  return std::move(f).value();
+}
+
+const Target* nearest(const Targets& out, const cv::Point2d& p, double within_m) {
+  const Target* best = nullptr;
+  double best_d = within_m;
+  for (const auto& t : out.targets) {
+    if (t.state != TargetState::kConfirmed && t.state != TargetState::kCoasting) continue;
+    const double d = std::hypot(t.position.x - p.x, t.position.y - p.y);
+    if (d <= best_d) {
+      best = &t;
+      best_d = d;
+    }
+  }
+  return best;
+}
+
+std::size_t live(const Targets& out) {
+  std::size_t n = 0;
+  for (const auto& t : out.targets) n += t.state == TargetState::kConfirmed || t.state == TargetState::kCoasting;
+  return n;
+}
+
+// Runs `seconds` at `fps` with every camera in step; returns for each
+// walker the global ids it was given (after the first `settle_s`).
+std::vector<std::set<std::uint64_t>> run(Fusion& fusion, const std::vector<CameraModel>& rig,
+                                         const std::vector<Walker>& walkers, const Visibility& visible,
+                                         double seconds, double fps = 15, double settle_s = 0.5,
+                                         double match_m = 0.3, std::vector<Targets>* all = nullptr) {
+  std::vector<std::set<std::uint64_t>> ids(walkers.size());
+  const int steps = static_cast<int>(seconds * fps);
+  for (int k = 0; k < steps; ++k) {
+    const double s = k / fps;
+    Observations obs;
+    for (std::size_t c = 0; c < rig.size(); ++c) obs.push_back(frameOf(rig, c, walkers, s, visible));
+    const Targets out = fusion.fuse(obs, atSeconds(s));
+    if (all) all->push_back(out);
+    if (s < settle_s) continue;
+    for (std::size_t w = 0; w < walkers.size(); ++w) {
+      const Target* t = nearest(out, walkers[w].at(s), match_m);
+      EXPECT_NE(t, nullptr) << "walker " << w << " not tracked at t=" << s;
+      if (t) ids[w].insert(t->global_id);
+    }
+  }
+  return ids;
+}
+
+TEST(FusionTracking, StandingTargetIsExactAndConfirmed) {
+  auto rig = ringRig(4);
+  Fusion fusion = makeFusion(rig);
+  const std::vector<Walker> walkers = {{[](double) { return cv::Point2d(1.5, -2); }}};
+  std::vector<Targets> all;
+  const auto ids = run(fusion, rig, walkers, alwaysSeen, 1.0, 15, 0.2, 0.3, &all);
+  ASSERT_EQ(ids[0].size(), 1u);
+  EXPECT_EQ(*ids[0].begin(), 1u);  // global ids start at 1
+  // Lifecycle: tentative for confirm_hits - 1 steps, then confirmed.
+  EXPECT_EQ(all[0].targets.at(0).state, TargetState::kTentative);
+  EXPECT_EQ(all[1].targets.at(0).state, TargetState::kTentative);
+  EXPECT_EQ(all[2].targets.at(0).state, TargetState::kConfirmed);
+  const Target& last = all.back().targets.at(0);
+  // Exact projections of a standing target: the filter converges on the
+  // exact point; 1 mm allows for its steady state after 15 steps.
+  EXPECT_NEAR(last.position.x, 1.5, 1e-3);
+  EXPECT_NEAR(last.position.y, -2, 1e-3);
+  EXPECT_EQ(last.position.z, 0);
+  EXPECT_LT(last.residual_px, 1e-6);
+  EXPECT_EQ(last.cameras.size(), 4u);
+  EXPECT_EQ(last.tracks.size(), 4u);
+  // Height from the box tops: exact head projections here, so within 2 cm.
+  EXPECT_NEAR(last.height_m, 1.7, 0.02);
+  EXPECT_EQ(last.first_seen_ns, atSeconds(0));
+  EXPECT_EQ(all.back().step, all.size());
+}
+
+TEST(FusionTracking, SingleCameraFallbackHasLargerCovariance) {
+  auto rig = ringRig(3);
+  const cv::Point2d at(0.5, 0.5);
+  const std::vector<Walker> walkers = {{[at](double) { return at; }}};
+  Fusion many = makeFusion(rig);
+  Fusion one = makeFusion(rig);
+  std::vector<Targets> a, b;
+  run(many, rig, walkers, alwaysSeen, 1.0, 15, 0.2, 0.3, &a);
+  run(one, rig, walkers, [](std::size_t c, std::size_t w, double s) { return c == 0 ? alwaysSeen(c, w, s) : 0; },
+      1.0, 15, 0.2, 0.3, &b);
+  const Target& m = a.back().targets.at(0);
+  const Target& s = b.back().targets.at(0);
+  EXPECT_EQ(s.cameras, std::vector<std::string>{"cam1"});
+  // Exact pixels: even one camera puts the target on its ray's ground point.
+  EXPECT_NEAR(s.position.x, at.x, 1e-3);
+  EXPECT_NEAR(s.position.y, at.y, 1e-3);
+  EXPECT_GT(s.covariance[0] + s.covariance[4], 2 * (m.covariance[0] + m.covariance[4]));
+  EXPECT_GT(s.height_m, 1.6);  // height through the vertical above the ground point
+  EXPECT_LT(s.height_m, 1.8);
+}
+
+TEST(FusionTracking, CoastsThenDeletedOnceAfterMaxCoast) {
+  auto rig = ringRig(2);
+  config::FusionConfig cfg;
+  cfg.set_max_coast_s(0.5);
+  Fusion fusion = makeFusion(rig, cfg);
+  const std::vector<Walker> walkers = {{[](double s) { return cv::Point2d(-1 + 0.5 * s, 0); }}};
+  std::vector<Targets> all;
+  // Seen for 1 s, then nobody sees it.
+  run(fusion, rig, walkers, [](std::size_t c, std::size_t w, double s) { return s < 1.0 ? alwaysSeen(c, w, s) : 0; },
+      2.0, 10, 10, 0.3, &all);
+  int deleted = 0;
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    const double s = k / 10.0;
+    for (const auto& t : all[k].targets) {
+      if (t.state == TargetState::kDeleted) ++deleted;
+      if (s >= 1.0 && s <= 1.45) {
+        EXPECT_EQ(t.state, TargetState::kCoasting) << s;
+        // Coasting moves on with the velocity: 0.5 m/s.
+        EXPECT_NEAR(t.position.x, -1 + 0.5 * s, 0.05) << s;
+        EXPECT_TRUE(t.cameras.empty());
+      }
+    }
+    if (s > 1.6) {
+      EXPECT_TRUE(all[k].targets.empty()) << s;
+    }
+  }
+  EXPECT_EQ(deleted, 1);
+}
+
+TEST(FusionAssociation, TwoTargetsCrossingKeepTheirIds) {
+  auto rig = ringRig(4);
+  Fusion fusion = makeFusion(rig);
+  // Two walkers on crossing diagonals at 1.4 m/s, passing 0.35 m apart at
+  // t = 2.5 s (shoulder to shoulder).
+  const std::vector<Walker> walkers = {
+      {[](double s) { return cv::Point2d(-3.5 + 1.4 * s, -3.5 + 1.4 * s + 0.175); }},
+      {[](double s) { return cv::Point2d(-3.5 + 1.4 * s, 3.5 - 1.4 * s - 0.175); }}};
+  std::vector<Targets> all;
+  const auto ids = run(fusion, rig, walkers, alwaysSeen, 5.0, 15, 0.3, 0.15, &all);
+  ASSERT_EQ(ids[0].size(), 1u);
+  ASSERT_EQ(ids[1].size(), 1u);
+  EXPECT_NE(*ids[0].begin(), *ids[1].begin());
+  for (const auto& out : all) EXPECT_LE(live(out), 2u);
+}
+
+TEST(FusionAssociation, CrossingWithSameTimeMeetingAndOcclusion) {
+  // The walkers meet at the same point (0.3 m apart) while camera 1 sees
+  // only one merged box of them: it loses the second walker for 0.6 s and
+  // then gives it a new 2-D id. Global ids stay.
+  auto rig = ringRig(3);
+  Fusion fusion = makeFusion(rig);
+  const std::vector<Walker> walkers = {{[](double s) { return cv::Point2d(-3 + 1.2 * s, 0.15); }},
+                                       {[](double s) { return cv::Point2d(3 - 1.2 * s, -0.15); }}};
+  const Visibility visible = [](std::size_t c, std::size_t w, double s) -> std::uint64_t {
+    if (c == 0 && w == 1) {
+      if (s > 2.2 && s < 2.8) return 0;
+      if (s >= 2.8) return 999;
+    }
+    return alwaysSeen(c, w, s);
+  };
+  const auto ids = run(fusion, rig, walkers, visible, 5.0, 15, 0.3, 0.2);
+  EXPECT_EQ(ids[0].size(), 1u);
+  EXPECT_EQ(ids[1].size(), 1u);
+  EXPECT_NE(*ids[0].begin(), *ids[1].begin());
+}
+
+TEST(FusionAssociation, GlobalIdSurvivesHandOverBetweenCameras) {
+  // Camera 1 sees x < 0.5, camera 2 sees x >= 0.5 (adjacent views, no
+  // overlap): the walker leaves one view as it enters the other.
+  auto rig = ringRig(2);
+  Fusion fusion = makeFusion(rig);
+  const std::vector<Walker> walkers = {{[](double s) { return cv::Point2d(-4 + 1.5 * s, 1); }}};
+  const auto& walk = walkers[0];
+  const Visibility visible = [&walk](std::size_t c, std::size_t w, double s) -> std::uint64_t {
+    const bool left = walk.at(s).x < 0.5;
+    return (c == 0) == left ? alwaysSeen(c, w, s) : 0;
+  };
+  std::vector<Targets> all;
+  const auto ids = run(fusion, rig, walkers, visible, 5.5, 15, 0.3, 0.5, &all);
+  EXPECT_EQ(ids[0].size(), 1u);
+  bool seen_by_first = false, seen_by_second = false;
+  for (const auto& out : all)
+    for (const auto& t : out.targets) {
+      seen_by_first = seen_by_first || (t.cameras == std::vector<std::string>{"cam1"});
+      seen_by_second = seen_by_second || (t.cameras == std::vector<std::string>{"cam2"});
+    }
+  EXPECT_TRUE(seen_by_first && seen_by_second);
+}
+
+TEST(FusionAssociation, GlobalIdSurvivesHandOverAcrossABlindGap) {
+  // Nobody sees the walker for 0.6 s between the two views (< max_coast_s):
+  // it coasts and camera 2's new track joins it.
+  auto rig = ringRig(2);
+  Fusion fusion = makeFusion(rig);
+  const std::vector<Walker> walkers = {{[](double s) { return cv::Point2d(-4 + 1.5 * s, 1); }}};
+  const auto& walk = walkers[0];
+  const Visibility visible = [&walk](std::size_t c, std::size_t w, double s) -> std::uint64_t {
+    const double x = walk.at(s).x;
+    if (c == 0 && x < 0) return alwaysSeen(c, w, s);
+    if (c == 1 && x > 0.9) return alwaysSeen(c, w, s);
+    return 0;
+  };
+  const auto ids = run(fusion, rig, walkers,
+                       visible, 5.5, 15, 0.3, 0.5);
+  EXPECT_EQ(ids[0].size(), 1u);
+}
+
+TEST(FusionAssociation, GlobalIdSurvivesOneCameraLosingTheTarget) {
+  auto rig = ringRig(3);
+  Fusion fusion = makeFusion(rig);
+  const std::vector<Walker> walkers = {{[](double s) { return cv::Point2d(2 * std::cos(0.5 * s), 2 * std::sin(0.5 * s)); }},
+                                       {[](double) { return cv::Point2d(-2, 0.5); }}};
+  // Camera 2 loses walker 0 between 1 s and 2 s and then re-acquires it
+  // with a new 2-D id; camera 3 swaps ids of its two tracks' (a tracker
+  // restart) at 3 s.
+  const Visibility visible = [](std::size_t c, std::size_t w, double s) -> std::uint64_t {
+    if (c == 1 && w == 0) {
+      if (s > 1 && s < 2) return 0;
+      if (s >= 2) return 777;
+    }
+    if (c == 2 && s >= 3) return 5000 + w;
+    return alwaysSeen(c, w, s);
+  };
+  const auto ids = run(fusion, rig, walkers, visible, 5.0);
+  EXPECT_EQ(ids[0].size(), 1u);
+  EXPECT_EQ(ids[1].size(), 1u);
+}
+
+TEST(FusionTimeAlignment, CamerasAt15And10FpsWithADroppedFrame) {
+  auto rig = ringRig(2);
+  Fusion fusion = makeFusion(rig);  // sync window 50 ms
+  // 1.5 m/s: without prediction to the step time, a 33 ms skew is 5 cm.
+  const Walker walker{[](double s) { return cv::Point2d(-3 + 1.5 * s, 0.5); }};
+  const std::vector<Walker> walkers = {walker};
+  const int dropped = 20;  // camera 1's frame at 20/15 s never arrives
+  int steps_without_cam1 = 0;
+  int next_cam2 = 0;
+  double worst = 0;
+  for (int k = 0; k < 60; ++k) {  // fusion at camera 1's rate, 15 Hz
+    const double s = k / 15.0;
+    Observations obs;
+    if (k != dropped) obs.push_back(frameOf(rig, 0, walkers, s, alwaysSeen));
+    // Camera 2 at 10 fps. The step runs latency_budget (50 ms) behind the
+    // newest capture, as the node does, so camera 2's frames captured up to
+    // s + 50 ms have arrived.
+    while (next_cam2 / 10.0 <= s + 0.05) obs.push_back(frameOf(rig, 1, walkers, next_cam2++ / 10.0, alwaysSeen));
+    const Targets out = fusion.fuse(obs, atSeconds(s));
+    ASSERT_EQ(out.cameras.size(), 2u);
+    const CameraTiming& c1 = out.cameras[0];
+    const CameraTiming& c2 = out.cameras[1];
+    EXPECT_EQ(c1.camera_id, "cam1");
+    if (k == dropped) {
+      // Nearest camera-1 frame is 66.7 ms away: outside the window.
+      EXPECT_FALSE(c1.used);
+      EXPECT_NEAR(c1.lag_ms, 1000.0 / 15, 1e-3);  // newest camera-1 frame: one period old
+      ++steps_without_cam1;
+    } else {
+      EXPECT_TRUE(c1.used);
+      EXPECT_NEAR(c1.skew_ms, 0, 1e-6);
+      EXPECT_NEAR(c1.lag_ms, 0, 1e-6);
+    }
+    // Camera 2's nearest frame is at most half its period away: 0 or
+    // +-33.3 ms at 15 Hz steps over 10 fps frames.
+    EXPECT_TRUE(c2.used) << s;
+    EXPECT_LE(std::abs(c2.skew_ms), 1000.0 / 30 + 1e-3) << s;
+    if (k >= 5) {
+      const Target* t = nearest(out, walker.at(s), 0.5);
+      ASSERT_NE(t, nullptr) << s;
+      EXPECT_EQ(t->global_id, 1u);
+      worst = std::max(worst, std::hypot(t->position.x - walker.at(s).x, t->position.y - walker.at(s).y));
+      if (k == dropped) {
+        EXPECT_EQ(t->cameras, std::vector<std::string>{"cam2"});
+      }
+    }
+  }
+  EXPECT_EQ(steps_without_cam1, 1);
+  // Image-velocity prediction is linear in the image, exact to ~1 mm over
+  // 33-67 ms at 1.5 m/s; the Kalman filter lags a little: 1 cm.
+  EXPECT_LT(worst, 0.01);
+}
+
+TEST(FusionTimeAlignment, SilentCameraIsDroppedAndReported) {
+  auto rig = ringRig(2);
+  config::FusionConfig cfg;
+  cfg.set_camera_timeout_s(0.5);
+  Fusion fusion = makeFusion(rig, cfg);
+  const std::vector<Walker> walkers = {{[](double) { return cv::Point2d(0, 1); }}};
+  Targets out;
+  for (int k = 0; k < 45; ++k) {
+    const double s = k / 15.0;
+    Observations obs{frameOf(rig, 0, walkers, s, alwaysSeen)};
+    if (s < 1.0) obs.push_back(frameOf(rig, 1, walkers, s, alwaysSeen));  // camera 2 dies at 1 s
+    out = fusion.fuse(obs, atSeconds(s));
+    if (s > 1.1) {
+      EXPECT_FALSE(out.cameras[1].used);
+      ASSERT_EQ(out.targets.size(), 1u);
+      EXPECT_EQ(out.targets[0].cameras, std::vector<std::string>{"cam1"});
+      EXPECT_EQ(out.targets[0].global_id, 1u);
+    }
+  }
+  EXPECT_GT(out.cameras[1].lag_ms, 1900);  // last frame at 0.93 s, step at 2.93 s
+  EXPECT_EQ(out.oldest_capture_ns, atSeconds(44 / 15.0));
+}
+
+TEST(FusionTimeAlignment, OutOfOrderLateAndUnknownFrames) {
+  auto rig = ringRig(1);
+  Fusion fusion = makeFusion(rig);
+  const std::vector<Walker> walkers = {{[](double) { return cv::Point2d(0, 0); }}};
+  CameraTracks later = frameOf(rig, 0, walkers, 0.10, alwaysSeen);
+  CameraTracks earlier = frameOf(rig, 0, walkers, 0.05, alwaysSeen);
+  CameraTracks stranger = earlier;
+  stranger.camera_id = "nobody";
+  Targets out = fusion.fuse({later, earlier, stranger}, atSeconds(0.06));
+  EXPECT_NEAR(out.cameras[0].skew_ms, -10, 1e-6);  // the 0.05 s frame is nearest
+  EXPECT_EQ(fusion.unknownCameraFrames(), 1u);
+  fusion.fuse({}, atSeconds(0.5));
+  fusion.fuse({frameOf(rig, 0, walkers, 0.2, alwaysSeen)}, atSeconds(0.6));  // 0.2 < 0.5 - window
+  EXPECT_EQ(fusion.lateFrames(), 1u);
+}
+
+TEST(FusionTimeAlignment, PredictTrackMovesBoxAndFoot) {
+  Track2D t;
+  t.box = {10, 20, 30, 40};
+  t.foot = {25, 60};
+  t.velocity = {100, -50};
+  const Track2D p = predictTrack(t, 0.1);
+  EXPECT_DOUBLE_EQ(p.foot.x, 35);
+  EXPECT_DOUBLE_EQ(p.foot.y, 55);
+  EXPECT_DOUBLE_EQ(p.box.x, 20);
+  EXPECT_DOUBLE_EQ(p.box.y, 15);
+  EXPECT_DOUBLE_EQ(p.box.width, 30);
+}
+
+TEST(FusionCreate, ErrorsAreValues) {
+  EXPECT_NE(Fusion::create({}, {}).error().find("no calibrated cameras"), std::string::npos);
+  auto rig = ringRig(2);
+  std::vector<CameraModel> twice = {rig[0], rig[0]};
+  EXPECT_NE(Fusion::create({}, twice).error().find("duplicate camera id 'cam1'"), std::string::npos);
+  config::FusionConfig bad;
+  bad.set_gate_ground_m(-1);
+  EXPECT_NE(Fusion::create(bad, rig).error().find("gate_ground_m"), std::string::npos);
+  config::FusionConfig zero_hits;
+  zero_hits.set_confirm_hits(0);
+  EXPECT_FALSE(Fusion::create(zero_hits, rig).ok());
+}
+
+TEST(FusionTracking, DeletedTwoDTrackIsForgotten) {
+  // A 2-D track reported DELETED contributes nothing and its id may be
+  // reused by the tracker for another object far away: no id theft.
+  auto rig = ringRig(2);
+  Fusion fusion = makeFusion(rig);
+  const std::vector<Walker> walkers = {{[](double) { return cv::Point2d(2, 2); }}};
+  for (int k = 0; k < 10; ++k) fusion.fuse({frameOf(rig, 0, walkers, k / 15.0, alwaysSeen)}, atSeconds(k / 15.0));
+  CameraTracks f = frameOf(rig, 0, walkers, 10 / 15.0, alwaysSeen);
+  f.tracks[0].state = TrackState::kDeleted;
+  Targets out = fusion.fuse({f}, atSeconds(10 / 15.0));
+  ASSERT_EQ(out.targets.size(), 1u);
+  EXPECT_EQ(out.targets[0].state, TargetState::kCoasting);
+}
+
+}  // namespace
+}  // namespace panoptes::fusion
