@@ -95,6 +95,8 @@ class World {
   std::optional<std::size_t> cameraIndex(const std::string& id) const;
 
   GroundTruthFrame groundTruth(int frame) const;
+  // Only the walkers' states of groundTruth(frame) (no rendering).
+  std::vector<WalkerState> walkers(int frame) const;
   // Renders camera `camera` at frame `frame` into bgr_out (CV_8UC3,
   // reallocated only if its size or type differs).
   void render(std::size_t camera, int frame, cv::Mat& bgr_out) const;
