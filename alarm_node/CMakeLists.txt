@@ -1,4 +1,31 @@
-# alarm_node
+# alarm_node: rules, alarm lifecycle and sinks.
+#   panoptes_alarm        the core: rules on 3-D targets, alarm lifecycle (no DDS, no clock)
+#   panoptes_alarm_sinks  log, JSON lines, webhook (libcurl), MQTT (libmosquitto), command hook
+#   alarm_node            the executable (node adapter over panoptes_node)
+find_package(PkgConfig REQUIRED)
+find_package(CURL REQUIRED)
+pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)
+
+add_library(panoptes_alarm STATIC
+  src/engine.cpp
+  src/geometry.cpp
+  src/schedule.cpp)
+target_include_directories(panoptes_alarm PUBLIC include)
+target_link_libraries(panoptes_alarm PUBLIC panoptes_proto)
+target_compile_features(panoptes_alarm PUBLIC cxx_std_20)
+panoptes_warnings(panoptes_alarm)
+
+add_library(panoptes_alarm_sinks STATIC
+  src/sink_set.cpp
+  src/outputs/webhook_output.cpp
+  src/outputs/mqtt_output.cpp
+  src/outputs/command_output.cpp)
+target_include_directories(panoptes_alarm_sinks PUBLIC include)
+target_link_libraries(panoptes_alarm_sinks
+  PUBLIC panoptes_proto Threads::Threads
+  PRIVATE CURL::libcurl PkgConfig::MOSQUITTO)
+panoptes_warnings(panoptes_alarm_sinks)
+
 add_executable(alarm_node main.cpp)
 target_link_libraries(alarm_node PRIVATE panoptes_node)
 panoptes_warnings(alarm_node)

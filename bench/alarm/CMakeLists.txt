@@ -1,1 +1,10 @@
-# alarm benchmark
+# alarm benchmarks
+#   bench_alarm_speed  step time, 200 targets x 50 rules, against bare point-in-polygon
+#   bench_alarm_eval   ground-truth tracks of the standard scenario vs expected events
+add_executable(bench_alarm_speed bench_alarm_speed.cpp)
+target_link_libraries(bench_alarm_speed PRIVATE panoptes_alarm)
+panoptes_warnings(bench_alarm_speed)
+if(BUILD_TESTING)
+  add_test(NAME bench_alarm_speed COMMAND bench_alarm_speed --seconds 0.5)
+  set_tests_properties(bench_alarm_speed PROPERTIES LABELS bench)
+endif()

@@ -1,1 +1,14 @@
-# alarm tests
+# alarm tests: the core on scripted tracks (Alarm*), the sinks against real
+# servers on 127.0.0.1 (Sink*).
+add_executable(alarm_engine_test engine_test.cpp)
+target_link_libraries(alarm_engine_test PRIVATE panoptes_alarm GTest::gtest_main)
+panoptes_warnings(alarm_engine_test)
+gtest_discover_tests(alarm_engine_test PROPERTIES LABELS unit)
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MOSQUITTO_TEST REQUIRED IMPORTED_TARGET libmosquitto)
+add_executable(alarm_sinks_test sinks_test.cpp)
+target_link_libraries(alarm_sinks_test PRIVATE panoptes_alarm_sinks PkgConfig::MOSQUITTO_TEST
+  GTest::gtest_main)
+panoptes_warnings(alarm_sinks_test)
+gtest_discover_tests(alarm_sinks_test PROPERTIES LABELS unit)

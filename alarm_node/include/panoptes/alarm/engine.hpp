@@ -1,0 +1,156 @@
+#pragma once
+// The alarm core: rules from the site config evaluated on 3-D targets, and
+// the alarm lifecycle (raised, updated, cleared). No DDS, no logging, no
+// clock: the node passes the targets, the time and the local-time offset.
+//
+//   auto made = alarm::Engine::create(site);
+//   if (!made.ok()) { for (auto& e : made.errors) ...; }
+//   alarm::Engine& engine = *made.engine;
+//   for each Targets3D:  for (msg::Alarm& a : engine.step(targets, t_ns, ctx)) sinks.publish(a);
+//
+// Rule semantics (world metres, seconds; rules.proto holds the settings):
+//  zone_intrusion  a target is in the zone. It enters when its position is
+//                  inside the polygon and leaves when it is more than
+//                  `hysteresis` metres outside it. RAISED after `debounce_s`
+//                  inside, CLEARED when it leaves.
+//  tripwire        a target's step from its previous to its current position
+//                  crosses the segment a-b. A_TO_B is a crossing from the left
+//                  of a->b to its right (looking from a towards b, x east,
+//                  y north: for a=(0,0), b=(0,1) a target moving from x<0 to
+//                  x>0 crosses A_TO_B). The crossing is confirmed when the
+//                  target is still on the new side `debounce_s` later and at
+//                  least hysteresis/2 beyond the line; going back more than
+//                  hysteresis/2 before that cancels it. A crossing is a
+//                  momentary alarm: RAISED and CLEARED in the same step.
+//  loitering       a target is in the zone (membership as above) longer than
+//                  `dwell_s`; value = dwell seconds.
+//  speed           ground speed above `speed_mps`; it ends below
+//                  speed_mps - hysteresis.
+//  crowding        more than `max_count` targets in the zone; it ends at or
+//                  below max_count * (1 - hysteresis).
+//  target_lost     a target that was in the zone for at least `debounce_s`
+//                  is deleted (state DELETED) or vanishes (absent from the
+//                  input for longer than EngineOptions::absent_grace_s);
+//                  momentary, like tripwire.
+//  camera_health   a camera (rule.camera, or every camera of the site and
+//                  every camera in StepContext::cameras when empty) not seen
+//                  for more than `timeout_s`; a camera never seen counts from
+//                  the first step. CLEARED when it is seen again.
+// Every rule: the condition must hold `debounce_s` before RAISED; after a
+// CLEARED the same cause (rule + target, zone or camera) raises nothing for
+// `cooldown_s` (if the condition still holds then, it raises); outside its
+// schedule a rule raises nothing and its active alarms are CLEARED.
+// While active, an alarm is UPDATED at most every update_period_s, and at
+// once when the set of targets involved changes (crowding).
+// Alarm ids are "<rule_id>/<cause>/<raised_time_ns>" (cause: "t<target id>",
+// the zone id, or the camera id): stable for the alarm's life and unique.
+// Tentative targets are ignored (treated as absent).
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "panoptes/alarm.pb.h"
+#include "panoptes/config/site.pb.h"
+
+namespace panoptes::alarm {
+
+struct Vec3 {
+  double x = 0;
+  double y = 0;
+  double z = 0;
+};
+
+enum class TargetState { Tentative, Confirmed, Coasting, Deleted };
+
+// One target of a fusion step (mirrors panoptes.msg.Target3D).
+struct Target {
+  std::uint64_t id = 0;                // global id
+  Vec3 position;                       // metres, foot point
+  Vec3 velocity;                       // metres per second
+  std::vector<std::string> cameras;    // cameras that saw it in this step
+  TargetState state = TargetState::Confirmed;
+};
+// Every live target of one fusion step (mirrors panoptes.msg.Targets3D).
+using Targets = std::vector<Target>;
+
+// When a camera was last seen (frames or status), on the same clock as the
+// step time.
+struct CameraSeen {
+  std::string camera_id;
+  std::int64_t last_seen_ns = 0;
+};
+
+struct StepContext {
+  int utc_offset_s = 0;              // local time = UTC + this (schedules)
+  std::vector<CameraSeen> cameras;   // for camera_health rules
+};
+
+// A JPEG crop of a target. The node implements the provider (it has the
+// recent frames); the core only asks, when a rule with `snapshot` raises.
+struct Snapshot {
+  std::string camera_id;
+  std::string jpeg;
+};
+class SnapshotProvider {
+ public:
+  virtual ~SnapshotProvider() = default;
+  // Called inside step(), so it must be quick; nullopt when none is at hand.
+  virtual std::optional<Snapshot> snapshot(std::uint64_t target_id,
+                                           const std::vector<std::string>& cameras,
+                                           std::int64_t time_ns) = 0;
+};
+
+struct EngineOptions {
+  double update_period_s = 1.0;   // UPDATED at most this often per alarm
+  double absent_grace_s = 0.5;    // a target missing this long is gone
+  double path_spacing_s = 0.25;   // evidence.path: one position per this
+  int path_length = 16;           // evidence.path: at most this many points
+};
+
+struct ConfigError {
+  std::string field;     // "rules[2].zone"
+  std::string message;   // "unknown zone 'lobby'"
+  std::string str() const { return field + ": " + message; }
+};
+
+class Engine;
+struct EngineOrErrors {
+  std::unique_ptr<Engine> engine;
+  std::vector<ConfigError> errors;
+  bool ok() const { return engine != nullptr; }
+};
+
+class Engine {
+ public:
+  // Zones, tripwires, rules and camera ids from the site. Every problem is
+  // reported (unknown zone or tripwire, bad polygon, schedule, severity...).
+  static EngineOrErrors create(const config::Site& site, EngineOptions options = {});
+  ~Engine();
+  Engine(const Engine&) = delete;
+  Engine& operator=(const Engine&) = delete;
+
+  // One evaluation at `time_ns` (capture-time clock, ns since epoch; must
+  // not go backwards). Returns the state changes of this step in order.
+  std::vector<msg::Alarm> step(const Targets& targets, std::int64_t time_ns,
+                               const StepContext& context = {});
+
+  // Not owned; may be null (no snapshots).
+  void setSnapshotProvider(SnapshotProvider* provider);
+
+  // The latest message of every active alarm.
+  std::vector<msg::Alarm> activeAlarms() const;
+  std::size_t ruleCount() const;
+
+ private:
+  struct Impl;
+  explicit Engine(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// "zone_intrusion", "tripwire", ... (the Alarm.rule_kind strings).
+std::string ruleKindName(config::RuleKind kind);
+
+}  // namespace panoptes::alarm

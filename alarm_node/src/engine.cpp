@@ -1,0 +1,698 @@
+#include "panoptes/alarm/engine.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <limits>
+#include <map>
+#include <set>
+#include <unordered_map>
+
+#include "panoptes/alarm/geometry.hpp"
+#include "panoptes/alarm/schedule.hpp"
+
+namespace panoptes::alarm {
+namespace {
+
+using Nanos = std::int64_t;
+constexpr Nanos kNever = std::numeric_limits<Nanos>::min();
+
+Nanos toNs(double s) { return static_cast<Nanos>(std::llround(s * 1e9)); }
+double toS(Nanos ns) { return static_cast<double>(ns) * 1e-9; }
+
+std::string number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1f", v);
+  return buf;
+}
+
+// One possible alarm (a rule and a target, zone or camera) and its lifecycle.
+struct Cause {
+  bool condition = false;        // the rule's condition held at the last step
+  Nanos condition_since = 0;     // since when, without a break
+  Nanos cooldown_until = kNever; // no RAISED before this
+  Nanos last_update_ns = 0;
+  std::unique_ptr<msg::Alarm> alarm;  // the active alarm, if any
+  bool idle() const { return !condition && !alarm; }
+};
+
+// Zone membership with hysteresis: in when inside the polygon, out when
+// more than `hysteresis` metres outside it.
+struct Membership {
+  bool inside = false;
+  Nanos since = 0;
+};
+
+// A rule's state for one target.
+struct TargetRuleState {
+  Cause cause;
+  Membership zone;
+  int last_side = 0;        // tripwire: confirmed side, +1 left of a->b, -1 right, 0 unknown
+  int pending_side = 0;     // tripwire: side of a crossing awaiting debounce
+  Nanos pending_since = 0;
+};
+
+// What a cause is, for alarm ids and messages.
+struct CauseKey {
+  std::uint64_t target_id = 0;
+  const std::string* name = nullptr;  // zone or camera id; null: a target
+  std::string str() const { return name ? *name : "t" + std::to_string(target_id); }
+};
+
+struct RuleRuntime {
+  config::Rule config;
+  std::string id;
+  std::string kind_name;
+  msg::Severity severity = msg::WARNING;
+  int zone = -1;                 // index into Impl::zones
+  std::string place_id;          // zone or tripwire id
+  Segment tripwire;
+  DailySchedule schedule;
+  Nanos debounce = 0;
+  Nanos cooldown = 0;
+  Nanos dwell = 0;
+  Nanos timeout = 0;
+  double hysteresis = 0;
+  bool open = true;              // inside its schedule at the last step
+  std::vector<TargetRuleState> targets;    // by slot
+  Cause crowd;                              // crowding
+  std::map<std::string, Cause> cameras;     // camera health, by camera id
+};
+
+// A live target, at a slot index shared by every rule's state vector.
+struct Slot {
+  bool used = false;
+  std::uint64_t id = 0;
+  Vec2 pos;
+  Vec2 prev_pos;
+  bool has_prev = false;
+  Vec3 position;
+  Vec3 velocity;
+  std::vector<std::string> cameras;
+  Nanos last_seen = 0;
+  std::uint64_t epoch = 0;       // step number it was last given in
+  bool gone = false;             // deleted or vanished in this step
+  std::deque<Vec3> path;
+  Nanos last_path_ns = kNever;
+};
+
+msg::Severity parseSeverity(const std::string& s, bool* ok) {
+  *ok = true;
+  if (s == "info") return msg::INFO;
+  if (s == "warning") return msg::WARNING;
+  if (s == "critical") return msg::CRITICAL;
+  *ok = false;
+  return msg::SEVERITY_UNSPECIFIED;
+}
+
+bool needsZone(config::RuleKind k) {
+  return k == config::RULE_ZONE_INTRUSION || k == config::RULE_LOITERING ||
+         k == config::RULE_CROWDING || k == config::RULE_TARGET_LOST;
+}
+
+const char* directionName(int to_side) { return to_side < 0 ? "a_to_b" : "b_to_a"; }
+
+}  // namespace
+
+std::string ruleKindName(config::RuleKind kind) {
+  switch (kind) {
+    case config::RULE_ZONE_INTRUSION: return "zone_intrusion";
+    case config::RULE_TRIPWIRE: return "tripwire";
+    case config::RULE_LOITERING: return "loitering";
+    case config::RULE_SPEED: return "speed";
+    case config::RULE_CROWDING: return "crowding";
+    case config::RULE_TARGET_LOST: return "target_lost";
+    case config::RULE_CAMERA_HEALTH: return "camera_health";
+  }
+  return "unknown";
+}
+
+struct Engine::Impl {
+  EngineOptions options;
+  std::vector<Polygon> zones;
+  std::vector<std::string> site_cameras;
+  std::vector<RuleRuntime> rules;
+  std::vector<Slot> slots;
+  std::vector<std::size_t> free_slots;
+  std::unordered_map<std::uint64_t, std::size_t> slot_of;
+  std::vector<std::size_t> present;
+  std::vector<std::size_t> gone;
+  std::map<std::string, Nanos> camera_last_seen;
+  std::uint64_t epoch = 0;
+  Nanos first_step_ns = kNever;
+  SnapshotProvider* snapshots = nullptr;
+  std::vector<msg::Alarm>* out = nullptr;
+
+  // --- lifecycle -----------------------------------------------------------
+
+  template <class Fill>
+  void raise(RuleRuntime& r, Cause& c, const CauseKey& key, Nanos t, Fill&& fill) {
+    auto a = std::make_unique<msg::Alarm>();
+    a->set_alarm_id(r.id + "/" + key.str() + "/" + std::to_string(t));
+    a->set_rule_id(r.id);
+    a->set_rule_kind(r.kind_name);
+    a->set_state(msg::RAISED);
+    a->set_severity(r.severity);
+    a->set_zone_id(r.place_id);
+    a->set_raised_time_ns(t);
+    a->set_time_ns(t);
+    fill(*a);
+    if (r.config.snapshot() && snapshots && a->target_ids_size() > 0) {
+      const std::vector<std::string> cams(a->evidence().cameras().begin(),
+                                          a->evidence().cameras().end());
+      if (auto snap = snapshots->snapshot(a->target_ids(0), cams, t)) {
+        a->mutable_evidence()->set_snapshot_camera(snap->camera_id);
+        a->mutable_evidence()->set_snapshot_jpeg(std::move(snap->jpeg));
+      }
+    }
+    out->push_back(*a);
+    c.alarm = std::move(a);
+    c.last_update_ns = t;
+  }
+
+  void clear(const RuleRuntime& r, Cause& c, Nanos t, const std::string& reason) {
+    msg::Alarm& a = *c.alarm;
+    a.set_state(msg::CLEARED);
+    a.set_time_ns(t);
+    if (!reason.empty()) a.set_message("ended (" + reason + "): " + a.message());
+    out->push_back(a);
+    c.alarm.reset();
+    c.cooldown_until = t + r.cooldown;
+  }
+
+  // One step of a lasting condition: debounce, cooldown, schedule, updates.
+  template <class Fill>
+  void advance(RuleRuntime& r, Cause& c, const CauseKey& key, bool condition,
+               bool evidence_changed, Nanos t, const std::string& end_reason, Fill&& fill) {
+    if (!condition) {
+      c.condition = false;
+      if (c.alarm) clear(r, c, t, end_reason);
+      return;
+    }
+    if (!c.condition) {
+      c.condition = true;
+      c.condition_since = t;
+    }
+    if (!c.alarm) {
+      if (r.open && t - c.condition_since >= r.debounce && t >= c.cooldown_until) {
+        raise(r, c, key, t, fill);
+      }
+      return;
+    }
+    if (evidence_changed || t - c.last_update_ns >= toNs(options.update_period_s)) {
+      msg::Alarm& a = *c.alarm;
+      a.set_state(msg::UPDATED);
+      a.set_time_ns(t);
+      a.set_update_count(a.update_count() + 1);
+      fill(a);
+      out->push_back(a);
+      c.last_update_ns = t;
+    }
+  }
+
+  // A momentary event (tripwire crossing, target lost): RAISED and CLEARED.
+  template <class Fill>
+  void fire(RuleRuntime& r, Cause& c, const CauseKey& key, Nanos t, Fill&& fill) {
+    if (!r.open || t < c.cooldown_until) return;
+    raise(r, c, key, t, fill);
+    clear(r, c, t, "");
+  }
+
+  // --- evidence --------------------------------------------------------------
+
+  void fillTarget(msg::Alarm& a, const Slot& s) const {
+    a.clear_target_ids();
+    a.add_target_ids(s.id);
+    a.mutable_where()->set_x(s.position.x);
+    a.mutable_where()->set_y(s.position.y);
+    a.mutable_where()->set_z(s.position.z);
+    msg::Evidence& e = *a.mutable_evidence();
+    e.clear_cameras();
+    for (const std::string& cam : s.cameras) e.add_cameras(cam);
+    e.clear_path();
+    for (const Vec3& p : s.path) {
+      msg::Point3& q = *e.add_path();
+      q.set_x(p.x);
+      q.set_y(p.y);
+      q.set_z(p.z);
+    }
+  }
+
+  // --- rules -----------------------------------------------------------------
+
+  bool updateMembership(const RuleRuntime& r, Membership& m, Vec2 p, Nanos t) const {
+    const Polygon& zone = zones[static_cast<std::size_t>(r.zone)];
+    if (!m.inside) {
+      if (zone.contains(p)) m = {true, t};
+    } else if (!zone.nearBox(p, r.hysteresis) ||
+               (!zone.contains(p) && zone.distanceToEdge(p) > r.hysteresis)) {
+      m.inside = false;
+    }
+    return m.inside;
+  }
+
+  void zoneIntrusion(RuleRuntime& r, std::size_t i, Nanos t) {
+    TargetRuleState& st = r.targets[i];
+    const Slot& s = slots[i];
+    const bool in = updateMembership(r, st.zone, s.pos, t);
+    if (!in && st.cause.idle()) return;
+    advance(r, st.cause, {s.id, nullptr}, in, false, t, "left the zone", [&](msg::Alarm& a) {
+      fillTarget(a, s);
+      a.set_message("target " + std::to_string(s.id) + " in zone '" + r.place_id + "'");
+    });
+  }
+
+  void loitering(RuleRuntime& r, std::size_t i, Nanos t) {
+    TargetRuleState& st = r.targets[i];
+    const Slot& s = slots[i];
+    const bool in = updateMembership(r, st.zone, s.pos, t);
+    const bool cond = in && t - st.zone.since >= r.dwell;
+    if (!cond && st.cause.idle()) return;
+    advance(r, st.cause, {s.id, nullptr}, cond, false, t, "left the zone", [&](msg::Alarm& a) {
+      fillTarget(a, s);
+      const double dwell = toS(t - st.zone.since);
+      a.mutable_evidence()->set_value(dwell);
+      a.mutable_evidence()->set_threshold(r.config.dwell_s());
+      a.set_message("target " + std::to_string(s.id) + " loitering in zone '" + r.place_id +
+                    "' for " + number(dwell) + " s (limit " + number(r.config.dwell_s()) + " s)");
+    });
+  }
+
+  void speed(RuleRuntime& r, std::size_t i, Nanos t) {
+    TargetRuleState& st = r.targets[i];
+    const Slot& s = slots[i];
+    const double v = std::hypot(s.velocity.x, s.velocity.y);
+    const double limit = r.config.speed_mps();
+    const bool cond = st.cause.condition ? v >= limit - r.hysteresis : v > limit;
+    if (!cond && st.cause.idle()) return;
+    advance(r, st.cause, {s.id, nullptr}, cond, false, t, "slowed down", [&](msg::Alarm& a) {
+      fillTarget(a, s);
+      a.mutable_evidence()->set_value(v);
+      a.mutable_evidence()->set_threshold(limit);
+      a.set_message("target " + std::to_string(s.id) + " moving at " + number(v) +
+                    " m/s (limit " + number(limit) + " m/s)");
+    });
+  }
+
+  // The side a target is on is "confirmed" once it is beyond the band of
+  // +-hysteresis/2 around the line (or at first sight). A crossing of the
+  // segment away from the confirmed side is pending until, debounce_s
+  // later, the target is beyond the band on the new side; coming back
+  // beyond the band on the old side cancels it.
+  void tripwire(RuleRuntime& r, std::size_t i, Nanos t) {
+    TargetRuleState& st = r.targets[i];
+    const Slot& s = slots[i];
+    const double d = r.tripwire.signedDistance(s.pos);
+    const int side = (d > 0) - (d < 0);
+    const double half_band = r.hysteresis / 2;
+    const int banded = d > half_band ? 1 : d < -half_band ? -1 : 0;
+    if (st.pending_side != 0) {
+      if (banded == -st.pending_side) {
+        st.pending_side = 0;  // went back before the crossing was confirmed
+      } else if (banded == st.pending_side && t - st.pending_since >= r.debounce) {
+        const int to = st.pending_side;
+        st.pending_side = 0;
+        st.last_side = to;
+        fire(r, st.cause, {s.id, nullptr}, t, [&](msg::Alarm& a) {
+          fillTarget(a, s);
+          a.mutable_evidence()->set_direction(directionName(to));
+          a.mutable_evidence()->set_value(std::hypot(s.velocity.x, s.velocity.y));
+          a.set_message("target " + std::to_string(s.id) + " crossed tripwire '" + r.place_id +
+                        "' " + directionName(to));
+        });
+      }
+      return;
+    }
+    if (st.last_side == 0) {
+      st.last_side = side;  // first sight (0 only exactly on the line)
+      return;
+    }
+    if (side == -st.last_side && s.has_prev && r.tripwire.intersects(s.prev_pos, s.pos)) {
+      const config::Direction dir = side < 0 ? config::A_TO_B : config::B_TO_A;
+      if (r.config.direction() == config::DIRECTION_ANY || r.config.direction() == dir) {
+        st.pending_side = side;
+        st.pending_since = t;
+      } else if (banded == side) {
+        st.last_side = side;  // crossed the other way: no alarm for this rule
+      }
+    } else if (banded == -st.last_side) {
+      st.last_side = banded;  // went round the segment's end
+    }
+  }
+
+  void crowding(RuleRuntime& r, Nanos t) {
+    for (const std::size_t i : present) updateMembership(r, r.targets[i].zone, slots[i].pos, t);
+    std::vector<std::size_t> inside;
+    for (std::size_t i = 0; i < slots.size(); ++i) {
+      if (slots[i].used && !slots[i].gone && r.targets[i].zone.inside) inside.push_back(i);
+    }
+    const double count = static_cast<double>(inside.size());
+    const double limit = r.config.max_count();
+    const bool cond =
+        r.crowd.condition ? count > limit * (1.0 - r.hysteresis) : count > limit;
+    if (!cond && r.crowd.idle()) return;
+    std::vector<std::uint64_t> ids;
+    for (const std::size_t i : inside) ids.push_back(slots[i].id);
+    std::sort(ids.begin(), ids.end());
+    const bool changed =
+        r.crowd.alarm && !std::equal(ids.begin(), ids.end(), r.crowd.alarm->target_ids().begin(),
+                                     r.crowd.alarm->target_ids().end());
+    advance(r, r.crowd, {0, &r.place_id}, cond, changed, t, "the crowd dispersed",
+            [&](msg::Alarm& a) {
+              a.clear_target_ids();
+              for (const std::uint64_t id : ids) a.add_target_ids(id);
+              Vec3 mean;
+              std::set<std::string> cams;
+              for (const std::size_t i : inside) {
+                mean.x += slots[i].position.x / count;
+                mean.y += slots[i].position.y / count;
+                mean.z += slots[i].position.z / count;
+                cams.insert(slots[i].cameras.begin(), slots[i].cameras.end());
+              }
+              a.mutable_where()->set_x(mean.x);
+              a.mutable_where()->set_y(mean.y);
+              a.mutable_where()->set_z(mean.z);
+              msg::Evidence& e = *a.mutable_evidence();
+              e.clear_cameras();
+              for (const std::string& cam : cams) e.add_cameras(cam);
+              e.set_value(count);
+              e.set_threshold(limit);
+              a.set_message(std::to_string(ids.size()) + " targets in zone '" + r.place_id +
+                            "' (limit " + std::to_string(r.config.max_count()) + ")");
+            });
+  }
+
+  void cameraHealth(RuleRuntime& r, Nanos t) {
+    auto check = [&](const std::string& cam) {
+      const auto seen = camera_last_seen.find(cam);
+      const Nanos last = seen != camera_last_seen.end() ? seen->second : first_step_ns;
+      const Nanos silence = t - last;
+      const bool cond = silence > r.timeout;
+      Cause& c = r.cameras[cam];
+      advance(r, c, {0, &cam}, cond, false, t, "camera seen again", [&](msg::Alarm& a) {
+        a.mutable_evidence()->clear_cameras();
+        a.mutable_evidence()->add_cameras(cam);
+        a.mutable_evidence()->set_value(toS(silence));
+        a.mutable_evidence()->set_threshold(r.config.timeout_s());
+        a.set_message("camera " + cam + " silent for " + number(toS(silence)) + " s (limit " +
+                      number(r.config.timeout_s()) + " s)");
+      });
+    };
+    if (!r.config.camera().empty()) {
+      check(r.config.camera());
+      return;
+    }
+    std::set<std::string> all(site_cameras.begin(), site_cameras.end());
+    for (const auto& [cam, last] : camera_last_seen) all.insert(cam);
+    for (const std::string& cam : all) check(cam);
+  }
+
+  void targetGone(RuleRuntime& r, std::size_t i, Nanos t) {
+    TargetRuleState& st = r.targets[i];
+    const Slot& s = slots[i];
+    if (st.cause.alarm) clear(r, st.cause, t, "target gone");
+    if (r.config.kind() == config::RULE_TARGET_LOST && st.zone.inside &&
+        s.last_seen - st.zone.since >= r.debounce) {
+      fire(r, st.cause, {s.id, nullptr}, t, [&](msg::Alarm& a) {
+        fillTarget(a, s);
+        a.mutable_evidence()->set_value(toS(s.last_seen - st.zone.since));
+        a.set_message("target " + std::to_string(s.id) + " lost in zone '" + r.place_id + "'");
+      });
+    }
+    st = TargetRuleState{};
+  }
+
+  void closeSchedule(RuleRuntime& r, Nanos t) {
+    for (TargetRuleState& st : r.targets) {
+      if (st.cause.alarm) clear(r, st.cause, t, "outside schedule");
+    }
+    if (r.crowd.alarm) clear(r, r.crowd, t, "outside schedule");
+    for (auto& [cam, c] : r.cameras) {
+      if (c.alarm) clear(r, c, t, "outside schedule");
+    }
+  }
+
+  // --- targets -----------------------------------------------------------------
+
+  std::size_t slotFor(std::uint64_t id) {
+    const auto found = slot_of.find(id);
+    if (found != slot_of.end()) return found->second;
+    std::size_t i;
+    if (!free_slots.empty()) {
+      i = free_slots.back();
+      free_slots.pop_back();
+    } else {
+      i = slots.size();
+      slots.emplace_back();
+      for (RuleRuntime& r : rules) r.targets.emplace_back();
+    }
+    slots[i] = Slot{};
+    slots[i].used = true;
+    slots[i].id = id;
+    slot_of.emplace(id, i);
+    return i;
+  }
+
+  void bind(const Target& target, Nanos t) {
+    const std::size_t i = slotFor(target.id);
+    Slot& s = slots[i];
+    s.has_prev = s.epoch != 0;
+    s.prev_pos = s.pos;
+    s.pos = {target.position.x, target.position.y};
+    s.position = target.position;
+    s.velocity = target.velocity;
+    s.cameras = target.cameras;
+    s.last_seen = t;
+    if (s.epoch == epoch) {  // the same id twice in one step: keep the last
+      present.erase(std::remove(present.begin(), present.end(), i), present.end());
+    }
+    s.epoch = epoch;
+    if (s.last_path_ns == kNever || t - s.last_path_ns >= toNs(options.path_spacing_s)) {
+      s.path.push_back(target.position);
+      while (static_cast<int>(s.path.size()) > options.path_length) s.path.pop_front();
+      s.last_path_ns = t;
+    }
+    if (target.state == TargetState::Deleted) {
+      s.gone = true;
+      gone.push_back(i);
+    } else {
+      present.push_back(i);
+    }
+  }
+
+  void release(std::size_t i) {
+    slot_of.erase(slots[i].id);
+    slots[i] = Slot{};
+    free_slots.push_back(i);
+  }
+};
+
+Engine::Engine(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Engine::~Engine() = default;
+
+void Engine::setSnapshotProvider(SnapshotProvider* provider) { impl_->snapshots = provider; }
+std::size_t Engine::ruleCount() const { return impl_->rules.size(); }
+
+EngineOrErrors Engine::create(const config::Site& site, EngineOptions options) {
+  EngineOrErrors result;
+  auto impl = std::make_unique<Impl>();
+  impl->options = options;
+  auto error = [&](std::string field, std::string message) {
+    result.errors.push_back({std::move(field), std::move(message)});
+  };
+
+  std::map<std::string, int> zone_index;
+  for (int i = 0; i < site.zones_size(); ++i) {
+    const config::Zone& z = site.zones(i);
+    const std::string field = "zones[" + std::to_string(i) + "]";
+    if (z.id().empty()) error(field + ".id", "zone without id");
+    if (z.points_size() < 3) error(field + ".points", "a zone needs at least 3 points");
+    if (!zone_index.emplace(z.id(), i).second) error(field + ".id", "duplicate zone id '" + z.id() + "'");
+    std::vector<Vec2> pts;
+    for (const config::Point2D& p : z.points()) pts.push_back({p.x(), p.y()});
+    impl->zones.emplace_back(std::move(pts));
+  }
+  std::map<std::string, Segment> tripwires;
+  for (int i = 0; i < site.tripwires_size(); ++i) {
+    const config::Tripwire& w = site.tripwires(i);
+    const std::string field = "tripwires[" + std::to_string(i) + "]";
+    const Segment seg{{w.a().x(), w.a().y()}, {w.b().x(), w.b().y()}};
+    if (w.id().empty()) error(field + ".id", "tripwire without id");
+    if (!w.has_a() || !w.has_b() || seg.length() <= 0) {
+      error(field, "a tripwire needs two distinct points a and b");
+    }
+    if (!tripwires.emplace(w.id(), seg).second) {
+      error(field + ".id", "duplicate tripwire id '" + w.id() + "'");
+    }
+  }
+  std::set<std::string> cameras;
+  for (const config::Camera& c : site.cameras()) {
+    cameras.insert(c.id());
+    if (c.enabled()) impl->site_cameras.push_back(c.id());
+  }
+
+  std::set<std::string> rule_ids;
+  for (int i = 0; i < site.rules_size(); ++i) {
+    const config::Rule& rule = site.rules(i);
+    const std::string field = "rules[" + std::to_string(i) + "]";
+    RuleRuntime r;
+    r.config = rule;
+    r.id = rule.id();
+    if (rule.id().empty()) error(field + ".id", "rule without id");
+    if (!rule_ids.insert(rule.id()).second) error(field + ".id", "duplicate rule id '" + rule.id() + "'");
+    if (!rule.has_kind()) error(field + ".kind", "rule without kind");
+    r.kind_name = ruleKindName(rule.kind());
+    if (needsZone(rule.kind())) {
+      const auto z = zone_index.find(rule.zone());
+      if (rule.zone().empty()) {
+        error(field + ".zone", r.kind_name + " rule needs a zone");
+      } else if (z == zone_index.end()) {
+        error(field + ".zone", "unknown zone '" + rule.zone() + "'");
+      } else {
+        r.zone = z->second;
+        r.place_id = rule.zone();
+      }
+    }
+    if (rule.kind() == config::RULE_TRIPWIRE) {
+      const auto w = tripwires.find(rule.tripwire());
+      if (w == tripwires.end()) {
+        error(field + ".tripwire", rule.tripwire().empty()
+                                       ? std::string("tripwire rule needs a tripwire")
+                                       : "unknown tripwire '" + rule.tripwire() + "'");
+      } else {
+        r.tripwire = w->second;
+        r.place_id = rule.tripwire();
+      }
+    }
+    if (rule.kind() == config::RULE_CAMERA_HEALTH && !rule.camera().empty() && !cameras.empty() &&
+        cameras.count(rule.camera()) == 0) {
+      error(field + ".camera", "unknown camera '" + rule.camera() + "'");
+    }
+    bool severity_ok = false;
+    r.severity = parseSeverity(rule.severity(), &severity_ok);
+    if (!severity_ok) {
+      error(field + ".severity", "severity must be info, warning or critical, not '" +
+                                     rule.severity() + "'");
+    }
+    if (rule.debounce_s() < 0) error(field + ".debounce_s", "must be >= 0");
+    if (rule.cooldown_s() < 0) error(field + ".cooldown_s", "must be >= 0");
+    if (rule.hysteresis() < 0) error(field + ".hysteresis", "must be >= 0");
+    if (rule.kind() == config::RULE_CROWDING && rule.hysteresis() >= 1) {
+      error(field + ".hysteresis", "crowding hysteresis is a fraction below 1");
+    }
+    if (rule.kind() == config::RULE_LOITERING && rule.dwell_s() <= 0) {
+      error(field + ".dwell_s", "must be > 0");
+    }
+    if (rule.kind() == config::RULE_SPEED && rule.speed_mps() <= 0) {
+      error(field + ".speed_mps", "must be > 0");
+    }
+    if (rule.kind() == config::RULE_CAMERA_HEALTH && rule.timeout_s() <= 0) {
+      error(field + ".timeout_s", "must be > 0");
+    }
+    std::string schedule_error;
+    auto schedule = DailySchedule::parse(rule.schedule(), &schedule_error);
+    if (!schedule) {
+      error(field + "." + schedule_error.substr(0, schedule_error.find(':')),
+            schedule_error.substr(schedule_error.find(':') + 2));
+    } else {
+      r.schedule = std::move(*schedule);
+    }
+    r.debounce = toNs(rule.debounce_s());
+    r.cooldown = toNs(rule.cooldown_s());
+    r.dwell = toNs(rule.dwell_s());
+    r.timeout = toNs(rule.timeout_s());
+    r.hysteresis = rule.hysteresis();
+    impl->rules.push_back(std::move(r));
+  }
+  if (options.update_period_s <= 0 || options.absent_grace_s < 0 || options.path_length < 0) {
+    error("options", "update_period_s must be > 0, absent_grace_s and path_length >= 0");
+  }
+  if (result.errors.empty()) result.engine.reset(new Engine(std::move(impl)));
+  return result;
+}
+
+std::vector<msg::Alarm> Engine::step(const Targets& targets, std::int64_t time_ns,
+                                     const StepContext& context) {
+  Impl& m = *impl_;
+  std::vector<msg::Alarm> out;
+  m.out = &out;
+  const Nanos t = time_ns;
+  if (m.first_step_ns == kNever) m.first_step_ns = t;
+  ++m.epoch;
+
+  const LocalTime local = localTime(t, context.utc_offset_s);
+  for (RuleRuntime& r : m.rules) {
+    const bool open = r.schedule.active(local);
+    if (r.open && !open) m.closeSchedule(r, t);
+    r.open = open;
+  }
+  for (const CameraSeen& c : context.cameras) {
+    auto [it, fresh] = m.camera_last_seen.emplace(c.camera_id, c.last_seen_ns);
+    if (!fresh) it->second = std::max(it->second, c.last_seen_ns);
+  }
+
+  m.present.clear();
+  m.gone.clear();
+  for (const Target& target : targets) {
+    if (target.state != TargetState::Tentative) m.bind(target, t);
+  }
+  const Nanos grace = toNs(m.options.absent_grace_s);
+  for (std::size_t i = 0; i < m.slots.size(); ++i) {
+    Slot& s = m.slots[i];
+    if (s.used && !s.gone && s.epoch != m.epoch && t - s.last_seen > grace) {
+      s.gone = true;
+      m.gone.push_back(i);
+    }
+  }
+
+  for (RuleRuntime& r : m.rules) {
+    switch (r.config.kind()) {
+      case config::RULE_ZONE_INTRUSION:
+        for (const std::size_t i : m.present) m.zoneIntrusion(r, i, t);
+        break;
+      case config::RULE_LOITERING:
+        for (const std::size_t i : m.present) m.loitering(r, i, t);
+        break;
+      case config::RULE_SPEED:
+        for (const std::size_t i : m.present) m.speed(r, i, t);
+        break;
+      case config::RULE_TRIPWIRE:
+        for (const std::size_t i : m.present) m.tripwire(r, i, t);
+        break;
+      case config::RULE_TARGET_LOST:
+        for (const std::size_t i : m.present) {
+          m.updateMembership(r, r.targets[i].zone, m.slots[i].pos, t);
+        }
+        break;
+      case config::RULE_CROWDING:
+        m.crowding(r, t);
+        break;
+      case config::RULE_CAMERA_HEALTH:
+        m.cameraHealth(r, t);
+        break;
+    }
+  }
+  for (const std::size_t i : m.gone) {
+    for (RuleRuntime& r : m.rules) m.targetGone(r, i, t);
+    m.release(i);
+  }
+  m.out = nullptr;
+  return out;
+}
+
+std::vector<msg::Alarm> Engine::activeAlarms() const {
+  std::vector<msg::Alarm> active;
+  for (const RuleRuntime& r : impl_->rules) {
+    for (const TargetRuleState& st : r.targets) {
+      if (st.cause.alarm) active.push_back(*st.cause.alarm);
+    }
+    if (r.crowd.alarm) active.push_back(*r.crowd.alarm);
+    for (const auto& [cam, c] : r.cameras) {
+      if (c.alarm) active.push_back(*c.alarm);
+    }
+  }
+  return active;
+}
+
+}  // namespace panoptes::alarm

@@ -1,0 +1,143 @@
+// Command hook: runs argv with the alarm JSON on its standard input, its
+// standard output to /dev/null; killed (its whole process group) once
+// timeout_s has passed, so a hanging hook costs at most timeout_s.
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <thread>
+
+#include "panoptes/alarm/sinks.hpp"
+
+extern char** environ;
+
+namespace panoptes::alarm {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+class CommandOutput final : public AlarmOutput {
+ public:
+  explicit CommandOutput(const config::CommandSink& config)
+      : argv_(config.argv().begin(), config.argv().end()),
+        timeout_(std::chrono::duration_cast<Clock::duration>(
+            std::chrono::duration<double>(config.timeout_s()))) {}
+
+  bool deliver(const msg::Alarm&, const std::string& json) override {
+    const auto deadline = Clock::now() + timeout_;
+    int in[2];
+    if (pipe2(in, O_CLOEXEC) != 0) return false;
+    const pid_t pid = spawn(in[0]);
+    close(in[0]);
+    if (pid <= 0) {
+      close(in[1]);
+      return false;
+    }
+    feed(in[1], json, deadline);
+    close(in[1]);
+    return reap(pid, deadline);
+  }
+
+  void cancel() override { cancelled_ = true; }
+
+ private:
+  pid_t spawn(int stdin_fd) {
+    std::vector<char*> argv;
+    for (std::string& a : argv_) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t files;
+    posix_spawn_file_actions_init(&files);
+    posix_spawn_file_actions_adddup2(&files, stdin_fd, STDIN_FILENO);
+    posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+    posix_spawnattr_t attr;
+    posix_spawnattr_init(&attr);
+    // Own process group, so a timeout kills the hook's children too; no
+    // blocked signals inherited from the node's threads.
+    sigset_t none;
+    sigemptyset(&none);
+    sigset_t defaults;
+    sigemptyset(&defaults);
+    sigaddset(&defaults, SIGPIPE);
+    posix_spawnattr_setpgroup(&attr, 0);
+    posix_spawnattr_setsigmask(&attr, &none);
+    posix_spawnattr_setsigdefault(&attr, &defaults);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSIGMASK |
+                                        POSIX_SPAWN_SETSIGDEF);
+    pid_t pid = 0;
+    const int rc = posix_spawnp(&pid, argv[0], &files, &attr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&files);
+    posix_spawnattr_destroy(&attr);
+    return rc == 0 ? pid : -1;
+  }
+
+  // Writes the JSON without ever blocking past the deadline; a hook that
+  // does not read its input just does not get it (EPIPE, SIGPIPE is
+  // blocked on the sink's thread and taken back here).
+  void feed(int fd, const std::string& json, Clock::time_point deadline) const {
+    fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK);
+    std::size_t off = 0;
+    while (off < json.size() && !cancelled_) {
+      const ssize_t n = write(fd, json.data() + off, json.size() - off);
+      if (n > 0) {
+        off += static_cast<std::size_t>(n);
+        continue;
+      }
+      if (n < 0 && errno == EPIPE) {
+        sigset_t pipe;
+        sigemptyset(&pipe);
+        sigaddset(&pipe, SIGPIPE);
+        const timespec zero{0, 0};
+        sigtimedwait(&pipe, nullptr, &zero);
+        return;
+      }
+      if (n < 0 && errno != EAGAIN && errno != EINTR) return;
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+      if (left.count() <= 0) return;
+      pollfd p{fd, POLLOUT, 0};
+      poll(&p, 1, static_cast<int>(std::min<std::int64_t>(left.count(), 50)));
+    }
+  }
+
+  // Waits for the hook until the deadline, then kills its process group.
+  bool reap(pid_t pid, Clock::time_point deadline) const {
+    int status = 0;
+    while (true) {
+      const pid_t r = waitpid(pid, &status, WNOHANG);
+      if (r == pid) return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+      if (r < 0 && errno != EINTR) return false;
+      if (Clock::now() >= deadline || cancelled_) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    kill(-pid, SIGKILL);
+    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    return false;
+  }
+
+  std::vector<std::string> argv_;
+  const Clock::duration timeout_;
+  std::atomic<bool> cancelled_{false};
+};
+
+}  // namespace
+
+std::unique_ptr<AlarmOutput> makeCommandOutput(const config::CommandSink& config,
+                                               std::string* error) {
+  if (config.argv_size() == 0 || config.argv(0).empty()) {
+    *error = "argv: a command hook needs a program";
+    return nullptr;
+  }
+  if (config.timeout_s() <= 0) {
+    *error = "timeout_s: must be > 0";
+    return nullptr;
+  }
+  return std::make_unique<CommandOutput>(config);
+}
+
+}  // namespace panoptes::alarm

@@ -1,0 +1,292 @@
+// SinkSet: one worker thread and bounded queue per output; the log and
+// JSON-lines outputs.
+#include <google/protobuf/util/json_util.h>
+#include <pthread.h>
+#include <signal.h>
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "panoptes/alarm/sinks.hpp"
+
+namespace panoptes::alarm {
+
+std::string alarmJson(const msg::Alarm& alarm) {
+  google::protobuf::util::JsonPrintOptions options;
+  options.preserve_proto_field_names = true;
+  std::string json;
+  if (!google::protobuf::util::MessageToJsonString(alarm, &json, options).ok()) return "{}";
+  return json;
+}
+
+std::string alarmLogLine(const msg::Alarm& alarm) {
+  std::string line = "alarm " + msg::AlarmState_Name(alarm.state()) + " " +
+                     msg::Severity_Name(alarm.severity()) + " " + alarm.alarm_id() + " rule=" +
+                     alarm.rule_id() + " (" + alarm.rule_kind() + ")";
+  if (alarm.target_ids_size() > 0) {
+    line += " targets=";
+    for (int i = 0; i < alarm.target_ids_size(); ++i) {
+      line += (i ? "," : "") + std::to_string(alarm.target_ids(i));
+    }
+  }
+  char where[64];
+  std::snprintf(where, sizeof where, " at (%.2f, %.2f)", alarm.where().x(), alarm.where().y());
+  line += where;
+  return line + ": " + alarm.message();
+}
+
+// --- worker ------------------------------------------------------------------
+
+class SinkSet::Worker {
+ public:
+  Worker(std::string id, std::string kind, std::unique_ptr<AlarmOutput> output,
+         std::size_t capacity, std::vector<std::string> rules)
+      : id_(std::move(id)),
+        kind_(std::move(kind)),
+        output_(std::move(output)),
+        capacity_(capacity),
+        rules_(rules.begin(), rules.end()),
+        thread_([this] { run(); }) {}
+
+  ~Worker() {
+    {
+      std::lock_guard lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    output_->cancel();
+    thread_.join();
+    dropped_ += queue_.size();
+  }
+
+  bool accepts(const std::string& rule_id) const { return rules_.empty() || rules_.count(rule_id); }
+
+  void offer(const std::shared_ptr<const msg::Alarm>& alarm,
+             const std::shared_ptr<const std::string>& json) {
+    {
+      std::lock_guard lock(mutex_);
+      if (queue_.size() >= capacity_) {
+        ++dropped_;
+        return;
+      }
+      queue_.push_back({alarm, json});
+    }
+    wake_.notify_one();
+  }
+
+  SinkCounters counters() const {
+    std::lock_guard lock(mutex_);
+    return {id_, kind_, sent_, failed_, dropped_, output_->retries(), queue_.size()};
+  }
+
+  bool waitIdle(std::chrono::steady_clock::time_point deadline) const {
+    std::unique_lock lock(mutex_);
+    return idle_.wait_until(lock, deadline, [&] { return queue_.empty() && !busy_; });
+  }
+
+ private:
+  struct Item {
+    std::shared_ptr<const msg::Alarm> alarm;
+    std::shared_ptr<const std::string> json;
+  };
+
+  void run() {
+    // A hook that exits before reading its input would raise SIGPIPE on
+    // this thread; keep it blocked here (outputs handle EPIPE themselves).
+    sigset_t pipe;
+    sigemptyset(&pipe);
+    sigaddset(&pipe, SIGPIPE);
+    pthread_sigmask(SIG_BLOCK, &pipe, nullptr);
+    std::unique_lock lock(mutex_);
+    while (true) {
+      wake_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+      if (stop_) return;
+      Item item = std::move(queue_.front());
+      queue_.pop_front();
+      busy_ = true;
+      lock.unlock();
+      const bool ok = output_->deliver(*item.alarm, *item.json);
+      lock.lock();
+      busy_ = false;
+      ++(ok ? sent_ : failed_);
+      idle_.notify_all();
+    }
+  }
+
+  const std::string id_;
+  const std::string kind_;
+  std::unique_ptr<AlarmOutput> output_;
+  const std::size_t capacity_;
+  const std::set<std::string> rules_;
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  mutable std::condition_variable idle_;
+  std::deque<Item> queue_;
+  bool busy_ = false;
+  bool stop_ = false;
+  std::uint64_t sent_ = 0;
+  std::uint64_t failed_ = 0;
+  std::uint64_t dropped_ = 0;
+  std::thread thread_;  // last: starts once everything above exists
+};
+
+// --- set ---------------------------------------------------------------------
+
+SinkSet::SinkSet() = default;
+SinkSet::~SinkSet() = default;
+
+void SinkSet::add(std::string id, std::string kind, std::unique_ptr<AlarmOutput> output,
+                  std::size_t queue_size, std::vector<std::string> rules) {
+  workers_.push_back(std::make_unique<Worker>(std::move(id), std::move(kind), std::move(output),
+                                              queue_size, std::move(rules)));
+}
+
+void SinkSet::publish(const msg::Alarm& alarm) {
+  std::shared_ptr<const msg::Alarm> shared;
+  std::shared_ptr<const std::string> json;
+  for (auto& w : workers_) {
+    if (!w->accepts(alarm.rule_id())) continue;
+    if (!shared) {
+      shared = std::make_shared<const msg::Alarm>(alarm);
+      json = std::make_shared<const std::string>(alarmJson(alarm));
+    }
+    w->offer(shared, json);
+  }
+}
+
+void SinkSet::publish(const std::vector<msg::Alarm>& alarms) {
+  for (const msg::Alarm& a : alarms) publish(a);
+}
+
+std::vector<SinkCounters> SinkSet::counters() const {
+  std::vector<SinkCounters> out;
+  for (const auto& w : workers_) out.push_back(w->counters());
+  return out;
+}
+
+bool SinkSet::waitIdle(std::chrono::milliseconds timeout) const {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  for (const auto& w : workers_) {
+    if (!w->waitIdle(deadline)) return false;
+  }
+  return true;
+}
+
+std::size_t SinkSet::size() const { return workers_.size(); }
+
+// --- log and JSON lines ----------------------------------------------------------
+
+namespace {
+
+class LogOutput final : public AlarmOutput {
+ public:
+  explicit LogOutput(std::function<void(const msg::Alarm&, const std::string&)> writer)
+      : writer_(std::move(writer)) {}
+  bool deliver(const msg::Alarm& alarm, const std::string&) override {
+    writer_(alarm, alarmLogLine(alarm));
+    return true;
+  }
+
+ private:
+  std::function<void(const msg::Alarm&, const std::string&)> writer_;
+};
+
+class JsonlOutput final : public AlarmOutput {
+ public:
+  explicit JsonlOutput(std::FILE* file) : file_(file) {}
+  ~JsonlOutput() override { std::fclose(file_); }
+  bool deliver(const msg::Alarm&, const std::string& json) override {
+    const bool written = std::fwrite(json.data(), 1, json.size(), file_) == json.size() &&
+                         std::fputc('\n', file_) != EOF;
+    return std::fflush(file_) == 0 && written;
+  }
+
+ private:
+  std::FILE* file_;
+};
+
+}  // namespace
+
+std::unique_ptr<AlarmOutput> makeLogOutput(
+    std::function<void(const msg::Alarm&, const std::string&)> writer) {
+  return std::make_unique<LogOutput>(std::move(writer));
+}
+
+std::unique_ptr<AlarmOutput> makeJsonlOutput(const std::string& path, std::string* error) {
+  if (path.empty()) {
+    *error = "path: a JSON-lines sink needs a file";
+    return nullptr;
+  }
+  std::FILE* f = std::fopen(path.c_str(), "ae");
+  if (!f) {
+    *error = "path: cannot open '" + path + "' for appending";
+    return nullptr;
+  }
+  return std::make_unique<JsonlOutput>(f);
+}
+
+SinkSetOrErrors SinkSet::create(const google::protobuf::RepeatedPtrField<config::Sink>& sinks,
+                                const SinkEnvironment& env) {
+  SinkSetOrErrors result;
+  auto set = std::make_unique<SinkSet>();
+  std::set<std::string> ids;
+  for (int i = 0; i < sinks.size(); ++i) {
+    const config::Sink& s = sinks.Get(i);
+    const std::string field = "sinks[" + std::to_string(i) + "]";
+    std::string kind;
+    std::string error;
+    std::unique_ptr<AlarmOutput> output;
+    switch (s.kind_case()) {
+      case config::Sink::kLog:
+        kind = "log";
+        if (env.log) {
+          output = makeLogOutput(env.log);
+        } else {
+          error = "log: no log writer given";
+        }
+        break;
+      case config::Sink::kJsonl:
+        kind = "jsonl";
+        output = makeJsonlOutput(
+            env.resolve_path ? env.resolve_path(s.jsonl().path()) : s.jsonl().path(), &error);
+        break;
+      case config::Sink::kWebhook:
+        kind = "webhook";
+        output = makeWebhookOutput(s.webhook(), &error);
+        break;
+      case config::Sink::kMqtt:
+        kind = "mqtt";
+        output = makeMqttOutput(s.mqtt(), &error);
+        break;
+      case config::Sink::kCommand:
+        kind = "command";
+        output = makeCommandOutput(s.command(), &error);
+        break;
+      case config::Sink::KIND_NOT_SET:
+        error = "a sink needs one of log, jsonl, webhook, mqtt, command";
+        break;
+    }
+    if (s.queue_size() == 0) {
+      result.errors.push_back(field + ".queue_size: must be > 0");
+    }
+    const std::string id = s.id().empty() ? kind + "#" + std::to_string(i) : s.id();
+    if (!ids.insert(id).second) result.errors.push_back(field + ".id: duplicate sink id '" + id + "'");
+    if (!output) {
+      result.errors.push_back(field + (kind.empty() ? "" : "." + kind) + ": " + error);
+      continue;
+    }
+    if (result.errors.empty()) {
+      set->add(id, kind, std::move(output), s.queue_size(),
+               std::vector<std::string>(s.rules().begin(), s.rules().end()));
+    }
+  }
+  if (result.errors.empty()) result.sinks = std::move(set);
+  return result;
+}
+
+}  // namespace panoptes::alarm

@@ -1,0 +1,575 @@
+// The sinks against real things on 127.0.0.1: an HTTP server written here,
+// a mosquitto broker started here, real processes for the command hook.
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <google/protobuf/text_format.h>
+#include <google/protobuf/util/json_util.h>
+#include <gtest/gtest.h>
+#include <mosquitto.h>
+#include <netinet/in.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "panoptes/alarm/sinks.hpp"
+#include "panoptes/config/site.pb.h"
+
+extern char** environ;
+
+namespace panoptes::alarm {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+using std::chrono::milliseconds;
+
+double secondsSince(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+msg::Alarm alarm(const std::string& id, const std::string& rule = "r1") {
+  msg::Alarm a;
+  a.set_alarm_id(id);
+  a.set_rule_id(rule);
+  a.set_rule_kind("zone_intrusion");
+  a.set_state(msg::RAISED);
+  a.set_severity(msg::WARNING);
+  a.add_target_ids(7);
+  a.set_raised_time_ns(1'765'000'000'000'000'000);
+  a.set_time_ns(1'765'000'000'000'000'000);
+  a.set_message("target 7 in zone 'lobby'");
+  a.mutable_evidence()->add_cameras("cam1");
+  return a;
+}
+
+// A fresh folder under the system temp dir, removed at the end.
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    static std::atomic<int> n{0};
+    path = fs::temp_directory_path() /
+           ("panoptes_sink_test_" + std::to_string(getpid()) + "_" + std::to_string(n++));
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+};
+
+std::string readAll(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// A port nobody listens on (bound, read, released).
+int freePort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
+  socklen_t len = sizeof addr;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  close(fd);
+  return ntohs(addr.sin_port);
+}
+
+std::unique_ptr<SinkSet> sinks(const std::string& text, const SinkEnvironment& env = {}) {
+  config::Site site;
+  EXPECT_TRUE(google::protobuf::TextFormat::ParseFromString(text, &site)) << text;
+  auto made = SinkSet::create(site.sinks(), env);
+  for (const auto& e : made.errors) ADD_FAILURE() << e;
+  return std::move(made.sinks);
+}
+
+// --- an HTTP server on 127.0.0.1 --------------------------------------------------
+
+struct Reply {
+  int status = 200;
+  milliseconds delay{0};  // before answering
+};
+
+// Serves one connection per reply, in order, then refuses (closes) the rest.
+// Every wait is bounded: accept polls every 20 ms, reads give up after 2 s.
+class HttpServer {
+ public:
+  explicit HttpServer(std::vector<Reply> replies) : replies_(std::move(replies)) {
+    fd_ = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    const int one = 1;
+    setsockopt(fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+    if (bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 || listen(fd_, 8) != 0) {
+      throw std::runtime_error("cannot listen on 127.0.0.1");
+    }
+    socklen_t len = sizeof addr;
+    getsockname(fd_, reinterpret_cast<sockaddr*>(&addr), &len);
+    port_ = ntohs(addr.sin_port);
+    thread_ = std::thread([this] { serve(); });
+  }
+  ~HttpServer() {
+    stop_ = true;
+    thread_.join();
+    close(fd_);
+  }
+  std::string url() const { return "http://127.0.0.1:" + std::to_string(port_) + "/alarms"; }
+  std::vector<std::string> bodies() const {
+    std::lock_guard lock(mutex_);
+    return bodies_;
+  }
+  std::vector<std::string> requestLines() const {
+    std::lock_guard lock(mutex_);
+    return request_lines_;
+  }
+
+ private:
+  bool waitReadable(int fd, int ms) {
+    pollfd p{fd, POLLIN, 0};
+    return poll(&p, 1, ms) > 0;
+  }
+
+  void serve() {
+    std::size_t served = 0;
+    while (!stop_ && served < replies_.size()) {
+      if (!waitReadable(fd_, 20)) continue;
+      const int c = accept(fd_, nullptr, nullptr);
+      if (c < 0) continue;
+      handle(c, replies_[served++]);
+      close(c);
+    }
+  }
+
+  void handle(int c, const Reply& reply) {
+    std::string data;
+    std::size_t body_at = std::string::npos;
+    std::size_t length = 0;
+    const auto give_up = Clock::now() + std::chrono::seconds(2);
+    while (Clock::now() < give_up && !stop_) {
+      if (body_at != std::string::npos && data.size() >= body_at + length) break;
+      if (!waitReadable(c, 20)) continue;
+      char buf[4096];
+      const ssize_t n = read(c, buf, sizeof buf);
+      if (n <= 0) break;
+      data.append(buf, static_cast<std::size_t>(n));
+      if (body_at == std::string::npos && (body_at = data.find("\r\n\r\n")) != std::string::npos) {
+        body_at += 4;
+        const auto cl = data.find("Content-Length: ");
+        if (cl != std::string::npos) length = std::stoul(data.substr(cl + 16));
+      }
+    }
+    {
+      std::lock_guard lock(mutex_);
+      request_lines_.push_back(data.substr(0, data.find("\r\n")));
+      bodies_.push_back(body_at == std::string::npos ? "" : data.substr(body_at));
+    }
+    const auto answer_at = Clock::now() + reply.delay;
+    while (Clock::now() < answer_at && !stop_) std::this_thread::sleep_for(milliseconds(5));
+    const std::string response = "HTTP/1.1 " + std::to_string(reply.status) +
+                                 " X\r\nContent-Length: 0\r\nConnection: close\r\n\r\n";
+    (void)!write(c, response.data(), response.size());
+  }
+
+  std::vector<Reply> replies_;
+  int fd_ = -1;
+  int port_ = 0;
+  std::atomic<bool> stop_{false};
+  mutable std::mutex mutex_;
+  std::vector<std::string> bodies_;
+  std::vector<std::string> request_lines_;
+  std::thread thread_;
+};
+
+// --- log, JSON lines, the set -------------------------------------------------------
+
+TEST(SinkLog, WritesOneLineThroughTheInjectedWriter) {
+  std::vector<std::string> lines;
+  std::mutex m;
+  SinkEnvironment env;
+  env.log = [&](const msg::Alarm&, const std::string& line) {
+    std::lock_guard lock(m);
+    lines.push_back(line);
+  };
+  auto set = sinks(R"(sinks { id: "log" log {} })", env);
+  ASSERT_TRUE(set);
+  set->publish(alarm("r1/t7/1"));
+  ASSERT_TRUE(set->waitIdle(milliseconds(2000)));
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_NE(lines[0].find("RAISED"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[0].find("r1/t7/1"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[0].find("targets=7"), std::string::npos) << lines[0];
+  EXPECT_EQ(set->counters()[0].sent, 1u);
+}
+
+TEST(SinkJsonl, AppendsOneParsableLinePerAlarm) {
+  TempDir dir;
+  const fs::path file = dir.path / "alarms.jsonl";
+  SinkEnvironment env;
+  env.resolve_path = [&](const std::string& p) { return (dir.path / p).string(); };
+  auto set = sinks(R"(sinks { jsonl { path: "alarms.jsonl" } })", env);
+  ASSERT_TRUE(set);
+  for (int i = 0; i < 3; ++i) set->publish(alarm("r1/t7/" + std::to_string(i)));
+  ASSERT_TRUE(set->waitIdle(milliseconds(2000)));
+  std::istringstream lines(readAll(file));
+  std::string line;
+  int n = 0;
+  while (std::getline(lines, line)) {
+    msg::Alarm back;
+    ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(line, &back).ok()) << line;
+    EXPECT_EQ(back.alarm_id(), "r1/t7/" + std::to_string(n));
+    EXPECT_EQ(back.raised_time_ns(), 1'765'000'000'000'000'000);
+    ++n;
+  }
+  EXPECT_EQ(n, 3);
+  const auto c = set->counters();
+  EXPECT_EQ(c[0].id, "jsonl#0");
+  EXPECT_EQ(c[0].kind, "jsonl");
+  EXPECT_EQ(c[0].sent, 3u);
+}
+
+TEST(SinkSet, ReportsEveryConfigError) {
+  config::Site site;
+  ASSERT_TRUE(google::protobuf::TextFormat::ParseFromString(R"(
+    sinks { id: "a" log {} }
+    sinks { id: "b" webhook { url: "ftp://x" } }
+    sinks { id: "c" command {} }
+    sinks { id: "d" }
+    sinks { id: "e" mqtt { qos: 3 } }
+    sinks { id: "f" jsonl { path: "/nonexistent/dir/alarms.jsonl" } }
+    sinks { id: "a" command { argv: "true" } queue_size: 0 })", &site));
+  auto made = SinkSet::create(site.sinks(), {});
+  EXPECT_FALSE(made.ok());
+  ASSERT_EQ(made.errors.size(), 8u);
+  EXPECT_NE(made.errors[0].find("sinks[0].log"), std::string::npos) << made.errors[0];
+  EXPECT_NE(made.errors[1].find("sinks[1].webhook: url"), std::string::npos) << made.errors[1];
+  EXPECT_NE(made.errors[2].find("sinks[2].command: argv"), std::string::npos) << made.errors[2];
+  EXPECT_NE(made.errors[3].find("sinks[3]: a sink needs"), std::string::npos) << made.errors[3];
+  EXPECT_NE(made.errors[4].find("sinks[4].mqtt: qos"), std::string::npos) << made.errors[4];
+  EXPECT_NE(made.errors[5].find("sinks[5].jsonl: path"), std::string::npos) << made.errors[5];
+  EXPECT_NE(made.errors[6].find("sinks[6].queue_size"), std::string::npos) << made.errors[6];
+  EXPECT_NE(made.errors[7].find("duplicate sink id 'a'"), std::string::npos) << made.errors[7];
+}
+
+TEST(SinkSet, RuleFilterSendsOnlyTheListedRules) {
+  TempDir dir;
+  const std::string text = "sinks { jsonl { path: \"" + (dir.path / "a.jsonl").string() +
+                           "\" } rules: \"r2\" rules: \"r3\" }";
+  auto set = sinks(text);
+  ASSERT_TRUE(set);
+  set->publish({alarm("1", "r1"), alarm("2", "r2"), alarm("3", "r3"), alarm("4", "r1")});
+  ASSERT_TRUE(set->waitIdle(milliseconds(2000)));
+  EXPECT_EQ(set->counters()[0].sent, 2u);
+  EXPECT_EQ(set->counters()[0].dropped, 0u);
+  const std::string content = readAll(dir.path / "a.jsonl");
+  EXPECT_EQ(content.find("\"rule_id\":\"r1\""), std::string::npos);
+  EXPECT_NE(content.find("\"rule_id\":\"r3\""), std::string::npos);
+}
+
+// --- webhook ----------------------------------------------------------------------
+
+TEST(SinkWebhook, PostsTheAlarmAsJson) {
+  HttpServer server({{200, milliseconds(0)}});
+  auto set = sinks("sinks { webhook { url: \"" + server.url() + "\" } }");
+  ASSERT_TRUE(set);
+  set->publish(alarm("r1/t7/1"));
+  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  ASSERT_EQ(server.bodies().size(), 1u);
+  EXPECT_EQ(server.requestLines()[0], "POST /alarms HTTP/1.1");
+  msg::Alarm back;
+  ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(server.bodies()[0], &back).ok());
+  EXPECT_EQ(back.alarm_id(), "r1/t7/1");
+  const auto c = set->counters()[0];
+  EXPECT_EQ(c.sent, 1u);
+  EXPECT_EQ(c.failed, 0u);
+  EXPECT_EQ(c.retries, 0u);
+}
+
+TEST(SinkWebhook, AServerErrorIsRetriedWithBackoff) {
+  HttpServer server({{503, milliseconds(0)}, {500, milliseconds(0)}, {200, milliseconds(0)}});
+  auto set = sinks("sinks { webhook { url: \"" + server.url() +
+                   "\" retries: 3 backoff_s: 0.1 } }");
+  ASSERT_TRUE(set);
+  const auto t0 = Clock::now();
+  set->publish(alarm("r1/t7/1"));
+  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  // Two failures, backoff 0.1 s then 0.2 s: at least 0.3 s.
+  EXPECT_GE(secondsSince(t0), 0.3);
+  EXPECT_EQ(server.bodies().size(), 3u);
+  const auto c = set->counters()[0];
+  EXPECT_EQ(c.sent, 1u);
+  EXPECT_EQ(c.retries, 2u);
+}
+
+TEST(SinkWebhook, AServerThatIsDownIsRetriedThenCountedAsFailed) {
+  const int port = freePort();  // nobody listens: connection refused
+  auto set = sinks("sinks { webhook { url: \"http://127.0.0.1:" + std::to_string(port) +
+                   "/x\" retries: 2 backoff_s: 0.05 timeout_s: 1 } }");
+  ASSERT_TRUE(set);
+  set->publish(alarm("r1/t7/1"));
+  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  const auto c = set->counters()[0];
+  EXPECT_EQ(c.sent, 0u);
+  EXPECT_EQ(c.failed, 1u);
+  EXPECT_EQ(c.retries, 2u);
+}
+
+TEST(SinkWebhook, ASlowServerTimesOutAndDoesNotDelayOtherSinks) {
+  // The server answers after 3 s; the webhook gives up after 0.3 s, twice.
+  HttpServer server({{200, milliseconds(3000)}, {200, milliseconds(3000)}});
+  TempDir dir;
+  auto set = sinks("sinks { webhook { url: \"" + server.url() +
+                   "\" timeout_s: 0.3 retries: 1 backoff_s: 0.05 } }"
+                   "sinks { jsonl { path: \"" + (dir.path / "a.jsonl").string() + "\" } }");
+  ASSERT_TRUE(set);
+  const auto t0 = Clock::now();
+  set->publish(alarm("r1/t7/1"));
+  // publish() only enqueues: far below the webhook's timeout (generous
+  // 50 ms bound for a loaded machine; the timeout is 300 ms).
+  EXPECT_LT(secondsSince(t0), 0.05);
+  // The file sink is done while the webhook is still waiting.
+  for (int i = 0; i < 100 && set->counters()[1].sent == 0; ++i) std::this_thread::sleep_for(milliseconds(5));
+  EXPECT_EQ(set->counters()[1].sent, 1u);
+  EXPECT_EQ(set->counters()[0].sent + set->counters()[0].failed, 0u);
+  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  const double took = secondsSince(t0);
+  const auto c = set->counters()[0];
+  EXPECT_EQ(c.failed, 1u);
+  EXPECT_EQ(c.retries, 1u);
+  // 2 x 0.3 s timeouts + 0.05 s backoff; well under the server's 3 s.
+  EXPECT_GE(took, 0.6);
+  EXPECT_LT(took, 2.0);
+}
+
+// --- command hook ---------------------------------------------------------------------
+
+TEST(SinkCommand, TheHookGetsTheAlarmJsonOnItsInput) {
+  TempDir dir;
+  const fs::path out = dir.path / "got.json";
+  auto set = sinks("sinks { command { argv: \"/bin/sh\" argv: \"-c\" argv: \"cat > " +
+                   out.string() + "\" } }");
+  ASSERT_TRUE(set);
+  const msg::Alarm a = alarm("r1/t7/1");
+  set->publish(a);
+  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  EXPECT_EQ(readAll(out), alarmJson(a));
+  EXPECT_EQ(set->counters()[0].sent, 1u);
+}
+
+TEST(SinkCommand, AFailingOrMissingHookIsCountedAsFailed) {
+  auto set = sinks(R"(sinks { command { argv: "false" } }
+                      sinks { command { argv: "/nonexistent/panoptes-hook" } })");
+  ASSERT_TRUE(set);
+  set->publish(alarm("r1/t7/1"));
+  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  EXPECT_EQ(set->counters()[0].failed, 1u);
+  EXPECT_EQ(set->counters()[1].failed, 1u);
+}
+
+bool processGone(pid_t pid) {
+  // Gone, or a zombie waiting for its new parent to reap it.
+  if (kill(pid, 0) != 0) return true;
+  std::ifstream stat("/proc/" + std::to_string(pid) + "/stat");
+  std::string pid_s, comm, state;
+  stat >> pid_s >> comm >> state;
+  return state == "Z";
+}
+
+TEST(SinkCommand, AHangingHookIsKilledAtTheTimeout) {
+  TempDir dir;
+  const fs::path pidfile = dir.path / "pid";
+  // The shell starts `sleep 30` in the background (same process group),
+  // writes its pid and waits.
+  auto set = sinks("sinks { command { argv: \"/bin/sh\" argv: \"-c\" argv: \"sleep 30 & echo $! > " +
+                   pidfile.string() + "; wait\" timeout_s: 0.5 } }");
+  ASSERT_TRUE(set);
+  const auto t0 = Clock::now();
+  set->publish(alarm("r1/t7/1"));
+  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  const double took = secondsSince(t0);
+  EXPECT_GE(took, 0.5);
+  EXPECT_LT(took, 2.0);  // the timeout plus process start and kill on a busy machine
+  EXPECT_EQ(set->counters()[0].failed, 1u);
+  const pid_t sleeper = static_cast<pid_t>(std::stol(readAll(pidfile)));
+  bool gone = false;
+  for (int i = 0; i < 100 && !(gone = processGone(sleeper)); ++i) {
+    std::this_thread::sleep_for(milliseconds(10));
+  }
+  EXPECT_TRUE(gone) << "sleep " << sleeper << " outlived the hook's timeout";
+}
+
+TEST(SinkQueue, AFullQueueDropsAndCountsInsteadOfBlocking) {
+  // Each delivery takes 0.3 s; the queue holds 2.
+  auto set = sinks(R"(sinks { command { argv: "sleep" argv: "0.3" } queue_size: 2 })");
+  ASSERT_TRUE(set);
+  const auto t0 = Clock::now();
+  for (int i = 0; i < 10; ++i) set->publish(alarm("r1/t7/" + std::to_string(i)));
+  EXPECT_LT(secondsSince(t0), 0.05);  // 10 enqueues, nowhere near one delivery
+  const auto c = set->counters()[0];
+  // 2 queued, at most 1 taken by the worker already, the rest dropped.
+  EXPECT_GE(c.dropped, 7u);
+  EXPECT_LE(c.dropped, 8u);
+  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  const auto done = set->counters()[0];
+  EXPECT_EQ(done.sent + done.dropped, 10u);
+  EXPECT_EQ(done.queue_depth, 0u);
+}
+
+// --- MQTT -------------------------------------------------------------------------------
+
+constexpr const char* kMosquitto = "/usr/sbin/mosquitto";
+
+// A mosquitto broker on 127.0.0.1:port, started and killed by the test.
+class Broker {
+ public:
+  Broker(const fs::path& dir, int port) : port_(port) {
+    const fs::path conf = dir / ("mosquitto_" + std::to_string(port) + ".conf");
+    std::ofstream(conf) << "listener " << port << " 127.0.0.1\nallow_anonymous true\n"
+                        << "persistence false\n";
+    std::string prog = kMosquitto;
+    std::string flag = "-c";
+    std::string conf_s = conf.string();
+    char* argv[] = {prog.data(), flag.data(), conf_s.data(), nullptr};
+    posix_spawn_file_actions_t files;
+    posix_spawn_file_actions_init(&files);
+    posix_spawn_file_actions_addopen(&files, STDERR_FILENO, (dir / "mosquitto.log").c_str(),
+                                     O_WRONLY | O_CREAT | O_APPEND, 0644);
+    if (posix_spawn(&pid_, kMosquitto, &files, nullptr, argv, environ) != 0) pid_ = -1;
+    posix_spawn_file_actions_destroy(&files);
+  }
+  ~Broker() {
+    if (pid_ > 0) {
+      kill(pid_, SIGTERM);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  // Polls a TCP connect every 20 ms for up to 5 s.
+  bool waitListening() const {
+    for (int i = 0; i < 250 && pid_ > 0; ++i) {
+      const int fd = socket(AF_INET, SOCK_STREAM, 0);
+      sockaddr_in addr{};
+      addr.sin_family = AF_INET;
+      addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+      addr.sin_port = htons(static_cast<std::uint16_t>(port_));
+      const bool ok = connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0;
+      close(fd);
+      if (ok) return true;
+      std::this_thread::sleep_for(milliseconds(20));
+    }
+    return false;
+  }
+
+ private:
+  int port_;
+  pid_t pid_ = -1;
+};
+
+// A libmosquitto subscriber that collects (topic, payload).
+class Subscriber {
+ public:
+  Subscriber(int port, const std::string& pattern) {
+    mosquitto_lib_init();
+    client_ = mosquitto_new(nullptr, true, this);
+    mosquitto_message_callback_set(client_, [](mosquitto*, void* self, const mosquitto_message* m) {
+      auto* me = static_cast<Subscriber*>(self);
+      std::lock_guard lock(me->mutex_);
+      me->messages_.emplace_back(m->topic,
+                                 std::string(static_cast<const char*>(m->payload),
+                                             static_cast<std::size_t>(m->payloadlen)));
+      me->cv_.notify_all();
+    });
+    mosquitto_subscribe_callback_set(client_, [](mosquitto*, void* self, int, int, const int*) {
+      auto* me = static_cast<Subscriber*>(self);
+      std::lock_guard lock(me->mutex_);
+      me->subscribed_ = true;
+      me->cv_.notify_all();
+    });
+    connected_ = mosquitto_connect(client_, "127.0.0.1", port, 30) == MOSQ_ERR_SUCCESS &&
+                 mosquitto_subscribe(client_, nullptr, pattern.c_str(), 1) == MOSQ_ERR_SUCCESS &&
+                 mosquitto_loop_start(client_) == MOSQ_ERR_SUCCESS;
+  }
+  ~Subscriber() {
+    mosquitto_disconnect(client_);
+    mosquitto_loop_stop(client_, false);
+    mosquitto_destroy(client_);
+  }
+  bool waitSubscribed() {
+    std::unique_lock lock(mutex_);
+    return connected_ && cv_.wait_for(lock, std::chrono::seconds(5), [&] { return subscribed_; });
+  }
+  std::vector<std::pair<std::string, std::string>> waitFor(std::size_t n) {
+    std::unique_lock lock(mutex_);
+    cv_.wait_for(lock, std::chrono::seconds(5), [&] { return messages_.size() >= n; });
+    return messages_;
+  }
+
+ private:
+  mosquitto* client_ = nullptr;
+  bool connected_ = false;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool subscribed_ = false;
+  std::vector<std::pair<std::string, std::string>> messages_;
+};
+
+TEST(SinkMqtt, PublishesEachAlarmOnItsRuleTopic) {
+  if (!fs::exists(kMosquitto)) GTEST_SKIP() << kMosquitto << " missing (Debian package mosquitto)";
+  TempDir dir;
+  const int port = freePort();
+  Broker broker(dir.path, port);
+  ASSERT_TRUE(broker.waitListening()) << readAll(dir.path / "mosquitto.log");
+  Subscriber sub(port, "site/alarms/#");
+  ASSERT_TRUE(sub.waitSubscribed());
+  auto set = sinks("sinks { mqtt { port: " + std::to_string(port) +
+                   " topic_prefix: \"site/alarms\" qos: 1 } }");
+  ASSERT_TRUE(set);
+  set->publish({alarm("r1/t7/1", "r1"), alarm("door/t3/2", "door")});
+  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  EXPECT_EQ(set->counters()[0].sent, 2u);
+  auto got = sub.waitFor(2);
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[0].first, "site/alarms/r1");
+  EXPECT_EQ(got[1].first, "site/alarms/door");
+  msg::Alarm back;
+  ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(got[1].second, &back).ok());
+  EXPECT_EQ(back.alarm_id(), "door/t3/2");
+}
+
+TEST(SinkMqtt, ABrokerThatIsDownFailsThenTheSinkReconnects) {
+  if (!fs::exists(kMosquitto)) GTEST_SKIP() << kMosquitto << " missing (Debian package mosquitto)";
+  TempDir dir;
+  const int port = freePort();
+  auto set = sinks("sinks { mqtt { port: " + std::to_string(port) +
+                   " topic_prefix: \"p\" timeout_s: 0.5 } }");
+  ASSERT_TRUE(set);
+  set->publish(alarm("r1/t7/1"));
+  ASSERT_TRUE(set->waitIdle(milliseconds(3000)));
+  EXPECT_EQ(set->counters()[0].failed, 1u);
+  // Now the broker comes up; the sink's network thread reconnects (backoff
+  // 0.5 s doubling, at most 10 s), so offer a fresh alarm until one is sent
+  // (each waits up to timeout_s = 0.5 s; at most 30 tries).
+  Broker broker(dir.path, port);
+  ASSERT_TRUE(broker.waitListening());
+  Subscriber sub(port, "p/#");
+  ASSERT_TRUE(sub.waitSubscribed());
+  for (int i = 0; i < 30 && set->counters()[0].sent == 0; ++i) {
+    set->publish(alarm("r1/t7/retry" + std::to_string(i)));
+    set->waitIdle(milliseconds(2000));
+  }
+  EXPECT_GE(set->counters()[0].sent, 1u);
+  EXPECT_FALSE(sub.waitFor(1).empty());
+}
+
+}  // namespace
+}  // namespace panoptes::alarm
