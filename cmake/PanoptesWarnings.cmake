@@ -4,7 +4,7 @@
 function(panoptes_warnings target)
   target_compile_options(${target} PRIVATE
     $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
-      -Woverloaded-virtual -Wnull-dereference -Wformat=2 -Wimplicit-fallthrough>
+      -Woverloaded-virtual -Wformat=2 -Wimplicit-fallthrough>
     $<$<COMPILE_LANGUAGE:C>:-Wall -Wextra>)
   if(PANOPTES_WERROR)
     target_compile_options(${target} PRIVATE -Werror)

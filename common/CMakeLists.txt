@@ -36,22 +36,34 @@ add_custom_command(
           ${PROJECT_SOURCE_DIR}/cmake/EmbedProfiles.cmake
   COMMENT "Embedding deploy/dds loopback profiles")
 
+# Each backend is compiled against its own generated envelope.h (fastddsgen
+# and idlc write headers of the same name), so they are separate targets.
+add_library(panoptes_bus_fastdds OBJECT src/bus/fastdds_backend.cpp)
+target_include_directories(panoptes_bus_fastdds PRIVATE include src)
+target_link_libraries(panoptes_bus_fastdds PRIVATE panoptes_envelope_fastdds panoptes_util spdlog::spdlog)
+panoptes_warnings(panoptes_bus_fastdds)
+
+add_library(panoptes_bus_cyclone OBJECT src/bus/cyclone_backend.cpp)
+target_include_directories(panoptes_bus_cyclone PRIVATE include src)
+target_link_libraries(panoptes_bus_cyclone PRIVATE panoptes_envelope_cyclone panoptes_util spdlog::spdlog)
+panoptes_warnings(panoptes_bus_cyclone)
+
 add_library(panoptes_bus STATIC
   src/bus/topics.cpp
   src/bus/participant.cpp
   src/bus/payload_checks.cpp
-  src/bus/fastdds_backend.cpp
-  src/bus/cyclone_backend.cpp
   ${_profiles_cpp})
 target_include_directories(panoptes_bus PUBLIC include PRIVATE src)
 target_link_libraries(panoptes_bus
   PUBLIC panoptes_proto panoptes_util
-  PRIVATE panoptes_envelope_fastdds panoptes_envelope_cyclone panoptes_logging Threads::Threads)
+  PRIVATE panoptes_bus_fastdds panoptes_bus_cyclone panoptes_envelope_fastdds panoptes_envelope_cyclone
+          panoptes_logging Threads::Threads)
 panoptes_warnings(panoptes_bus)
 
 add_library(panoptes_node STATIC src/flags.cpp src/node.cpp)
 target_include_directories(panoptes_node PUBLIC include)
 target_link_libraries(panoptes_node PUBLIC panoptes_bus panoptes_config panoptes_logging Threads::Threads)
+target_compile_definitions(panoptes_node PRIVATE PANOPTES_VERSION="${PROJECT_VERSION}")
 panoptes_warnings(panoptes_node)
 
 add_executable(panoptes cli/panoptes_cli.cpp)

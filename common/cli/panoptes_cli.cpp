@@ -1,0 +1,243 @@
+// panoptes: the operator's command-line tool (like `ros2 topic`).
+//   panoptes topic list [--wait S]
+//   panoptes topic echo TOPIC [--count N] [--timeout S] [--no-data]
+//   panoptes topic hz TOPIC [--duration S]
+//   panoptes config check FILE
+#include <google/protobuf/util/json_util.h>
+
+#include <iostream>
+#include <memory>
+#include <thread>
+
+#include "panoptes/alarm.pb.h"
+#include "panoptes/bus/typed.hpp"
+#include "panoptes/common/config.hpp"
+#include "panoptes/common/logging.hpp"
+#include "panoptes/common/node.hpp"
+#include "panoptes/common/time.hpp"
+#include "panoptes/frame.pb.h"
+#include "panoptes/status.pb.h"
+#include "panoptes/targets3d.pb.h"
+#include "panoptes/tracks2d.pb.h"
+
+namespace panoptes {
+namespace {
+
+using namespace std::chrono_literals;
+
+constexpr const char* kUsage =
+    "Usage: panoptes COMMAND ...\n\n"
+    "Commands:\n"
+    "  topic list [--wait S]                  topics seen on the domain, with writers and readers\n"
+    "  topic echo TOPIC [--count N] [--timeout S] [--no-data]\n"
+    "                                         print samples as JSON lines (frames: pixel data elided)\n"
+    "  topic hz TOPIC [--duration S]          sample rate, per key and in total\n"
+    "  config check FILE                      parse and check a site file; exit 0 when it is good\n\n"
+    "TOPIC is frames, tracks2d, targets3d, alarms or status (or the full name, panoptes/frames).\n"
+    "Common options: --dds VENDOR --domain ID --dds-profile FILE --partition NAME --log-level LEVEL\n";
+
+int configCheck(int argc, char** argv) {
+  Flags flags("panoptes config check", "Parse and check a site (or scenario) file.");
+  flags.positionalHelp("FILE");
+  switch (flags.parse(argc, argv, std::cout, std::cerr)) {
+    case Flags::Outcome::Help: return 0;
+    case Flags::Outcome::Error: return 2;
+    case Flags::Outcome::Ok: break;
+  }
+  if (flags.positional().size() != 1) {
+    std::cerr << "panoptes config check: give exactly one FILE\n";
+    return 2;
+  }
+  config::LoadResult r = config::loadSite(flags.positional()[0]);
+  if (!r.ok()) {
+    std::cerr << r.errors.str();
+    std::cerr << r.errors.items().size() << " error(s)\n";
+    return 1;
+  }
+  const auto& s = r.site->site;
+  std::cout << flags.positional()[0] << ": ok: site '" << s.name() << "', " << s.cameras_size() << " camera(s), "
+            << s.zones_size() << " zone(s), " << s.tripwires_size() << " tripwire(s), " << s.rules_size()
+            << " rule(s), " << s.sinks_size() << " sink(s)\n";
+  return 0;
+}
+
+struct Bus {
+  std::unique_ptr<bus::Participant> participant;
+};
+
+Flags topicFlags(const std::string& cmd, const std::string& summary) {
+  Flags f("panoptes topic " + cmd, summary);
+  addDdsFlags(f);
+  f.option("config", "FILE", "site file (for its dds section)").option("log-level", "LEVEL", "log level", "warn");
+  return f;
+}
+
+std::unique_ptr<bus::Participant> openBus(const Flags& flags) {
+  std::optional<config::LoadedSite> site;
+  if (flags.isSet("config")) site = config::loadSiteOrThrow(flags.get("config"));
+  logging::init("panoptes", logging::parseLevel(flags.get("log-level")));
+  bus::ParticipantOptions o = participantOptions(flags, site ? &*site : nullptr);
+  o.name = "panoptes-cli";
+  return bus::Participant::open(o);
+}
+
+int topicList(int argc, char** argv) {
+  Flags flags = topicFlags("list", "List the topics seen on the domain.");
+  flags.option("wait", "SECONDS", "how long to listen for endpoints", "2");
+  switch (flags.parse(argc, argv, std::cout, std::cerr)) {
+    case Flags::Outcome::Help: return 0;
+    case Flags::Outcome::Error: return 2;
+    case Flags::Outcome::Ok: break;
+  }
+  auto wait = flags.getDouble("wait", std::cerr);
+  if (!wait) return 2;
+  auto p = openBus(flags);
+  ShutdownSignal::install().waitFor(std::chrono::milliseconds(static_cast<long>(*wait * 1000)));
+  auto topics = p->discoveredTopics();
+  if (topics.empty()) {
+    std::cout << "no topics seen (vendor " << bus::vendorName(p->vendor()) << ", domain " << p->options().domain_id << ")\n";
+    return 0;
+  }
+  for (const auto& t : topics)
+    std::cout << t.name << "  [" << t.type << "]  writers " << t.writers << "  readers " << t.readers << "\n";
+  return 0;
+}
+
+// Runs `body` with a subscriber of the right message type for `topic`.
+template <class F>
+void withSubscriber(bus::Participant& p, bus::Topic topic, F&& body) {
+  switch (topic) {
+    case bus::Topic::Frames: { bus::Subscriber<msg::Frame> s(p, topic); body(s); break; }
+    case bus::Topic::Tracks2D: { bus::Subscriber<msg::Tracks2D> s(p, topic); body(s); break; }
+    case bus::Topic::Targets3D: { bus::Subscriber<msg::Targets3D> s(p, topic); body(s); break; }
+    case bus::Topic::Alarms: { bus::Subscriber<msg::Alarm> s(p, topic); body(s); break; }
+    case bus::Topic::Status: { bus::Subscriber<msg::NodeStatus> s(p, topic); body(s); break; }
+  }
+}
+
+std::optional<bus::Topic> topicArg(const Flags& flags, const std::string& cmd) {
+  if (flags.positional().size() != 1) {
+    std::cerr << "panoptes topic " << cmd << ": give exactly one TOPIC (frames, tracks2d, targets3d, alarms, status)\n";
+    return std::nullopt;
+  }
+  auto t = bus::topicByName(flags.positional()[0]);
+  if (!t) std::cerr << "panoptes topic " << cmd << ": unknown topic '" << flags.positional()[0] << "'\n";
+  return t;
+}
+
+int topicEcho(int argc, char** argv) {
+  Flags flags = topicFlags("echo", "Print each sample of a topic as one JSON line.");
+  flags.positionalHelp("TOPIC")
+      .option("count", "N", "stop after N samples (0: until Ctrl-C)", "0")
+      .option("timeout", "SECONDS", "stop after this long (0: no limit)", "0")
+      .flag("no-data", "leave out frame pixel data (the default for frames)")
+      .flag("with-data", "include frame pixel data (base64)");
+  switch (flags.parse(argc, argv, std::cout, std::cerr)) {
+    case Flags::Outcome::Help: return 0;
+    case Flags::Outcome::Error: return 2;
+    case Flags::Outcome::Ok: break;
+  }
+  auto topic = topicArg(flags, "echo");
+  auto count = flags.getInt("count", std::cerr);
+  auto timeout = flags.getDouble("timeout", std::cerr);
+  if (!topic || !count || !timeout) return 2;
+  ShutdownSignal& stop = ShutdownSignal::install();
+  auto p = openBus(flags);
+  const bool with_data = flags.isSet("with-data");
+  const Nanos end = *timeout > 0 ? steadyNs() + fromSeconds(*timeout) : 0;
+  long long n = 0;
+  int code = 0;
+  withSubscriber(*p, *topic, [&](auto& sub) {
+    google::protobuf::util::JsonPrintOptions opt;
+    opt.preserve_proto_field_names = true;
+    while (!stop.stopRequested() && (*count == 0 || n < *count)) {
+      if (end && steadyNs() > end) {
+        if (n == 0) code = 1;
+        break;
+      }
+      auto s = sub.wait(100ms);
+      if (!s) continue;
+      if constexpr (std::is_same_v<std::decay_t<decltype(s->msg)>, msg::Frame>) {
+        if (!with_data) s->msg.set_data("<" + std::to_string(s->msg.data().size()) + " bytes>");
+      }
+      std::string json;
+      (void)google::protobuf::util::MessageToJsonString(s->msg, &json, opt);
+      std::cout << "{\"key\":\"" << s->info.key << "\",\"seq\":" << s->info.seq << ",\"stamp_ns\":" << s->info.stamp_ns
+                << ",\"latency_ms\":" << toMs(s->info.receive_ns - s->info.stamp_ns) << ",\"msg\":" << json << "}\n"
+                << std::flush;
+      ++n;
+    }
+  });
+  return code;
+}
+
+int topicHz(int argc, char** argv) {
+  Flags flags = topicFlags("hz", "Measure the sample rate of a topic.");
+  flags.positionalHelp("TOPIC").option("duration", "SECONDS", "how long to measure", "5");
+  switch (flags.parse(argc, argv, std::cout, std::cerr)) {
+    case Flags::Outcome::Help: return 0;
+    case Flags::Outcome::Error: return 2;
+    case Flags::Outcome::Ok: break;
+  }
+  auto topic = topicArg(flags, "hz");
+  auto duration = flags.getDouble("duration", std::cerr);
+  if (!topic || !duration || *duration <= 0) return 2;
+  ShutdownSignal& stop = ShutdownSignal::install();
+  auto p = openBus(flags);
+  std::map<std::string, std::pair<std::uint64_t, Nanos>> per_key;  // count, first receive
+  std::uint64_t total = 0, drops = 0;
+  Nanos first = 0, last = 0;
+  withSubscriber(*p, *topic, [&](auto& sub) {
+    const Nanos end = steadyNs() + fromSeconds(*duration);
+    while (!stop.stopRequested() && steadyNs() < end) {
+      auto s = sub.wait(100ms);
+      if (!s) continue;
+      const Nanos now = steadyNs();
+      if (!first) first = now;
+      last = now;
+      ++total;
+      auto& k = per_key[s->info.key];
+      if (!k.first) k.second = now;
+      ++k.first;
+    }
+    drops = sub.stats().drops;
+  });
+  const double span = toSeconds(last - first);
+  std::cout << bus::spec(*topic).name << ": " << total << " samples";
+  if (total > 1 && span > 0) std::cout << ", " << static_cast<double>(total - 1) / span << " Hz";
+  std::cout << ", " << drops << " dropped (sequence gaps)\n";
+  for (const auto& [key, k] : per_key) {
+    const double ks = toSeconds(last - k.second);
+    std::cout << "  " << (key.empty() ? "<no key>" : key) << ": " << k.first << " samples";
+    if (k.first > 1 && ks > 0) std::cout << ", " << static_cast<double>(k.first - 1) / ks << " Hz";
+    std::cout << "\n";
+  }
+  return total > 0 ? 0 : 1;
+}
+
+}  // namespace
+}  // namespace panoptes
+
+int main(int argc, char** argv) {
+  using namespace panoptes;
+  if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
+    std::cout << kUsage;
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string group = argv[1];
+  const std::string cmd = argc > 2 ? argv[2] : "";
+  // Each sub-command parses argv from its own name on.
+  char** sub_argv = argv + 2;
+  const int sub_argc = argc - 2;
+  try {
+    if (group == "config" && cmd == "check") return configCheck(sub_argc, sub_argv);
+    if (group == "topic" && cmd == "list") return topicList(sub_argc, sub_argv);
+    if (group == "topic" && cmd == "echo") return topicEcho(sub_argc, sub_argv);
+    if (group == "topic" && cmd == "hz") return topicHz(sub_argc, sub_argv);
+  } catch (const std::exception& e) {
+    std::cerr << "panoptes " << group << " " << cmd << ": " << e.what() << "\n";
+    return 1;
+  }
+  std::cerr << "panoptes: unknown command '" << group << (cmd.empty() ? "" : " " + cmd) << "'\n\n" << kUsage;
+  return 2;
+}

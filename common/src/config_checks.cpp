@@ -190,10 +190,6 @@ void checkZone(Checker& c, const std::string& p, const Zone& z) {
     c.finite(idx(p + ".points", i) + ".x", z.points(i).x());
     c.finite(idx(p + ".points", i) + ".y", z.points(i).y());
   }
-  if (std::abs(area2(z)) < 1e-6) {
-    c.error(p + ".points", "zone '" + z.id() + "' has no area (its points are on one line)");
-    return;
-  }
   for (int i = 0; i < n; ++i)
     for (int j = i + 2; j < n; ++j) {
       if (i == 0 && j == n - 1) continue;  // adjacent through the closing edge
@@ -203,6 +199,8 @@ void checkZone(Checker& c, const std::string& p, const Zone& z) {
         return;
       }
     }
+  // A bow tie has zero signed area too, so this comes after the crossing test.
+  if (std::abs(area2(z)) < 1e-6) c.error(p + ".points", "zone '" + z.id() + "' has no area (its points are on one line)");
 }
 
 const std::regex& hhmm() {

@@ -1,0 +1,262 @@
+// Cyclone DDS 0.10 (C API) backend. Cyclone types stay in this file.
+#include <atomic>
+#include <cstring>
+#include <map>
+#include <mutex>
+#include <stdexcept>
+
+#include <dds/dds.h>
+#include <spdlog/spdlog.h>
+
+#include "backend.hpp"
+#include "envelope.h"
+#include "panoptes/common/time.hpp"
+
+namespace panoptes::bus::detail {
+
+namespace {
+
+dds_duration_t seconds(double s) { return s <= 0 ? DDS_INFINITY : static_cast<dds_duration_t>(s * 1e9); }
+
+std::string err(dds_return_t rc) { return dds_strretcode(rc); }
+
+// Domains are created once per process with their config; a second
+// participant on the same domain reuses it (Cyclone allows one config per
+// domain and process).
+std::mutex& domainMutex() {
+  static std::mutex m;
+  return m;
+}
+
+void ensureDomain(std::uint32_t domain, const std::string& xml, const std::string& origin) {
+  std::lock_guard lock(domainMutex());
+  static std::map<std::uint32_t, std::string> created;
+  auto it = created.find(domain);
+  if (it != created.end()) {
+    if (it->second != xml)
+      spdlog::warn("Cyclone DDS domain {} already configured in this process; ignoring {}", domain, origin);
+    return;
+  }
+  const dds_entity_t d = dds_create_domain(static_cast<dds_domainid_t>(domain), xml.c_str());
+  if (d < 0 && d != DDS_RETCODE_PRECONDITION_NOT_MET)
+    throw std::runtime_error("Cyclone DDS could not create domain " + std::to_string(domain) + " with config from " +
+                             origin + ": " + err(d));
+  created.emplace(domain, xml);
+}
+
+dds_qos_t* makeQos(const TopicSpec& s) {
+  dds_qos_t* q = dds_create_qos();
+  dds_qset_reliability(q, s.reliability == Reliability::Reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT,
+                       seconds(s.max_blocking_s > 0 ? s.max_blocking_s : 0.1));
+  dds_qset_durability(q, s.durability == Durability::TransientLocal ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
+  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, s.depth);
+  dds_qset_resource_limits(q, DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED, s.depth);
+  dds_qset_liveliness(q, DDS_LIVELINESS_AUTOMATIC, seconds(s.liveliness_lease_s));
+  return q;
+}
+
+struct QosGuard {
+  dds_qos_t* q;
+  ~QosGuard() { dds_delete_qos(q); }
+};
+
+class CycloneWriter final : public RawWriter {
+ public:
+  CycloneWriter(dds_entity_t pub, dds_entity_t topic, const TopicSpec& s) : name_(s.name) {
+    QosGuard q{makeQos(s)};
+    writer_ = dds_create_writer(pub, topic, q.q, nullptr);
+    if (writer_ < 0) throw std::runtime_error("Cyclone DDS refused a writer on " + name_ + ": " + err(writer_));
+  }
+  ~CycloneWriter() override { dds_delete(writer_); }
+
+  bool write(std::string_view key, std::uint64_t seq, std::int64_t stamp_ns, std::int64_t sent_ns,
+             std::span<const std::uint8_t> payload) override {
+    std::lock_guard lock(mutex_);
+    key_.assign(key);
+    panoptes_wire_Envelope s{};
+    s.key = key_.data();
+    s.seq = seq;
+    s.stamp_ns = stamp_ns;
+    s.sent_ns = sent_ns;
+    // Cyclone serialises from our buffer; no copy into the sample.
+    s.payload._buffer = const_cast<std::uint8_t*>(payload.data());
+    s.payload._length = static_cast<std::uint32_t>(payload.size());
+    s.payload._maximum = s.payload._length;
+    s.payload._release = false;
+    const dds_return_t rc = dds_write(writer_, &s);
+    if (rc == DDS_RETCODE_OK) return true;
+    spdlog::warn("Cyclone DDS write on {} failed (key '{}', {} bytes): {}", name_, key, payload.size(), err(rc));
+    return false;
+  }
+  int matchedReaders() const override {
+    dds_publication_matched_status_t st{};
+    return dds_get_publication_matched_status(writer_, &st) == DDS_RETCODE_OK ? static_cast<int>(st.current_count) : 0;
+  }
+
+ private:
+  std::string name_;
+  dds_entity_t writer_ = 0;
+  std::mutex mutex_;
+  std::string key_;
+};
+
+class CycloneReader final : public RawReader {
+ public:
+  CycloneReader(dds_entity_t sub, dds_entity_t topic, const TopicSpec& s, RawCallback cb)
+      : name_(s.name), cb_(std::move(cb)) {
+    QosGuard q{makeQos(s)};
+    dds_listener_t* l = dds_create_listener(this);
+    dds_lset_data_available(l, &CycloneReader::onData);
+    reader_ = dds_create_reader(sub, topic, q.q, l);
+    dds_delete_listener(l);
+    if (reader_ < 0) throw std::runtime_error("Cyclone DDS refused a reader on " + name_ + ": " + err(reader_));
+  }
+  ~CycloneReader() override {
+    // Remove the listener first: dds_set_listener waits for a callback in
+    // progress, so none runs once it returns.
+    dds_set_listener(reader_, nullptr);
+    dds_delete(reader_);
+  }
+  int matchedWriters() const override {
+    dds_subscription_matched_status_t st{};
+    return dds_get_subscription_matched_status(reader_, &st) == DDS_RETCODE_OK ? static_cast<int>(st.current_count) : 0;
+  }
+
+ private:
+  static void onData(dds_entity_t reader, void* arg) { static_cast<CycloneReader*>(arg)->drain(reader); }
+
+  void drain(dds_entity_t reader) {
+    constexpr int kBatch = 16;
+    for (;;) {
+      void* samples[kBatch] = {nullptr};
+      dds_sample_info_t infos[kBatch];
+      // samples[0] == nullptr: Cyclone lends its own buffers (no copy).
+      const dds_return_t n = dds_take(reader, samples, infos, kBatch, kBatch);
+      if (n <= 0) return;
+      const std::int64_t now = panoptes::wallNs();
+      for (int i = 0; i < n; ++i) {
+        if (!infos[i].valid_data) continue;
+        const auto* e = static_cast<const panoptes_wire_Envelope*>(samples[i]);
+        RawSample s;
+        s.key = e->key ? std::string_view(e->key) : std::string_view();
+        s.seq = e->seq;
+        s.stamp_ns = e->stamp_ns;
+        s.sent_ns = e->sent_ns;
+        s.receive_ns = now;
+        s.payload = std::span<const std::uint8_t>(e->payload._buffer, e->payload._length);
+        cb_(s);
+      }
+      dds_return_loan(reader, samples, n);
+      if (n < kBatch) return;
+    }
+  }
+
+  std::string name_;
+  RawCallback cb_;
+  dds_entity_t reader_ = 0;
+};
+
+class CycloneParticipant final : public Participant {
+ public:
+  explicit CycloneParticipant(const ParticipantOptions& o) : options_(o) {
+    std::string origin;
+    const std::string xml = profileXml(o, &origin);
+    ensureDomain(o.domain_id, xml, origin);
+    participant_ = dds_create_participant(static_cast<dds_domainid_t>(o.domain_id), nullptr, nullptr);
+    if (participant_ < 0)
+      throw std::runtime_error("Cyclone DDS could not create a participant on domain " + std::to_string(o.domain_id) +
+                               " (config from " + origin + "): " + err(participant_));
+    dds_qos_t* q = dds_create_qos();
+    if (!o.partition.empty()) dds_qset_partition1(q, o.partition.c_str());
+    publisher_ = dds_create_publisher(participant_, q, nullptr);
+    subscriber_ = dds_create_subscriber(participant_, q, nullptr);
+    dds_delete_qos(q);
+    pubs_ = dds_create_reader(participant_, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr);
+    subs_ = dds_create_reader(participant_, DDS_BUILTIN_TOPIC_DCPSSUBSCRIPTION, nullptr, nullptr);
+    if (publisher_ < 0 || subscriber_ < 0) {
+      dds_delete(participant_);
+      throw std::runtime_error("Cyclone DDS could not create publisher or subscriber");
+    }
+    spdlog::debug("Cyclone DDS participant on domain {} ({})", o.domain_id, origin);
+  }
+  ~CycloneParticipant() override { dds_delete(participant_); }
+
+  Vendor vendor() const override { return Vendor::CycloneDds; }
+  const ParticipantOptions& options() const override { return options_; }
+
+  std::unique_ptr<RawWriter> createWriter(Topic t) override {
+    const TopicSpec& s = spec(t);
+    return std::make_unique<CycloneWriter>(publisher_, topic(s), s);
+  }
+  std::unique_ptr<RawReader> createReader(Topic t, RawCallback cb) override {
+    const TopicSpec& s = spec(t);
+    return std::make_unique<CycloneReader>(subscriber_, topic(s), s, std::move(cb));
+  }
+
+  std::vector<DiscoveredTopic> discoveredTopics() override {
+    std::lock_guard lock(mutex_);
+    drainBuiltin(pubs_, true);
+    drainBuiltin(subs_, false);
+    std::map<std::string, DiscoveredTopic> byName;
+    for (const auto& [guid, e] : endpoints_) {
+      auto& d = byName[e.topic];
+      d.name = e.topic;
+      d.type = e.type;
+      (e.writer ? d.writers : d.readers)++;
+    }
+    std::vector<DiscoveredTopic> out;
+    for (auto& [n, d] : byName) out.push_back(d);
+    return out;
+  }
+
+ private:
+  struct Endpoint {
+    std::string topic, type;
+    bool writer;
+  };
+
+  dds_entity_t topic(const TopicSpec& s) {
+    std::lock_guard lock(mutex_);
+    auto it = topics_.find(std::string(s.name));
+    if (it != topics_.end()) return it->second;
+    const dds_entity_t t = dds_create_topic(participant_, &panoptes_wire_Envelope_desc, std::string(s.name).c_str(), nullptr, nullptr);
+    if (t < 0) throw std::runtime_error("Cyclone DDS refused topic " + std::string(s.name) + ": " + err(t));
+    topics_.emplace(std::string(s.name), t);
+    return t;
+  }
+
+  void drainBuiltin(dds_entity_t reader, bool writer) {
+    constexpr int kBatch = 32;
+    for (;;) {
+      void* samples[kBatch] = {nullptr};
+      dds_sample_info_t infos[kBatch];
+      const dds_return_t n = dds_take(reader, samples, infos, kBatch, kBatch);
+      if (n <= 0) return;
+      for (int i = 0; i < n; ++i) {
+        const auto* e = static_cast<const dds_builtintopic_endpoint_t*>(samples[i]);
+        std::string guid(reinterpret_cast<const char*>(e->key.v), sizeof e->key.v);
+        if (infos[i].instance_state != DDS_IST_ALIVE) {
+          endpoints_.erase(guid);
+        } else if (infos[i].valid_data) {
+          endpoints_[guid] = {e->topic_name ? e->topic_name : "", e->type_name ? e->type_name : "", writer};
+        }
+      }
+      dds_return_loan(reader, samples, n);
+      if (n < kBatch) return;
+    }
+  }
+
+  ParticipantOptions options_;
+  dds_entity_t participant_ = 0, publisher_ = 0, subscriber_ = 0, pubs_ = 0, subs_ = 0;
+  std::mutex mutex_;
+  std::map<std::string, dds_entity_t> topics_;
+  std::map<std::string, Endpoint> endpoints_;
+};
+
+}  // namespace
+
+std::unique_ptr<Participant> openCycloneDds(const ParticipantOptions& options) {
+  return std::make_unique<CycloneParticipant>(options);
+}
+
+}  // namespace panoptes::bus::detail

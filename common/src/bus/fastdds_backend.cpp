@@ -1,0 +1,269 @@
+// Fast DDS 2.9 backend. Fast DDS types stay in this file.
+#include <atomic>
+#include <map>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <spdlog/spdlog.h>
+
+#include "backend.hpp"
+#include "envelope.h"
+#include "envelopePubSubTypes.h"
+#include "panoptes/common/time.hpp"
+
+namespace panoptes::bus::detail {
+
+namespace dds = eprosima::fastdds::dds;
+using eprosima::fastrtps::Duration_t;
+
+namespace {
+
+Duration_t seconds(double s) {
+  if (s <= 0) return eprosima::fastrtps::c_TimeInfinite;
+  return Duration_t(s);
+}
+
+template <class Qos>
+void applyCommon(Qos& q, const TopicSpec& s) {
+  q.reliability().kind = s.reliability == Reliability::Reliable ? dds::RELIABLE_RELIABILITY_QOS : dds::BEST_EFFORT_RELIABILITY_QOS;
+  if (s.reliability == Reliability::Reliable) q.reliability().max_blocking_time = seconds(s.max_blocking_s);
+  q.durability().kind = s.durability == Durability::TransientLocal ? dds::TRANSIENT_LOCAL_DURABILITY_QOS : dds::VOLATILE_DURABILITY_QOS;
+  q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+  q.history().depth = s.depth;
+  q.resource_limits().max_samples_per_instance = s.depth;
+  q.resource_limits().max_instances = 0;  // unlimited
+  q.resource_limits().max_samples = 0;
+  q.liveliness().kind = dds::AUTOMATIC_LIVELINESS_QOS;
+  q.liveliness().lease_duration = seconds(s.liveliness_lease_s);
+  if (s.liveliness_lease_s > 0) q.liveliness().announcement_period = Duration_t(s.liveliness_lease_s / 3);
+  // Payloads are unbounded; grow the preallocated buffers as needed.
+  q.endpoint().history_memory_policy = eprosima::fastrtps::rtps::PREALLOCATED_WITH_REALLOC_MEMORY_MODE;
+}
+
+std::mutex& profilesMutex() {
+  static std::mutex m;
+  return m;
+}
+
+class FastParticipant;
+
+class FastWriter final : public RawWriter, private dds::DataWriterListener {
+ public:
+  FastWriter(dds::Publisher* pub, dds::Topic* topic, const TopicSpec& s) : pub_(pub) {
+    dds::DataWriterQos q = pub->get_default_datawriter_qos();
+    applyCommon(q, s);
+    writer_ = pub->create_datawriter(topic, q, this, dds::StatusMask::publication_matched());
+    if (!writer_) throw std::runtime_error("Fast DDS refused a writer on " + std::string(s.name));
+    name_ = s.name;
+  }
+  ~FastWriter() override {
+    writer_->set_listener(nullptr);
+    pub_->delete_datawriter(writer_);
+  }
+  bool write(std::string_view key, std::uint64_t seq, std::int64_t stamp_ns, std::int64_t sent_ns,
+             std::span<const std::uint8_t> payload) override {
+    std::lock_guard lock(mutex_);
+    env_.key(std::string(key));
+    env_.seq(seq);
+    env_.stamp_ns(stamp_ns);
+    env_.sent_ns(sent_ns);
+    env_.payload().assign(payload.begin(), payload.end());
+    if (writer_->write(&env_)) return true;
+    spdlog::warn("Fast DDS write on {} failed (key '{}', {} bytes)", name_, key, payload.size());
+    return false;
+  }
+  int matchedReaders() const override { return matched_.load(); }
+
+ private:
+  void on_publication_matched(dds::DataWriter*, const dds::PublicationMatchedStatus& st) override {
+    matched_ = st.current_count;
+  }
+  dds::Publisher* pub_;
+  dds::DataWriter* writer_ = nullptr;
+  std::string name_;
+  std::mutex mutex_;
+  panoptes::wire::Envelope env_;
+  std::atomic<int> matched_{0};
+};
+
+class FastReader final : public RawReader, private dds::DataReaderListener {
+ public:
+  FastReader(dds::Subscriber* sub, dds::Topic* topic, const TopicSpec& s, RawCallback cb)
+      : sub_(sub), cb_(std::move(cb)) {
+    dds::DataReaderQos q = sub->get_default_datareader_qos();
+    applyCommon(q, s);
+    reader_ = sub->create_datareader(topic, q, this,
+                                     dds::StatusMask::data_available() << dds::StatusMask::subscription_matched());
+    if (!reader_) throw std::runtime_error("Fast DDS refused a reader on " + std::string(s.name));
+  }
+  ~FastReader() override {
+    reader_->set_listener(nullptr);
+    std::lock_guard lock(mutex_);  // wait for a callback in progress
+    sub_->delete_datareader(reader_);
+  }
+  int matchedWriters() const override { return matched_.load(); }
+
+ private:
+  void on_data_available(dds::DataReader* r) override {
+    std::lock_guard lock(mutex_);
+    dds::SampleInfo info;
+    while (r->take_next_sample(&env_, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      RawSample s;
+      s.key = env_.key();
+      s.seq = env_.seq();
+      s.stamp_ns = env_.stamp_ns();
+      s.sent_ns = env_.sent_ns();
+      s.receive_ns = panoptes::wallNs();
+      s.payload = std::span<const std::uint8_t>(env_.payload().data(), env_.payload().size());
+      cb_(s);
+    }
+  }
+  void on_subscription_matched(dds::DataReader*, const dds::SubscriptionMatchedStatus& st) override {
+    matched_ = st.current_count;
+  }
+  dds::Subscriber* sub_;
+  dds::DataReader* reader_ = nullptr;
+  RawCallback cb_;
+  std::mutex mutex_;
+  panoptes::wire::Envelope env_;
+  std::atomic<int> matched_{0};
+};
+
+class FastParticipant final : public Participant, private dds::DomainParticipantListener {
+ public:
+  explicit FastParticipant(const ParticipantOptions& o) : options_(o) {
+    auto* factory = dds::DomainParticipantFactory::get_instance();
+    std::string origin;
+    const std::string xml = profileXml(o, &origin);
+    {
+      // The factory keeps profiles by name for the process: load each text once.
+      std::lock_guard lock(profilesMutex());
+      static std::set<std::string> loaded;
+      if (!loaded.count(xml)) {
+        if (factory->load_XML_profiles_string(xml.c_str(), xml.size()) != ReturnCode_t::RETCODE_OK)
+          throw std::runtime_error("Fast DDS could not load the profile from " + origin);
+        loaded.insert(xml);
+      }
+    }
+    const dds::StatusMask mask = dds::StatusMask::none();
+    participant_ = factory->create_participant_with_profile(o.domain_id, "panoptes", this, mask);
+    if (!participant_)
+      throw std::runtime_error("Fast DDS could not create a participant on domain " + std::to_string(o.domain_id) +
+                               " with profile 'panoptes' from " + origin);
+    dds::PublisherQos pq = participant_->get_default_publisher_qos();
+    dds::SubscriberQos sq = participant_->get_default_subscriber_qos();
+    if (!o.partition.empty()) {
+      pq.partition().push_back(o.partition.c_str());
+      sq.partition().push_back(o.partition.c_str());
+    }
+    publisher_ = participant_->create_publisher(pq);
+    subscriber_ = participant_->create_subscriber(sq);
+    type_ = dds::TypeSupport(new panoptes::wire::EnvelopePubSubType());
+    if (!publisher_ || !subscriber_ || type_.register_type(participant_) != ReturnCode_t::RETCODE_OK)
+      throw std::runtime_error("Fast DDS could not set up publisher, subscriber or type");
+    spdlog::debug("Fast DDS participant on domain {} ({})", o.domain_id, origin);
+  }
+
+  ~FastParticipant() override {
+    participant_->set_listener(nullptr);
+    participant_->delete_contained_entities();
+    dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+  }
+
+  Vendor vendor() const override { return Vendor::FastDds; }
+  const ParticipantOptions& options() const override { return options_; }
+
+  std::unique_ptr<RawWriter> createWriter(Topic t) override {
+    const TopicSpec& s = spec(t);
+    return std::make_unique<FastWriter>(publisher_, topic(s), s);
+  }
+  std::unique_ptr<RawReader> createReader(Topic t, RawCallback cb) override {
+    const TopicSpec& s = spec(t);
+    return std::make_unique<FastReader>(subscriber_, topic(s), s, std::move(cb));
+  }
+
+  std::vector<DiscoveredTopic> discoveredTopics() override {
+    std::lock_guard lock(mutex_);
+    std::map<std::string, DiscoveredTopic> byName;
+    for (const auto& [guid, e] : endpoints_) {
+      auto& d = byName[e.topic];
+      d.name = e.topic;
+      d.type = e.type;
+      (e.writer ? d.writers : d.readers)++;
+    }
+    std::vector<DiscoveredTopic> out;
+    for (auto& [n, d] : byName) out.push_back(d);
+    return out;
+  }
+
+ private:
+  struct Endpoint {
+    std::string topic, type;
+    bool writer;
+  };
+
+  dds::Topic* topic(const TopicSpec& s) {
+    std::lock_guard lock(mutex_);
+    auto it = topics_.find(std::string(s.name));
+    if (it != topics_.end()) return it->second;
+    dds::Topic* t = participant_->create_topic(std::string(s.name), type_.get_type_name(), dds::TOPIC_QOS_DEFAULT);
+    if (!t) throw std::runtime_error("Fast DDS refused topic " + std::string(s.name));
+    topics_.emplace(std::string(s.name), t);
+    return t;
+  }
+
+  void on_publisher_discovery(dds::DomainParticipant*, eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) override {
+    using S = eprosima::fastrtps::rtps::WriterDiscoveryInfo::DISCOVERY_STATUS;
+    std::ostringstream g;
+    g << info.info.guid();
+    std::lock_guard lock(mutex_);
+    if (info.status == S::REMOVED_WRITER)
+      endpoints_.erase(g.str());
+    else
+      endpoints_[g.str()] = {info.info.topicName().to_string(), info.info.typeName().to_string(), true};
+  }
+  void on_subscriber_discovery(dds::DomainParticipant*, eprosima::fastrtps::rtps::ReaderDiscoveryInfo&& info) override {
+    using S = eprosima::fastrtps::rtps::ReaderDiscoveryInfo::DISCOVERY_STATUS;
+    std::ostringstream g;
+    g << info.info.guid();
+    std::lock_guard lock(mutex_);
+    if (info.status == S::REMOVED_READER)
+      endpoints_.erase(g.str());
+    else
+      endpoints_[g.str()] = {info.info.topicName().to_string(), info.info.typeName().to_string(), false};
+  }
+
+  ParticipantOptions options_;
+  dds::DomainParticipant* participant_ = nullptr;
+  dds::Publisher* publisher_ = nullptr;
+  dds::Subscriber* subscriber_ = nullptr;
+  dds::TypeSupport type_;
+  std::mutex mutex_;
+  std::map<std::string, dds::Topic*> topics_;
+  std::map<std::string, Endpoint> endpoints_;
+};
+
+}  // namespace
+
+std::unique_ptr<Participant> openFastDds(const ParticipantOptions& options) {
+  return std::make_unique<FastParticipant>(options);
+}
+
+}  // namespace panoptes::bus::detail

@@ -1,0 +1,178 @@
+// Config loading: a good file loads; each kind of bad file gives an error
+// naming the place (file:line:column) and the field.
+#include <gtest/gtest.h>
+
+#include "panoptes/common/config.hpp"
+
+namespace panoptes::config {
+namespace {
+
+constexpr const char* kGood = R"(name: "lab"
+area_min_x: 0 area_min_y: 0 area_max_x: 12 area_max_y: 8
+cameras {
+  id: "cam1"
+  file { path: "cam1.avi" }
+  calibration {
+    intrinsics { fx: 500 fy: 500 cx: 320 cy: 240 width: 640 height: 480 distortion: [0, 0, 0, 0] }
+    extrinsics { rvec: [1.5, 0, 0] tvec: [0, 1, 5] }
+  }
+}
+cameras {
+  id: "cam2"
+  synthetic {}
+  calibration {
+    intrinsics { fx: 500 fy: 500 cx: 320 cy: 240 }
+    extrinsics { rotation: [1, 0, 0, 0, 1, 0, 0, 0, 1] tvec: [0, 0, 5] }
+  }
+  tracker { method: MATCH_SQDIFF_NORMED }
+}
+zones { id: "east" points { x: 6 y: 0 } points { x: 12 y: 0 } points { x: 12 y: 8 } points { x: 6 y: 8 } }
+tripwires { id: "door" a { x: 0 y: 4 } b { x: 2 y: 4 } }
+rules { id: "r-east" kind: RULE_ZONE_INTRUSION zone: "east" }
+rules { id: "r-door" kind: RULE_TRIPWIRE tripwire: "door" direction: A_TO_B }
+sinks { log {} }
+sinks { jsonl { path: "alarms.jsonl" } rules: "r-east" }
+dds { vendor: "fastdds" domain_id: 3 }
+)";
+
+LoadResult parse(const std::string& text) { return parseSite(text, "site.pbtxt", "/etc/panoptes"); }
+
+// The diagnostics as one string, for failure messages.
+std::string all(const LoadResult& r) { return r.errors.str(); }
+
+// Expects exactly one error whose field contains `field`, at `line`.
+void expectError(const std::string& text, const std::string& field, int line, const std::string& words) {
+  LoadResult r = parse(text);
+  ASSERT_FALSE(r.ok()) << "accepted:\n" << text;
+  bool found = false;
+  for (const auto& d : r.errors.items()) {
+    if (d.field.find(field) == std::string::npos) continue;
+    found = true;
+    EXPECT_EQ(d.file, "site.pbtxt");
+    EXPECT_EQ(d.line, line) << d.str();
+    EXPECT_GT(d.column, 0) << d.str();
+    EXPECT_NE(d.message.find(words), std::string::npos) << d.str();
+    EXPECT_NE(d.str().find("site.pbtxt:" + std::to_string(line) + ":"), std::string::npos) << d.str();
+  }
+  EXPECT_TRUE(found) << "no error naming field '" << field << "' in:\n" << all(r);
+}
+
+std::string replace(std::string s, const std::string& from, const std::string& to) {
+  const auto p = s.find(from);
+  EXPECT_NE(p, std::string::npos) << from;
+  if (p != std::string::npos) s.replace(p, from.size(), to);
+  return s;
+}
+
+TEST(Config, GoodFileLoads) {
+  LoadResult r = parse(kGood);
+  ASSERT_TRUE(r.ok()) << all(r);
+  const Site& s = r.site->site;
+  EXPECT_EQ(s.cameras_size(), 2);
+  EXPECT_EQ(s.dds().vendor(), "fastdds");
+  EXPECT_EQ(r.site->resolve("cam1.avi"), "/etc/panoptes/cam1.avi");
+  EXPECT_EQ(r.site->resolve("/abs/x.avi"), "/abs/x.avi");
+  // Defaults come from the schema.
+  EXPECT_EQ(s.tracker().blur_kernel(), 5);
+  EXPECT_DOUBLE_EQ(s.fusion().sync_window_s(), 0.05);
+  // Per-camera tracker settings merge over the site's.
+  const Camera* cam2 = findCamera(s, "cam2");
+  ASSERT_NE(cam2, nullptr);
+  EXPECT_EQ(trackerFor(s, *cam2).method(), MATCH_SQDIFF_NORMED);
+  EXPECT_EQ(trackerFor(s, *findCamera(s, "cam1")).method(), MATCH_CCOEFF_NORMED);
+  EXPECT_EQ(findCamera(s, "nope"), nullptr);
+}
+
+TEST(Config, SyntaxErrorNamesLineAndField) {
+  // Line 5: the closing brace of `file` is missing its field's value.
+  expectError(replace(kGood, R"(file { path: "cam1.avi" })", R"(file { path: })"), "path", 5, "Expected string");
+}
+
+TEST(Config, UnknownFieldIsRefused) {
+  expectError(replace(kGood, "fx: 500 fy: 500 cx: 320 cy: 240 width", "fx: 500 fyy: 500 cx: 320 cy: 240 width"), "fyy", 7,
+              "no field named");
+}
+
+TEST(Config, WrongTypeNamesTheField) {
+  expectError(replace(kGood, "domain_id: 3", "domain_id: \"three\""), "domain_id", 26, "Expected integer");
+}
+
+TEST(Config, DuplicateCameraId) {
+  expectError(replace(kGood, "id: \"cam2\"", "id: \"cam1\""), "cameras[1].id", 12, "duplicate camera id 'cam1'");
+}
+
+TEST(Config, ZoneWithTwoPoints) {
+  expectError(replace(kGood, " points { x: 12 y: 8 } points { x: 6 y: 8 }", ""), "zones[0].points", 20, "at least 3 points");
+}
+
+TEST(Config, SelfIntersectingZone) {
+  // A bow tie: (6,0) (12,8) (12,0) (6,8).
+  expectError(replace(kGood, "points { x: 12 y: 0 } points { x: 12 y: 8 }", "points { x: 12 y: 8 } points { x: 12 y: 0 }"),
+              "zones[0].points", 20, "intersects itself");
+}
+
+TEST(Config, MissingCalibration) {
+  std::string text = kGood;
+  const auto b = text.find("  calibration {\n    intrinsics { fx: 500 fy: 500 cx: 320 cy: 240 }");
+  const auto e = text.find("  tracker {");
+  text.erase(b, e - b);
+  expectError(text, "cameras[1].calibration", 11, "has no calibration");
+  // A site without 3-D may do without.
+  EXPECT_TRUE(parse("require_calibration: false\n" + text).ok());
+}
+
+TEST(Config, RotationThatIsNotARotation) {
+  expectError(replace(kGood, "rotation: [1, 0, 0, 0, 1, 0, 0, 0, 1]", "rotation: [2, 0, 0, 0, 1, 0, 0, 0, 1]"),
+              "cameras[1].calibration.extrinsics.rotation", 16, "not a rotation");
+}
+
+TEST(Config, BadIntrinsics) {
+  expectError(replace(kGood, "fx: 500 fy: 500 cx: 320 cy: 240 width", "fx: -5 fy: 500 cx: 320 cy: 240 width"),
+              "cameras[0].calibration.intrinsics.fx", 7, "greater than 0");
+  expectError(replace(kGood, "distortion: [0, 0, 0, 0]", "distortion: [0, 0, 0]"), "intrinsics.distortion", 7,
+              "distortion coefficients");
+}
+
+TEST(Config, RuleNamingUnknownZone) {
+  expectError(replace(kGood, "zone: \"east\"", "zone: \"west\""), "rules[0].zone", 22, "unknown zone 'west'");
+}
+
+TEST(Config, SinkNamingUnknownRule) {
+  expectError(replace(kGood, "rules: \"r-east\"", "rules: \"r-nope\""), "sinks[1].rules[0]", 25, "unknown rule");
+}
+
+TEST(Config, BadVendor) {
+  expectError(replace(kGood, "vendor: \"fastdds\"", "vendor: \"opendds\""), "dds.vendor", 26, "fastdds or cyclonedds");
+}
+
+TEST(Config, MissingFileIsNamed) {
+  LoadResult r = loadSite("/nonexistent/site.pbtxt");
+  ASSERT_FALSE(r.ok());
+  ASSERT_EQ(r.errors.items().size(), 1u);
+  EXPECT_EQ(r.errors.items()[0].str(), "/nonexistent/site.pbtxt: file does not exist");
+}
+
+TEST(Config, EveryErrorIsReportedNotJustTheFirst) {
+  std::string text = replace(kGood, "id: \"cam2\"", "id: \"cam1\"");
+  text = replace(text, "zone: \"east\"", "zone: \"west\"");
+  LoadResult r = parse(text);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.errors.items().size(), 2u) << all(r);
+}
+
+TEST(Config, ScenarioFileStandsInForASite) {
+  const std::string scenario = "name: \"s\"\nseed: 3\nsite {\n" + std::string(kGood) + "}\n";
+  LoadResult r = parse(replace(scenario, "  synthetic {}\n", ""));
+  ASSERT_TRUE(r.ok()) << all(r);
+  const Camera* cam2 = findCamera(r.site->site, "cam2");
+  ASSERT_TRUE(cam2 && cam2->has_synthetic()) << "a camera without source renders the scenario";
+  EXPECT_EQ(cam2->synthetic().scenario(), "site.pbtxt");
+  // Errors inside the embedded site name the nested field and its line.
+  LoadResult bad = parse(replace(scenario, "id: \"cam2\"", "id: \"cam1\""));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.errors.items()[0].field, "site.cameras[1].id");
+  EXPECT_EQ(bad.errors.items()[0].line, 15);
+}
+
+}  // namespace
+}  // namespace panoptes::config
