@@ -388,7 +388,7 @@ struct Engine::Impl {
       const auto seen = camera_last_seen.find(cam);
       const Nanos last = seen != camera_last_seen.end() ? seen->second : first_step_ns;
       const Nanos silence = t - last;
-      const bool cond = silence > r.timeout;
+      const bool cond = silence >= r.timeout;
       Cause& c = r.cameras[cam];
       advance(r, c, {0, &cam}, cond, false, t, "camera seen again", [&](msg::Alarm& a) {
         a.mutable_evidence()->clear_cameras();

@@ -349,10 +349,10 @@ TEST(AlarmCameraHealth, ACameraGoesSilentAndComesBack) {
   ASSERT_EQ(raised.size(), 1u);
   ASSERT_EQ(cleared.size(), 1u);
   EXPECT_EQ(raised[0].evidence().cameras(0), "cam2");
-  // Last seen at 1.9 s; silent for more than 3 s at 5.0 s.
-  EXPECT_NEAR(seconds(raised[0].raised_time_ns()), 5.0, 1e-9);
+  // Last seen at 1.9 s; silent for timeout_s = 3 s at 4.9 s.
+  EXPECT_NEAR(seconds(raised[0].raised_time_ns()), 4.9, 1e-9);
   EXPECT_NEAR(seconds(cleared[0].time_ns()), 10.0, 1e-9);
-  EXPECT_EQ(raised[0].alarm_id(), "health/cam2/" + std::to_string(kT0 + 50 * kStep));
+  EXPECT_EQ(raised[0].alarm_id(), "health/cam2/" + std::to_string(kT0 + 49 * kStep));
   EXPECT_FALSE(withState(all, msg::UPDATED).empty());
 }
 

@@ -34,7 +34,7 @@
 //                  momentary, like tripwire.
 //  camera_health   a camera (rule.camera, or every camera of the site and
 //                  every camera in StepContext::cameras when empty) not seen
-//                  for more than `timeout_s`; a camera never seen counts from
+//                  for `timeout_s` or longer; a camera never seen counts from
 //                  the first step. CLEARED when it is seen again.
 // Every rule: the condition must hold `debounce_s` before RAISED; after a
 // CLEARED the same cause (rule + target, zone or camera) raises nothing for
