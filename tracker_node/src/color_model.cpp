@@ -61,16 +61,16 @@ std::optional<Match> ColorModel::search(const cv::Mat& bgr, const cv::Rect2d& pr
   backprojection_ &= mask_;
   cv::Rect start = cv::Rect(predicted - cv::Point2d(window.tl())) & cv::Rect(0, 0, window.width, window.height);
   if (start.width < 2 || start.height < 2) return std::nullopt;
-  cv::CamShift(backprojection_, start, cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 10, 1));
+  const cv::RotatedRect found =
+      cv::CamShift(backprojection_, start, cv::TermCriteria(cv::TermCriteria::EPS | cv::TermCriteria::COUNT, 10, 1));
   // CamShift's size follows the colour blob, which is smaller than the
-  // target when it is not one colour all over: keep the size within a band
-  // around the prediction.
-  const cv::Point2d centre(window.x + start.x + start.width / 2.0, window.y + start.y + start.height / 2.0);
-  const double w = std::clamp<double>(start.width, predicted.width * 0.85, predicted.width * 1.15);
-  const double h = std::clamp<double>(start.height, predicted.height * 0.85, predicted.height * 1.15);
+  // target when it is not one colour all over, and it wanders: the centre
+  // is taken, the size stays the prediction's (detections correct it).
+  if (found.size.area() <= 0) return std::nullopt;
+  const cv::Point2d centre(window.x + found.center.x, window.y + found.center.y);
+  const double w = predicted.width, h = predicted.height;
   Match m;
   m.box = cv::Rect2d(centre.x - w / 2, centre.y - h / 2, w, h);
-  m.scale = w / predicted.width;
   const cv::Rect r = inside(m.box, bgr);
   if (r.width < 2 || r.height < 2) return std::nullopt;
   if (!histogram(bgr(r), scratch_hist_)) {

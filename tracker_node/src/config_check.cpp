@@ -52,6 +52,7 @@ std::optional<Error> checkConfig(const config::TrackerConfig& c) {
       range("max_template_area", c.max_template_area(), 0, 1e8),
       range("size_noise", c.size_noise(), 0, 1e6),
       range("reacquire_threshold", c.reacquire_threshold(), 0, 1),
+      range("scale_margin", c.scale_margin(), 0, 1),
   };
   for (const auto& e : checks) {
     if (e) return e;

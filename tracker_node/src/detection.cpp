@@ -57,7 +57,9 @@ std::vector<Blob> ForegroundDetector::detect(const cv::Mat& image) {
     cv::resize(image, small_, cv::Size(), scale_, scale_, cv::INTER_AREA);
     input = &small_;
   }
-  model_->apply(*input, raw_mask_, config_.learning_rate());
+  // During the warm-up the model learns at its automatic rate (1/frames),
+  // so that it settles fast; then at the configured one.
+  model_->apply(*input, raw_mask_, frames_ < config_.warmup_frames() ? -1.0 : config_.learning_rate());
   // Shadows are marked 127 by both models: the threshold drops them.
   cv::threshold(raw_mask_, mask_, config_.foreground_threshold() - 1, 255, cv::THRESH_BINARY);
   if (config_.ignore_size() > 0) {

@@ -34,6 +34,10 @@ PatchStats patchStats(const cv::Mat& patch) {
 
 double mapScore(MatchMethod method, double raw, const PatchStats& templ, const PatchStats& window) {
   if (method == MatchMethod::kCcoeffNormed) return std::clamp(raw, 0.0, 1.0);
+  // OpenCV saturates TM_SQDIFF_NORMED at 1 (where the squared difference
+  // exceeds sqrt(T2 * I2), i.e. the patches are at best weakly alike): the
+  // true value is unknown there, so it scores 0.
+  if (method == MatchMethod::kSqdiffNormed && raw >= 1.0) return 0.0;
   const double n = templ.pixels;
   double cross_means = 0, var_t = templ.sum_squares, var_i = window.sum_squares;
   for (int c = 0; c < templ.channels; ++c) {
@@ -69,6 +73,29 @@ double normalizedCorrelation(const cv::Mat& a, const cv::Mat& b) {
   return static_cast<double>(out.at<float>(0, 0));
 }
 
+void TrackTemplate::reset(const cv::Mat& patch) {
+  if (patch.empty()) return;
+  patch.copyTo(templ_);
+  patch.convertTo(accumulator_, CV_32F);
+}
+
+bool TrackTemplate::update(const cv::Mat& patch, double max_drift, double blend) {
+  if (patch.empty()) return false;
+  if (!anchor_.empty() && normalizedCorrelation(anchor_, patch) < 1.0 - max_drift) return false;
+  if (blend >= 1.0 || accumulator_.empty() || accumulator_.type() != CV_MAKETYPE(CV_32F, patch.channels())) {
+    reset(patch);
+    return true;
+  }
+  if (accumulator_.size() != patch.size()) {
+    cv::resize(accumulator_, scratch_, patch.size(), 0, 0, cv::INTER_LINEAR);
+    std::swap(scratch_, accumulator_);
+  }
+  patch.convertTo(fresh_, CV_32F);
+  cv::addWeighted(accumulator_, 1.0 - blend, fresh_, blend, 0.0, accumulator_);
+  accumulator_.convertTo(templ_, CV_8U);
+  return true;
+}
+
 namespace {
 
 // Sub-pixel offset of a peak from the values either side (parabola).
@@ -93,13 +120,15 @@ std::optional<Match> TemplateSearch::search(const cv::Mat& image, const cv::Mat&
     f = std::sqrt(settings.max_template_area / size.area());
   }
   const cv::Mat roi = image(window);
-  const cv::Mat* area = &roi;
-  if (f < 1.0) {
-    cv::resize(roi, window_scaled_, cv::Size(), f, f, cv::INTER_AREA);
-    area = &window_scaled_;
-  }
+  if (f < 1.0) cv::resize(roi, window_scaled_, cv::Size(), f, f, cv::INTER_AREA);
   const int method = openCvMethod(settings.method);
   const bool minimum = method == cv::TM_SQDIFF || method == cv::TM_SQDIFF_NORMED;
+  auto peak = [&](const cv::Mat& result) {
+    double lo = 0, hi = 0;
+    cv::Point lo_at, hi_at;
+    cv::minMaxLoc(result, &lo, &hi, &lo_at, &hi_at);
+    return std::make_pair(minimum ? lo_at : hi_at, minimum ? lo : hi);
+  };
 
   const int count = 2 * levels + 1;
   results_.resize(static_cast<std::size_t>(count));
@@ -107,23 +136,34 @@ std::optional<Match> TemplateSearch::search(const cv::Mat& image, const cv::Mat&
   std::vector<Match> matches(count);
   for (int k = -levels; k <= levels; ++k) {
     const double s = std::pow(settings.scale_step, k);
-    const int tw = static_cast<int>(std::lround(size.width * s * f));
-    const int th = static_cast<int>(std::lround(size.height * s * f));
-    if (tw < 2 || th < 2 || tw > area->cols || th > area->rows) continue;
+    const int tw = static_cast<int>(std::lround(size.width * s));
+    const int th = static_cast<int>(std::lround(size.height * s));
+    if (tw < 2 || th < 2 || tw > roi.cols || th > roi.rows) continue;
     const cv::Mat* t = &templ;
     if (templ.cols != tw || templ.rows != th) {
-      cv::resize(templ, templ_scaled_, cv::Size(tw, th), 0, 0, tw * th < templ.cols * templ.rows ? cv::INTER_AREA : cv::INTER_LINEAR);
-      t = &templ_scaled_;
+      cv::resize(templ, templ_full_, cv::Size(tw, th), 0, 0,
+                 tw * th < templ.cols * templ.rows ? cv::INTER_AREA : cv::INTER_LINEAR);
+      t = &templ_full_;
+    }
+    cv::Rect fine(0, 0, roi.cols, roi.rows);  // where the full-resolution match runs
+    if (f < 1.0) {
+      // Coarse: at reduced resolution over the whole window. Fine: at full
+      // resolution a pixel or two around the coarse peak, so that place and
+      // score do not depend on how the target sits on the coarse grid.
+      const int cw = std::max(2, static_cast<int>(std::lround(tw * f)));
+      const int ch = std::max(2, static_cast<int>(std::lround(th * f)));
+      if (cw > window_scaled_.cols || ch > window_scaled_.rows) continue;
+      cv::resize(templ, templ_scaled_, cv::Size(cw, ch), 0, 0, cv::INTER_AREA);
+      cv::matchTemplate(window_scaled_, templ_scaled_, coarse_, method);
+      const cv::Point c = peak(coarse_).first;
+      const int r = static_cast<int>(std::ceil(1.0 / f)) + 1;
+      fine = cv::Rect(static_cast<int>(c.x / f) - r, static_cast<int>(c.y / f) - r, tw + 2 * r, th + 2 * r) & fine;
+      if (fine.width < tw || fine.height < th) continue;
     }
     cv::Mat& result = results_[static_cast<std::size_t>(k + levels)];
-    cv::matchTemplate(*area, *t, result, method);
-    double lo = 0, hi = 0;
-    cv::Point lo_at, hi_at;
-    cv::minMaxLoc(result, &lo, &hi, &lo_at, &hi_at);
-    const cv::Point at = minimum ? lo_at : hi_at;
-    const double raw = minimum ? lo : hi;
-    const double score = mapScore(settings.method, raw, patchStats(*t),
-                                  patchStats((*area)(cv::Rect(at.x, at.y, tw, th))));
+    cv::matchTemplate(roi(fine), *t, result, method);
+    const auto [at, raw] = peak(result);
+    const double score = mapScore(settings.method, raw, patchStats(*t), patchStats(roi(cv::Rect(fine.tl() + at, t->size()))));
     // Sub-pixel peak on the raw map (sign does not matter for the offset).
     double dx = 0, dy = 0;
     if (at.x > 0 && at.x + 1 < result.cols) {
@@ -133,17 +173,24 @@ std::optional<Match> TemplateSearch::search(const cv::Mat& image, const cv::Mat&
       dy = peakOffset(result.at<float>(at.y - 1, at.x), result.at<float>(at.y, at.x), result.at<float>(at.y + 1, at.x));
     }
     Match& m = matches[static_cast<std::size_t>(k + levels)];
-    m.box = cv::Rect2d(window.x + (at.x + dx) / f, window.y + (at.y + dy) / f, tw / f, th / f);
+    m.box = cv::Rect2d(window.x + fine.x + at.x + dx, window.y + fine.y + at.y + dy, tw, th);
     m.score = score;
     m.scale = s;
     scores[static_cast<std::size_t>(k + levels)] = score;
   }
   const auto best_it = std::max_element(scores.begin(), scores.end());
   if (*best_it < 0) return std::nullopt;
-  const int best = static_cast<int>(best_it - scores.begin());
+  int best = static_cast<int>(best_it - scores.begin());
+  // Smaller templates correlate better by chance: another size must win
+  // by a margin.
+  if (best != levels && scores[levels] >= 0 && scores[best] < scores[levels] + settings.scale_margin) best = levels;
   Match found = matches[static_cast<std::size_t>(best)];
-  if (best > 0 && best + 1 < count && scores[best - 1] >= 0 && scores[best + 1] >= 0) {
-    // Scale between levels: parabola in log-scale through the three scores.
+  // The scale between levels, from a parabola in log-scale through the
+  // three scores, only when another level than the searched size won: at
+  // the searched size the neighbours' scores are lopsided by the same small
+  // template bias, and refining there would shrink every box a little each
+  // frame.
+  if (best != levels && best > 0 && best + 1 < count && scores[best - 1] >= 0 && scores[best + 1] >= 0) {
     const double offset = peakOffset(scores[best - 1], scores[best], scores[best + 1]);
     const double refined = found.scale * std::pow(settings.scale_step, offset);
     const cv::Point2d centre(found.box.x + found.box.width / 2, found.box.y + found.box.height / 2);

@@ -52,8 +52,10 @@ constexpr double kMinVisible = 0.25;       // share of a box inside the image to
 constexpr double kDuplicateIou = 0.5;      // two tracks matched onto one place
 constexpr double kBirthOverlap = 0.3;      // share of a detection covered by a track: no birth
 constexpr double kCleanIou = 0.05;         // a detection touching another track is not "clean"
+constexpr double kCleanSize = 0.75;        // nor one whose size differs more than this ratio
 constexpr double kInitialSpeedSigma = 150; // px/s, velocity uncertainty of a new track
 constexpr double kColorBlend = 0.1;        // weight of a new hue histogram
+constexpr double kAnchorSlack = 3;         // px each side of the running match where the anchor is sought
 
 MatchMethod fromConfig(config::MatchMethodConfig m) { return static_cast<MatchMethod>(static_cast<int>(m)); }
 
@@ -83,11 +85,10 @@ cv::Rect2d blend(const cv::Rect2d& a, const cv::Rect2d& b, double wb) {
 struct TrackData {
   Track out;
   cv::KalmanFilter kf{6, 4, 0, CV_64F};
-  cv::Mat templ;        // CV_8U, matched
-  cv::Mat templ_float;  // CV_32F, blended
-  cv::Mat anchor;       // the template when the track was confirmed
+  TrackTemplate templ;
   ColorModel color;
   TemplateSearch searcher;
+  TemplateSearch anchor_searcher;
   std::deque<cv::Point2d> path;
   std::int64_t last_measured_ns = 0;
   int template_index = -1;  // MODE_TEMPLATE_ONLY: which given template
@@ -105,6 +106,7 @@ struct Tracker::Impl {
   config::TrackerConfig config;
   MatchMethod method;
   SearchSettings settings;
+  SearchSettings anchor_settings;  // finer steps, around the running match
   std::vector<cv::Mat> given_templates;
   std::vector<int> pending_templates;
   std::optional<ForegroundDetector> detector;
@@ -114,6 +116,7 @@ struct Tracker::Impl {
   std::int64_t last_ns = 0;
   cv::Size size;
   cv::Mat gray, blurred, blurred_bgr;
+  bool have_blurred_bgr = false;
   const cv::Mat* match_image = nullptr;
   const cv::Mat* bgr = nullptr;
   cv::Mat empty;
@@ -163,33 +166,6 @@ struct Tracker::Impl {
     return image(r).clone();
   }
 
-  void setTemplate(TrackData& t, const cv::Mat& patch) const {
-    patch.copyTo(t.templ);
-    patch.convertTo(t.templ_float, CV_32F);
-  }
-
-  // Blends `patch` into the template unless it has drifted from the anchor.
-  bool updateTemplate(TrackData& t, const cv::Mat& patch) const {
-    if (patch.empty()) return false;
-    if (!t.anchor.empty() && normalizedCorrelation(t.anchor, patch) < 1.0 - config.max_drift()) return false;
-    const double b = config.update_blend();
-    if (b >= 1.0 || t.templ_float.empty()) {
-      setTemplate(t, patch);
-      return true;
-    }
-    cv::Mat old;
-    if (t.templ_float.size() != patch.size()) {
-      cv::resize(t.templ_float, old, patch.size(), 0, 0, cv::INTER_LINEAR);
-    } else {
-      old = t.templ_float;
-    }
-    cv::Mat fresh;
-    patch.convertTo(fresh, CV_32F);
-    cv::addWeighted(old, 1.0 - b, fresh, b, 0.0, t.templ_float);
-    t.templ_float.convertTo(t.templ, CV_8U);
-    return true;
-  }
-
   cv::Rect searchWindow(const TrackData& t) const {
     const cv::Rect2d& p = t.predicted;
     const double cap = 2.0 * std::max(p.width, p.height) + config.min_search_px();
@@ -219,8 +195,9 @@ struct Tracker::Impl {
       }
       return;
     }
-    m = t.searcher.search(*match_image, t.templ, t.predicted.size(), window, settings);
+    m = t.searcher.search(*match_image, t.templ.current(), t.predicted.size(), window, settings);
     if (m && m->score >= threshold) {
+      measureSize(t, *m);
       t.match = m;
       t.match_method = method;
       return;
@@ -232,6 +209,31 @@ struct Tracker::Impl {
         t.match_method = MatchMethod::kColor;
       }
     }
+  }
+
+  // The running template follows appearance but cannot tell size: cut
+  // again at the box every frame, it absorbs any scale error. The size is
+  // measured against the anchor instead, which never changes, so errors do
+  // not compound. Without an anchor (or when it does not match) the size
+  // stays the prediction's unless the template search found another level.
+  void measureSize(TrackData& t, Match& m) {
+    const cv::Mat& a = t.templ.anchor();
+    const cv::Point2d centre(m.box.x + m.box.width / 2, m.box.y + m.box.height / 2);
+    if (a.empty()) return;
+    const double base = t.predicted.height / a.rows;
+    const cv::Size2d anchor_size(a.cols * base, a.rows * base);
+    const double room = std::pow(anchor_settings.scale_step, anchor_settings.scale_levels);
+    const double hw = anchor_size.width * room / 2 + kAnchorSlack, hh = anchor_size.height * room / 2 + kAnchorSlack;
+    const cv::Rect window(cv::Point(static_cast<int>(std::floor(centre.x - hw)), static_cast<int>(std::floor(centre.y - hh))),
+                          cv::Point(static_cast<int>(std::ceil(centre.x + hw)), static_cast<int>(std::ceil(centre.y + hh))));
+    const auto am = t.anchor_searcher.search(*match_image, a, anchor_size, window, anchor_settings);
+    cv::Size2d found = m.scale == 1.0 ? t.predicted.size() : m.box.size();
+    cv::Point2d at = centre;
+    if (am && am->score >= config.match_threshold()) found = am->box.size();
+    // A confident anchor match also gives the place: the running template
+    // may have slid a little along its updates.
+    if (am && am->score >= config.update_threshold()) at = {am->box.x + am->box.width / 2, am->box.y + am->box.height / 2};
+    m.box = cv::Rect2d(at.x - found.width / 2, at.y - found.height / 2, found.width, found.height);
   }
 
   // Two tracks matched onto one place: the weaker keeps its prediction.
@@ -263,7 +265,7 @@ struct Tracker::Impl {
         double appearance = 1.0;
         if (w > 0 && !t.templ.empty()) {
           const cv::Mat patch = cut(*match_image, detections[j].box);
-          appearance = patch.empty() ? 0.0 : std::max(0.0, normalizedCorrelation(t.templ, patch));
+          appearance = patch.empty() ? 0.0 : std::max(0.0, normalizedCorrelation(t.templ.current(), patch));
         }
         cost[static_cast<std::size_t>(i) * nd + j] = (1 - w) * (1 - overlap) + w * (1 - appearance);
       }
@@ -277,8 +279,13 @@ struct Tracker::Impl {
     return cost;
   }
 
-  // A detection that overlaps no other track: its box can correct size.
+  // A detection that overlaps no other track and has about the track's
+  // size (not a merge, not a part left visible by an occluder): its box can
+  // correct the track's.
   bool clean(const TrackData& t, const Blob& d) const {
+    const cv::Rect2d ref = reference(t);
+    const double rw = d.box.width / ref.width, rh = d.box.height / ref.height;
+    if (rw < kCleanSize || rw > 1 / kCleanSize || rh < kCleanSize || rh > 1 / kCleanSize) return false;
     for (const auto& o : tracks) {
       if (o.get() == &t || o->out.state == TrackState::kTentative) continue;
       if (iou(reference(*o), d.box) > kCleanIou) return false;
@@ -290,7 +297,7 @@ struct Tracker::Impl {
     auto t = std::make_unique<TrackData>();
     t->out.id = next_id++;
     initKalman(*t, box);
-    setTemplate(*t, templ);
+    t->templ.reset(templ);
     if (bgr->channels() == 3) t->color.learn(*bgr, box, config.hue_bins(), config.min_saturation(), 1.0);
     t->last_measured_ns = t_ns;
     t->predicted = box;
@@ -313,7 +320,7 @@ struct Tracker::Impl {
       }
       const cv::Mat patch = cut(*match_image, m->box);
       auto t = newTrack(m->box, patch.empty() ? templ : patch, t_ns);
-      t->anchor = templ;
+      t->templ.setAnchor(templ);
       t->template_index = *it;
       t->out.state = TrackState::kConfirmed;
       t->out.hits = 1;
@@ -338,14 +345,20 @@ struct Tracker::Impl {
       blurred = gray;
     }
     match_image = &blurred;
-    if (config.match_in_color() && frame.channels() == 3) {
-      if (k > 1) {
-        cv::GaussianBlur(frame, blurred_bgr, cv::Size(k, k), config.blur_sigma());
-      } else {
-        blurred_bgr = frame;
-      }
-      match_image = &blurred_bgr;
+    have_blurred_bgr = false;
+    if (config.match_in_color() && frame.channels() == 3) match_image = &blurredBgr(frame);
+  }
+
+  const cv::Mat& blurredBgr(const cv::Mat& frame) {
+    if (have_blurred_bgr) return blurred_bgr;
+    const int k = config.blur_kernel();
+    if (k > 1) {
+      cv::GaussianBlur(frame, blurred_bgr, cv::Size(k, k), config.blur_sigma());
+    } else {
+      blurred_bgr = frame;
     }
+    have_blurred_bgr = true;
+    return blurred_bgr;
   }
 
   void restart(cv::Size new_size) {
@@ -364,7 +377,7 @@ struct Tracker::Impl {
     ++frames;
     preprocess(frame);
     std::vector<Blob> detections;
-    if (detector) detections = detector->detect(blurred);
+    if (detector) detections = detector->detect(config.detect_in_color() && frame.channels() == 3 ? blurredBgr(frame) : blurred);
 
     for (auto& t : tracks) {
       predict(*t, dt);
@@ -426,18 +439,18 @@ struct Tracker::Impl {
       t.out.method = how;
       ++t.out.hits;
       if (t.out.state == TrackState::kTentative) {
-        setTemplate(t, cut(*match_image, *z));
+        t.templ.reset(cut(*match_image, *z));
         if (bgr->channels() == 3) t.color.learn(*bgr, *z, config.hue_bins(), config.min_saturation(), 1.0);
         if (static_cast<int>(t.out.hits) >= config.confirm_hits()) {
           t.out.state = TrackState::kConfirmed;
-          t.anchor = t.templ.clone();
+          t.templ.anchorHere();
         }
         continue;
       }
       t.out.state = TrackState::kConfirmed;
       const bool confident = t.match && t.match->score >= config.update_threshold();
       if (confident || (!t.match && d_clean)) {
-        updateTemplate(t, cut(*match_image, *z));
+        t.templ.update(cut(*match_image, *z), config.max_drift(), config.update_blend());
       }
       if ((confident || d_clean) && bgr->channels() == 3) {
         t.color.learn(*bgr, *z, config.hue_bins(), config.min_saturation(), kColorBlend);
@@ -463,7 +476,7 @@ struct Tracker::Impl {
         t->out.score = 1;
         t->out.method = MatchMethod::kDetection;
         t->out.state = config.confirm_hits() <= 1 ? TrackState::kConfirmed : TrackState::kTentative;
-        if (t->out.state == TrackState::kConfirmed) t->anchor = t->templ.clone();
+        if (t->out.state == TrackState::kConfirmed) t->templ.anchorHere();
         tracks.push_back(std::move(t));
       }
     } else {
@@ -512,6 +525,11 @@ Result<Tracker> Tracker::create(const config::TrackerConfig& config, std::vector
   impl->settings.scale_levels = config.scale_levels();
   impl->settings.scale_step = config.scale_step();
   impl->settings.max_template_area = config.max_template_area();
+  impl->settings.scale_margin = config.scale_margin();
+  impl->anchor_settings = impl->settings;
+  impl->anchor_settings.scale_levels = 1;
+  impl->anchor_settings.scale_step = std::sqrt(config.scale_step());
+  impl->anchor_settings.scale_margin = 0;
   if (config.mode() == config::MODE_TEMPLATE_ONLY) impl->given_templates = std::move(templates);
   return Tracker(std::move(impl));
 }

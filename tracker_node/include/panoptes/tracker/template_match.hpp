@@ -20,7 +20,8 @@
 // methods differ in where they put the match: the minimum of the raw map
 // for the squared differences, the maximum for the others (plain CCORR
 // prefers bright places, as it always has). The mapping is monotone in the
-// raw value (decreasing for SQDIFF*, increasing for the others).
+// raw value (decreasing for SQDIFF*, increasing for the others). OpenCV
+// saturates TM_SQDIFF_NORMED at 1; a saturated value scores 0.
 
 #include <optional>
 #include <vector>
@@ -59,7 +60,32 @@ struct SearchSettings {
   MatchMethod method = MatchMethod::kCcoeffNormed;
   int scale_levels = 1;         // levels each side of 1.0
   double scale_step = 1.2;      // multiplicative step between levels
-  double max_template_area = 0; // px^2; larger templates are matched at reduced resolution (0: never)
+  double max_template_area = 0; // px^2; larger templates are first matched at reduced resolution, then refined at full resolution around the peak (0: never)
+  double scale_margin = 0;      // score another scale must gain over the searched size to win
+};
+
+// A track's appearance: the template it is searched with, and the anchor
+// (the template when the track was confirmed) that guards against drift.
+class TrackTemplate {
+ public:
+  // Replaces the template (the anchor stays).
+  void reset(const cv::Mat& patch);
+  // The current template becomes the anchor.
+  void anchorHere() { templ_.copyTo(anchor_); }
+  void setAnchor(const cv::Mat& anchor) { anchor.copyTo(anchor_); }
+  // After a confident match: blends `patch` in with weight `blend` (1:
+  // replace) unless NCC(anchor, patch) < 1 - max_drift. Returns whether the
+  // template changed. The template takes the patch's size.
+  bool update(const cv::Mat& patch, double max_drift, double blend);
+  const cv::Mat& current() const { return templ_; }
+  const cv::Mat& anchor() const { return anchor_; }
+  bool empty() const { return templ_.empty(); }
+
+ private:
+  cv::Mat templ_;        // CV_8U, what is matched
+  cv::Mat accumulator_;  // CV_32F, blended
+  cv::Mat anchor_;
+  cv::Mat scratch_, fresh_;
 };
 
 // Keeps the buffers of one track's searches so that repeated calls do not
@@ -76,7 +102,7 @@ class TemplateSearch {
 
  private:
   cv::Mat window_scaled_;
-  cv::Mat templ_scaled_;
+  cv::Mat templ_scaled_, templ_full_, coarse_;
   std::vector<cv::Mat> results_;
 };
 

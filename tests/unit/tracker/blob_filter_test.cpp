@@ -1,0 +1,114 @@
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include "panoptes/tracker/detection.hpp"
+
+namespace panoptes::tracker {
+namespace {
+
+// The schema's defaults: area 150..60000 px^2, h/w 0.8..6, fill >= 0.25.
+BlobLimits defaults() { return BlobLimits::from(config::TrackerConfig()); }
+
+cv::Mat sceneMask() {
+  cv::Mat mask(400, 400, CV_8U, cv::Scalar(0));
+  cv::rectangle(mask, cv::Rect(20, 20, 3, 3), 255, cv::FILLED);               // speck: 9 px^2
+  cv::rectangle(mask, cv::Rect(100, 20, 120, 10), 255, cv::FILLED);           // too flat: h/w 0.08
+  cv::line(mask, cv::Point(20, 300), cv::Point(90, 370), 255, 3);             // too sparse: fill ~0.09
+  cv::rectangle(mask, cv::Rect(300, 20, 8, 80), 255, cv::FILLED);             // too thin: h/w 10
+  // A person: head, body, legs; about 30 x 90 px.
+  cv::circle(mask, cv::Point(215, 210), 8, 255, cv::FILLED);
+  cv::ellipse(mask, cv::Point(215, 245), cv::Size(15, 28), 0, 0, 360, 255, cv::FILLED);
+  cv::rectangle(mask, cv::Rect(204, 265, 8, 36), 255, cv::FILLED);
+  cv::rectangle(mask, cv::Rect(219, 265, 8, 36), 255, cv::FILLED);
+  return mask;
+}
+
+TEST(TrackerBlobs, DropsSpecksFlatThinAndSparseKeepsPerson) {
+  cv::Mat labels, stats, centroids;
+  const auto blobs = findBlobs(sceneMask(), defaults(), 1.0, labels, stats, centroids);
+  ASSERT_EQ(blobs.size(), 1u);
+  EXPECT_NEAR(blobs[0].box.x, 200, 1);
+  EXPECT_NEAR(blobs[0].box.y, 202, 1);
+  EXPECT_NEAR(blobs[0].box.width, 30, 2);
+  EXPECT_NEAR(blobs[0].box.height, 100, 2);
+}
+
+TEST(TrackerBlobs, EachLimitDropsWhatItShould) {
+  cv::Mat labels, stats, centroids;
+  const cv::Mat mask = sceneMask();
+  BlobLimits open{0, 1e9, 0, 1e9, 0};
+  EXPECT_EQ(findBlobs(mask, open, 1.0, labels, stats, centroids).size(), 5u);  // nothing filtered
+  BlobLimits area = open;
+  area.min_area = 150;
+  EXPECT_EQ(findBlobs(mask, area, 1.0, labels, stats, centroids).size(), 4u);  // speck gone
+  BlobLimits aspect = open;
+  aspect.min_aspect = 0.8;
+  aspect.max_aspect = 6;
+  EXPECT_EQ(findBlobs(mask, aspect, 1.0, labels, stats, centroids).size(), 3u);  // flat and thin gone
+  BlobLimits fill = open;
+  fill.min_fill = 0.25;
+  EXPECT_EQ(findBlobs(mask, fill, 1.0, labels, stats, centroids).size(), 4u);  // the diagonal gone
+  BlobLimits small = open;
+  small.max_area = 1500;  // the person is ~2000 px^2, the flat bar 1200
+  EXPECT_EQ(findBlobs(mask, small, 1.0, labels, stats, centroids).size(), 4u);
+}
+
+TEST(TrackerBlobs, HalfResolutionMaskReportsImagePixels) {
+  cv::Mat half, labels, stats, centroids;
+  cv::resize(sceneMask(), half, cv::Size(), 0.5, 0.5, cv::INTER_NEAREST);
+  const auto blobs = findBlobs(half, defaults(), 0.5, labels, stats, centroids);
+  ASSERT_EQ(blobs.size(), 1u);
+  // Rounding at half resolution: within 2 image pixels.
+  EXPECT_NEAR(blobs[0].box.x, 200, 2);
+  EXPECT_NEAR(blobs[0].box.height, 100, 3);
+  EXPECT_GT(blobs[0].area, 1500);
+}
+
+TEST(TrackerBlobs, DetectorFindsMovingBlobAfterWarmup) {
+  config::TrackerConfig c;
+  c.set_warmup_frames(5);
+  ForegroundDetector detector(c);
+  cv::RNG rng(3);
+  cv::Mat background(240, 320, CV_8U);
+  rng.fill(background, cv::RNG::UNIFORM, 60, 140);
+  cv::GaussianBlur(background, background, cv::Size(5, 5), 1.2);
+  std::vector<Blob> blobs;
+  // The blob moves 4 px/frame from frame 70, when the automatic learning
+  // rate (1/frames) has fallen low enough not to learn its inside.
+  for (int f = 0; f < 80; ++f) {
+    cv::Mat frame = background.clone();
+    if (f >= 70) cv::rectangle(frame, cv::Rect(4 * (f - 70) + 100, 80, 24, 60), 230, cv::FILLED);
+    blobs = detector.detect(frame);
+    if (f < 5) {
+      EXPECT_TRUE(blobs.empty()) << "warm-up frame " << f;
+    }
+  }
+  ASSERT_EQ(blobs.size(), 1u);
+  // The model runs at half resolution (2 px) and its trailing columns,
+  // covered for 6 frames, start to be learnt (2 px more): within 5 px.
+  EXPECT_NEAR(blobs[0].box.x, 100 + 4 * 9, 5);
+  EXPECT_NEAR(blobs[0].box.width, 24, 5);
+  EXPECT_NEAR(blobs[0].box.height, 60, 3);
+}
+
+TEST(TrackerBlobs, IgnoreRegionHidesDetections) {
+  config::TrackerConfig c;
+  c.set_warmup_frames(5);
+  auto* r = c.add_ignore();
+  r->set_x(150);
+  r->set_y(0);
+  r->set_w(170);
+  r->set_h(240);
+  ForegroundDetector detector(c);
+  cv::Mat background(240, 320, CV_8U, cv::Scalar(90));
+  std::vector<Blob> blobs;
+  for (int f = 0; f < 25; ++f) {
+    cv::Mat frame = background.clone();
+    if (f >= 20) cv::rectangle(frame, cv::Rect(200, 80, 24, 60), 230, cv::FILLED);
+    blobs = detector.detect(frame);
+  }
+  EXPECT_TRUE(blobs.empty());
+}
+
+}  // namespace
+}  // namespace panoptes::tracker
