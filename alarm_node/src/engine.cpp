@@ -27,6 +27,18 @@ std::string number(double v) {
   return buf;
 }
 
+// Segment::signedDistance with the normal computed once.
+struct Line {
+  Vec2 a;
+  Vec2 normal;  // unit, pointing to the left of a->b
+  Line() = default;
+  explicit Line(const Segment& s) : a(s.a) {
+    const double len = s.length();
+    normal = len > 0 ? Vec2{-(s.b.y - s.a.y) / len, (s.b.x - s.a.x) / len} : Vec2{};
+  }
+  double signedDistance(Vec2 p) const { return (p.x - a.x) * normal.x + (p.y - a.y) * normal.y; }
+};
+
 // One possible alarm (a rule and a target, zone or camera) and its lifecycle.
 struct Cause {
   bool condition = false;        // the rule's condition held at the last step
@@ -68,6 +80,7 @@ struct RuleRuntime {
   int zone = -1;                 // index into Impl::zones
   std::string place_id;          // zone or tripwire id
   Segment tripwire;
+  Line tripwire_line;            // the same, with its normal precomputed
   DailySchedule schedule;
   Nanos debounce = 0;
   Nanos cooldown = 0;
@@ -231,6 +244,7 @@ struct Engine::Impl {
     e.clear_cameras();
     for (const std::string& cam : s.cameras) e.add_cameras(cam);
     e.clear_path();
+    if (a.state() == msg::UPDATED && !options.path_in_updates) return;
     for (const Vec3& p : s.path) {
       msg::Point3& q = *e.add_path();
       q.set_x(p.x);
@@ -282,10 +296,12 @@ struct Engine::Impl {
   void speed(RuleRuntime& r, std::size_t i, Nanos t) {
     TargetRuleState& st = r.targets[i];
     const Slot& s = slots[i];
-    const double v = std::hypot(s.velocity.x, s.velocity.y);
+    const double v2 = s.velocity.x * s.velocity.x + s.velocity.y * s.velocity.y;
     const double limit = r.config.speed_mps();
-    const bool cond = st.cause.condition ? v >= limit - r.hysteresis : v > limit;
+    const double low = std::max(0.0, limit - r.hysteresis);
+    const bool cond = st.cause.condition ? v2 >= low * low : v2 > limit * limit;
     if (!cond && st.cause.idle()) return;
+    const double v = std::sqrt(v2);
     advance(r, st.cause, {s.id, nullptr}, cond, false, t, "slowed down", [&](msg::Alarm& a) {
       fillTarget(a, s);
       a.mutable_evidence()->set_value(v);
@@ -303,7 +319,7 @@ struct Engine::Impl {
   void tripwire(RuleRuntime& r, std::size_t i, Nanos t) {
     TargetRuleState& st = r.targets[i];
     const Slot& s = slots[i];
-    const double d = r.tripwire.signedDistance(s.pos);
+    const double d = r.tripwire_line.signedDistance(s.pos);
     const int side = (d > 0) - (d < 0);
     const double half_band = r.hysteresis / 2;
     const int banded = d > half_band ? 1 : d < -half_band ? -1 : 0;
@@ -562,6 +578,7 @@ EngineOrErrors Engine::create(const config::Site& site, EngineOptions options) {
                                        : "unknown tripwire '" + rule.tripwire() + "'");
       } else {
         r.tripwire = w->second;
+        r.tripwire_line = Line(w->second);
         r.place_id = rule.tripwire();
       }
     }

@@ -3,9 +3,13 @@
 // the bare cost of 200 x 50 point-in-polygon tests (crossing number over
 // the same polygons, no state, no alarms).
 //
-//   bench_alarm_speed [--seconds 2] [--targets 200] [--rules 50] [--max-ms X]
-// --max-ms: exit 1 when the median step takes longer (off by default: a
-// shared machine's timing is not a test).
+//   bench_alarm_speed [--seconds 2] [--targets 200] [--rules 50] [--path 8] [--max-ms X]
+// --path: evidence path length (EngineOptions::path_length).
+// --max-ms: exit 1 when the median step's CPU time is longer (off by
+// default: a shared machine's timing is not a test). Step times are given
+// as thread CPU time (what the step costs) and as wall time.
+#include <time.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -29,6 +33,7 @@ struct Args {
   int targets = 200;
   int rules = 50;
   double max_ms = 0;
+  int path = alarm::EngineOptions{}.path_length;
 };
 
 Args parse(int argc, char** argv) {
@@ -40,6 +45,7 @@ Args parse(int argc, char** argv) {
     else if (k == "--targets") a.targets = static_cast<int>(v);
     else if (k == "--rules") a.rules = static_cast<int>(v);
     else if (k == "--max-ms") a.max_ms = v;
+    else if (k == "--path") a.path = static_cast<int>(v);
     else {
       std::fprintf(stderr, "unknown flag %s\n", argv[i]);
       std::exit(2);
@@ -101,6 +107,20 @@ bool inside(const std::vector<alarm::Vec2>& poly, double x, double y) {
   return in;
 }
 
+// CPU time of this thread, ms: what the step costs on its core, without
+// the time other processes held it (the machine is shared).
+double threadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
+double mean(const std::vector<double>& v) {
+  double sum = 0;
+  for (const double x : v) sum += x;
+  return v.empty() ? 0 : sum / static_cast<double>(v.size());
+}
+
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -113,7 +133,9 @@ int main(int argc, char** argv) {
   const Args args = parse(argc, argv);
   std::mt19937 rng(6);
   const config::Site site = makeSite(args.rules, rng);
-  auto made = alarm::Engine::create(site);
+  alarm::EngineOptions options;
+  options.path_length = args.path;
+  auto made = alarm::Engine::create(site, options);
   if (!made.ok()) {
     for (const auto& e : made.errors) std::fprintf(stderr, "%s\n", e.str().c_str());
     return 1;
@@ -145,7 +167,9 @@ int main(int argc, char** argv) {
   std::int64_t t = 1'765'000'000'000'000'000;
   std::vector<double> step_ms;
   std::vector<double> base_ms;
+  std::vector<double> step_cpu_ms;
   std::size_t alarms = 0;
+  std::size_t most = 0;  // alarm messages of the busiest step
   std::size_t hits = 0;
   const auto stop_at = Clock::now() + std::chrono::duration<double>(args.seconds);
   while (Clock::now() < stop_at) {
@@ -156,9 +180,13 @@ int main(int argc, char** argv) {
       if (g.position.y < 0 || g.position.y > 100) g.velocity.y = -g.velocity.y;
     }
     t += static_cast<std::int64_t>(kDt * 1e9);
+    const double c0 = threadCpuMs();
     const auto t0 = Clock::now();
-    alarms += engine.step(targets, t).size();
+    const std::size_t n = engine.step(targets, t).size();
+    alarms += n;
+    most = std::max(most, n);
     const auto t1 = Clock::now();
+    step_cpu_ms.push_back(threadCpuMs() - c0);
     for (const auto& poly : polygons) {
       for (const auto& g : targets) hits += inside(poly, g.position.x, g.position.y);
     }
@@ -166,17 +194,23 @@ int main(int argc, char** argv) {
     step_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
     base_ms.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
   }
-  const double p50 = percentile(step_ms, 50);
+  const double p50 = percentile(step_cpu_ms, 50);
   const double p99 = percentile(step_ms, 99);
-  const double b50 = percentile(base_ms, 50);
-  std::printf("bench_alarm_speed: %d targets, %zu rules, %zu steps, %zu alarm messages, %zu pip hits\n",
-              args.targets, engine.ruleCount(), step_ms.size(), alarms, hits);
-  std::printf("  step      p50 %.4f ms  p99 %.4f ms  max %.4f ms  (target <= 1 ms)\n", p50, p99,
-              percentile(step_ms, 100));
+  const double b50 = percentile(base_ms, 50);  // wall; short enough to be rarely preempted
+  std::printf("bench_alarm_speed: %d targets, %zu rules, %zu steps, %zu alarm messages (%.1f per "
+              "step, busiest %zu), %zu pip hits\n",
+              args.targets, engine.ruleCount(), step_ms.size(), alarms,
+              static_cast<double>(alarms) / static_cast<double>(std::max<std::size_t>(1, step_ms.size())),
+              most, hits);
+  std::printf("  step cpu  p50 %.4f ms  mean %.4f ms  p99 %.4f ms  max %.4f ms  (target <= 1 ms)\n",
+              p50, mean(step_cpu_ms), percentile(step_cpu_ms, 99), percentile(step_cpu_ms, 100));
+  std::printf("  step wall p50 %.4f ms  p99 %.4f ms  max %.4f ms  (includes preemption)\n",
+              percentile(step_ms, 50), p99, percentile(step_ms, 100));
   std::printf("  baseline  p50 %.4f ms  (%dx%d point-in-polygon)\n", b50, args.targets, args.rules);
-  std::printf("  ratio step/baseline p50 %.2f\n", b50 > 0 ? p50 / b50 : 0.0);
+  std::printf("  ratio step/baseline p50 %.2f (wall %.2f)\n", b50 > 0 ? p50 / b50 : 0.0,
+              b50 > 0 ? percentile(step_ms, 50) / b50 : 0.0);
   if (args.max_ms > 0 && p50 > args.max_ms) {
-    std::printf("FAIL: median step %.4f ms > %.4f ms\n", p50, args.max_ms);
+    std::printf("FAIL: median step (cpu) %.4f ms > %.4f ms\n", p50, args.max_ms);
     return 1;
   }
   return 0;

@@ -106,8 +106,12 @@ class SnapshotProvider {
 struct EngineOptions {
   double update_period_s = 1.0;   // UPDATED at most this often per alarm
   double absent_grace_s = 0.5;    // a target missing this long is gone
-  double path_spacing_s = 0.25;   // evidence.path: one position per this
-  int path_length = 16;           // evidence.path: at most this many points
+  double path_spacing_s = 0.5;    // evidence.path: one position per this
+  int path_length = 8;            // evidence.path: at most this many points
+  // evidence.path is sent with RAISED; UPDATED messages (and so CLEARED
+  // after an update) carry only `where`, unless this is set. The path is
+  // most of an alarm message's cost (bench_alarm_speed --path).
+  bool path_in_updates = false;
 };
 
 struct ConfigError {
