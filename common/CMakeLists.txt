@@ -69,3 +69,9 @@ panoptes_warnings(panoptes_node)
 add_executable(panoptes cli/panoptes_cli.cpp)
 target_link_libraries(panoptes PRIVATE panoptes_node)
 panoptes_warnings(panoptes)
+
+# Frames between cv::Mat and msg::Frame (raw or JPEG); no DDS.
+add_library(panoptes_frame_codec STATIC src/frame_codec.cpp)
+target_include_directories(panoptes_frame_codec PUBLIC include)
+target_link_libraries(panoptes_frame_codec PUBLIC panoptes_proto opencv_core PRIVATE opencv_imgcodecs opencv_imgproc)
+panoptes_warnings(panoptes_frame_codec)

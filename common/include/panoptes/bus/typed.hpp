@@ -125,6 +125,13 @@ class Subscriber {
   }
 
   ~Subscriber() { reader_.reset(); }  // stop deliveries before members go
+
+  // Only samples of this key are parsed and delivered ("" = all). Others
+  // are skipped before the payload is parsed (a tracker sees one camera).
+  void setKeyFilter(std::string key) {
+    std::lock_guard lock(mutex_);
+    key_filter_ = std::move(key);
+  }
   Subscriber(const Subscriber&) = delete;
   Subscriber& operator=(const Subscriber&) = delete;
 
@@ -161,6 +168,10 @@ class Subscriber {
   }
 
   void onRaw(const RawSample& raw) {
+    {
+      std::lock_guard lock(mutex_);
+      if (!key_filter_.empty() && raw.key != key_filter_) return;
+    }
     Sample<Msg> s;
     bool parsed = s.msg.ParseFromArray(raw.payload.data(), static_cast<int>(raw.payload.size()));
     std::string why = parsed ? checkPayload(s.msg) : std::string("payload does not parse as ") + s.msg.GetTypeName();
@@ -198,6 +209,7 @@ class Subscriber {
   std::condition_variable cv_;
   std::deque<Sample<Msg>> queue_;
   bool closed_ = false;
+  std::string key_filter_;
   SubscriberStats stats_;
   SequenceTracker seq_;
   std::unique_ptr<RawReader> reader_;  // last: destroyed first

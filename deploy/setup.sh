@@ -1,0 +1,52 @@
+#!/bin/bash
+# Installs the Debian 12 packages Panoptes needs (as root or through sudo),
+# then configures and builds it into build/. Safe to run again: it only
+# installs what is missing and rebuilds what changed.
+#   deploy/setup.sh [--no-install] [--build-dir DIR] [--werror]
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+build="$root/build"
+install=1
+werror=OFF
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --no-install) install=0 ;;
+    --build-dir) build=$2; shift ;;
+    --werror) werror=ON ;;
+    *) echo "setup.sh: unknown option $1" >&2; exit 2 ;;
+  esac
+  shift
+done
+
+packages=(
+  build-essential cmake ninja-build pkg-config git
+  libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools
+  cyclonedds-dev cyclonedds-tools
+  libopencv-dev libprotobuf-dev protobuf-compiler
+  libspdlog-dev libfmt-dev
+  libgtest-dev libgmock-dev googletest libbenchmark-dev
+  libcurl4-openssl-dev libmosquitto-dev mosquitto
+  iproute2 procps
+)
+
+if [ "$install" = 1 ]; then
+  missing=()
+  for p in "${packages[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    sudo=""
+    if [ "$(id -u)" -ne 0 ]; then
+      command -v sudo >/dev/null || { echo "setup.sh: need root or sudo to install: ${missing[*]}" >&2; exit 1; }
+      sudo=sudo
+    fi
+    echo "==> installing ${#missing[@]} Debian package(s): ${missing[*]}"
+    $sudo env DEBIAN_FRONTEND=noninteractive apt-get update -qq
+    $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  fi
+fi
+
+echo "==> configuring $build"
+cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPANOPTES_WERROR="$werror" >/dev/null
+echo "==> building (this takes a few minutes the first time)"
+cmake --build "$build" -j "$(nproc)"

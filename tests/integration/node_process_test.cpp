@@ -1,0 +1,98 @@
+// Each node executable starts, joins the bus, publishes NodeStatus at 1 Hz,
+// and exits cleanly within 1 s of SIGTERM (or SIGINT), on both vendors.
+#include <map>
+
+#include <gtest/gtest.h>
+
+#include "panoptes/bus/typed.hpp"
+#include "panoptes/status.pb.h"
+#include "support/bus_fixture.hpp"
+#include "support/process.hpp"
+
+namespace panoptes {
+namespace {
+
+using namespace std::chrono_literals;
+
+struct NodeCase {
+  const char* role;
+  const char* path;
+  bus::Vendor vendor;
+  int signal;
+};
+
+std::string caseName(const ::testing::TestParamInfo<NodeCase>& i) {
+  return std::string(i.param.role) + (i.param.vendor == bus::Vendor::FastDds ? "Fast" : "Cyclone") +
+         (i.param.signal == SIGINT ? "Sigint" : "Sigterm");
+}
+
+class NodeProcess : public ::testing::TestWithParam<NodeCase> {};
+
+TEST_P(NodeProcess, PublishesStatusAndStopsWithinOneSecond) {
+  const NodeCase& c = GetParam();
+  const std::string partition = testing::uniquePartition();
+  auto listener = testing::openParticipant(bus::Vendor::CycloneDds, partition);
+  bus::Subscriber<msg::NodeStatus> status(*listener, bus::Topic::Status);
+
+  std::vector<std::string> argv = {c.path, "--dds", std::string(bus::vendorName(c.vendor)), "--domain",
+                                   std::to_string(testing::testDomain()), "--partition", partition, "--node-id",
+                                   std::string("test-") + c.role, "--log-level", "warn"};
+  if (std::string(c.role) == "camera" || std::string(c.role) == "tracker") {
+    argv.push_back("--camera");
+    argv.push_back("cam1");
+  }
+  testing::Process node(argv, {}, std::string(::testing::TempDir()) + "/node-" + c.role + ".log");
+
+  // Two status messages about 1 s apart: it reports at 1 Hz.
+  std::vector<bus::Sample<msg::NodeStatus>> got;
+  const auto end = std::chrono::steady_clock::now() + 15s;
+  while (got.size() < 2 && std::chrono::steady_clock::now() < end)
+    if (auto s = status.wait(100ms); s && s->msg.state() == msg::RUNNING) got.push_back(std::move(*s));
+  ASSERT_EQ(got.size(), 2u) << c.role << " published no status";
+  EXPECT_EQ(got[0].msg.node_id(), std::string("test-") + c.role);
+  EXPECT_EQ(got[0].msg.role(), c.role);
+  EXPECT_EQ(got[0].msg.pid(), static_cast<std::uint32_t>(node.pid()));
+  EXPECT_GT(got[0].msg.rss_bytes(), 0u);
+  const double gap_s = static_cast<double>(got[1].msg.time_ns() - got[0].msg.time_ns()) * 1e-9;
+  EXPECT_NEAR(gap_s, 1.0, 0.25);
+
+  const auto t0 = std::chrono::steady_clock::now();
+  node.signal(c.signal);
+  auto code = node.wait(3s);
+  const auto took = std::chrono::steady_clock::now() - t0;
+  ASSERT_TRUE(code.has_value()) << c.role << " did not exit within 3 s of the signal";
+  EXPECT_EQ(*code, 0);
+  EXPECT_LT(took, 1s) << c.role << " took " << std::chrono::duration<double>(took).count() << " s to stop";
+
+  // Its last word is STOPPING.
+  bool stopping = false;
+  while (auto s = status.wait(300ms))
+    if (s->msg.state() == msg::STOPPING) stopping = true;
+  EXPECT_TRUE(stopping);
+}
+
+const NodeCase kCases[] = {
+    {"camera", CAMERA_NODE, bus::Vendor::CycloneDds, SIGTERM}, {"camera", CAMERA_NODE, bus::Vendor::FastDds, SIGINT},
+    {"tracker", TRACKER_NODE, bus::Vendor::CycloneDds, SIGINT}, {"tracker", TRACKER_NODE, bus::Vendor::FastDds, SIGTERM},
+    {"fusion", FUSION_NODE, bus::Vendor::CycloneDds, SIGTERM},  {"fusion", FUSION_NODE, bus::Vendor::FastDds, SIGINT},
+    {"alarm", ALARM_NODE, bus::Vendor::CycloneDds, SIGINT},     {"alarm", ALARM_NODE, bus::Vendor::FastDds, SIGTERM},
+};
+INSTANTIATE_TEST_SUITE_P(Nodes, NodeProcess, ::testing::ValuesIn(kCases), caseName);
+
+// Bad flags and bad configs are refused with exit code 2 and a message.
+TEST(NodeFlags, BadInputIsRefusedWithExitCode2) {
+  const std::string log = std::string(::testing::TempDir()) + "/badflags.log";
+  auto run = [&](std::vector<std::string> argv) {
+    testing::Process p(std::move(argv), {}, log);
+    return p.wait(10s);
+  };
+  EXPECT_EQ(run({TRACKER_NODE, "--bogus"}), 2);
+  EXPECT_EQ(run({TRACKER_NODE}), 2) << "--camera is required";
+  EXPECT_EQ(run({FUSION_NODE, "--config", "/nonexistent.pbtxt"}), 2);
+  EXPECT_EQ(run({FUSION_NODE, "--dds", "opendds"}), 2);
+  EXPECT_EQ(run({FUSION_NODE, "--log-level", "loud"}), 2);
+  EXPECT_EQ(run({FUSION_NODE, "--help"}), 0);
+}
+
+}  // namespace
+}  // namespace panoptes
