@@ -128,6 +128,34 @@ const char* directionName(int to_side) { return to_side < 0 ? "a_to_b" : "b_to_a
 
 }  // namespace
 
+Targets targetsFrom(const msg::Targets3D& message) {
+  Targets out;
+  out.reserve(static_cast<std::size_t>(message.targets_size()));
+  for (const msg::Target3D& m : message.targets()) {
+    Target t;
+    t.id = m.global_id();
+    t.position = {m.position().x(), m.position().y(), m.position().z()};
+    t.velocity = {m.velocity().x(), m.velocity().y(), m.velocity().z()};
+    t.cameras.assign(m.cameras().begin(), m.cameras().end());
+    switch (m.state()) {
+      case msg::TARGET_TENTATIVE: t.state = TargetState::Tentative; break;
+      case msg::TARGET_COASTING: t.state = TargetState::Coasting; break;
+      case msg::TARGET_DELETED: t.state = TargetState::Deleted; break;
+      default: t.state = TargetState::Confirmed; break;
+    }
+    out.push_back(std::move(t));
+  }
+  return out;
+}
+
+std::vector<CameraSeen> camerasSeenFrom(const msg::Targets3D& message) {
+  std::vector<CameraSeen> out;
+  for (const msg::CameraTiming& c : message.cameras()) {
+    out.push_back({c.camera_id(), message.time_ns() - static_cast<Nanos>(std::llround(c.lag_ms() * 1e6))});
+  }
+  return out;
+}
+
 std::string ruleKindName(config::RuleKind kind) {
   switch (kind) {
     case config::RULE_ZONE_INTRUSION: return "zone_intrusion";

@@ -439,6 +439,50 @@ TEST(AlarmEngine, EvidencePathHoldsRecentPositions) {
   EXPECT_NEAR(raised[0].evidence().path(2).x(), 3.0, 1e-9);
 }
 
+TEST(AlarmEngine, TentativeTargetsAreIgnoredAndADeletedTargetClearsItsAlarm) {
+  auto e = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0 })");
+  auto all = run(*e, 0, 30, [](int k) {
+    Target t = at(1, 5, 5);
+    t.state = k < 10 ? TargetState::Tentative : k < 20 ? TargetState::Confirmed
+                                                       : TargetState::Deleted;
+    return k <= 20 ? Targets{t} : Targets{};
+  });
+  auto raised = withState(all, msg::RAISED);
+  auto cleared = withState(all, msg::CLEARED);
+  ASSERT_EQ(raised.size(), 1u);
+  ASSERT_EQ(cleared.size(), 1u);
+  EXPECT_NEAR(seconds(raised[0].raised_time_ns()), 1.0, 1e-9);  // first confirmed step
+  EXPECT_NEAR(seconds(cleared[0].time_ns()), 2.0, 1e-9);        // the DELETED step
+  EXPECT_NE(cleared[0].message().find("target gone"), std::string::npos);
+}
+
+TEST(AlarmEngine, TargetsAndCameraTimesFromATargets3DMessage) {
+  msg::Targets3D m;
+  m.set_time_ns(5 * kSecond);
+  auto* t = m.add_targets();
+  t->set_global_id(42);
+  t->mutable_position()->set_x(1.5);
+  t->mutable_velocity()->set_y(-2);
+  t->add_cameras("cam3");
+  t->set_state(msg::TARGET_COASTING);
+  m.add_targets()->set_state(msg::TARGET_DELETED);
+  auto* c = m.add_cameras();
+  c->set_camera_id("cam3");
+  c->set_lag_ms(250);
+  const Targets ts = targetsFrom(m);
+  ASSERT_EQ(ts.size(), 2u);
+  EXPECT_EQ(ts[0].id, 42u);
+  EXPECT_EQ(ts[0].position.x, 1.5);
+  EXPECT_EQ(ts[0].velocity.y, -2);
+  EXPECT_EQ(ts[0].cameras, std::vector<std::string>{"cam3"});
+  EXPECT_EQ(ts[0].state, TargetState::Coasting);
+  EXPECT_EQ(ts[1].state, TargetState::Deleted);
+  const auto seen = camerasSeenFrom(m);
+  ASSERT_EQ(seen.size(), 1u);
+  EXPECT_EQ(seen[0].camera_id, "cam3");
+  EXPECT_EQ(seen[0].last_seen_ns, 5 * kSecond - 250'000'000);
+}
+
 TEST(AlarmGeometry, PolygonAndSegment) {
   const Polygon tri({{0, 0}, {4, 0}, {0, 4}});
   EXPECT_TRUE(tri.contains({1, 1}));

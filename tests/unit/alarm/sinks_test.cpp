@@ -277,6 +277,22 @@ TEST(SinkSet, RuleFilterSendsOnlyTheListedRules) {
   EXPECT_NE(content.find("\"rule_id\":\"r3\""), std::string::npos);
 }
 
+TEST(SinkSet, DestroyingTheSetCancelsDeliveriesInProgress) {
+  // A hook that would hang for 30 s (timeout 20 s) and a webhook whose server
+  // answers after 3 s (timeout 10 s): destroying the set must not wait for
+  // either. libcurl checks for the cancel about once a second while idle.
+  HttpServer server({{200, milliseconds(3000)}});
+  auto set = sinks("sinks { command { argv: \"sleep\" argv: \"30\" timeout_s: 20 } }"
+                   "sinks { webhook { url: \"" + server.url() + "\" timeout_s: 10 retries: 0 } }");
+  ASSERT_TRUE(set);
+  set->publish(alarm("r1/t7/1"));
+  set->publish(alarm("r1/t7/2"));  // queued behind the first: dropped at shutdown
+  std::this_thread::sleep_for(milliseconds(200));
+  const auto t0 = Clock::now();
+  set.reset();
+  EXPECT_LT(secondsSince(t0), 2.5);  // 1 s libcurl progress period + slack for a busy machine
+}
+
 // --- webhook ----------------------------------------------------------------------
 
 TEST(SinkWebhook, PostsTheAlarmAsJson) {

@@ -35,7 +35,8 @@
 //  camera_health   a camera (rule.camera, or every camera of the site and
 //                  every camera in StepContext::cameras when empty) not seen
 //                  for `timeout_s` or longer; a camera never seen counts from
-//                  the first step. CLEARED when it is seen again.
+//                  the first step. CLEARED when it is seen again. (No
+//                  hysteresis: the debounce is what steadies it.)
 // Every rule: the condition must hold `debounce_s` before RAISED; after a
 // CLEARED the same cause (rule + target, zone or camera) raises nothing for
 // `cooldown_s` (if the condition still holds then, it raises); outside its
@@ -54,6 +55,7 @@
 
 #include "panoptes/alarm.pb.h"
 #include "panoptes/config/site.pb.h"
+#include "panoptes/targets3d.pb.h"
 
 namespace panoptes::alarm {
 
@@ -138,6 +140,9 @@ class Engine {
 
   // One evaluation at `time_ns` (capture-time clock, ns since epoch; must
   // not go backwards). Returns the state changes of this step in order.
+  // `targets` is every live target of the step. Call it at least once per
+  // second even when no Targets3D arrives (empty targets, the current time),
+  // so that camera_health and vanished targets are evaluated.
   std::vector<msg::Alarm> step(const Targets& targets, std::int64_t time_ns,
                                const StepContext& context = {});
 
@@ -153,6 +158,13 @@ class Engine {
   explicit Engine(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
+
+// The targets of a panoptes.msg.Targets3D (global id, position, velocity,
+// cameras, state), for the node adapter.
+Targets targetsFrom(const msg::Targets3D& message);
+// Per-camera last-seen times from a Targets3D's camera timing: the newest
+// observation of each camera, time_ns - lag_ms (the step's clock).
+std::vector<CameraSeen> camerasSeenFrom(const msg::Targets3D& message);
 
 // "zone_intrusion", "tripwire", ... (the Alarm.rule_kind strings).
 std::string ruleKindName(config::RuleKind kind);
