@@ -7,10 +7,10 @@
 
 #include "world_impl.hpp"
 
-namespace panoptes::sim::detail {
+namespace panoptes::sim {
 
-WalkerShape shapeOf(double height_m, double width_m) {
-  WalkerShape s{};
+WalkerShape walkerShape(double height_m, double width_m) {
+  WalkerShape s;
   s.head_r = 0.065 * height_m;
   s.head_z = height_m - s.head_r;
   s.torso_top = height_m - 2 * s.head_r + 0.01 * height_m;
@@ -20,6 +20,10 @@ WalkerShape shapeOf(double height_m, double width_m) {
   s.leg_r = 0.36 * width_m;
   return s;
 }
+
+}  // namespace panoptes::sim
+
+namespace panoptes::sim::detail {
 
 namespace {
 

@@ -166,7 +166,6 @@ void buildView(const config::Scenario& s, const std::vector<ClutterBox>& clutter
 
 namespace {
 
-using detail::WalkerShape;
 using detail::WalkerTrack;
 using detail::kFar;
 using detail::shade;
@@ -228,7 +227,7 @@ bool silhouette(const CameraModel& m, const WalkerShape& sh, const cv::Point2d& 
 template <bool kColor>
 void drawWalker(const detail::CameraView& view, const WalkerTrack& tr, std::size_t frame, std::uint16_t id,
                 Sprite* sp, cv::Mat* bgr, cv::Mat& ids) {
-  const WalkerShape sh = detail::shapeOf(tr.height_m, tr.width_m);
+  const WalkerShape sh = walkerShape(tr.height_m, tr.width_m);
   const auto& pos = tr.position[frame];
   const auto& hd = tr.heading[frame];
   const float ox = static_cast<float>(view.centre[0] - pos.x);
@@ -414,7 +413,7 @@ void World::Impl::rasterize(std::size_t camera, int frame, cv::Mat* bgr, cv::Mat
     if (!tr.active[f]) continue;
     Sprite sp;
     sp.walker = w;
-    if (!silhouette(m, detail::shapeOf(tr.height_m, tr.width_m), tr.position[f], &sp)) continue;
+    if (!silhouette(m, walkerShape(tr.height_m, tr.width_m), tr.position[f], &sp)) continue;
     if (sp.max_u < 0 || sp.min_u > m.width - 1 || sp.max_v < 0 || sp.min_v > m.height - 1) continue;
     sp.x0 = std::max(0, static_cast<int>(std::floor(sp.min_u)));
     sp.x1 = std::min(m.width - 1, static_cast<int>(std::ceil(sp.max_u)));

@@ -15,7 +15,7 @@ namespace {
 cv::Vec3d toVec(const config::Vec3& v) { return {v.x(), v.y(), v.z()}; }
 
 // K, R, t of a camera standing at `pose`, looking at its look_at point.
-bool modelFromPose(const config::CameraPose& pose, CameraModel* m, std::string* error) {
+bool modelFromPose(const config::CameraPose& pose, CameraModel* m, cv::Vec3d* rvec_out, std::string* error) {
   const cv::Vec3d c = toVec(pose.position());
   cv::Vec3d f = toVec(pose.look_at()) - c;
   if (cv::norm(f) < 1e-6) {
@@ -49,10 +49,11 @@ bool modelFromPose(const config::CameraPose& pose, CameraModel* m, std::string* 
   cv::Rodrigues(rvec, rm);
   m->R = cv::Matx33d(rm);
   m->t = -(m->R * c);
+  *rvec_out = rvec;
   return true;
 }
 
-bool modelFromCalibration(const config::Camera& cam, CameraModel* m, std::string* error) {
+bool modelFromCalibration(const config::Camera& cam, CameraModel* m, cv::Vec3d* rvec_out, std::string* error) {
   const auto& cal = cam.calibration();
   const auto& in = cal.intrinsics();
   const auto& ex = cal.extrinsics();
@@ -68,17 +69,21 @@ bool modelFromCalibration(const config::Camera& cam, CameraModel* m, std::string
   m->K = cv::Matx33d(in.fx(), 0, in.cx(), 0, in.fy(), in.cy(), 0, 0, 1);
   m->distortion.assign(in.distortion().begin(), in.distortion().end());
   if (ex.rvec_size() == 3) {
+    *rvec_out = cv::Vec3d(ex.rvec(0), ex.rvec(1), ex.rvec(2));
     cv::Mat rm;
-    cv::Rodrigues(cv::Vec3d(ex.rvec(0), ex.rvec(1), ex.rvec(2)), rm);
+    cv::Rodrigues(*rvec_out, rm);
     m->R = cv::Matx33d(rm);
   } else {
     for (int i = 0; i < 9; ++i) m->R.val[i] = ex.rotation(i);
+    cv::Rodrigues(cv::Mat(m->R), *rvec_out);
   }
   m->t = cv::Vec3d(ex.tvec(0), ex.tvec(1), ex.tvec(2));
   return true;
 }
 
-void writeCalibration(const CameraModel& m, config::Camera* cam) {
+// rvec: exactly the vector R was made from, so that a reader of the site
+// rebuilds the same R bit for bit.
+void writeCalibration(const CameraModel& m, const cv::Vec3d& rvec, config::Camera* cam) {
   auto* cal = cam->mutable_calibration();
   cal->Clear();
   auto* in = cal->mutable_intrinsics();
@@ -90,8 +95,6 @@ void writeCalibration(const CameraModel& m, config::Camera* cam) {
   in->set_width(static_cast<std::uint32_t>(m.width));
   in->set_height(static_cast<std::uint32_t>(m.height));
   auto* ex = cal->mutable_extrinsics();
-  cv::Vec3d rvec;
-  cv::Rodrigues(cv::Mat(m.R), rvec);
   for (int i = 0; i < 3; ++i) ex->add_rvec(rvec[i]);
   for (int i = 0; i < 3; ++i) ex->add_tvec(m.t[i]);
 }
@@ -204,9 +207,10 @@ std::optional<World> World::create(const config::Scenario& scenario, std::string
     const config::CameraPose* pose = nullptr;
     for (const auto& p : scenario.camera_poses())
       if (p.camera() == cam->id()) pose = &p;
-    if (pose != nullptr ? !modelFromPose(*pose, &m, err) : !modelFromCalibration(*cam, &m, err))
+    cv::Vec3d rvec;
+    if (pose != nullptr ? !modelFromPose(*pose, &m, &rvec, err) : !modelFromCalibration(*cam, &m, &rvec, err))
       return std::nullopt;
-    writeCalibration(m, cam);
+    writeCalibration(m, rvec, cam);
     detail::CameraView view;
     view.model = m;
     if (pose != nullptr && pose->outage_end_s() > pose->outage_start_s()) {

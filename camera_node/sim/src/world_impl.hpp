@@ -64,13 +64,6 @@ struct ClutterBox {
   cv::Vec3f color;  // BGR
 };
 
-// The three parts a walker is drawn from (metres, relative to the foot point).
-struct WalkerShape {
-  double leg_r, leg_top;      // legs: cylinder z in [0, leg_top]
-  double torso_r, torso_bottom, torso_top;  // torso: cylinder with a top cap
-  double head_r, head_z;      // head: sphere centre height
-};
-WalkerShape shapeOf(double height_m, double width_m);
 
 // Builds the walkers' tracks; false and `error` on a bad walker.
 bool buildTracks(const config::Scenario& s, int frames, double fps,

@@ -48,9 +48,22 @@ struct WalkerState {
   bool active = false;   // in the scene at all this frame (may be outside the area)
 };
 
+// The 3-D extent a walker is drawn from, metres relative to its foot point
+// (z up): legs (an upright cylinder), torso (a cylinder with a flat top) and
+// head (a sphere). Ground-truth boxes are the box around its projection.
+struct WalkerShape {
+  double leg_r = 0, leg_top = 0;                       // legs: radius, z in [0, leg_top]
+  double torso_r = 0, torso_bottom = 0, torso_top = 0;  // torso: radius, z range
+  double head_r = 0, head_z = 0;                       // head: radius, centre height
+};
+WalkerShape walkerShape(double height_m, double width_m);
+
 struct GroundTruthBox {
   std::uint32_t walker_id = 0;
-  double x = 0, y = 0, w = 0, h = 0;  // pixels, clipped to the image
+  // Pixels, clipped to the image, 0-based with pixel centres at integers
+  // (OpenCV's convention): the box around the projected 3-D extent. A
+  // cv::boundingRect of drawn pixels [x, x + w) spans [x - 0.5, x + w - 0.5].
+  double x = 0, y = 0, w = 0, h = 0;
   // 0..1: fraction of the walker not hidden by others or clutter and not
   // off-image (from per-pixel ownership).
   double visibility = 0;
