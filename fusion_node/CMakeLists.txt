@@ -5,10 +5,10 @@
 #   fusion_node         the node (bus adapter + main)
 
 add_library(panoptes_fusion STATIC
+  src/assignment.cpp
   src/camera_model.cpp
   src/chessboard.cpp
   src/fusion.cpp
-  src/hungarian.cpp
   src/time_alignment.cpp
   src/triangulation.cpp)
 target_include_directories(panoptes_fusion PUBLIC include PRIVATE src)

@@ -1,1 +1,16 @@
-# fusion benchmark
+# fusion benchmarks
+#   bench_fusion_eval   accuracy on the standard scenario (needs panoptes_sim)
+#   bench_fusion_speed  step time for 1..16 cameras and 1..64 targets
+add_executable(bench_fusion_speed bench_fusion_speed.cpp)
+target_link_libraries(bench_fusion_speed PRIVATE panoptes_fusion opencv_calib3d)
+panoptes_warnings(bench_fusion_speed)
+
+add_executable(bench_fusion_eval bench_fusion_eval.cpp)
+target_link_libraries(bench_fusion_eval PRIVATE panoptes_fusion panoptes_sim)
+panoptes_warnings(bench_fusion_eval)
+
+if(BUILD_TESTING)
+  add_test(NAME bench_fusion_speed COMMAND bench_fusion_speed --brief)
+  add_test(NAME bench_fusion_eval COMMAND bench_fusion_eval --seconds 20 --check)
+  set_tests_properties(bench_fusion_speed bench_fusion_eval PROPERTIES LABELS bench)
+endif()

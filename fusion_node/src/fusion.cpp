@@ -8,7 +8,7 @@
 #include <unordered_set>
 
 #include "ground_kalman.hpp"
-#include "hungarian.hpp"
+#include "panoptes/fusion/assignment.hpp"
 #include "panoptes/fusion/time_alignment.hpp"
 #include "panoptes/fusion/triangulation.hpp"
 
@@ -53,6 +53,9 @@ struct Track3D {
   CameraMask cameras = 0;
   std::vector<int> observations;
   double residual_px = 0;
+  bool measured = false;
+  cv::Vec2d z;      // measurement this step
+  cv::Matx22d R;
 };
 
 struct Memory {
@@ -78,6 +81,10 @@ Expected<bool> checkConfig(const config::FusionConfig& c) {
   if (!positive(c.single_camera_noise_m())) return Error{"fusion.single_camera_noise_m must be > 0"};
   if (!positive(c.pixel_noise())) return Error{"fusion.pixel_noise must be > 0"};
   if (!positive(c.initial_speed_sigma())) return Error{"fusion.initial_speed_sigma must be > 0"};
+  if (!(c.body_radius_m() >= 0) || !(c.foot_radius_m() >= 0))
+    return Error{"fusion.body_radius_m and foot_radius_m must be >= 0"};
+  if (!positive(c.default_height_m())) return Error{"fusion.default_height_m must be > 0"};
+  if (!(c.merge_distance_m() >= 0)) return Error{"fusion.merge_distance_m must be >= 0"};
   return true;
 }
 
@@ -102,9 +109,10 @@ struct Fusion::State {
   std::vector<int> unassigned;
   std::vector<double> costs;
   std::vector<int> assignment;
-  detail::HungarianScratch hungarian;
+  HungarianScratch hungarian;
   std::unordered_map<std::uint64_t, int> target_of_id;
   std::vector<PointView> views;
+  BodyModel body;
 
   Targets fuse(const Observations& arrived, Nanos step_ns);
   void buffer(const Observations& arrived);
@@ -115,6 +123,7 @@ struct Fusion::State {
   void assignByHungarian();
   void startTargets(Nanos step_ns);
   void updateTargets(Nanos step_ns);
+  void mergeDuplicates();
   bool measure(Track3D& t, cv::Vec2d* z, cv::Matx22d* R);
   void rememberAndPrune(Nanos step_ns);
   void report(Targets* out);
@@ -128,6 +137,7 @@ Expected<Fusion> Fusion::create(const config::FusionConfig& config, std::vector<
   if (!ok) return Error{ok.error()};
   auto state = std::make_unique<State>();
   state->config = config;
+  state->body = {config.body_radius_m(), config.foot_radius_m()};
   for (std::size_t i = 0; i < cameras.size(); ++i) {
     if (!state->camera_index.emplace(cameras[i].id(), static_cast<int>(i)).second)
       return Error{"fusion: duplicate camera id '" + cameras[i].id() + "'"};
@@ -158,6 +168,7 @@ Targets Fusion::State::fuse(const Observations& arrived, Nanos step_ns) {
   assignByHungarian();
   startTargets(step_ns);
   updateTargets(step_ns);
+  mergeDuplicates();
   rememberAndPrune(step_ns);
   report(&out);
   last_step_ns = step_ns;
@@ -314,7 +325,7 @@ void Fusion::State::assignByHungarian() {
       if (!(targets[k].cameras & bit)) open_targets.push_back(static_cast<int>(k));
     if (open_targets.empty()) continue;
     const int rows = static_cast<int>(unassigned.size()), cols = static_cast<int>(open_targets.size());
-    costs.assign(static_cast<std::size_t>(rows * cols), detail::kInfeasible);
+    costs.assign(static_cast<std::size_t>(rows * cols), kInfeasible);
     bool any = false;
     for (int r = 0; r < rows; ++r)
       for (int k = 0; k < cols; ++k) {
@@ -326,7 +337,7 @@ void Fusion::State::assignByHungarian() {
         }
       }
     if (!any) continue;
-    detail::solveAssignment(costs, rows, cols, &hungarian, &assignment);
+    solveAssignment(costs, rows, cols, &hungarian, &assignment);
     for (int r = 0; r < rows; ++r) {
       const int k = assignment[static_cast<std::size_t>(r)];
       if (k < 0) continue;
@@ -432,14 +443,29 @@ bool Fusion::State::measure(Track3D& t, cv::Vec2d* z, cv::Matx22d* R) {
       const Observation& o = observations[static_cast<std::size_t>(oi)];
       views.push_back({&cameras[static_cast<std::size_t>(o.camera)], o.foot_n});
     }
-    const auto foot = triangulateOnGround(views);
+    auto foot = triangulateOnGround(views);
     if (!foot) return false;
+    if (!body.empty()) {
+      // The box's foot point is offset from the ground point's projection
+      // by the body's shape in perspective; the offset depends on where the
+      // target stands, so estimate, remove, re-triangulate (the offset
+      // changes by ~r/distance per metre: two rounds reach ~1 mm).
+      const double height = t.height_samples > 0 ? t.height_m : config.default_height_m();
+      for (int round = 0; round < 2 && foot; ++round) {
+        const cv::Point2d at(foot->point.x, foot->point.y);
+        for (std::size_t k = 0; k < views.size(); ++k)
+          views[k].normalized = observations[static_cast<std::size_t>(t.observations[k])].foot_n -
+                                footOffsetNormalized(*views[k].camera, at, height, body);
+        foot = triangulateOnGround(views);
+      }
+      if (!foot) return false;
+    }
     double worst = -1;
     std::size_t worst_k = 0;
     for (std::size_t k = 0; k < views.size(); ++k) {
       Observation& o = observations[static_cast<std::size_t>(t.observations[k])];
       const auto p = views[k].camera->projectNormalized(foot->point);
-      o.reprojection_px = p ? distance(*p, o.foot_n) * views[k].camera->focalPx() : 1e9;
+      o.reprojection_px = p ? distance(*p, views[k].normalized) * views[k].camera->focalPx() : 1e9;
       if (o.reprojection_px > worst) {
         worst = o.reprojection_px;
         worst_k = k;
@@ -490,7 +516,11 @@ void Fusion::State::updateTargets(Nanos step_ns) {
   for (Track3D& t : targets) {
     cv::Vec2d z;
     cv::Matx22d R;
+    t.measured = false;
     if (!t.observations.empty() && measure(t, &z, &R)) {
+      t.measured = true;
+      t.z = z;
+      t.R = R;
       if (t.hits == 0)
         t.filter.init(z, R, config.initial_speed_sigma());
       else
@@ -509,6 +539,36 @@ void Fusion::State::updateTargets(Nanos step_ns) {
       t.state = TargetState::kDeleted;
     else if (t.state == TargetState::kConfirmed)
       t.state = TargetState::kCoasting;
+  }
+}
+
+void Fusion::State::mergeDuplicates() {
+  const double limit = config.merge_distance_m();
+  if (!(limit > 0)) return;
+  for (std::size_t i = 0; i < targets.size(); ++i) {
+    for (std::size_t j = i + 1; j < targets.size(); ++j) {
+      Track3D& a = targets[i];
+      Track3D& b = targets[j];
+      if (!a.measured || !b.measured || a.state == TargetState::kDeleted || b.state == TargetState::kDeleted) continue;
+      if ((a.cameras & b.cameras) != 0) continue;  // both seen by one camera: two objects
+      if (cv::norm(a.z - b.z) > limit) continue;
+      const bool keep_a = a.hits > b.hits || (a.hits == b.hits && a.id < b.id);
+      Track3D& keep = keep_a ? a : b;
+      Track3D& drop = keep_a ? b : a;
+      // The dropped target's measurement is a second, independent one of
+      // the kept target's state.
+      if (keep.hits > 1) keep.filter.update(drop.z, drop.R);
+      const int keep_index = static_cast<int>(keep_a ? i : j);
+      for (int oi : drop.observations) observations[static_cast<std::size_t>(oi)].target = keep_index;
+      keep.observations.insert(keep.observations.end(), drop.observations.begin(), drop.observations.end());
+      keep.cameras |= drop.cameras;
+      keep.hits = std::max(keep.hits, drop.hits);
+      if (keep.hits >= config.confirm_hits()) keep.state = TargetState::kConfirmed;
+      drop.observations.clear();
+      drop.cameras = 0;
+      drop.measured = false;
+      drop.state = TargetState::kDeleted;
+    }
   }
 }
 

@@ -1,5 +1,7 @@
 #include "panoptes/fusion/triangulation.hpp"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -154,6 +156,61 @@ std::optional<double> heightAbove(const cv::Point2d& ground, std::span<const Poi
   }
   if (!(den > 1e-18)) return std::nullopt;
   return num / den;
+}
+
+namespace {
+
+constexpr int kRingPoints = 12;
+
+// The sampled body: (x, y, z) offsets from the ground point.
+template <class Visit>
+bool forBodyPoints(const cv::Point2d& g, double h, const BodyModel& body, Visit visit) {
+  static const auto kRing = [] {
+    std::array<cv::Point2d, kRingPoints> ring{};
+    for (int i = 0; i < kRingPoints; ++i)
+      ring[static_cast<std::size_t>(i)] = {std::cos(2 * CV_PI * i / kRingPoints), std::sin(2 * CV_PI * i / kRingPoints)};
+    return ring;
+  }();
+  const double rings[3][2] = {{0, body.foot_radius_m}, {0.5 * h, body.body_radius_m}, {0.85 * h, body.body_radius_m}};
+  for (const auto& [z, r] : rings)
+    for (const auto& c : kRing)
+      if (!visit(cv::Point3d(g.x + r * c.x, g.y + r * c.y, z))) return false;
+  return visit(cv::Point3d(g.x, g.y, h));
+}
+
+}  // namespace
+
+cv::Point2d footOffsetNormalized(const CameraModel& camera, const cv::Point2d& ground, double height_m,
+                                 const BodyModel& body) {
+  const auto centre = camera.projectNormalized({ground.x, ground.y, 0});
+  if (!centre || body.empty()) return {0, 0};
+  double min_x = 1e300, max_x = -1e300, max_y = -1e300;
+  const bool ok = forBodyPoints(ground, height_m, body, [&](const cv::Point3d& X) {
+    const auto n = camera.projectNormalized(X);
+    if (!n) return false;
+    min_x = std::min(min_x, n->x);
+    max_x = std::max(max_x, n->x);
+    max_y = std::max(max_y, n->y);
+    return true;
+  });
+  if (!ok) return {0, 0};
+  return {(min_x + max_x) / 2 - centre->x, max_y - centre->y};
+}
+
+std::optional<cv::Rect2d> bodyBox(const CameraModel& camera, const cv::Point2d& ground, double height_m,
+                                  const BodyModel& body) {
+  double min_x = 1e300, max_x = -1e300, min_y = 1e300, max_y = -1e300;
+  const bool ok = forBodyPoints(ground, height_m, body, [&](const cv::Point3d& X) {
+    const auto p = camera.project(X);
+    if (!p) return false;
+    min_x = std::min(min_x, p->x);
+    max_x = std::max(max_x, p->x);
+    min_y = std::min(min_y, p->y);
+    max_y = std::max(max_y, p->y);
+    return true;
+  });
+  if (!ok) return std::nullopt;
+  return cv::Rect2d(min_x, min_y, max_x - min_x, max_y - min_y);
 }
 
 }  // namespace panoptes::fusion

@@ -109,13 +109,38 @@ TEST(FusionTracking, StandingTargetIsExactAndConfirmed) {
   EXPECT_NEAR(last.position.x, 1.5, 1e-3);
   EXPECT_NEAR(last.position.y, -2, 1e-3);
   EXPECT_EQ(last.position.z, 0);
-  EXPECT_LT(last.residual_px, 1e-6);
+  // The body-model offset is recomputed from the estimated height in two
+  // fixed-point rounds; what is left is thousandths of a pixel.
+  EXPECT_LT(last.residual_px, 0.01);
   EXPECT_EQ(last.cameras.size(), 4u);
   EXPECT_EQ(last.tracks.size(), 4u);
   // Height from the box tops: exact head projections here, so within 2 cm.
   EXPECT_NEAR(last.height_m, 1.7, 0.02);
   EXPECT_EQ(last.first_seen_ns, atSeconds(0));
   EXPECT_EQ(all.back().step, all.size());
+}
+
+TEST(FusionTracking, BodyModelRemovesTheFootPointBias) {
+  // Box bottom centres of a 0.25 m body are not the ground point's
+  // projection: taken as is they put the target 10-20 cm off towards each
+  // camera (on a ring of 4 cameras the shifts partly cancel, > 3 cm is
+  // left). With the body model the error is below 1 cm.
+  auto rig = ringRig(4);
+  const cv::Point2d at(2, -1);
+  const std::vector<Walker> walkers = {{[at](double) { return at; }}};
+  config::FusionConfig naive;
+  naive.set_body_radius_m(0);
+  naive.set_foot_radius_m(0);
+  Fusion corrected = makeFusion(rig);
+  Fusion plain = makeFusion(rig, naive);
+  std::vector<Targets> a, b;
+  run(corrected, rig, walkers, alwaysSeen, 1.0, 15, 0.2, 0.3, &a);
+  run(plain, rig, walkers, alwaysSeen, 1.0, 15, 0.2, 0.3, &b);
+  const cv::Point3d& good = a.back().targets.at(0).position;
+  const cv::Point3d& biased = b.back().targets.at(0).position;
+  EXPECT_LT(std::hypot(good.x - at.x, good.y - at.y), 0.01);
+  EXPECT_GT(b.back().targets.at(0).residual_px, 1.0);  // the naive views disagree
+  EXPECT_GT(std::hypot(biased.x - at.x, biased.y - at.y), 0.03) << biased;
 }
 
 TEST(FusionTracking, SingleCameraFallbackHasLargerCovariance) {

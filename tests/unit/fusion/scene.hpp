@@ -6,7 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include "panoptes/config/fusion.pb.h"
 #include "panoptes/fusion/camera_model.hpp"
+#include "panoptes/fusion/triangulation.hpp"
 #include "panoptes/fusion/types.hpp"
 
 namespace panoptes::fusion::testing {
@@ -27,25 +29,33 @@ inline std::vector<CameraModel> ringRig(int n, std::vector<double> distortion = 
   return rig;
 }
 
-// A walker of `height_m` standing at `ground` seen by `camera`: box from the
-// foot and head projections (width 0.25 of the height), foot at the bottom
-// centre. nullopt when the foot falls outside the image.
+// The body the fusion core assumes by default (fusion.proto body_radius_m,
+// foot_radius_m): the test walkers have exactly that shape, so their boxes
+// are what a perfect 2-D tracker reports.
+inline BodyModel defaultBody() {
+  const config::FusionConfig defaults;
+  return {defaults.body_radius_m(), defaults.foot_radius_m()};
+}
+
+// A walker of `height_m` standing at `ground` seen by `camera`: the box of
+// the body model, foot at its bottom centre, image velocity of the foot.
+// nullopt when the box leaves the image.
 inline std::optional<Track2D> observe(const CameraModel& camera, const cv::Point2d& ground, std::uint64_t id,
-                                      const cv::Point2d& velocity_m_s = {0, 0}, double height_m = 1.7) {
-  const auto foot = camera.project({ground.x, ground.y, 0});
-  const auto head = camera.project({ground.x, ground.y, height_m});
-  if (!foot || !head) return std::nullopt;
+                                      const cv::Point2d& velocity_m_s = {0, 0}, double height_m = 1.7,
+                                      const BodyModel& body = defaultBody()) {
+  const auto box = bodyBox(camera, ground, height_m, body);
+  if (!box) return std::nullopt;
   const cv::Size size = camera.imageSize();
-  if (foot->x < 0 || foot->y < 0 || foot->x >= size.width || foot->y >= size.height) return std::nullopt;
+  if (box->x < 0 || box->y < 0 || box->br().x >= size.width || box->br().y >= size.height) return std::nullopt;
   Track2D t;
   t.id = id;
-  const double h = foot->y - head->y;
-  t.box = {foot->x - 0.125 * h, head->y, 0.25 * h, h};
-  t.foot = *foot;
+  t.box = *box;
+  t.foot = {box->x + box->width / 2, box->br().y};
   // Image velocity of the foot point by a finite difference over 10 ms.
   const double dt = 0.01;
-  const auto later = camera.project({ground.x + velocity_m_s.x * dt, ground.y + velocity_m_s.y * dt, 0});
-  if (later) t.velocity = (*later - *foot) / dt;
+  const cv::Point2d later_ground = ground + velocity_m_s * dt;
+  if (const auto later = bodyBox(camera, later_ground, height_m, body))
+    t.velocity = (cv::Point2d(later->x + later->width / 2, later->br().y) - t.foot) / dt;
   t.state = TrackState::kConfirmed;
   return t;
 }

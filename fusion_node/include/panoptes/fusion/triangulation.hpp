@@ -37,4 +37,27 @@ std::optional<PointEstimate> triangulateOnGround(std::span<const PointView> view
 // height minimising the reprojection error (closed form, 1-D least squares).
 std::optional<double> heightAbove(const cv::Point2d& ground, std::span<const PointView> views);
 
+// A standing target as a vertical body: radius foot_radius_m at the ground
+// and body_radius_m from half its height up to 0.85 of it (the torso). Its
+// box's bottom centre is not the projection of its ground point: the bottom
+// is the near edge of the feet and the centre follows the torso, which
+// perspective shifts sideways.
+struct BodyModel {
+  double body_radius_m = 0;
+  double foot_radius_m = 0;
+  bool empty() const { return body_radius_m <= 0 && foot_radius_m <= 0; }
+};
+
+// Bottom centre of the box around the body standing at `ground`, minus the
+// projection of `ground`, in normalized coordinates (12 points per ring;
+// the box corners fall within ~1% of the radius of the exact silhouette).
+// Zero when part of the body is behind the camera.
+cv::Point2d footOffsetNormalized(const CameraModel& camera, const cv::Point2d& ground, double height_m,
+                                 const BodyModel& body);
+
+// The box of that body in pixels (distortion applied to the sampled points):
+// what a perfect 2-D tracker reports. For tests and simulations.
+std::optional<cv::Rect2d> bodyBox(const CameraModel& camera, const cv::Point2d& ground, double height_m,
+                                  const BodyModel& body);
+
 }  // namespace panoptes::fusion

@@ -1,8 +1,8 @@
-#include "hungarian.hpp"
+#include "panoptes/fusion/assignment.hpp"
 
 #include <limits>
 
-namespace panoptes::fusion::detail {
+namespace panoptes::fusion {
 namespace {
 
 // e-maxx formulation, needs n <= m; 1-based potentials. a(i, j) = cost of
@@ -83,4 +83,4 @@ void solveAssignment(const std::vector<double>& costs, int rows, int cols, Hunga
   }
 }
 
-}  // namespace panoptes::fusion::detail
+}  // namespace panoptes::fusion

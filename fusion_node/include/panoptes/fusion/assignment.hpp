@@ -1,10 +1,11 @@
 #pragma once
 // Minimum-cost assignment (Hungarian method, O(n^2 m)) on a dense cost
-// matrix. Entries >= kInfeasible are forbidden pairs.
+// matrix. Entries >= kInfeasible are forbidden pairs. Used by association
+// and by the evaluation's ground-truth matching.
 
 #include <vector>
 
-namespace panoptes::fusion::detail {
+namespace panoptes::fusion {
 
 inline constexpr double kInfeasible = 1e9;
 
@@ -18,4 +19,4 @@ struct HungarianScratch {
 void solveAssignment(const std::vector<double>& costs, int rows, int cols, HungarianScratch* scratch,
                      std::vector<int>* row_to_col);
 
-}  // namespace panoptes::fusion::detail
+}  // namespace panoptes::fusion

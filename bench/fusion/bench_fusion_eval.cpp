@@ -1,0 +1,291 @@
+// bench_fusion_eval: accuracy of the fusion core on the standard scenario.
+//
+//   (a) default: the simulator's ground-truth boxes with Gaussian pixel noise
+//       (--noise-px, default 1) on every box edge; boxes with visibility below
+//       --min-visibility are dropped (the tracker would not see them), and
+//       boxes cut by the image border are dropped (their bottom is not the
+//       foot). Each camera's walker id is offset (camera k: 1000 k + id) so
+//       it looks like a 2-D track id.
+//   (b) --mot DIR: per camera DIR/<camera id>.txt in MOTChallenge format
+//       (frame, id, x, y, w, h, conf, ...; frame from 1), e.g. the tracker's
+//       output on the rendered videos.
+//
+// Prints 3-D RMSE of matched targets, MODA and MODP on the ground plane
+// (match threshold 0.5 m, Hungarian matching per frame), ID switches of the
+// global ids, and per walker the fraction of its matched frames under its
+// most frequent global id. Exit code 1 when --check and a target is missed
+// (RMSE <= 0.05 m and MODA >= 0.97 for (a); 0.20 m and 0.90 for (b)).
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "panoptes/fusion/assignment.hpp"
+#include "panoptes/fusion/fusion.hpp"
+#include "panoptes/sim/world.hpp"
+
+using namespace panoptes;
+using namespace panoptes::fusion;
+
+namespace {
+
+constexpr double kMatchM = 0.5;  // metres, as the multi-view pedestrian benchmarks
+
+struct Options {
+  double seconds = 0;  // 0: whole scenario
+  double noise_px = 1.0;
+  double min_visibility = 0.5;
+  std::string mot_dir;
+  bool check = false;
+  bool count_coasting = true;
+  bool verbose = false;
+};
+
+Options parse(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "%s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--seconds") o.seconds = std::stod(next());
+    else if (a == "--noise-px") o.noise_px = std::stod(next());
+    else if (a == "--min-visibility") o.min_visibility = std::stod(next());
+    else if (a == "--mot") o.mot_dir = next();
+    else if (a == "--check") o.check = true;
+    else if (a == "--confirmed-only") o.count_coasting = false;
+    else if (a == "--verbose") o.verbose = true;
+    else {
+      std::fprintf(stderr,
+                   "usage: bench_fusion_eval [--seconds S] [--noise-px P] [--min-visibility V] [--mot DIR]\n"
+                   "                         [--confirmed-only] [--check] [--verbose]\n");
+      std::exit(2);
+    }
+  }
+  return o;
+}
+
+// MOTChallenge rows of one camera, by frame index (0-based).
+std::map<int, std::vector<Track2D>> readMot(const std::string& file) {
+  std::map<int, std::vector<Track2D>> rows;
+  std::ifstream in(file);
+  if (!in) {
+    std::fprintf(stderr, "%s: cannot open\n", file.c_str());
+    std::exit(2);
+  }
+  std::string line;
+  while (std::getline(in, line)) {
+    for (char& c : line)
+      if (c == ',') c = ' ';
+    std::istringstream s(line);
+    double frame = 0, id = 0, x = 0, y = 0, w = 0, h = 0;
+    if (!(s >> frame >> id >> x >> y >> w >> h)) continue;
+    Track2D t;
+    t.id = static_cast<std::uint64_t>(id);
+    t.box = {x, y, w, h};
+    t.foot = {x + w / 2, y + h};
+    t.state = TrackState::kConfirmed;
+    rows[static_cast<int>(frame) - 1].push_back(t);
+  }
+  return rows;
+}
+
+struct WalkerStats {
+  int gt_frames = 0;
+  int matched = 0;
+  std::map<std::uint64_t, int> ids;  // global id -> frames
+  std::uint64_t last_id = 0;
+  int switches = 0;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Options opt = parse(argc, argv);
+  std::string error;
+  auto world = sim::World::create(sim::standardScenario(), &error);
+  if (!world) {
+    std::fprintf(stderr, "simulator: %s\n", error.c_str());
+    return 2;
+  }
+  const config::Site& site = world->site();
+  std::vector<CameraModel> cameras;
+  for (const auto& cam : site.cameras()) {
+    auto model = CameraModel::fromCalibration(cam.id(), cam.calibration());
+    if (!model) {
+      std::fprintf(stderr, "%s\n", model.error().c_str());
+      return 2;
+    }
+    cameras.push_back(*model);
+  }
+  const config::FusionConfig fusion_config = site.fusion();
+  auto fusion = Fusion::create(fusion_config, cameras);
+  if (!fusion) {
+    std::fprintf(stderr, "%s\n", fusion.error().c_str());
+    return 2;
+  }
+  std::vector<std::map<int, std::vector<Track2D>>> mot;
+  if (!opt.mot_dir.empty())
+    for (const auto& cam : cameras) mot.push_back(readMot(opt.mot_dir + "/" + cam.id() + ".txt"));
+
+  const int frames = opt.seconds > 0 ? std::min(world->frameCount(), static_cast<int>(opt.seconds * world->fps()))
+                                     : world->frameCount();
+  std::mt19937 rng(12345);
+  std::normal_distribution<double> noise(0, opt.noise_px);
+  // Image velocity per (camera, walker) from the previous frame's noisy foot.
+  std::vector<std::map<std::uint32_t, cv::Point2d>> last_foot(cameras.size());
+
+  std::map<std::uint32_t, WalkerStats> walkers;
+  double sq_sum = 0, modp_sum = 0;
+  long gt_total = 0, tp = 0, fp = 0, fn = 0;
+  HungarianScratch scratch;
+  std::vector<double> costs;
+  std::vector<int> assignment;
+  for (int f = 0; f < frames; ++f) {
+    const sim::GroundTruthFrame gt = world->groundTruth(f);
+    Observations obs;
+    for (std::size_t c = 0; c < cameras.size(); ++c) {
+      if (world->inOutage(c, f)) continue;
+      CameraTracks frame;
+      frame.camera_id = cameras[c].id();
+      frame.capture_time_ns = gt.time_ns;
+      frame.frame_seq = static_cast<std::uint64_t>(f);
+      if (!mot.empty()) {
+        if (auto it = mot[c].find(f); it != mot[c].end()) frame.tracks = it->second;
+      } else {
+        const cv::Size size = cameras[c].imageSize();
+        for (const auto& box : gt.boxes[c]) {
+          if (box.visibility < opt.min_visibility) continue;
+          if (box.y + box.h >= size.height - 1.5 || box.x <= 0.5 || box.x + box.w >= size.width - 1.5) continue;
+          Track2D t;
+          t.id = 1000 * (c + 1) + box.walker_id;
+          const double x0 = box.x + noise(rng), x1 = box.x + box.w + noise(rng);
+          const double y0 = box.y + noise(rng), y1 = box.y + box.h + noise(rng);
+          t.box = {x0, y0, x1 - x0, y1 - y0};
+          t.foot = {(x0 + x1) / 2, y1};
+          auto& prev = last_foot[c];
+          if (auto p = prev.find(box.walker_id); p != prev.end()) t.velocity = (t.foot - p->second) * world->fps();
+          prev[box.walker_id] = t.foot;
+          t.state = TrackState::kConfirmed;
+          frame.tracks.push_back(t);
+        }
+      }
+      obs.push_back(std::move(frame));
+    }
+    const Targets out = fusion->fuse(obs, gt.time_ns);
+
+    // Frame matching on the ground plane.
+    // Walkers in the scene but outside the area are matched too but do not
+    // count (neither miss nor hit); a target outside the area counts as a
+    // false one only when no walker explains it.
+    std::vector<const sim::WalkerState*> truth;
+    for (const auto& w : gt.walkers)
+      if (w.active) truth.push_back(&w);
+    std::vector<const Target*> hyps;
+    for (const auto& t : out.targets)
+      if (t.state == TargetState::kConfirmed || (opt.count_coasting && t.state == TargetState::kCoasting))
+        hyps.push_back(&t);
+    const int rows = static_cast<int>(truth.size()), cols = static_cast<int>(hyps.size());
+    costs.assign(static_cast<std::size_t>(rows * cols), kInfeasible);
+    for (int r = 0; r < rows; ++r)
+      for (int k = 0; k < cols; ++k) {
+        const double d = std::hypot(truth[r]->position.x - hyps[k]->position.x,
+                                    truth[r]->position.y - hyps[k]->position.y);
+        if (d <= kMatchM) costs[static_cast<std::size_t>(r * cols + k)] = d;
+      }
+    solveAssignment(costs, rows, cols, &scratch, &assignment);
+    int matched = 0, present = 0, unexplained = 0;
+    for (int r = 0; r < rows; ++r) {
+      if (!truth[r]->present) continue;
+      ++present;
+      WalkerStats& ws = walkers[truth[r]->id];
+      ++ws.gt_frames;
+      const int k = assignment[static_cast<std::size_t>(r)];
+      if (k < 0) {
+        if (opt.verbose)
+          std::printf("t=%.2f miss walker %u at (%.2f, %.2f)\n", f / world->fps(), truth[r]->id,
+                      truth[r]->position.x, truth[r]->position.y);
+        continue;
+      }
+      ++matched;
+      const double d = costs[static_cast<std::size_t>(r * cols + k)];
+      // 3-D error: the foot point is on the ground for both.
+      sq_sum += d * d;
+      modp_sum += 1 - d / kMatchM;
+      ++ws.matched;
+      const std::uint64_t id = hyps[static_cast<std::size_t>(k)]->global_id;
+      ++ws.ids[id];
+      if (ws.last_id != 0 && ws.last_id != id) {
+        ++ws.switches;
+        if (opt.verbose) std::printf("t=%.2f walker %u: id %lu -> %lu\n", f / world->fps(), truth[r]->id,
+                                     static_cast<unsigned long>(ws.last_id), static_cast<unsigned long>(id));
+      }
+      ws.last_id = id;
+    }
+    for (int k = 0; k < cols; ++k) {
+      if (std::find(assignment.begin(), assignment.end(), k) != assignment.end()) continue;
+      const cv::Point3d& p = hyps[static_cast<std::size_t>(k)]->position;
+      if (p.x < site.area_min_x() || p.x > site.area_max_x() || p.y < site.area_min_y() || p.y > site.area_max_y())
+        continue;
+      ++unexplained;
+      if (opt.verbose)
+          std::printf("t=%.2f false target %lu at (%.2f, %.2f) cameras %zu\n", f / world->fps(),
+                      static_cast<unsigned long>(hyps[static_cast<std::size_t>(k)]->global_id),
+                      hyps[static_cast<std::size_t>(k)]->position.x, hyps[static_cast<std::size_t>(k)]->position.y,
+                      hyps[static_cast<std::size_t>(k)]->cameras.size());
+    }
+    gt_total += present;
+    tp += matched;
+    fn += present - matched;
+    fp += unexplained;
+  }
+
+  const double rmse = tp > 0 ? std::sqrt(sq_sum / static_cast<double>(tp)) : 0;
+  const double moda = gt_total > 0 ? 1.0 - static_cast<double>(fn + fp) / static_cast<double>(gt_total) : 0;
+  const double modp = tp > 0 ? modp_sum / static_cast<double>(tp) : 0;
+  int switches = 0;
+  std::printf("bench_fusion_eval: standard scenario, %d frames (%.1f s), %zu cameras, input %s\n", frames,
+              frames / world->fps(), cameras.size(),
+              opt.mot_dir.empty() ? "ground-truth boxes + noise" : ("MOT files in " + opt.mot_dir).c_str());
+  if (opt.mot_dir.empty())
+    std::printf("  box noise %.2f px per edge, boxes with visibility < %.2f dropped\n", opt.noise_px,
+                opt.min_visibility);
+  std::printf("\n  walker  gt-frames  matched  global-ids  kept-one-id  switches\n");
+  double kept_sum = 0;
+  int kept_n = 0;
+  for (const auto& [id, ws] : walkers) {
+    int most = 0;
+    for (const auto& [gid, n] : ws.ids) most = std::max(most, n);
+    const double kept = ws.matched > 0 ? static_cast<double>(most) / ws.matched : 0;
+    std::printf("  %6u  %9d  %7d  %10zu  %10.1f%%  %8d\n", id, ws.gt_frames, ws.matched, ws.ids.size(), 100 * kept,
+                ws.switches);
+    switches += ws.switches;
+    if (ws.matched > 0) {
+      kept_sum += kept;
+      ++kept_n;
+    }
+  }
+  std::printf("\n  3-D RMSE (matched)   %.4f m\n", rmse);
+  std::printf("  MODA                 %.4f   (gt %ld, tp %ld, fn %ld, fp %ld)\n", moda, gt_total, tp, fn, fp);
+  std::printf("  MODP                 %.4f   (1 - d / %.1f m, mean over matches)\n", modp, kMatchM);
+  std::printf("  ID switches          %d\n", switches);
+  std::printf("  kept one global id   %.1f%% of matched frames (mean over walkers)\n",
+              kept_n > 0 ? 100 * kept_sum / kept_n : 0.0);
+  const bool tracker_input = !opt.mot_dir.empty();
+  const double rmse_target = tracker_input ? 0.20 : 0.05, moda_target = tracker_input ? 0.90 : 0.97;
+  const bool pass = rmse <= rmse_target && moda >= moda_target;
+  std::printf("  targets: RMSE <= %.2f m, MODA >= %.2f: %s\n", rmse_target, moda_target, pass ? "met" : "NOT met");
+  return opt.check && !pass ? 1 : 0;
+}
