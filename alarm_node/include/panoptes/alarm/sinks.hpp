@@ -5,10 +5,15 @@
 // delays the rules or the other sinks: publish() only enqueues, and what a
 // full queue cannot take is dropped and counted.
 //
-//   auto made = alarm::SinkSet::create(site.sinks(), {.log = [&](auto&, auto& line) {
-//     spdlog::warn("{}", line); }});
+//   alarm::SinkEnvironment env;
+//   env.log = [](const msg::Alarm&, const std::string& line) { spdlog::warn("{}", line); };
+//   env.resolve_path = [&](const std::string& p) { return loaded.resolve(p).string(); };
+//   auto made = alarm::SinkSet::create(site.sinks(), env);   // made.errors if !made.ok()
 //   made.sinks->publish(engine.step(...));
 //   status: made.sinks->counters()
+//   at exit: made.sinks->waitIdle(2s); then destroy (cancels what is left).
+// JSON is protobuf's mapping with proto field names: int64 fields (times)
+// are strings, bytes (snapshot_jpeg) base64.
 
 #include <chrono>
 #include <cstdint>
