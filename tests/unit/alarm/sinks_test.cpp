@@ -351,9 +351,9 @@ TEST(SinkWebhook, ASlowServerTimesOutAndDoesNotDelayOtherSinks) {
   ASSERT_TRUE(set);
   const auto t0 = Clock::now();
   set->publish(alarm("r1/t7/1"));
-  // publish() only enqueues: far below the webhook's timeout (generous
-  // 50 ms bound for a loaded machine; the timeout is 300 ms).
-  EXPECT_LT(secondsSince(t0), 0.05);
+  // publish() only enqueues: below the webhook's 300 ms timeout (200 ms
+  // leaves room for a loaded machine; a blocking publish would take >= 300).
+  EXPECT_LT(secondsSince(t0), 0.2);
   // The file sink is done while the webhook is still waiting.
   for (int i = 0; i < 100 && set->counters()[1].sent == 0; ++i) std::this_thread::sleep_for(milliseconds(5));
   EXPECT_EQ(set->counters()[1].sent, 1u);
@@ -431,7 +431,10 @@ TEST(SinkQueue, AFullQueueDropsAndCountsInsteadOfBlocking) {
   ASSERT_TRUE(set);
   const auto t0 = Clock::now();
   for (int i = 0; i < 10; ++i) set->publish(alarm("r1/t7/" + std::to_string(i)));
-  EXPECT_LT(secondsSince(t0), 0.05);  // 10 enqueues, nowhere near one delivery
+  // 10 enqueues take well under one 0.3 s delivery (a blocking publish
+  // would take about 3 s); 0.25 s leaves room for a loaded machine and still
+  // means at most one delivery was in flight, which the counts below rely on.
+  EXPECT_LT(secondsSince(t0), 0.25);
   const auto c = set->counters()[0];
   // 2 queued, at most 1 taken by the worker already, the rest dropped.
   EXPECT_GE(c.dropped, 7u);
