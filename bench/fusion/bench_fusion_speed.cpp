@@ -12,6 +12,7 @@
 // tracking). Exit code 1 with --check when 8 cameras x 32 targets > 1 ms.
 
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -81,8 +82,17 @@ std::vector<Observations> generate(const std::vector<CameraModel>& rig, int m, i
   return all;
 }
 
+// This thread's CPU time: the machines these run on are shared, and wall
+// time counts the time other processes hold the core.
+double cpuUs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e6 + static_cast<double>(ts.tv_nsec) * 1e-3;
+}
+
 struct Result {
-  double step_us = 0;
+  double step_us = 0;  // CPU time
+  double wall_us = 0;
   std::size_t confirmed = 0;
 };
 
@@ -97,14 +107,14 @@ Result timeFusion(int n, int m, int warmup, int timed, std::mt19937& rng) {
   Result r;
   for (int k = 0; k < warmup; ++k)
     fusion->fuse(frames[static_cast<std::size_t>(k)], frames[static_cast<std::size_t>(k)][0].capture_time_ns);
-  using Clock = std::chrono::steady_clock;
-  const auto t0 = Clock::now();
   Targets last;
+  const double t0 = cpuUs();
+  const auto w0 = std::chrono::steady_clock::now();
   for (int k = warmup; k < warmup + timed; ++k) {
     last = fusion->fuse(frames[static_cast<std::size_t>(k)], frames[static_cast<std::size_t>(k)][0].capture_time_ns);
   }
-  const auto t1 = Clock::now();
-  r.step_us = std::chrono::duration<double, std::micro>(t1 - t0).count() / timed;
+  r.step_us = (cpuUs() - t0) / timed;
+  r.wall_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - w0).count() / timed;
   for (const auto& t : last.targets) r.confirmed += t.state == TargetState::kConfirmed;
   return r;
 }
@@ -128,9 +138,8 @@ double timeOpenCvTriangulation(int m, int repeats) {
     return P;
   };
   const cv::Matx34d P1 = projection(rig[0]), P2 = projection(rig[1]);
-  using Clock = std::chrono::steady_clock;
   double sink = 0;
-  const auto t0 = Clock::now();
+  const double t0 = cpuUs();
   for (int i = 0; i < repeats; ++i) {
     std::vector<cv::Point2d> n1, n2;
     cv::undistortPoints(p1, n1, rig[0].K(), rig[0].distortion());
@@ -139,9 +148,8 @@ double timeOpenCvTriangulation(int m, int repeats) {
     cv::triangulatePoints(P1, P2, n1, n2, X);
     sink += X.at<double>(0, 0);
   }
-  const auto t1 = Clock::now();
   if (sink == 12345.678) std::printf(" ");
-  return std::chrono::duration<double, std::micro>(t1 - t0).count() / repeats;
+  return (cpuUs() - t0) / repeats;
 }
 
 }  // namespace
@@ -162,12 +170,13 @@ int main(int argc, char** argv) {
   std::mt19937 rng(1);
 
   const double base_us = timeFusion(1, 1, warmup, brief ? 200 : 2000, rng).step_us;
-  std::printf("bench_fusion_speed: mean Fusion::fuse step, one thread, %d timed steps per cell\n", timed);
+  std::printf("bench_fusion_speed: mean Fusion::fuse step (thread CPU time), one thread, %d timed steps per cell\n",
+              timed);
   std::printf("baseline: 1 camera x 1 target step = %.2f us\n\n", base_us);
   std::printf("step time, us (ratio to the 1x1 step)\n%9s", "cams\\tgts");
   for (int m : target_counts) std::printf("  %16d", m);
   std::printf("\n");
-  double at_8x32 = 0;
+  double at_8x32 = 0, at_8x32_wall = 0;
   std::vector<std::vector<double>> table;
   for (int n : camera_counts) {
     std::printf("%9d", n);
@@ -178,7 +187,10 @@ int main(int argc, char** argv) {
       std::printf("  %8.1f (%5.0fx)", r.step_us, r.step_us / base_us);
       if (r.confirmed != static_cast<std::size_t>(m))
         std::printf("!%zu", r.confirmed);  // not all targets confirmed: the cell is not steady state
-      if (n == 8 && m == 32) at_8x32 = r.step_us;
+      if (n == 8 && m == 32) {
+        at_8x32 = r.step_us;
+        at_8x32_wall = r.wall_us;
+      }
     }
     std::printf("\n");
   }
@@ -199,6 +211,7 @@ int main(int argc, char** argv) {
                 table[1][j] / cv_us);
   }
   const bool pass = at_8x32 <= 1000;
-  std::printf("\n8 cameras x 32 targets: %.1f us per step (target <= 1000 us): %s\n", at_8x32, pass ? "met" : "NOT met");
+  std::printf("\n8 cameras x 32 targets: %.1f us CPU per step (wall %.1f us) (target <= 1000 us): %s\n", at_8x32,
+              at_8x32_wall, pass ? "met" : "NOT met");
   return check && !pass ? 1 : 0;
 }

@@ -149,10 +149,31 @@ void CameraModel::undistort(std::span<const cv::Point2d> pixels, std::span<cv::P
   }
   const cv::Mat src(static_cast<int>(n), 1, CV_64FC2, const_cast<cv::Point2d*>(pixels.data()));
   cv::Mat dst(static_cast<int>(n), 1, CV_64FC2, normalized.data());
-  // The default 5 iterations leave errors of 1e-3 px and more at the image
-  // corners with strong distortion; iterate to convergence instead.
+  // cv::undistortPoints' fixed-point iteration converges linearly: its
+  // default 5 iterations leave 1e-3 px and more at the corners of a strongly
+  // distorted image, and reaching 1e-9 takes it ~100. So: 10 of its
+  // iterations, then Newton steps on the same model, which converge
+  // quadratically (two or three steps to 1e-12).
   cv::undistortPoints(src, dst, K_, distortion_, cv::noArray(), cv::noArray(),
-                      cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 100, 1e-12));
+                      cv::TermCriteria(cv::TermCriteria::COUNT, 10, 0));
+  const double fx = K_(0, 0), fy = K_(1, 1);
+  constexpr double kH = 1e-7;  // finite-difference step, normalized units
+  for (std::size_t i = 0; i < n; ++i) {
+    cv::Point2d x = normalized[i];
+    for (int it = 0; it < 4; ++it) {
+      const cv::Point2d p = distort(x);
+      const cv::Point2d r((p.x - pixels[i].x) / fx, (p.y - pixels[i].y) / fy);
+      if (std::abs(r.x) + std::abs(r.y) < 1e-14) break;
+      const cv::Point2d dx = (distort({x.x + kH, x.y}) - p) / kH;
+      const cv::Point2d dy = (distort({x.x, x.y + kH}) - p) / kH;
+      const cv::Matx22d J(dx.x / fx, dy.x / fx, dx.y / fy, dy.y / fy);
+      const double det = J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0);
+      if (!(std::abs(det) > 1e-12)) break;
+      x.x -= (J(1, 1) * r.x - J(0, 1) * r.y) / det;
+      x.y -= (-J(1, 0) * r.x + J(0, 0) * r.y) / det;
+    }
+    normalized[i] = x;
+  }
 }
 
 cv::Point2d CameraModel::undistort(const cv::Point2d& pixel) const {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 namespace panoptes::fusion {
@@ -28,55 +29,51 @@ bool residualAndJacobian(const PointView& v, const cv::Vec3d& X, cv::Vec2d* r, c
   return true;
 }
 
-double sumSquares(std::span<const PointView> views, const cv::Vec3d& X, bool* ok) {
-  double s = 0;
-  *ok = true;
-  for (const auto& v : views) {
-    cv::Vec2d r;
-    if (!residualAndJacobian(v, X, &r, nullptr)) {
-      *ok = false;
-      return 0;
-    }
-    s += r.dot(r);
-  }
-  return s;
-}
-
-// Gauss-Newton over the free coordinates (3, or x and y with z fixed).
-PointEstimate refine(std::span<const PointView> views, cv::Vec3d X, bool on_ground) {
-  bool ok = true;
-  double cost = sumSquares(views, X, &ok);
-  for (int it = 0; ok && it < kMaxIterations; ++it) {
+// Gauss-Newton over the free coordinates (3, or x and y with z fixed). The
+// cost at each point is summed with its Jacobian; a step that raises it is
+// undone and ends the iteration.
+PointEstimate refine(std::span<const PointView> views, cv::Vec3d X, bool on_ground, int max_iterations) {
+  cv::Vec3d previous = X;
+  double previous_cost = std::numeric_limits<double>::infinity();
+  double cost = 0;
+  for (int it = 0; it <= max_iterations; ++it) {
     cv::Matx33d JtJ = cv::Matx33d::zeros();
     cv::Vec3d Jtr(0, 0, 0);
+    cost = 0;
+    bool ok = true;
     for (const auto& v : views) {
       cv::Vec2d r;
       cv::Matx23d J;
-      residualAndJacobian(v, X, &r, &J);
+      if (!residualAndJacobian(v, X, &r, &J)) {
+        ok = false;
+        break;
+      }
+      cost += r.dot(r);
       JtJ += J.t() * J;
       Jtr += J.t() * r;
     }
+    if (!ok || cost > previous_cost) {
+      X = previous;
+      cost = previous_cost;
+      break;
+    }
+    if (it == max_iterations) break;
     cv::Vec3d step(0, 0, 0);
     if (on_ground) {
-      const cv::Matx22d A(JtJ(0, 0), JtJ(0, 1), JtJ(1, 0), JtJ(1, 1));
-      const double det = cv::determinant(A);
+      const double det = JtJ(0, 0) * JtJ(1, 1) - JtJ(0, 1) * JtJ(1, 0);
       if (!(std::abs(det) > 1e-18)) break;
-      const cv::Vec2d s = A.inv() * cv::Vec2d(-Jtr[0], -Jtr[1]);
-      step = {s[0], s[1], 0};
-    } else {
-      if (!cv::solve(JtJ, -Jtr, step, cv::DECOMP_CHOLESKY)) break;
+      step = {-(JtJ(1, 1) * Jtr[0] - JtJ(0, 1) * Jtr[1]) / det, -(-JtJ(1, 0) * Jtr[0] + JtJ(0, 0) * Jtr[1]) / det, 0};
+    } else if (!cv::solve(JtJ, -Jtr, step, cv::DECOMP_CHOLESKY)) {
+      break;
     }
-    const cv::Vec3d next = X + step;
-    bool next_ok = true;
-    const double next_cost = sumSquares(views, next, &next_ok);
-    if (!next_ok || next_cost > cost) break;
-    X = next;
-    cost = next_cost;
-    if (cv::norm(step) < kStepDoneM) break;
+    previous = X;
+    previous_cost = cost;
+    X += step;
+    if (cv::norm(step) < kStepDoneM) max_iterations = it + 1;  // one more pass for the final cost
   }
   PointEstimate e;
   e.point = {X[0], X[1], X[2]};
-  e.rms_px = views.empty() ? 0 : std::sqrt(cost / static_cast<double>(views.size()));
+  e.rms_px = views.empty() || !std::isfinite(cost) ? 0 : std::sqrt(cost / static_cast<double>(views.size()));
   return e;
 }
 
@@ -84,29 +81,30 @@ PointEstimate refine(std::span<const PointView> views, cv::Vec3d X, bool on_grou
 
 std::optional<PointEstimate> triangulatePoint(std::span<const PointView> views) {
   if (views.size() < 2) return std::nullopt;
-  cv::Mat A(static_cast<int>(2 * views.size()), 4, CV_64F);
-  int row = 0;
+  // Linear N-view triangulation (DLT): each view gives two rows
+  // x * P3 - P1 and y * P3 - P2 of A [X; 1] = 0 (P = [R | t], normalized
+  // coordinates). With the point finite, [X; 1] solves the 3x3 normal
+  // equations of A[:, :3] X = -A[:, 3], without an SVD or allocation.
+  cv::Matx33d AtA = cv::Matx33d::zeros();
+  cv::Vec3d Atb(0, 0, 0);
   for (const auto& v : views) {
     const cv::Matx33d& R = v.camera->R();
     const cv::Vec3d& t = v.camera->t();
-    const double P[3][4] = {{R(0, 0), R(0, 1), R(0, 2), t[0]},
-                            {R(1, 0), R(1, 1), R(1, 2), t[1]},
-                            {R(2, 0), R(2, 1), R(2, 2), t[2]}};
-    for (int k = 0; k < 4; ++k) {
-      A.at<double>(row, k) = v.normalized.x * P[2][k] - P[0][k];
-      A.at<double>(row + 1, k) = v.normalized.y * P[2][k] - P[1][k];
+    const double m[2] = {v.normalized.x, v.normalized.y};
+    for (int k = 0; k < 2; ++k) {
+      const cv::Vec3d a(m[k] * R(2, 0) - R(k, 0), m[k] * R(2, 1) - R(k, 1), m[k] * R(2, 2) - R(k, 2));
+      const double b = -(m[k] * t[2] - t[k]);
+      AtA += a * a.t();
+      Atb += a * b;
     }
-    row += 2;
   }
-  cv::Mat Xh;
-  cv::SVD::solveZ(A, Xh);
-  const double w = Xh.at<double>(3);
-  if (!(std::abs(w) > 1e-12)) return std::nullopt;
-  const cv::Vec3d X(Xh.at<double>(0) / w, Xh.at<double>(1) / w, Xh.at<double>(2) / w);
-  bool ok = true;
-  sumSquares(views, X, &ok);
-  if (!ok) return std::nullopt;  // behind a camera: degenerate
-  return refine(views, X, false);
+  cv::Vec3d X;
+  if (!cv::solve(AtA, Atb, X, cv::DECOMP_CHOLESKY)) return std::nullopt;
+  for (const auto& v : views) {
+    cv::Vec2d r;
+    if (!residualAndJacobian(v, X, &r, nullptr)) return std::nullopt;  // behind a camera: degenerate
+  }
+  return refine(views, X, false, kMaxIterations);
 }
 
 std::optional<PointEstimate> triangulateOnGround(std::span<const PointView> views) {
@@ -132,7 +130,7 @@ std::optional<PointEstimate> triangulateOnGround(std::span<const PointView> view
     e.point = {start[0], start[1], 0};
     return e;
   }
-  return refine(views, cv::Vec3d(start[0], start[1], 0), true);
+  return refine(views, cv::Vec3d(start[0], start[1], 0), true, kMaxIterations);
 }
 
 std::optional<double> heightAbove(const cv::Point2d& ground, std::span<const PointView> views) {
@@ -182,19 +180,25 @@ bool forBodyPoints(const cv::Point2d& g, double h, const BodyModel& body, Visit 
 
 cv::Point2d footOffsetNormalized(const CameraModel& camera, const cv::Point2d& ground, double height_m,
                                  const BodyModel& body) {
-  const auto centre = camera.projectNormalized({ground.x, ground.y, 0});
-  if (!centre || body.empty()) return {0, 0};
+  if (body.empty()) return {0, 0};
+  // Camera coordinates of a body point g + d: R g + t + R d, with R d from
+  // R's columns (inlined: this runs for every view of every target).
+  const cv::Matx33d& R = camera.R();
+  const cv::Vec3d c0 = R * cv::Vec3d(ground.x, ground.y, 0) + camera.t();
+  if (!(c0[2] > 1e-9)) return {0, 0};
+  const cv::Vec3d ex(R(0, 0), R(1, 0), R(2, 0)), ey(R(0, 1), R(1, 1), R(2, 1)), ez(R(0, 2), R(1, 2), R(2, 2));
   double min_x = 1e300, max_x = -1e300, max_y = -1e300;
-  const bool ok = forBodyPoints(ground, height_m, body, [&](const cv::Point3d& X) {
-    const auto n = camera.projectNormalized(X);
-    if (!n) return false;
-    min_x = std::min(min_x, n->x);
-    max_x = std::max(max_x, n->x);
-    max_y = std::max(max_y, n->y);
+  const bool ok = forBodyPoints({0, 0}, height_m, body, [&](const cv::Point3d& d) {
+    const cv::Vec3d c = c0 + ex * d.x + ey * d.y + ez * d.z;
+    if (!(c[2] > 1e-9)) return false;
+    const double iz = 1.0 / c[2];
+    min_x = std::min(min_x, c[0] * iz);
+    max_x = std::max(max_x, c[0] * iz);
+    max_y = std::max(max_y, c[1] * iz);
     return true;
   });
   if (!ok) return {0, 0};
-  return {(min_x + max_x) / 2 - centre->x, max_y - centre->y};
+  return {(min_x + max_x) / 2 - c0[0] / c0[2], max_y - c0[1] / c0[2]};
 }
 
 std::optional<cv::Rect2d> bodyBox(const CameraModel& camera, const cv::Point2d& ground, double height_m,
