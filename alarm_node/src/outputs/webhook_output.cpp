@@ -16,11 +16,15 @@ class WebhookOutput final : public AlarmOutput {
  public:
   explicit WebhookOutput(const config::WebhookSink& config) : config_(config) {}
 
+  // Retries connection errors, timeouts and 5xx; a 4xx other than 408 and
+  // 429 says the request itself is refused, so it is not repeated.
   bool deliver(const msg::Alarm&, const std::string& json) override {
     double backoff_s = config_.backoff_s();
     for (std::uint32_t attempt = 0;; ++attempt) {
-      if (post(json)) return true;
-      if (attempt >= config_.retries() || sleepUnlessCancelled(backoff_s)) return false;
+      const long status = post(json);
+      if (status >= 200 && status < 300) return true;
+      const bool refused = status >= 400 && status < 500 && status != 408 && status != 429;
+      if (refused || attempt >= config_.retries() || sleepUnlessCancelled(backoff_s)) return false;
       backoff_s *= 2;
       ++retries_;
     }
@@ -51,9 +55,10 @@ class WebhookOutput final : public AlarmOutput {
     return static_cast<WebhookOutput*>(self)->cancelled_flag_.load() ? 1 : 0;
   }
 
-  bool post(const std::string& json) {
+  // The HTTP status, or 0 when no response came (refused, timeout, cancel).
+  long post(const std::string& json) {
     CURL* curl = curl_easy_init();
-    if (!curl) return false;
+    if (!curl) return 0;
     curl_slist* headers = curl_slist_append(nullptr, "Content-Type: application/json");
     const long timeout_ms = std::lround(config_.timeout_s() * 1000);
     curl_easy_setopt(curl, CURLOPT_URL, config_.url().c_str());
@@ -73,7 +78,7 @@ class WebhookOutput final : public AlarmOutput {
     curl_easy_getinfo(curl, CURLINFO_RESPONSE_CODE, &status);
     curl_slist_free_all(headers);
     curl_easy_cleanup(curl);
-    return rc == CURLE_OK && status >= 200 && status < 300;
+    return rc == CURLE_OK ? status : 0;
   }
 
   const config::WebhookSink config_;

@@ -328,6 +328,18 @@ TEST(SinkWebhook, AServerErrorIsRetriedWithBackoff) {
   EXPECT_EQ(c.retries, 2u);
 }
 
+TEST(SinkWebhook, ARefusedRequestIsNotRetried) {
+  HttpServer server({{400, milliseconds(0)}, {200, milliseconds(0)}});
+  auto set = sinks("sinks { webhook { url: \"" + server.url() + "\" retries: 3 backoff_s: 0.05 } }");
+  ASSERT_TRUE(set);
+  set->publish(alarm("r1/t7/1"));
+  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  const auto c = set->counters()[0];
+  EXPECT_EQ(c.failed, 1u);
+  EXPECT_EQ(c.retries, 0u);
+  EXPECT_EQ(server.bodies().size(), 1u);
+}
+
 TEST(SinkWebhook, AServerThatIsDownIsRetriedThenCountedAsFailed) {
   const int port = freePort();  // nobody listens: connection refused
   auto set = sinks("sinks { webhook { url: \"http://127.0.0.1:" + std::to_string(port) +

@@ -129,6 +129,8 @@ struct EngineOrErrors {
   bool ok() const { return engine != nullptr; }
 };
 
+// Not thread-safe: one thread calls step() (the node's subscriber callback
+// or its own loop); activeAlarms() from the same thread.
 class Engine {
  public:
   // Zones, tripwires, rules and camera ids from the site. Every problem is
