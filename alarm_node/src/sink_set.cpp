@@ -3,6 +3,7 @@
 #include <google/protobuf/util/json_util.h>
 #include <pthread.h>
 #include <signal.h>
+#include <sys/stat.h>
 
 #include <atomic>
 #include <condition_variable>
@@ -196,18 +197,42 @@ class LogOutput final : public AlarmOutput {
   std::function<void(const msg::Alarm&, const std::string&)> writer_;
 };
 
+// Appends and flushes one line per alarm. When the file is moved away or
+// deleted (log rotation), the next alarm opens a new one at the path.
 class JsonlOutput final : public AlarmOutput {
  public:
-  explicit JsonlOutput(std::FILE* file) : file_(file) {}
-  ~JsonlOutput() override { std::fclose(file_); }
+  JsonlOutput(std::string path, std::FILE* file) : path_(std::move(path)), file_(file) {
+    remember();
+  }
+  ~JsonlOutput() override {
+    if (file_) std::fclose(file_);
+  }
   bool deliver(const msg::Alarm&, const std::string& json) override {
+    struct stat now {};
+    if (!file_ || stat(path_.c_str(), &now) != 0 || now.st_ino != ino_ || now.st_dev != dev_) {
+      if (file_) std::fclose(file_);
+      file_ = std::fopen(path_.c_str(), "ae");
+      if (!file_) return false;
+      remember();
+    }
     const bool written = std::fwrite(json.data(), 1, json.size(), file_) == json.size() &&
                          std::fputc('\n', file_) != EOF;
     return std::fflush(file_) == 0 && written;
   }
 
  private:
+  void remember() {
+    struct stat st {};
+    if (fstat(fileno(file_), &st) == 0) {
+      ino_ = st.st_ino;
+      dev_ = st.st_dev;
+    }
+  }
+
+  const std::string path_;
   std::FILE* file_;
+  ino_t ino_ = 0;
+  dev_t dev_ = 0;
 };
 
 }  // namespace
@@ -227,7 +252,7 @@ std::unique_ptr<AlarmOutput> makeJsonlOutput(const std::string& path, std::strin
     *error = "path: cannot open '" + path + "' for appending";
     return nullptr;
   }
-  return std::make_unique<JsonlOutput>(f);
+  return std::make_unique<JsonlOutput>(path, f);
 }
 
 SinkSetOrErrors SinkSet::create(const google::protobuf::RepeatedPtrField<config::Sink>& sinks,

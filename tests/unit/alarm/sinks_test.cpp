@@ -239,6 +239,22 @@ TEST(SinkJsonl, AppendsOneParsableLinePerAlarm) {
   EXPECT_EQ(c[0].sent, 3u);
 }
 
+TEST(SinkJsonl, StartsANewFileWhenTheOldOneIsRotatedAway) {
+  TempDir dir;
+  const fs::path file = dir.path / "alarms.jsonl";
+  auto set = sinks("sinks { jsonl { path: \"" + file.string() + "\" } }");
+  ASSERT_TRUE(set);
+  set->publish(alarm("first"));
+  ASSERT_TRUE(set->waitIdle(milliseconds(2000)));
+  fs::rename(file, dir.path / "alarms.jsonl.1");
+  set->publish(alarm("second"));
+  ASSERT_TRUE(set->waitIdle(milliseconds(2000)));
+  EXPECT_NE(readAll(dir.path / "alarms.jsonl.1").find("\"first\""), std::string::npos);
+  const std::string fresh = readAll(file);
+  EXPECT_EQ(fresh.find("\"first\""), std::string::npos);
+  EXPECT_NE(fresh.find("\"second\""), std::string::npos);
+}
+
 TEST(SinkSet, ReportsEveryConfigError) {
   config::Site site;
   ASSERT_TRUE(google::protobuf::TextFormat::ParseFromString(R"(
