@@ -60,7 +60,9 @@ constexpr bus::Topic kPongTopic = bus::Topic::Targets3D;
 constexpr bus::Topic kFloodTopic = bus::Topic::Tracks2D;
 constexpr double kMatchTimeoutS = 10;    // discovery on loopback takes ~0.02 s; 10 s means broken
 constexpr Nanos kPingTimeoutNs = kNsPerSecond;  // a ping unanswered this long is counted lost and resent
-constexpr std::size_t kWarmupPings = 20;        // first round trips dropped (allocation, ARP-free warm-up)
+constexpr Nanos kFirstPongTimeoutNs = 8 * kNsPerSecond;  // for the first pong (discovery, first heartbeat)
+constexpr Nanos kFirstPingRetryNs = kNsPerSecond / 5;    // first ping resent this often until a pong comes
+constexpr std::size_t kWarmupPings = 20;        // round trips after the first one dropped (caches, allocations)
 constexpr std::size_t kMaxPings = 200'000;      // count bound of one latency measurement
 constexpr std::uint64_t kMaxFloodSamples = 5'000'000;  // count bound of one flood
 
@@ -139,7 +141,7 @@ void usage() {
                "usage: bench_bus [--seconds S] [--brief] [--sizes 100,100k,921600] [--pairs ff,cc,fc,cf]\n"
                "                 [--domain N] [--enforce] [--no-ddsperf]\n"
                "  --seconds S   per measurement (default 3)\n"
-               "  --brief       0.5 s per measurement (CI)\n"
+               "  --brief       0.4 s per measurement (CI)\n"
                "  --pairs       publisher vendor then subscriber vendor: f = Fast DDS, c = Cyclone DDS\n"
                "  --enforce     exit 1 when a target is missed or could not be measured\n");
 }
@@ -203,7 +205,7 @@ std::optional<Options> parseArgs(int argc, char** argv) {
       return std::nullopt;
     }
   }
-  if (o.brief && !seconds_given) o.seconds = 0.5;
+  if (o.brief && !seconds_given) o.seconds = 0.4;
   return o;
 }
 
@@ -374,8 +376,16 @@ class PingLoop {
   void onPong(std::uint64_t seq) {
     const Nanos now = steadyNs();
     std::lock_guard lock(m_);
-    if (!running_ || seq != expected_) return;  // late pong of a ping already counted lost
-    if (seq > kWarmupPings) rtt_us_.push_back(static_cast<double>(now - sent_at_) * 1e-3);
+    if (!running_ || seq != expected_) return;  // late pong of a ping already given up
+    if (!measuring_) {
+      // The first round trip opens the measurement: before it, a ping can
+      // wait for the writer's next heartbeat (Fast DDS: 3 s) after discovery.
+      measuring_ = true;
+      first_seq_ = seq;
+      deadline_ = now + measure_ns_;
+    } else if (seq > first_seq_ + kWarmupPings) {
+      rtt_us_.push_back(static_cast<double>(now - sent_at_) * 1e-3);
+    }
     if (now >= deadline_ || rtt_us_.size() >= kMaxPings) {
       running_ = false;
       cv_.notify_all();
@@ -386,18 +396,16 @@ class PingLoop {
 
   Latency run(double seconds) {
     std::unique_lock lock(m_);
-    deadline_ = steadyNs() + fromSeconds(seconds);
+    measure_ns_ = fromSeconds(seconds);
+    deadline_ = steadyNs() + kFirstPongTimeoutNs;  // until the first pong
     running_ = true;
     sendNextLocked(steadyNs());
     while (running_) {
       cv_.wait_for(lock, std::chrono::milliseconds(20));
-      const Nanos now = steadyNs();
       if (!running_) break;
-      if (now >= deadline_ + kPingTimeoutNs) {
-        running_ = false;  // the last ping never came back
-        ++lost_;
-      } else if (now - sent_at_ > kPingTimeoutNs) {
-        ++lost_;
+      const Nanos now = steadyNs();
+      if (now - sent_at_ > (measuring_ ? kPingTimeoutNs : kFirstPingRetryNs)) {
+        if (measuring_) ++lost_;
         if (now >= deadline_) running_ = false;
         else sendNextLocked(now);
       }
@@ -405,8 +413,10 @@ class PingLoop {
     Latency r;
     r.roundtrips = rtt_us_.size();
     r.lost = lost_;
-    if (rtt_us_.empty()) {
-      r.note = "no round trip completed";
+    if (!measuring_) {
+      r.note = "no pong within " + std::to_string(kFirstPongTimeoutNs / kNsPerSecond) + " s";
+    } else if (rtt_us_.empty()) {
+      r.note = "no round trip after the warm-up";
     } else {
       r.p50_us = percentile(rtt_us_, 50);
       r.p99_us = percentile(rtt_us_, 99);
@@ -423,9 +433,9 @@ class PingLoop {
   Send send_;
   std::mutex m_;
   std::condition_variable cv_;
-  bool running_ = false;
-  std::uint64_t expected_ = 0, lost_ = 0;
-  Nanos sent_at_ = 0, deadline_ = 0;
+  bool running_ = false, measuring_ = false;
+  std::uint64_t expected_ = 0, first_seq_ = 0, lost_ = 0;
+  Nanos sent_at_ = 0, deadline_ = 0, measure_ns_ = 0;
   std::vector<double> rtt_us_;
 };
 
@@ -580,7 +590,8 @@ void printTables(const std::vector<Row>& rows, const std::map<std::size_t, Basel
                 (num(b.p50_us) + " / " + num(b.p99_us)).c_str(), num(ratio(r.typed.p50_us, b.p50_us), 2).c_str(),
                 num(ratio(r.raw.p50_us, b.p50_us), 2).c_str());
   }
-  std::printf("\nThroughput: flood received at the subscriber, reliable QoS (ours: raw layer, keep-last 8; ddsperf: reliable keep-all, its default)\n");
+  std::printf("\nThroughput: flood received at the subscriber, reliable QoS (both keep-last %d; ours: raw layer)\n",
+              static_cast<int>(bus::spec(kFloodTopic).depth));
   std::printf("%-10s %-16s %14s %10s %14s %14s %10s %10s\n", "size", "pair", "ours samp/s", "ours MB/s",
               "recv/sent", "ddsperf samp/s", "dp MB/s", "ours/dp");
   for (const auto& r : rows) {
@@ -687,7 +698,7 @@ int runBenchmark(const Options& o) {
     Baseline& b = base[size];
     if (have_ddsperf) {
       b.latency = runDdsperfPing(dp, size, o.seconds);
-      b.flood = runDdsperfFlood(dp, size, o.seconds);
+      b.flood = runDdsperfFlood(dp, size, o.seconds, bus::spec(kFloodTopic).depth);
     } else {
       b.latency.note = b.flood.note = "ddsperf not run";
     }

@@ -47,6 +47,10 @@ void killAll(int sig) {
 
 extern "C" void onFatalSignal(int sig) {
   killAll(SIGKILL);
+  for (auto& slot : g_children) {  // reap them: no zombie is left behind either
+    const pid_t p = slot.load();
+    if (p > 0) ::waitpid(p, nullptr, 0);
+  }
   ::_exit(128 + sig);
 }
 

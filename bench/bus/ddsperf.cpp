@@ -201,14 +201,18 @@ DdsperfLatency runDdsperfPing(const DdsperfSetup& s, std::size_t size, double se
   return r;
 }
 
-DdsperfThroughput runDdsperfFlood(const DdsperfSetup& s, std::size_t size, double seconds) {
+DdsperfThroughput runDdsperfFlood(const DdsperfSetup& s, std::size_t size, double seconds, int keep_last) {
   // Two extra seconds so that at least one full interval lies inside the run.
   const double d = seconds + 2.0;
   std::string error;
-  auto sub = startDdsperf(s, {"-1", "-D", fmt(d + 6), "sub"}, true, &error);
+  const std::vector<std::string> history =
+      keep_last > 0 ? std::vector<std::string>{"-k", std::to_string(keep_last)} : std::vector<std::string>{"-k", "all"};
+  std::vector<std::string> sub_args = history, pub_args = history;
+  sub_args.insert(sub_args.end(), {"-1", "-D", fmt(d + 6), "sub"});
+  pub_args.insert(pub_args.end(), {"-Qminmatch:1", "-Qinitwait:5", "-D", fmt(d), "pub", "size", std::to_string(size)});
+  auto sub = startDdsperf(s, sub_args, true, &error);
   if (!sub) return failed<DdsperfThroughput>("could not start " + s.exe + " sub: " + error);
-  auto pub = startDdsperf(s, {"-Qminmatch:1", "-Qinitwait:5", "-D", fmt(d), "pub", "size", std::to_string(size)},
-                          false, &error);
+  auto pub = startDdsperf(s, pub_args, false, &error);
   if (!pub) return failed<DdsperfThroughput>("could not start " + s.exe + " pub: " + error);
   pub->waitExit(d + 7);
   pub->stop(1.0);

@@ -48,7 +48,8 @@ struct DdsperfSetup {
 
 // `ddsperf -D D ping size N` against `ddsperf pong` (reliable keep-last-1).
 DdsperfLatency runDdsperfPing(const DdsperfSetup& setup, std::size_t size, double seconds);
-// `ddsperf -D D pub size N` (reliable keep-all, as fast as possible) against `ddsperf sub`.
-DdsperfThroughput runDdsperfFlood(const DdsperfSetup& setup, std::size_t size, double seconds);
+// `ddsperf -k K -D D pub size N` (reliable, as fast as possible) against
+// `ddsperf -k K sub`; K = keep_last, or keep-all (ddsperf's default) when 0.
+DdsperfThroughput runDdsperfFlood(const DdsperfSetup& setup, std::size_t size, double seconds, int keep_last);
 
 }  // namespace panoptes::benchbus
