@@ -212,11 +212,12 @@ struct Engine::Impl {
     c.last_update_ns = t;
   }
 
-  void clear(const RuleRuntime& r, Cause& c, Nanos t, const std::string& reason) {
+  // `reason` empty: a momentary alarm, its message stays as it was.
+  void clear(const RuleRuntime& r, Cause& c, Nanos t, const char* reason) {
     msg::Alarm& a = *c.alarm;
     a.set_state(msg::CLEARED);
     a.set_time_ns(t);
-    if (!reason.empty()) a.set_message("ended (" + reason + "): " + a.message());
+    if (*reason) a.set_message(std::string("ended (") + reason + "): " + a.message());
     out->push_back(a);
     c.alarm.reset();
     c.cooldown_until = t + r.cooldown;
@@ -225,7 +226,7 @@ struct Engine::Impl {
   // One step of a lasting condition: debounce, cooldown, schedule, updates.
   template <class Fill>
   void advance(RuleRuntime& r, Cause& c, const CauseKey& key, bool condition,
-               bool evidence_changed, Nanos t, const std::string& end_reason, Fill&& fill) {
+               bool evidence_changed, Nanos t, const char* end_reason, Fill&& fill) {
     if (!condition) {
       c.condition = false;
       if (c.alarm) clear(r, c, t, end_reason);
