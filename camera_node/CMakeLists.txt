@@ -34,7 +34,25 @@ add_executable(panoptes_dataset sim/tools/panoptes_dataset.cpp)
 target_link_libraries(panoptes_dataset PRIVATE panoptes_sim_dataset panoptes_config)
 panoptes_warnings(panoptes_dataset)
 
+# --- sources -------------------------------------------------------------------
+add_library(panoptes_sources STATIC
+  sources/src/file_sources.cpp
+  sources/src/capture.cpp
+  sources/src/synthetic.cpp
+  sources/src/make_source.cpp)
+target_include_directories(panoptes_sources PUBLIC sources/include)
+target_link_libraries(panoptes_sources
+  PUBLIC panoptes_config opencv_core
+  PRIVATE panoptes_sim opencv_videoio opencv_imgcodecs)
+panoptes_warnings(panoptes_sources)
+
 # --- the camera_node executable ------------------------------------------------
-add_executable(camera_node main.cpp)
-target_link_libraries(camera_node PRIVATE panoptes_node)
+add_executable(camera_node main.cpp node/camera_node.cpp)
+target_include_directories(camera_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(camera_node PRIVATE panoptes_node panoptes_sources panoptes_frame_codec opencv_imgproc)
 panoptes_warnings(camera_node)
+
+# panoptes_site: the site file of a synthetic scenario, rendered live.
+add_executable(panoptes_site tools/panoptes_site.cpp)
+target_link_libraries(panoptes_site PRIVATE panoptes_sim panoptes_config panoptes_node)
+panoptes_warnings(panoptes_site)

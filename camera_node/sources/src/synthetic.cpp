@@ -1,0 +1,74 @@
+// SyntheticSource: a sim::World camera rendered live.
+#include <cmath>
+
+#include "panoptes/sim/world.hpp"
+#include "panoptes/sources/source.hpp"
+
+namespace panoptes::sources {
+
+SyntheticSource::SyntheticSource(std::shared_ptr<const sim::World> world, Options options)
+    : world_(std::move(world)), options_(options) {
+  fps_ = options_.fps > 0 ? options_.fps : world_->fps();
+  start_ns_ = options_.start_ns;
+  if (options_.camera >= world_->cameras().size())
+    setState(SourceState::kError, "synthetic source: the scenario has no camera index " +
+                                      std::to_string(options_.camera));
+}
+
+std::string SyntheticSource::describe() const {
+  const std::string id = options_.camera < world_->cameras().size() ? world_->cameras()[options_.camera].id : "?";
+  return "synthetic camera '" + id + "' of scenario '" + world_->scenario().name() + "'";
+}
+
+std::int64_t SyntheticSource::timeOf(std::uint64_t k) const {
+  return *start_ns_ + static_cast<std::int64_t>(std::llround(static_cast<double>(k) * 1e9 / fps_));
+}
+
+std::optional<std::int64_t> SyntheticSource::nextDueNs() const {
+  if (!options_.realtime || !start_ns_) return std::nullopt;
+  return timeOf(next_k_);
+}
+
+std::optional<SourceFrame> SyntheticSource::next(std::int64_t now_ns) {
+  if (finished()) return std::nullopt;
+  if (!start_ns_) start_ns_ = now_ns;
+  const int frames = world_->frameCount();
+  // World frame of source frame k, by time (the source may run at another rate).
+  auto worldFrame = [&](std::uint64_t k) {
+    return static_cast<std::int64_t>(std::floor(static_cast<double>(k) * world_->fps() / fps_ + 1e-9));
+  };
+  // Skip at most one scenario's worth of outage frames per call.
+  for (int guard = 0; guard <= frames; ++guard) {
+    std::int64_t wf = worldFrame(next_k_);
+    if (wf >= frames) {
+      if (!options_.loop) {
+        setState(SourceState::kEnded, describe() + ": end of scenario after " + std::to_string(next_k_) + " frames");
+        return std::nullopt;
+      }
+      wf %= frames;
+    }
+    const int w = static_cast<int>(wf);
+    if (world_->inOutage(options_.camera, w)) {
+      setState(SourceState::kOffline, describe() + ": camera outage in the scenario at " +
+                                          std::to_string(w / world_->fps()) + " s");
+      ++next_k_;
+      return std::nullopt;
+    }
+    // Never draw into a buffer a previous frame's holder still uses.
+    if (buffer_.u != nullptr && buffer_.u->refcount > 1) buffer_.release();
+    world_->render(options_.camera, w, buffer_);
+    SourceFrame f;
+    f.bgr = buffer_;
+    f.index = next_k_;
+    f.capture_time_ns = timeOf(next_k_);
+    f.nominal_fps = fps_;
+    f.scenario_frame = w;
+    ++next_k_;
+    countDelivered();
+    setState(SourceState::kOk, "");
+    return f;
+  }
+  return std::nullopt;
+}
+
+}  // namespace panoptes::sources
