@@ -53,6 +53,8 @@ std::optional<Error> checkConfig(const config::TrackerConfig& c) {
       range("size_noise", c.size_noise(), 0, 1e6),
       range("reacquire_threshold", c.reacquire_threshold(), 0, 1),
       range("scale_margin", c.scale_margin(), 0, 1),
+      range("person_aspect", c.person_aspect(), 0, 100),
+      range("min_support", c.min_support(), 0, 1),
   };
   for (const auto& e : checks) {
     if (e) return e;

@@ -1,12 +1,20 @@
 #include "panoptes/tracker/detection.hpp"
 
+#include <cmath>
+
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/background_segm.hpp>
 
 namespace panoptes::tracker {
+namespace {
+
+constexpr double kSplitShare = 0.6;  // of person_aspect, below which a blob is several people
+
+}  // namespace
 
 BlobLimits BlobLimits::from(const config::TrackerConfig& config) {
-  return {config.min_area(), config.max_area(), config.min_aspect(), config.max_aspect(), config.min_fill()};
+  return {config.min_area(), config.max_area(), config.min_aspect(), config.max_aspect(), config.min_fill(),
+          config.person_aspect()};
 }
 
 std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, double scale, cv::Mat& labels,
@@ -24,9 +32,18 @@ std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, doubl
     if (area < limits.min_area || area > limits.max_area) continue;
     if (aspect < limits.min_aspect || aspect > limits.max_aspect) continue;
     if (fill < limits.min_fill) continue;
-    blobs.push_back({cv::Rect2d(s[cv::CC_STAT_LEFT] * to_image, s[cv::CC_STAT_TOP] * to_image, w * to_image,
-                                h * to_image),
-                     area});
+    const cv::Rect2d box(s[cv::CC_STAT_LEFT] * to_image, s[cv::CC_STAT_TOP] * to_image, w * to_image, h * to_image);
+    // People side by side are split; not at the image border, where a
+    // person coming in is cut to any width.
+    const bool at_border = s[cv::CC_STAT_LEFT] == 0 || s[cv::CC_STAT_LEFT] + s[cv::CC_STAT_WIDTH] >= mask.cols;
+    int parts = 1;
+    if (limits.person_aspect > 0 && aspect < kSplitShare * limits.person_aspect && !at_border) {
+      parts = std::max(1, static_cast<int>(std::lround(w * limits.person_aspect / h)));
+      while (parts > 1 && area / parts < limits.min_area) --parts;
+    }
+    for (int k = 0; k < parts; ++k) {
+      blobs.push_back({cv::Rect2d(box.x + box.width * k / parts, box.y, box.width / parts, box.height), area / parts});
+    }
   }
   return blobs;
 }
@@ -38,10 +55,12 @@ ForegroundDetector::ForegroundDetector(const config::TrackerConfig& config)
   } else {
     model_ = cv::createBackgroundSubtractorMOG2(config.history(), config.var_threshold(), config.detect_shadows());
   }
-  // Kernels are sized in image pixels; the mask may be smaller.
+  // Kernels are sized in image pixels; the mask may be smaller. They stay
+  // odd: an even kernel has no centre and shifts the mask by half a pixel
+  // per operation (4 image pixels over open + close at half resolution).
   auto kernel = [&](int size) {
-    const int k = std::max(1, static_cast<int>(std::lround(size * scale_)));
-    return size > 0 ? cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)) : cv::Mat();
+    const int k = 2 * static_cast<int>(std::floor(size * scale_ / 2)) + 1;
+    return size > 0 && k > 1 ? cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)) : cv::Mat();
   };
   open_kernel_ = kernel(config.morph_open());
   close_kernel_ = kernel(config.morph_close());

@@ -50,6 +50,10 @@ namespace {
 constexpr double kForbidden = 1e6;
 constexpr double kMinVisible = 0.25;       // share of a box inside the image to search for it
 constexpr double kDuplicateIou = 0.5;      // two tracks matched onto one place
+constexpr double kDuplicateInside = 0.7;   // or one mostly inside the other: the younger yields
+constexpr double kPartRatio = 0.5;         // area ratio below which the smaller box is a part of the larger
+constexpr int kDuplicateFrames = 8;        // frames on top of an older track before a track ends
+constexpr double kBirthMargin = 0.15;      // tracks' boxes grown by this share when checking births
 constexpr double kBirthOverlap = 0.3;      // share of a detection covered by a track: no birth
 constexpr double kCleanIou = 0.05;         // a detection touching another track is not "clean"
 constexpr double kCleanSize = 0.75;        // nor one whose size differs more than this ratio
@@ -98,6 +102,7 @@ struct TrackData {
   std::optional<Match> match;
   MatchMethod match_method = MatchMethod::kPrediction;
   int detection = -1;
+  int overlap_frames = 0;  // consecutive frames on top of an older track
 };
 
 }  // namespace
@@ -189,7 +194,7 @@ struct Tracker::Impl {
     std::optional<Match> m;
     if (colorMode()) {
       m = t.color.search(*bgr, t.predicted, window);
-      if (m && m->score >= threshold) {
+      if (m && m->score >= threshold && supported(m->box)) {
         t.match = m;
         t.match_method = MatchMethod::kColor;
       }
@@ -198,17 +203,33 @@ struct Tracker::Impl {
     m = t.searcher.search(*match_image, t.templ.current(), t.predicted.size(), window, settings);
     if (m && m->score >= threshold) {
       measureSize(t, *m);
+      if (m->box.area() < config.min_area()) return;  // smaller than any object: lost
+      if (!supported(m->box)) return;
       t.match = m;
       t.match_method = method;
       return;
     }
     if (config.color_fallback() && t.color.valid() && t.out.state != TrackState::kTentative) {
       m = t.color.search(*bgr, t.predicted, window);
-      if (m && m->score >= threshold) {
+      if (m && m->score >= threshold && supported(m->box)) {
         t.match = m;
         t.match_method = MatchMethod::kColor;
       }
     }
+  }
+
+  // A match on a place where nothing moves is the background behind a
+  // target that left or is hidden (template trackers lock onto it and
+  // score it well): it is not taken. Without a background model (template
+  // only) every match counts.
+  bool supported(const cv::Rect2d& box) const {
+    if (!detector || frames <= config.warmup_frames()) return true;
+    const cv::Mat& mask = detector->mask();
+    const double k = detector->scale();
+    const cv::Rect r = cv::Rect(cv::Rect2d(box.x * k, box.y * k, box.width * k, box.height * k)) &
+                       cv::Rect(0, 0, mask.cols, mask.rows);
+    if (r.area() <= 0) return false;
+    return cv::countNonZero(mask(r)) >= config.min_support() * r.area();
   }
 
   // The running template follows appearance but cannot tell size: cut
@@ -219,7 +240,13 @@ struct Tracker::Impl {
   void measureSize(TrackData& t, Match& m) {
     const cv::Mat& a = t.templ.anchor();
     const cv::Point2d centre(m.box.x + m.box.width / 2, m.box.y + m.box.height / 2);
-    if (a.empty()) return;
+    if (a.empty() || !templateOnly()) {
+      // With a background model the size comes from clean detections;
+      // the template's levels change it only when another level wins.
+      if (m.scale == 1.0) m.box = cv::Rect2d(centre.x - t.predicted.width / 2, centre.y - t.predicted.height / 2,
+                                             t.predicted.width, t.predicted.height);
+      return;
+    }
     const double base = t.predicted.height / a.rows;
     const cv::Size2d anchor_size(a.cols * base, a.rows * base);
     const double room = std::pow(anchor_settings.scale_step, anchor_settings.scale_levels);
@@ -241,11 +268,37 @@ struct Tracker::Impl {
     for (auto& a : tracks) {
       for (auto& b : tracks) {
         if (a == b || !a->match || !b->match) continue;
-        if (iou(a->match->box, b->match->box) <= kDuplicateIou) continue;
-        TrackData& weaker = a->match->score < b->match->score ? *a : *b;
+        const cv::Rect2d& ra = a->match->box;
+        const cv::Rect2d& rb = b->match->box;
+        const double inside = (ra & rb).area() / std::min(ra.area(), rb.area());
+        if (iou(ra, rb) <= kDuplicateIou && inside <= kDuplicateInside) continue;
+        TrackData& weaker = a->out.hits < b->out.hits ? *a : (b->out.hits < a->out.hits ? *b : (a->match->score < b->match->score ? *a : *b));
         weaker.match.reset();
         weaker.match_method = MatchMethod::kPrediction;
       }
+    }
+  }
+
+  // Two tracks on one target for a while (a second birth from part of a
+  // blob, or two trackers that ended up on the same person): the younger
+  // one ends. A short overlap is two people crossing and is left alone.
+  void mergeDuplicates() {
+    for (auto& a : tracks) {
+      if (a->out.state == TrackState::kDeleted || a->out.state == TrackState::kTentative) continue;
+      bool overlapped = false;
+      for (auto& b : tracks) {
+        if (a == b || b->out.state == TrackState::kDeleted || b->out.state == TrackState::kTentative) continue;
+        const cv::Rect2d ra = boxOf(a->kf.statePost), rb = boxOf(b->kf.statePost);
+        const double inside = (ra & rb).area() / std::min(ra.area(), rb.area());
+        if (iou(ra, rb) <= kDuplicateIou && inside <= kDuplicateInside) continue;
+        // A box mostly inside a much larger one is a part of that target;
+        // otherwise the younger of two alike boxes yields.
+        const double ratio = ra.area() / rb.area();
+        const bool a_yields = ratio < kPartRatio ? true : (ratio > 1 / kPartRatio ? false : a->out.hits < b->out.hits);
+        if (a_yields) overlapped = true;
+      }
+      a->overlap_frames = overlapped ? a->overlap_frames + 1 : 0;
+      if (a->overlap_frames >= kDuplicateFrames) a->out.state = TrackState::kDeleted;
     }
   }
 
@@ -465,7 +518,12 @@ struct Tracker::Impl {
         bool covered = false;
         for (const auto& t : tracks) {
           if (t->out.state == TrackState::kDeleted) continue;
-          if ((reference(*t) & box).area() > kBirthOverlap * box.area()) covered = true;
+          cv::Rect2d ref = reference(*t);
+          ref.x -= ref.width * kBirthMargin / 2;
+          ref.y -= ref.height * kBirthMargin / 2;
+          ref.width *= 1 + kBirthMargin;
+          ref.height *= 1 + kBirthMargin;
+          if ((ref & box).area() > kBirthOverlap * box.area()) covered = true;
         }
         if (covered) continue;
         const cv::Mat patch = cut(*match_image, box);
@@ -482,6 +540,8 @@ struct Tracker::Impl {
     } else {
       acquireTemplates(t_ns);
     }
+
+    mergeDuplicates();
 
     Tracks out;
     out.reserve(tracks.size());
@@ -529,7 +589,7 @@ Result<Tracker> Tracker::create(const config::TrackerConfig& config, std::vector
   impl->anchor_settings = impl->settings;
   impl->anchor_settings.scale_levels = 1;
   impl->anchor_settings.scale_step = std::sqrt(config.scale_step());
-  impl->anchor_settings.scale_margin = 0;
+  impl->anchor_settings.scale_margin = config.scale_margin();
   if (config.mode() == config::MODE_TEMPLATE_ONLY) impl->given_templates = std::move(templates);
   return Tracker(std::move(impl));
 }

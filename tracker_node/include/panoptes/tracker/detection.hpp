@@ -24,6 +24,10 @@ struct BlobLimits {
   double min_aspect = 0;  // height / width of its box
   double max_aspect = 0;
   double min_fill = 0;    // component pixels / box area
+  // Height / width of one person. A blob less than 0.6 times as tall for
+  // its width is people side by side: it is split into equal columns, as
+  // many as persons of this shape fit its width (0: never split).
+  double person_aspect = 0;
   static BlobLimits from(const config::TrackerConfig& config);
 };
 

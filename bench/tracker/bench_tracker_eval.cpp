@@ -1,0 +1,186 @@
+// bench_tracker_eval: the tracker over the standard scenario's cameras,
+// rendered live by panoptes_sim (no files), scored against the simulator's
+// ground truth as MOTChallenge would (panoptes/tracker/mot_metrics.hpp).
+// One table row per matching method and for the colour mode: MOTA, IDF1
+// and ID switches per camera and their mean, and frames per second of the
+// tracker alone (rendering excluded), one core.
+//
+//   bench_tracker_eval [--seconds S | --frames N] [--check] [--only METHOD]
+// --check exits 1 unless the default settings reach mean MOTA >= 0.80 and
+// mean IDF1 >= 0.75 (the targets).
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "panoptes/sim/world.hpp"
+#include "panoptes/tracker/mot_metrics.hpp"
+#include "panoptes/tracker/tracker.hpp"
+
+namespace {
+
+using panoptes::config::TrackerConfig;
+namespace tr = panoptes::tracker;
+
+struct Variant {
+  std::string name;
+  TrackerConfig config;
+  bool is_default = false;
+};
+
+std::vector<Variant> variants() {
+  std::vector<Variant> v;
+  const std::pair<const char*, panoptes::config::MatchMethodConfig> methods[] = {
+      {"SQDIFF", panoptes::config::MATCH_SQDIFF},       {"SQDIFF_NORMED", panoptes::config::MATCH_SQDIFF_NORMED},
+      {"CCORR", panoptes::config::MATCH_CCORR},         {"CCORR_NORMED", panoptes::config::MATCH_CCORR_NORMED},
+      {"CCOEFF", panoptes::config::MATCH_CCOEFF},       {"CCOEFF_NORMED", panoptes::config::MATCH_CCOEFF_NORMED}};
+  const TrackerConfig defaults;
+  for (const auto& [label, method] : methods) {
+    Variant x{label, TrackerConfig(), method == defaults.method()};
+    x.config.set_method(method);
+    v.push_back(x);
+  }
+  Variant colour{"COLOR (mode)", TrackerConfig(), false};
+  colour.config.set_mode(panoptes::config::MODE_COLOR);
+  v.push_back(colour);
+  return v;
+}
+
+// What a MOTChallenge result file of this tracker holds: tracks measured
+// in this frame, and coasting ones for a short while (a target hidden for
+// a moment is still reported where it is predicted to be).
+bool reported(const tr::Track& t, double max_coast_report_s) {
+  if (t.state == tr::TrackState::kConfirmed) return true;
+  return t.state == tr::TrackState::kCoasting && t.coast_s <= max_coast_report_s;
+}
+
+int usage() {
+  std::fprintf(stderr, "usage: bench_tracker_eval [--seconds S | --frames N] [--check] [--only NAME] [--coast-report S]\n");
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  double seconds = 0;
+  int frames_flag = 0;
+  bool check = false;
+  std::string only;
+  double coast_report_s = 0.5;
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view a = argv[i];
+    if (a == "--check") {
+      check = true;
+    } else if (a == "--seconds" && i + 1 < argc) {
+      seconds = std::atof(argv[++i]);
+    } else if (a == "--frames" && i + 1 < argc) {
+      frames_flag = std::atoi(argv[++i]);
+    } else if (a == "--only" && i + 1 < argc) {
+      only = argv[++i];
+    } else if (a == "--coast-report" && i + 1 < argc) {
+      coast_report_s = std::atof(argv[++i]);
+    } else {
+      return usage();
+    }
+  }
+  cv::setNumThreads(1);
+  std::string error;
+  auto world = panoptes::sim::World::create(panoptes::sim::standardScenario(), &error);
+  if (!world) {
+    std::fprintf(stderr, "standard scenario: %s\n", error.c_str());
+    return 2;
+  }
+  int frames = world->frameCount();
+  if (seconds > 0) frames = std::min(frames, static_cast<int>(seconds * world->fps()));
+  if (frames_flag > 0) frames = std::min(frames, frames_flag);
+  const auto& cameras = world->cameras();
+  auto all = variants();
+  if (!only.empty()) {
+    std::erase_if(all, [&](const Variant& v) { return v.name.rfind(only, 0) != 0; });
+    if (all.empty()) return usage();
+  }
+  std::printf("bench_tracker_eval: standard scenario, %zu cameras, %d frames each (%.1f s at %.0f fps), one core\n",
+              cameras.size(), frames, frames / world->fps(), world->fps());
+
+  struct Cell {
+    tr::MotMetrics m;
+    double fps = 0;
+  };
+  std::vector<std::vector<Cell>> cells(all.size(), std::vector<Cell>(cameras.size()));
+  cv::Mat bgr;
+  for (std::size_t c = 0; c < cameras.size(); ++c) {
+    std::vector<tr::Tracker> trackers;
+    for (const auto& v : all) {
+      auto created = tr::Tracker::create(v.config);
+      if (!created.ok()) {
+        std::fprintf(stderr, "%s: %s\n", v.name.c_str(), created.error().str().c_str());
+        return 2;
+      }
+      trackers.push_back(std::move(created.value()));
+    }
+    std::vector<tr::MotEntry> gt;
+    std::vector<std::vector<tr::MotEntry>> results(all.size());
+    std::vector<double> busy_s(all.size(), 0.0);
+    int processed = 0;
+    for (int f = 0; f < frames; ++f) {
+      if (world->inOutage(c, f)) continue;
+      std::vector<panoptes::sim::GroundTruthBox> boxes;
+      world->render(c, f, bgr, &boxes);
+      const std::int64_t t_ns = world->startTimeNs() + static_cast<std::int64_t>(f * 1e9 / world->fps());
+      for (const auto& b : boxes) {
+        gt.push_back({f + 1, static_cast<long>(b.walker_id), cv::Rect2d(b.x, b.y, b.w, b.h), 1, 1, b.visibility});
+      }
+      for (std::size_t v = 0; v < all.size(); ++v) {
+        const auto start = std::chrono::steady_clock::now();
+        const tr::Tracks tracks = trackers[v].update(bgr, t_ns);
+        busy_s[v] += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        for (const auto& t : tracks) {
+          if (reported(t, coast_report_s)) results[v].push_back({f + 1, static_cast<long>(t.id), t.box, t.score, 1, 1});
+        }
+      }
+      ++processed;
+    }
+    for (std::size_t v = 0; v < all.size(); ++v) {
+      cells[v][c].m = tr::evaluateMot(gt, results[v]);
+      cells[v][c].fps = busy_s[v] > 0 ? processed / busy_s[v] : 0;
+    }
+  }
+
+  std::printf("\n%-15s", "method");
+  for (const auto& cam : cameras) std::printf(" | %-6s MOTA  IDF1 IDSW", cam.id.c_str());
+  std::printf(" | mean MOTA  IDF1 IDSW    fps\n");
+  bool ok = true;
+  for (std::size_t v = 0; v < all.size(); ++v) {
+    double mota = 0, idf1 = 0, fps = 0;
+    long idsw = 0;
+    std::printf("%-15s", all[v].name.c_str());
+    for (std::size_t c = 0; c < cameras.size(); ++c) {
+      const auto& cell = cells[v][c];
+      std::printf(" |      %5.3f %5.3f %4ld", cell.m.mota, cell.m.idf1, cell.m.id_switches);
+      mota += cell.m.mota;
+      idf1 += cell.m.idf1;
+      idsw += cell.m.id_switches;
+      fps += cell.fps;
+    }
+    const double n = static_cast<double>(cameras.size());
+    std::printf(" |     %5.3f %5.3f %4ld %6.0f%s\n", mota / n, idf1 / n, idsw, fps / n, all[v].is_default ? "  (default)" : "");
+    if (all[v].is_default && (mota / n < 0.80 || idf1 / n < 0.75)) ok = false;
+  }
+  std::printf("\ntargets (default settings): mean MOTA >= 0.80, mean IDF1 >= 0.75\n");
+  for (std::size_t v = 0; v < all.size(); ++v) {
+    if (!all[v].is_default) continue;
+    for (std::size_t c = 0; c < cameras.size(); ++c) {
+      std::printf("  %s %s: %s\n", all[v].name.c_str(), cameras[c].id.c_str(), tr::summary(cells[v][c].m).c_str());
+    }
+  }
+  if (check && !ok) {
+    std::printf("FAILED: the default settings miss the targets\n");
+    return 1;
+  }
+  return 0;
+}
