@@ -230,6 +230,30 @@ TEST(FusionAssociation, CrossingWithSameTimeMeetingAndOcclusion) {
   EXPECT_NE(*ids[0].begin(), *ids[1].begin());
 }
 
+TEST(FusionAssociation, MeetAndTurnBackKeepsIdsThroughTrackMemory) {
+  // Two walkers meet head-on (10 cm apart) and both turn back. Positions
+  // alone cannot tell them apart at the turn (each constant-velocity
+  // prediction lands nearer the other walker), the 2-D trackers can: the
+  // remembered (camera, track id) -> target keeps the ids.
+  auto rig = ringRig(4);
+  Fusion fusion = makeFusion(rig);
+  const std::vector<Walker> walkers = {{[](double s) { return cv::Point2d(-0.05 - 1.4 * std::abs(s - 2.5), 0); }},
+                                       {[](double s) { return cv::Point2d(0.05 + 1.4 * std::abs(s - 2.5), 0); }}};
+  std::vector<Targets> all;
+  run(fusion, rig, walkers, alwaysSeen, 5.0, 15, 0.3, 0.5, &all);
+  // Ids well before and well after the meeting (walkers 1.4 m apart or more).
+  const auto idAt = [&](std::size_t w, double s) {
+    const Target* t = nearest(all.at(static_cast<std::size_t>(std::lround(s * 15))), walkers[w].at(s), 0.3);
+    return t ? t->global_id : 0;
+  };
+  EXPECT_NE(idAt(0, 2.0), 0u);
+  EXPECT_NE(idAt(0, 2.0), idAt(1, 2.0));
+  EXPECT_EQ(idAt(0, 2.0), idAt(0, 3.0));
+  EXPECT_EQ(idAt(1, 2.0), idAt(1, 3.0));
+  EXPECT_EQ(idAt(0, 2.0), idAt(0, 4.5));
+  for (const auto& out : all) EXPECT_LE(live(out), 2u);
+}
+
 TEST(FusionAssociation, GlobalIdSurvivesHandOverBetweenCameras) {
   // Camera 1 sees x < 0.5, camera 2 sees x >= 0.5 (adjacent views, no
   // overlap): the walker leaves one view as it enters the other.
