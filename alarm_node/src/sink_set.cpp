@@ -9,6 +9,7 @@
 #include <condition_variable>
 #include <cstdio>
 #include <deque>
+#include <exception>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -111,7 +112,12 @@ class SinkSet::Worker {
       queue_.pop_front();
       busy_ = true;
       lock.unlock();
-      const bool ok = output_->deliver(*item.alarm, *item.json);
+      bool ok = false;
+      try {
+        ok = output_->deliver(*item.alarm, *item.json);
+      } catch (const std::exception&) {
+        ok = false;  // e.g. an injected log writer that throws: a failed delivery
+      }
       lock.lock();
       busy_ = false;
       ++(ok ? sent_ : failed_);

@@ -213,6 +213,17 @@ TEST(SinkLog, WritesOneLineThroughTheInjectedWriter) {
   EXPECT_EQ(set->counters()[0].sent, 1u);
 }
 
+TEST(SinkLog, AWriterThatThrowsCountsAsFailed) {
+  SinkEnvironment env;
+  env.log = [](const msg::Alarm&, const std::string&) { throw std::runtime_error("disk full"); };
+  auto set = sinks(R"(sinks { log {} })", env);
+  ASSERT_TRUE(set);
+  set->publish(alarm("a"));
+  set->publish(alarm("b"));
+  ASSERT_TRUE(set->waitIdle(milliseconds(2000)));
+  EXPECT_EQ(set->counters()[0].failed, 2u);
+}
+
 TEST(SinkJsonl, AppendsOneParsableLinePerAlarm) {
   TempDir dir;
   const fs::path file = dir.path / "alarms.jsonl";
