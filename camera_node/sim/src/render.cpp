@@ -111,8 +111,11 @@ cv::Point2d undistort(const CameraModel& m, double u, double v) {
     const double icdist = (1 + k(5) * r2 + k(6) * r4 + k(7) * r6) / (1 + k(0) * r2 + k(1) * r4 + k(4) * r6);
     const double dx = 2 * k(2) * x * y + k(3) * (r2 + 2 * x * x);
     const double dy = k(2) * (r2 + 2 * y * y) + 2 * k(3) * x * y;
-    x = (x0 - dx) * icdist;
-    y = (y0 - dy) * icdist;
+    const double nx = (x0 - dx) * icdist, ny = (y0 - dy) * icdist;
+    const bool converged = std::abs(nx - x) + std::abs(ny - y) < 1e-15;
+    x = nx;
+    y = ny;
+    if (converged) break;
   }
   return {x, y};
 }
