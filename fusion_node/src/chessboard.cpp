@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include <opencv2/calib3d.hpp>
@@ -225,25 +226,49 @@ Expected<WorldPose> solveWorldPose(const std::vector<WorldPointPixel>& points, c
     world.push_back(p.world);
     pixels.push_back(p.pixel);
   }
-  cv::Mat rvec, tvec;
-  if (!cv::solvePnP(world, pixels, m->K, m->D, rvec, tvec, false, cv::SOLVEPNP_ITERATIVE))
-    return Error{"pnp: cv::solvePnP found no pose (points collinear or too few distinct?)"};
-  cv::solvePnPRefineLM(world, pixels, m->K, m->D, rvec, tvec);
+  // No single solver is right for every layout: the iterative one needs a
+  // good start (its DLT start degenerates when nearly all points are on the
+  // ground plane), EPnP is noisy with few points, SQPnP handles both but
+  // is not always the most accurate. Each is refined with Levenberg-
+  // Marquardt and the pose with the smallest reprojection error, all points
+  // in front of the camera, wins.
   WorldPose pose;
-  cv::Mat R;
-  cv::Rodrigues(rvec, R);
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) pose.R(r, c) = R.at<double>(r, c);
-  pose.t = {tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)};
-  std::vector<cv::Point2d> projected;
-  cv::projectPoints(world, rvec, tvec, m->K, m->D, projected);
-  double s = 0;
-  for (std::size_t i = 0; i < pixels.size(); ++i) {
-    const double e = cv::norm(projected[i] - pixels[i]);
-    pose.errors_px.push_back(e);
-    s += e * e;
+  pose.rms_px = std::numeric_limits<double>::infinity();
+  for (const int method : {cv::SOLVEPNP_SQPNP, cv::SOLVEPNP_ITERATIVE, cv::SOLVEPNP_EPNP}) {
+    cv::Mat rvec, tvec;
+    try {
+      if (!cv::solvePnP(world, pixels, m->K, m->D, rvec, tvec, false, method)) continue;
+      cv::solvePnPRefineLM(world, pixels, m->K, m->D, rvec, tvec);
+    } catch (const cv::Exception&) {
+      continue;  // a solver that refuses this point layout
+    }
+    cv::Mat Rm;
+    cv::Rodrigues(rvec, Rm);
+    cv::Matx33d R;
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) R(r, c) = Rm.at<double>(r, c);
+    const cv::Vec3d t(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2));
+    bool in_front = true;
+    for (const auto& w : world) in_front = in_front && (R * cv::Vec3d(w.x, w.y, w.z) + t)[2] > 0;
+    if (!in_front) continue;
+    std::vector<cv::Point2d> projected;
+    cv::projectPoints(world, rvec, tvec, m->K, m->D, projected);
+    std::vector<double> errors;
+    double sum = 0;
+    for (std::size_t i = 0; i < pixels.size(); ++i) {
+      errors.push_back(cv::norm(projected[i] - pixels[i]));
+      sum += errors.back() * errors.back();
+    }
+    const double rms_px = std::sqrt(sum / static_cast<double>(pixels.size()));
+    if (rms_px < pose.rms_px) {
+      pose.R = R;
+      pose.t = t;
+      pose.rms_px = rms_px;
+      pose.errors_px = std::move(errors);
+    }
   }
-  pose.rms_px = std::sqrt(s / static_cast<double>(pixels.size()));
+  if (!std::isfinite(pose.rms_px))
+    return Error{"pnp: no pose with every point in front of the camera (points collinear or mislabelled?)"};
   return pose;
 }
 

@@ -239,9 +239,11 @@ TEST_F(CalibChessboard, PnpRecoversWorldPose) {
   const auto cam = cameraLookingAt("cam", cv::Matx33d(800, 0, 640, 0, 800, 360, 0, 0, 1), {-0.1, 0.01, 0, 0, 0},
                                    {10, -6, 4}, {0, 0, 0}, {1280, 720});
   ASSERT_TRUE(cam.ok()) << cam.error();
-  // Surveyed points: ground marks and two pole tops.
-  const std::vector<cv::Point3d> world = {{0, 0, 0}, {4, 0, 0}, {4, 3, 0}, {0, 3, 0}, {2, 1.5, 0}, {-2, 1, 0},
-                                          {1, -2, 0}, {0, 0, 2.5}, {4, 3, 2.5}};
+  // Surveyed points: seven ground marks and one pole top, the layout a
+  // site survey gives and the one that breaks cv::solvePnP's iterative
+  // solver alone (its DLT start is degenerate for nearly planar points).
+  const std::vector<cv::Point3d> world = {{0, 0, 0},  {4, 0, 0},  {4, 3, 0}, {0, 3, 0},
+                                          {2, 1.5, 0}, {-2, 1, 0}, {1, -2, 0}, {0, 0, 2.5}};
   std::ofstream file(dir_ / "points.txt");
   file << "# X Y Z u v\n";
   for (const auto& w : world) {
