@@ -526,6 +526,9 @@ struct Engine::Impl {
     }
   }
 
+  std::vector<msg::Alarm> run(const Targets* targets, std::int64_t time_ns,
+                              const StepContext& context);
+
   void release(std::size_t i) {
     slot_of.erase(slots[i].id);
     slots[i] = Slot{};
@@ -660,9 +663,18 @@ EngineOrErrors Engine::create(const config::Site& site, EngineOptions options) {
 
 std::vector<msg::Alarm> Engine::step(const Targets& targets, std::int64_t time_ns,
                                      const StepContext& context) {
-  Impl& m = *impl_;
-  std::vector<msg::Alarm> out;
-  m.out = &out;
+  return impl_->run(&targets, time_ns, context);
+}
+
+std::vector<msg::Alarm> Engine::tick(std::int64_t time_ns, const StepContext& context) {
+  return impl_->run(nullptr, time_ns, context);
+}
+
+std::vector<msg::Alarm> Engine::Impl::run(const Targets* targets, std::int64_t time_ns,
+                                          const StepContext& context) {
+  Impl& m = *this;
+  std::vector<msg::Alarm> changes;
+  m.out = &changes;
   const Nanos t = time_ns;
   if (m.first_step_ns == kNever) m.first_step_ns = t;
   ++m.epoch;
@@ -680,15 +692,17 @@ std::vector<msg::Alarm> Engine::step(const Targets& targets, std::int64_t time_n
 
   m.present.clear();
   m.gone.clear();
-  for (const Target& target : targets) {
-    if (target.state != TargetState::Tentative) m.bind(target, t);
-  }
-  const Nanos grace = toNs(m.options.absent_grace_s);
-  for (std::size_t i = 0; i < m.slots.size(); ++i) {
-    Slot& s = m.slots[i];
-    if (s.used && !s.gone && s.epoch != m.epoch && t - s.last_seen > grace) {
-      s.gone = true;
-      m.gone.push_back(i);
+  if (targets) {
+    for (const Target& target : *targets) {
+      if (target.state != TargetState::Tentative) m.bind(target, t);
+    }
+    const Nanos grace = toNs(m.options.absent_grace_s);
+    for (std::size_t i = 0; i < m.slots.size(); ++i) {
+      Slot& s = m.slots[i];
+      if (s.used && !s.gone && s.epoch != m.epoch && t - s.last_seen > grace) {
+        s.gone = true;
+        m.gone.push_back(i);
+      }
     }
   }
 
@@ -724,7 +738,7 @@ std::vector<msg::Alarm> Engine::step(const Targets& targets, std::int64_t time_n
     m.release(i);
   }
   m.out = nullptr;
-  return out;
+  return changes;
 }
 
 std::vector<msg::Alarm> Engine::activeAlarms() const {

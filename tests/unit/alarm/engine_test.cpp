@@ -356,6 +356,30 @@ TEST(AlarmCameraHealth, ACameraGoesSilentAndComesBack) {
   EXPECT_FALSE(withState(all, msg::UPDATED).empty());
 }
 
+TEST(AlarmCameraHealth, TickReportsASilentCameraWithoutLosingTheTargets) {
+  config::Site s = site(R"(
+    rules { id: "health" kind: RULE_CAMERA_HEALTH camera: "cam1" timeout_s: 2 debounce_s: 0 }
+    rules { id: "lost" kind: RULE_TARGET_LOST zone: "lobby" debounce_s: 0 }
+    rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0 })");
+  s.add_cameras()->set_id("cam1");
+  auto e = Engine::create(s).engine;
+  ASSERT_TRUE(e);
+  StepContext ctx;
+  ctx.cameras.push_back({"cam1", kT0});
+  ASSERT_EQ(e->step({at(1, 5, 5)}, kT0, ctx).size(), 1u);  // z raised
+  // No Targets3D for 5 s (fusion silent): ticks once a second.
+  std::vector<msg::Alarm> all;
+  for (int k = 1; k <= 5; ++k) {
+    for (auto& a : e->tick(kT0 + k * kSecond, ctx)) all.push_back(a);
+  }
+  auto raised = withState(all, msg::RAISED);
+  ASSERT_EQ(raised.size(), 1u);
+  EXPECT_EQ(raised[0].rule_id(), "health");
+  EXPECT_NEAR(seconds(raised[0].raised_time_ns()), 2.0, 1e-9);
+  EXPECT_TRUE(withState(all, msg::CLEARED).empty());  // target 1 neither lost nor left
+  EXPECT_EQ(e->activeAlarms().size(), 2u);
+}
+
 TEST(AlarmSchedule, LocalTimeAndWindows) {
   // 2026-12-13 (a Sunday) 09:30 UTC.
   const std::int64_t t = std::int64_t{1'796'549'400} * kSecond;

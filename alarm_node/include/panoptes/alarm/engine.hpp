@@ -142,11 +142,15 @@ class Engine {
 
   // One evaluation at `time_ns` (capture-time clock, ns since epoch; must
   // not go backwards). Returns the state changes of this step in order.
-  // `targets` is every live target of the step. Call it at least once per
-  // second even when no Targets3D arrives (empty targets, the current time),
-  // so that camera_health and vanished targets are evaluated.
+  // `targets` is every live target of the step; a target missing from it
+  // for longer than absent_grace_s is gone.
   std::vector<msg::Alarm> step(const Targets& targets, std::int64_t time_ns,
                                const StepContext& context = {});
+  // The same without new targets: camera_health and schedules are
+  // evaluated, every target keeps its last state (none counts as absent).
+  // For when no Targets3D arrives (fusion silent): call it about once a
+  // second so a camera that stops is still reported.
+  std::vector<msg::Alarm> tick(std::int64_t time_ns, const StepContext& context = {});
 
   // Not owned; may be null (no snapshots).
   void setSnapshotProvider(SnapshotProvider* provider);
