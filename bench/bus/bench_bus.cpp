@@ -1,9 +1,11 @@
 // bench_bus: latency and throughput of the Panoptes bus for each vendor pair,
 // beside Cyclone DDS's own ddsperf measured in the same run at the same size.
 //
-//   latency    ping-pong round trip (not halved; ddsperf reports round trips
-//              too), one ping in flight, the next sent from the pong callback
-//              like ddsperf's listener mode. Reliable QoS: ping on
+//   latency    ping-pong, reported as round trip / 2 (a one-way estimate):
+//              that is what ddsperf prints (its pong handler records
+//              (now - ping's source time) / 2; check: its per-second "mean x
+//              cnt" is 0.5 s). One ping in flight, the next sent from the pong
+//              callback like ddsperf's listener mode. Reliable QoS: ping on
 //              panoptes/tracks2d, pong on panoptes/targets3d (keep-last 8).
 //              "typed": Publisher/Subscriber<msg::Frame> (protobuf serialise,
 //              parse, payload checks: what nodes pay); "raw": RawWriter /
@@ -36,6 +38,7 @@
 #include <thread>
 #include <vector>
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <spdlog/spdlog.h>
@@ -228,6 +231,14 @@ bool waitUntil(Pred pred, double timeout_s) {
   return true;
 }
 
+// CPU time (user + system) of this process, ns.
+Nanos processCpuNs() {
+  rusage u{};
+  ::getrusage(RUSAGE_SELF, &u);
+  auto ns = [](const timeval& t) { return static_cast<Nanos>(t.tv_sec) * kNsPerSecond + t.tv_usec * 1000; };
+  return ns(u.ru_utime) + ns(u.ru_stime);
+}
+
 // A Frame carrying exactly `size` bytes of pixels that passes the bus's
 // payload checks: one GRAY8 row of `size` bytes (step = size).
 msg::Frame pingFrame(std::size_t size) {
@@ -285,13 +296,15 @@ void servePong(bus::Participant& p, bool typed) {
     matched = [&] { return raw_out->matchedReaders() > 0 && raw_in->matchedWriters() > 0; };
   }
   reply(waitUntil(matched, kMatchTimeoutS) ? "ready" : "nomatch");
+  const Nanos cpu0 = processCpuNs();
   while (nextCommand() != "stop") {
   }
+  const Nanos cpu = processCpuNs() - cpu0;
   typed_in.reset();  // readers first: no callback may run into a gone writer
   raw_in.reset();
   typed_out.reset();
   raw_out.reset();
-  reply("stopped");
+  reply("stopped " + std::to_string(cpu));
 }
 
 void serveSink(bus::Participant& p) {
@@ -348,8 +361,12 @@ int runPeer(const Options& o) {
 // ---------------------------------------------------------------- measurements
 
 struct Latency {
-  std::optional<double> p50_us, p99_us;  // round trip
+  std::optional<double> p50_us, p99_us;  // round trip / 2
   std::uint64_t roundtrips = 0, lost = 0;
+  // CPU (both processes, user + system) per round trip: robust to a busy
+  // machine where wall-clock latency is mostly waiting for a core.
+  std::optional<double> cpu_us_per_roundtrip;
+  std::uint64_t all_roundtrips = 0;  // with the warm-up, for the CPU figure
   std::string note;
 };
 
@@ -365,7 +382,7 @@ double percentile(std::vector<double>& v, double p) {
   return v[k];
 }
 
-// One ping in flight: the pong callback records the round trip and sends the
+// One ping in flight: the pong callback records round trip / 2 and sends the
 // next ping; the measuring thread only resends after a lost ping and stops
 // the loop at the deadline.
 class PingLoop {
@@ -377,6 +394,7 @@ class PingLoop {
     const Nanos now = steadyNs();
     std::lock_guard lock(m_);
     if (!running_ || seq != expected_) return;  // late pong of a ping already given up
+    ++all_roundtrips_;
     if (!measuring_) {
       // The first round trip opens the measurement: before it, a ping can
       // wait for the writer's next heartbeat (Fast DDS: 3 s) after discovery.
@@ -384,9 +402,9 @@ class PingLoop {
       first_seq_ = seq;
       deadline_ = now + measure_ns_;
     } else if (seq > first_seq_ + kWarmupPings) {
-      rtt_us_.push_back(static_cast<double>(now - sent_at_) * 1e-3);
+      half_rtt_us_.push_back(static_cast<double>(now - sent_at_) * 0.5e-3);
     }
-    if (now >= deadline_ || rtt_us_.size() >= kMaxPings) {
+    if (now >= deadline_ || half_rtt_us_.size() >= kMaxPings) {
       running_ = false;
       cv_.notify_all();
       return;
@@ -411,15 +429,16 @@ class PingLoop {
       }
     }
     Latency r;
-    r.roundtrips = rtt_us_.size();
+    r.roundtrips = half_rtt_us_.size();
+    r.all_roundtrips = all_roundtrips_;
     r.lost = lost_;
     if (!measuring_) {
       r.note = "no pong within " + std::to_string(kFirstPongTimeoutNs / kNsPerSecond) + " s";
-    } else if (rtt_us_.empty()) {
+    } else if (half_rtt_us_.empty()) {
       r.note = "no round trip after the warm-up";
     } else {
-      r.p50_us = percentile(rtt_us_, 50);
-      r.p99_us = percentile(rtt_us_, 99);
+      r.p50_us = percentile(half_rtt_us_, 50);
+      r.p99_us = percentile(half_rtt_us_, 99);
     }
     return r;
   }
@@ -434,9 +453,9 @@ class PingLoop {
   std::mutex m_;
   std::condition_variable cv_;
   bool running_ = false, measuring_ = false;
-  std::uint64_t expected_ = 0, first_seq_ = 0, lost_ = 0;
+  std::uint64_t expected_ = 0, first_seq_ = 0, lost_ = 0, all_roundtrips_ = 0;
   Nanos sent_at_ = 0, deadline_ = 0, measure_ns_ = 0;
-  std::vector<double> rtt_us_;
+  std::vector<double> half_rtt_us_;
 };
 
 // The --peer process of one vendor pair.
@@ -507,11 +526,22 @@ Latency measureLatency(bus::Participant& p, Peer& peer, std::size_t size, double
   if (ready != "ready" || !waitUntil(matched, kMatchTimeoutS)) {
     r.note = "pong did not match (" + ready.value_or("no reply") + ")";
   } else {
+    const Nanos cpu0 = processCpuNs();
     r = loop->run(seconds);
+    const Nanos cpu = processCpuNs() - cpu0;
+    const auto stopped = peer.ask("stop", 5.0);
+    long long peer_cpu = 0;
+    if (stopped && std::sscanf(stopped->c_str(), "stopped %lld", &peer_cpu) == 1 && r.all_roundtrips > 0)
+      r.cpu_us_per_roundtrip = static_cast<double>(cpu + peer_cpu) * 1e-3 / static_cast<double>(r.all_roundtrips);
+    else if (r.note.empty())
+      r.note = "pong did not stop cleanly";
+    typed_in.reset();
+    raw_in.reset();
+    return r;
   }
   typed_in.reset();
   raw_in.reset();
-  if (peer.ask("stop", 5.0) != "stopped" && r.note.empty()) r.note = "pong did not stop cleanly";
+  peer.ask("stop", 5.0);
   return r;
 }
 
@@ -579,16 +609,19 @@ std::optional<double> ratio(const std::optional<double>& a, const std::optional<
 std::string sizeName(std::size_t s) { return std::to_string(s) + " B"; }
 
 void printTables(const std::vector<Row>& rows, const std::map<std::size_t, Baseline>& base) {
-  std::printf("\nLatency: round trip in us (p50 / p99), reliable QoS (ours: keep-last 8; ddsperf: keep-last 1)\n");
-  std::printf("%-10s %-16s %20s %20s %20s %10s %10s\n", "size", "pair", "typed p50/p99", "raw p50/p99",
-              "ddsperf p50/p99", "typed/dp", "raw/dp");
+  std::printf("\nLatency: round trip / 2 in us (p50 / p99), as ddsperf reports it; reliable QoS (ours: keep-last %d;"
+              " ddsperf: keep-last 1)\n",
+              static_cast<int>(bus::spec(kPingTopic).depth));
+  std::printf("%-10s %-16s %20s %20s %20s %9s %9s  %s\n", "size", "pair", "typed p50/p99", "raw p50/p99",
+              "ddsperf p50/p99", "typed/dp", "raw/dp", "CPU us/roundtrip typed raw ddsperf");
   for (const auto& r : rows) {
     const auto& b = base.at(r.size).latency;
-    std::printf("%-10s %-16s %20s %20s %20s %10s %10s\n", sizeName(r.size).c_str(), pairName(r.pair).c_str(),
+    std::printf("%-10s %-16s %20s %20s %20s %9s %9s  %s %s %s\n", sizeName(r.size).c_str(), pairName(r.pair).c_str(),
                 (num(r.typed.p50_us) + " / " + num(r.typed.p99_us)).c_str(),
                 (num(r.raw.p50_us) + " / " + num(r.raw.p99_us)).c_str(),
                 (num(b.p50_us) + " / " + num(b.p99_us)).c_str(), num(ratio(r.typed.p50_us, b.p50_us), 2).c_str(),
-                num(ratio(r.raw.p50_us, b.p50_us), 2).c_str());
+                num(ratio(r.raw.p50_us, b.p50_us), 2).c_str(), num(r.typed.cpu_us_per_roundtrip, 0).c_str(),
+                num(r.raw.cpu_us_per_roundtrip, 0).c_str(), num(b.cpu_us_per_roundtrip, 0).c_str());
   }
   std::printf("\nThroughput: flood received at the subscriber, reliable QoS (both keep-last %d; ours: raw layer)\n",
               static_cast<int>(bus::spec(kFloodTopic).depth));
@@ -627,6 +660,12 @@ void printTables(const std::vector<Row>& rows, const std::map<std::size_t, Basel
     }
   }
   for (const auto& [size, b] : base) {
+    if (b.latency.mean_times_count_per_s) {
+      if (!notes) std::printf("\nNotes:\n");
+      notes = true;
+      std::printf("  ddsperf %s: mean x cnt = %.2f s per 1 s line (0.5 = its figures are round trip / 2)\n",
+                  sizeName(size).c_str(), *b.latency.mean_times_count_per_s);
+    }
     for (const std::string* note : {&b.latency.note, &b.flood.note}) {
       if (note->empty()) continue;
       if (!notes) std::printf("\nNotes:\n");
@@ -682,7 +721,7 @@ int runBenchmark(const Options& o) {
               o.seconds, o.domain, partition.c_str());
   std::printf("  This machine is shared and noisy (2 cores, other builds running): absolute figures are worse\n"
               "  than on a quiet machine; the ratios, taken in the same run, are what to compare.\n"
-              "  Latency is the ROUND TRIP (ddsperf reports round trips); sizes are payload bytes (ours: Envelope\n"
+              "  Latency is ROUND TRIP / 2 for both (ddsperf prints half its round trip); sizes are payload bytes (ours: Envelope\n"
               "  payload; ddsperf: its KS sample incl. 12-byte header). ddsperf runs with CYCLONEDDS_URI=%s\n",
               dp.uri.c_str());
   if (!have_ddsperf)
@@ -702,7 +741,7 @@ int runBenchmark(const Options& o) {
     } else {
       b.latency.note = b.flood.note = "ddsperf not run";
     }
-    std::printf("  %-10s ddsperf            rtt p50 %s us, flood %s samples/s\n", sizeName(size).c_str(),
+    std::printf("  %-10s ddsperf            rtt/2 p50 %s us, flood %s samples/s\n", sizeName(size).c_str(),
                 num(b.latency.p50_us).c_str(), num(b.flood.samples_per_s, 0).c_str());
     std::fflush(stdout);
     for (const Pair& pair : o.pairs) {
@@ -725,7 +764,7 @@ int runBenchmark(const Options& o) {
         row.typed.note = row.raw.note = row.flood.note = e.what();
       }
       if (row.typed.p50_us || row.raw.p50_us || row.flood.samples_per_s) ++measured;
-      std::printf("  %-10s %-18s rtt p50 typed %s / raw %s us, flood %s samples/s\n", sizeName(size).c_str(),
+      std::printf("  %-10s %-18s rtt/2 p50 typed %s / raw %s us, flood %s samples/s\n", sizeName(size).c_str(),
                   pairName(pair).c_str(), num(row.typed.p50_us).c_str(), num(row.raw.p50_us).c_str(),
                   num(row.flood.samples_per_s, 0).c_str());
       std::fflush(stdout);

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include <sys/resource.h>
 #include <sys/wait.h>
 
 #include "child_process.hpp"
@@ -69,6 +70,14 @@ std::size_t indexOf(const std::vector<std::string>& t, std::string_view key) {
   return t.size();
 }
 
+// CPU time (user + system) of the children reaped so far, ns.
+std::int64_t reapedChildrenCpuNs() {
+  rusage u{};
+  ::getrusage(RUSAGE_CHILDREN, &u);
+  auto ns = [](const timeval& t) { return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_usec * 1000; };
+  return ns(u.ru_utime) + ns(u.ru_stime);
+}
+
 std::string ddsperfArgsNote(const DdsperfSetup& s) { return s.exe + " -i " + std::to_string(s.domain); }
 
 std::unique_ptr<ChildProcess> startDdsperf(const DdsperfSetup& s, std::vector<std::string> args, bool capture,
@@ -100,6 +109,7 @@ DdsperfLatency parseDdsperfPing(std::string_view output) {
   struct Line {
     double p50, p99;
     std::uint64_t cnt;
+    std::optional<double> mean;
   };
   std::vector<Line> found;
   int unreadable = 0;
@@ -111,21 +121,26 @@ DdsperfLatency parseDdsperfPing(std::string_view output) {
       ++unreadable;
       continue;
     }
-    found.push_back({*p50, *p99, static_cast<std::uint64_t>(*cnt)});
+    found.push_back({*p50, *p99, static_cast<std::uint64_t>(*cnt), after(t, "mean", micros)});
   }
   DdsperfLatency r;
+  for (const auto& f : found) r.all_roundtrips += f.cnt;
   if (found.empty()) {
     r.note = unreadable ? "ddsperf printed latency lines but none could be read"
                         : "ddsperf printed no latency line (no pong matched in time?)";
     return r;
   }
   if (found.size() > 1) found.erase(found.begin());
-  double w50 = 0, w99 = 0;
+  double w50 = 0, w99 = 0, busy_us = 0;
+  bool have_means = true;
   for (const auto& f : found) {
     w50 += f.p50 * static_cast<double>(f.cnt);
     w99 += f.p99 * static_cast<double>(f.cnt);
     r.roundtrips += f.cnt;
+    if (f.mean) busy_us += *f.mean * static_cast<double>(f.cnt);
+    else have_means = false;
   }
+  if (have_means) r.mean_times_count_per_s = busy_us * 1e-6 / static_cast<double>(found.size());
   r.p50_us = w50 / static_cast<double>(r.roundtrips);
   r.p99_us = w99 / static_cast<double>(r.roundtrips);
   r.lines = static_cast<int>(found.size());
@@ -187,6 +202,7 @@ DdsperfLatency runDdsperfPing(const DdsperfSetup& s, std::size_t size, double se
   // ddsperf prints its first latency line at 2 s; one more line per second.
   const double d = std::max(2.0, std::ceil(seconds) + 1.0);
   std::string error;
+  const std::int64_t cpu0 = reapedChildrenCpuNs();
   auto pong = startDdsperf(s, {"-D", fmt(d + 5), "pong"}, false, &error);
   if (!pong) return failed<DdsperfLatency>("could not start " + s.exe + " pong: " + error);
   auto ping = startDdsperf(s, {"-Qminmatch:1", "-Qinitwait:5", "-D", fmt(d), "ping", "size", std::to_string(size)},
@@ -196,6 +212,8 @@ DdsperfLatency runDdsperfPing(const DdsperfSetup& s, std::size_t size, double se
   ping->stop(1.0);
   pong->stop(1.0);
   DdsperfLatency r = parseDdsperfPing(out);
+  if (r.all_roundtrips > 0)
+    r.cpu_us_per_roundtrip = static_cast<double>(reapedChildrenCpuNs() - cpu0) * 1e-3 / static_cast<double>(r.all_roundtrips);
   if (!r.p50_us && ping->exited() && WIFEXITED(ping->exitStatus()) && WEXITSTATUS(ping->exitStatus()) != 0)
     r.note += " (" + ddsperfArgsNote(s) + " ping exited with " + std::to_string(WEXITSTATUS(ping->exitStatus())) + ")";
   return r;

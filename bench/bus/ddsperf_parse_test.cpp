@@ -23,6 +23,9 @@ TEST(BenchBusDdsperf, PingDropsTheFirstLineWhenThereAreMore) {
   EXPECT_DOUBLE_EQ(*r.p99_us, 3953.311);
   EXPECT_EQ(r.roundtrips, 446u);
   EXPECT_EQ(r.lines, 1);
+  // 446 x 1127.889 us = 0.503 s in a 1 s interval: ddsperf's figures are half round trips.
+  ASSERT_TRUE(r.mean_times_count_per_s);
+  EXPECT_NEAR(*r.mean_times_count_per_s, 446 * 1127.889e-6, 1e-9);
 }
 
 TEST(BenchBusDdsperf, PingWeightsLinesByCountAndReadsUnits) {
