@@ -94,6 +94,16 @@ std::unique_ptr<SinkSet> sinks(const std::string& text, const SinkEnvironment& e
   return std::move(made.sinks);
 }
 
+// Builds the sinks, offers them one alarm, waits until they are idle (up to
+// 5 s) and returns every sink's counters.
+std::vector<SinkCounters> deliverOne(const std::string& text) {
+  auto set = sinks(text);
+  if (!set) return {};
+  set->publish(alarm("r1/t7/1"));
+  EXPECT_TRUE(set->waitIdle(milliseconds(5000)));
+  return set->counters();
+}
+
 // --- an HTTP server on 127.0.0.1 --------------------------------------------------
 
 struct Reply {
@@ -341,43 +351,35 @@ TEST(SinkWebhook, PostsTheAlarmAsJson) {
 
 TEST(SinkWebhook, AServerErrorIsRetriedWithBackoff) {
   HttpServer server({{503, milliseconds(0)}, {500, milliseconds(0)}, {200, milliseconds(0)}});
-  auto set = sinks("sinks { webhook { url: \"" + server.url() +
-                   "\" retries: 3 backoff_s: 0.1 } }");
-  ASSERT_TRUE(set);
   const auto t0 = Clock::now();
-  set->publish(alarm("r1/t7/1"));
-  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  const auto c = deliverOne("sinks { webhook { url: \"" + server.url() +
+                            "\" retries: 3 backoff_s: 0.1 } }");
   // Two failures, backoff 0.1 s then 0.2 s: at least 0.3 s.
   EXPECT_GE(secondsSince(t0), 0.3);
   EXPECT_EQ(server.bodies().size(), 3u);
-  const auto c = set->counters()[0];
-  EXPECT_EQ(c.sent, 1u);
-  EXPECT_EQ(c.retries, 2u);
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].sent, 1u);
+  EXPECT_EQ(c[0].retries, 2u);
 }
 
 TEST(SinkWebhook, ARefusedRequestIsNotRetried) {
   HttpServer server({{400, milliseconds(0)}, {200, milliseconds(0)}});
-  auto set = sinks("sinks { webhook { url: \"" + server.url() + "\" retries: 3 backoff_s: 0.05 } }");
-  ASSERT_TRUE(set);
-  set->publish(alarm("r1/t7/1"));
-  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
-  const auto c = set->counters()[0];
-  EXPECT_EQ(c.failed, 1u);
-  EXPECT_EQ(c.retries, 0u);
+  const auto c = deliverOne("sinks { webhook { url: \"" + server.url() +
+                            "\" retries: 3 backoff_s: 0.05 } }");
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].failed, 1u);
+  EXPECT_EQ(c[0].retries, 0u);
   EXPECT_EQ(server.bodies().size(), 1u);
 }
 
 TEST(SinkWebhook, AServerThatIsDownIsRetriedThenCountedAsFailed) {
   const int port = freePort();  // nobody listens: connection refused
-  auto set = sinks("sinks { webhook { url: \"http://127.0.0.1:" + std::to_string(port) +
-                   "/x\" retries: 2 backoff_s: 0.05 timeout_s: 1 } }");
-  ASSERT_TRUE(set);
-  set->publish(alarm("r1/t7/1"));
-  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
-  const auto c = set->counters()[0];
-  EXPECT_EQ(c.sent, 0u);
-  EXPECT_EQ(c.failed, 1u);
-  EXPECT_EQ(c.retries, 2u);
+  const auto c = deliverOne("sinks { webhook { url: \"http://127.0.0.1:" + std::to_string(port) +
+                            "/x\" retries: 2 backoff_s: 0.05 timeout_s: 1 } }");
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(c[0].sent, 0u);
+  EXPECT_EQ(c[0].failed, 1u);
+  EXPECT_EQ(c[0].retries, 2u);
 }
 
 TEST(SinkWebhook, ASlowServerTimesOutAndDoesNotDelayOtherSinks) {
@@ -412,24 +414,19 @@ TEST(SinkWebhook, ASlowServerTimesOutAndDoesNotDelayOtherSinks) {
 TEST(SinkCommand, TheHookGetsTheAlarmJsonOnItsInput) {
   TempDir dir;
   const fs::path out = dir.path / "got.json";
-  auto set = sinks("sinks { command { argv: \"/bin/sh\" argv: \"-c\" argv: \"cat > " +
-                   out.string() + "\" } }");
-  ASSERT_TRUE(set);
-  const msg::Alarm a = alarm("r1/t7/1");
-  set->publish(a);
-  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
-  EXPECT_EQ(readAll(out), alarmJson(a));
-  EXPECT_EQ(set->counters()[0].sent, 1u);
+  const auto c = deliverOne("sinks { command { argv: \"/bin/sh\" argv: \"-c\" argv: \"cat > " +
+                            out.string() + "\" } }");
+  ASSERT_EQ(c.size(), 1u);
+  EXPECT_EQ(readAll(out), alarmJson(alarm("r1/t7/1")));
+  EXPECT_EQ(c[0].sent, 1u);
 }
 
 TEST(SinkCommand, AFailingOrMissingHookIsCountedAsFailed) {
-  auto set = sinks(R"(sinks { command { argv: "false" } }
-                      sinks { command { argv: "/nonexistent/panoptes-hook" } })");
-  ASSERT_TRUE(set);
-  set->publish(alarm("r1/t7/1"));
-  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
-  EXPECT_EQ(set->counters()[0].failed, 1u);
-  EXPECT_EQ(set->counters()[1].failed, 1u);
+  const auto c = deliverOne(R"(sinks { command { argv: "false" } }
+                               sinks { command { argv: "/nonexistent/panoptes-hook" } })");
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(c[0].failed, 1u);
+  EXPECT_EQ(c[1].failed, 1u);
 }
 
 bool processGone(pid_t pid) {
@@ -446,16 +443,14 @@ TEST(SinkCommand, AHangingHookIsKilledAtTheTimeout) {
   const fs::path pidfile = dir.path / "pid";
   // The shell starts `sleep 30` in the background (same process group),
   // writes its pid and waits.
-  auto set = sinks("sinks { command { argv: \"/bin/sh\" argv: \"-c\" argv: \"sleep 30 & echo $! > " +
-                   pidfile.string() + "; wait\" timeout_s: 0.5 } }");
-  ASSERT_TRUE(set);
   const auto t0 = Clock::now();
-  set->publish(alarm("r1/t7/1"));
-  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  const auto c = deliverOne("sinks { command { argv: \"/bin/sh\" argv: \"-c\" argv: \"sleep 30 & echo $! > " +
+                            pidfile.string() + "; wait\" timeout_s: 0.5 } }");
   const double took = secondsSince(t0);
+  ASSERT_EQ(c.size(), 1u);
   EXPECT_GE(took, 0.5);
   EXPECT_LT(took, 2.0);  // the timeout plus process start and kill on a busy machine
-  EXPECT_EQ(set->counters()[0].failed, 1u);
+  EXPECT_EQ(c[0].failed, 1u);
   const pid_t sleeper = static_cast<pid_t>(std::stol(readAll(pidfile)));
   bool gone = false;
   for (int i = 0; i < 100 && !(gone = processGone(sleeper)); ++i) {
