@@ -4,7 +4,11 @@
 // Issue 6 target with ground-truth input: precision = recall = 1.0 for
 // every rule, delay <= the rule's debounce + one step.
 //
-//   bench_alarm_eval [--check]      --check: exit 1 when a target is missed
+//   bench_alarm_eval [--check] [--noise-m S]
+//   --check    exit 1 when a target is missed
+//   --noise-m  add Gaussian noise of S metres to every position (and S m/s
+//              to every velocity), seeded: how the rules cope with jitter
+//              like a tracker's (the targets are for S = 0)
 //
 // Event kinds and the alarm that answers each:
 //   zone_enter -> RAISED of the zone_intrusion rule, zone_exit -> its CLEARED,
@@ -16,8 +20,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <map>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -71,7 +77,21 @@ std::string channelOf(const std::string& rule_kind, msg::AlarmState state) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const bool check = argc > 1 && std::strcmp(argv[1], "--check") == 0;
+  bool check = false;
+  double noise_m = 0;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--check") == 0) {
+      check = true;
+    } else if (std::strcmp(argv[i], "--noise-m") == 0 && i + 1 < argc) {
+      noise_m = std::atof(argv[++i]);
+    } else {
+      std::fprintf(stderr, "usage: bench_alarm_eval [--check] [--noise-m S]\n");
+      return 2;
+    }
+  }
+  std::mt19937 rng(6);
+  std::normal_distribution<double> jitter(0.0, 1.0);
+  auto noisy = [&](double v) { return noise_m > 0 ? v + noise_m * jitter(rng) : v; };
   std::string error;
   auto world = sim::World::create(sim::standardScenario(), &error);
   if (!world) {
@@ -122,8 +142,8 @@ int main(int argc, char** argv) {
       if (!w.active) continue;
       alarm::Target g;
       g.id = w.id;
-      g.position = {w.position.x, w.position.y, w.position.z};
-      g.velocity = {w.velocity.x, w.velocity.y, w.velocity.z};
+      g.position = {noisy(w.position.x), noisy(w.position.y), w.position.z};
+      g.velocity = {noisy(w.velocity.x), noisy(w.velocity.y), w.velocity.z};
       g.cameras = {"gt"};
       targets.push_back(std::move(g));
     }
@@ -164,8 +184,8 @@ int main(int argc, char** argv) {
   // as a delay over the budget rather than as a miss).
   constexpr double kWindowS = 2.0;
   bool all_met = true;
-  std::printf("bench_alarm_eval: standard scenario, %d frames at %.0f fps, ground-truth tracks\n",
-              world->frameCount(), fps);
+  std::printf("bench_alarm_eval: standard scenario, %d frames at %.0f fps, ground-truth tracks"
+              " (noise %.3f m)\n", world->frameCount(), fps, noise_m);
   std::printf("  %-20s %-13s %6s %6s %9s %6s %9s %9s %9s\n", "rule", "event", "events", "alarms",
               "precision", "recall", "delay_p50", "delay_max", "budget");
   for (auto& [key, c] : channels) {
@@ -184,11 +204,12 @@ int main(int argc, char** argv) {
     const double precision = c.answers.empty() ? 1.0 : tp / static_cast<double>(c.answers.size());
     const double recall = c.events.empty() ? 1.0 : tp / static_cast<double>(c.events.size());
     const double dmax = delays.empty() ? 0 : *std::max_element(delays.begin(), delays.end());
-    const bool met = precision == 1.0 && recall == 1.0 && dmax <= c.budget_s + 1e-6;
+    const bool exact = precision == 1.0 && recall == 1.0;
+    const bool met = exact && dmax <= c.budget_s + 1e-6;
     all_met = all_met && met;
     std::printf("  %-20s %-13s %6zu %6zu %9.3f %6.3f %8.3fs %8.3fs %8.3fs %s\n", c.rule_id.c_str(),
                 c.what.c_str(), c.events.size(), c.answers.size(), precision, recall,
-                percentile(delays, 50), dmax, c.budget_s, met ? "ok" : "MISSED");
+                percentile(delays, 50), dmax, c.budget_s, met ? "ok" : exact ? "LATE" : "WRONG");
     for (const Event& e : c.events) {
       if (!e.matched) {
         std::printf("    missed: t=%.3f target %llu %s\n", e.time_s,
