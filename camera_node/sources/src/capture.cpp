@@ -90,13 +90,8 @@ std::optional<SourceFrame> CaptureSource::next(std::int64_t now_ns) {
     return std::nullopt;
   }
   backoff_s_ = std::max(0.001, options_.reconnect_initial_s);
-  f.index = next_index_++;
-  f.capture_time_ns = now_ns;
-  f.nominal_fps = fps_;
   ++frames_this_connection_;
-  countDelivered();
-  setState(SourceState::kOk, "");
-  return f;
+  return deliver(std::move(f), next_index_++, now_ns, fps_);
 }
 
 }  // namespace panoptes::sources

@@ -112,13 +112,8 @@ std::optional<SourceFrame> VideoFileSource::next(std::int64_t now_ns) {
     return std::nullopt;
   }
   if (!pace_start_ns_) pace_start_ns_ = now_ns;
-  f.index = next_index_++;
-  f.capture_time_ns = now_ns;
-  f.nominal_fps = fps_;
   ++since_start_;
-  countDelivered();
-  setState(SourceState::kOk, "");
-  return f;
+  return deliver(std::move(f), next_index_++, now_ns, fps_);
 }
 
 // --- ImageFolderSource -----------------------------------------------------
@@ -174,13 +169,8 @@ std::optional<SourceFrame> ImageFolderSource::next(std::int64_t now_ns) {
       continue;
     }
     if (!pace_start_ns_) pace_start_ns_ = now_ns;
-    f.index = i;
-    f.capture_time_ns = now_ns;
-    f.nominal_fps = options_.fps;
     ++since_start_;
-    countDelivered();
-    setState(SourceState::kOk, skipped.empty() ? "" : skipped.substr(2));
-    return f;
+    return deliver(std::move(f), i, now_ns, options_.fps, skipped.empty() ? "" : skipped.substr(2));
   }
   setState(SourceState::kError, describe() + ": no image could be read" + skipped);
   return std::nullopt;

@@ -59,14 +59,9 @@ std::optional<SourceFrame> SyntheticSource::next(std::int64_t now_ns) {
     world_->render(options_.camera, w, buffer_);
     SourceFrame f;
     f.bgr = buffer_;
-    f.index = next_k_;
-    f.capture_time_ns = timeOf(next_k_);
-    f.nominal_fps = fps_;
     f.scenario_frame = w;
-    ++next_k_;
-    countDelivered();
-    setState(SourceState::kOk, "");
-    return f;
+    const std::uint64_t k = next_k_++;
+    return deliver(std::move(f), k, timeOf(k), fps_);
   }
   return std::nullopt;
 }

@@ -56,8 +56,13 @@ std::string standing(int id, double x, double y, double h = 1.75, double w = 0.5
   return o.str();
 }
 
-long countOwned(const cv::Mat& ids, std::uint16_t owner) {
-  return cv::countNonZero(ids == owner);
+// Pixels of walker index `owner` (1-based) in `with`'s frame 0, over those
+// of walker `owner_alone` in `alone` (the same walker unoccluded).
+double pixelFraction(const World& with, std::uint16_t owner, const World& alone, std::uint16_t owner_alone) {
+  cv::Mat ids_with, ids_alone;
+  with.renderIds(0, 0, ids_with);
+  alone.renderIds(0, 0, ids_alone);
+  return static_cast<double>(cv::countNonZero(ids_with == owner)) / cv::countNonZero(ids_alone == owner_alone);
 }
 
 fs::path tempDir(const std::string& name) {
@@ -209,10 +214,7 @@ TEST(SimWorld, PartialOcclusionVisibilityIsTheVisiblePixelFraction) {
   // B half a body width to the side of A's line of sight.
   const World both = makeWorld(lineOfSight(standing(1, 0, 0) + standing(2, 0.3, 2)));
   const World alone = makeWorld(lineOfSight(standing(2, 0.3, 2)));
-  cv::Mat ids_both, ids_alone;
-  both.renderIds(0, 0, ids_both);
-  alone.renderIds(0, 0, ids_alone);
-  const double expected = static_cast<double>(countOwned(ids_both, 2)) / countOwned(ids_alone, 1);
+  const double expected = pixelFraction(both, 2, alone, 1);
   EXPECT_GT(expected, 0.2);
   EXPECT_LT(expected, 0.8);
   const auto gt = both.groundTruth(0);
@@ -227,10 +229,7 @@ TEST(SimWorld, ClutterHidesTheWalkerBehindIt) {
       "clutter { id: \"wall\" x: 0 y: -1 size_x: 3 size_y: 0.2 height: 0.9 }\n";
   const World w = makeWorld(lineOfSight(standing(1, 0, 0), wall));
   const World open = makeWorld(lineOfSight(standing(1, 0, 0)));
-  cv::Mat ids_wall, ids_open;
-  w.renderIds(0, 0, ids_wall);
-  open.renderIds(0, 0, ids_open);
-  const double expected = static_cast<double>(countOwned(ids_wall, 1)) / countOwned(ids_open, 1);
+  const double expected = pixelFraction(w, 1, open, 1);
   EXPECT_GT(expected, 0.3);
   EXPECT_LT(expected, 0.7);
   const auto gt = w.groundTruth(0);

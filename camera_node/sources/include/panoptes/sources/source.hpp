@@ -70,7 +70,16 @@ class FrameSource {
     state_ = s;
     message_ = std::move(message);
   }
-  void countDelivered() { ++delivered_; }
+  // Stamps `f`, counts it and sets kOk (with `message`, usually empty).
+  std::optional<SourceFrame> deliver(SourceFrame f, std::uint64_t index, std::int64_t capture_time_ns,
+                                     double fps, std::string message = {}) {
+    f.index = index;
+    f.capture_time_ns = capture_time_ns;
+    f.nominal_fps = fps;
+    ++delivered_;
+    setState(SourceState::kOk, std::move(message));
+    return f;
+  }
 
  private:
   SourceState state_ = SourceState::kOk;
