@@ -77,6 +77,19 @@ struct Pose {
   cv::Vec3d t;
 };
 
+// The board with its white margin is at least 10 px inside the image
+// (corners of the margin, pinhole projection: distortion only pulls inwards).
+bool inView(const Pose& p, const Chessboard& board) {
+  const double s = board.square_m;
+  for (double bx : {-2.0, board.inner_corners.width + 1.0})
+    for (double by : {-2.0, board.inner_corners.height + 1.0}) {
+      const cv::Vec3d c = p.R * cv::Vec3d(bx * s, by * s, 0) + p.t;
+      const double u = kK(0, 0) * c[0] / c[2] + kK(0, 2), v = kK(1, 1) * c[1] / c[2] + kK(1, 2);
+      if (!(c[2] > 0 && u > 10 && v > 10 && u < kImage.width - 10 && v < kImage.height - 10)) return false;
+    }
+  return true;
+}
+
 // Board poses 0.4-0.6 m in front of the camera, tilted up to ~35 degrees,
 // fully inside the image.
 std::vector<Pose> boardPoses(int count, const Chessboard& board, std::uint32_t seed) {
@@ -89,14 +102,7 @@ std::vector<Pose> boardPoses(int count, const Chessboard& board, std::uint32_t s
     cv::Matx33d R;
     cv::Rodrigues(cv::Vec3d(tilt(rng), tilt(rng), roll(rng)), R);
     const cv::Vec3d t = cv::Vec3d(shift(rng), shift(rng), depth(rng)) - R * centre;
-    bool inside = true;
-    for (double bx : {-2.0, board.inner_corners.width + 1.0})
-      for (double by : {-2.0, board.inner_corners.height + 1.0}) {
-        const cv::Vec3d c = R * cv::Vec3d(bx * s, by * s, 0) + t;
-        const double u = kK(0, 0) * c[0] / c[2] + kK(0, 2), v = kK(1, 1) * c[1] / c[2] + kK(1, 2);
-        inside = inside && u > 10 && v > 10 && u < kImage.width - 10 && v < kImage.height - 10;
-      }
-    if (inside) poses.push_back({R, t});
+    if (inView({R, t}, board)) poses.push_back({R, t});
   }
   return poses;
 }
@@ -199,14 +205,7 @@ TEST_F(CalibChessboard, StereoRecoversRelativePose) {
   std::vector<Pose> first, second;
   for (const Pose& p : boardPoses(100, board_, 21)) {
     const Pose q{R_rel * p.R, R_rel * p.t + t_rel};
-    bool inside = true;
-    for (double bx : {-2.0, 10.0})
-      for (double by : {-2.0, 7.0}) {
-        const cv::Vec3d c = q.R * cv::Vec3d(bx * 0.025, by * 0.025, 0) + q.t;
-        const double u = kK(0, 0) * c[0] / c[2] + kK(0, 2), v = kK(1, 1) * c[1] / c[2] + kK(1, 2);
-        inside = inside && u > 10 && v > 10 && u < kImage.width - 10 && v < kImage.height - 10;
-      }
-    if (!inside) continue;
+    if (!inView(q, board_)) continue;
     first.push_back(p);
     second.push_back(q);
     if (first.size() == 8) break;
