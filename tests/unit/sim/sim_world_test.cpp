@@ -137,6 +137,19 @@ TEST(SimWorld, EmbeddedStandardScenarioIsTheFileInTheRepo) {
                                                                  panoptes::sim::standardScenario()));
 }
 
+TEST(SimWorld, StandardCalibrationMatchesThePoses) {
+  // The file carries the calibration too (so it is a complete site); it must
+  // be exactly what the simulator derives from camera_poses.
+  const Scenario file = panoptes::sim::standardScenario();
+  const World w = makeWorld(file);
+  ASSERT_EQ(file.site().cameras_size(), w.site().cameras_size());
+  for (int i = 0; i < file.site().cameras_size(); ++i)
+    EXPECT_TRUE(google::protobuf::util::MessageDifferencer::Equals(file.site().cameras(i).calibration(),
+                                                                   w.site().cameras(i).calibration()))
+        << file.site().cameras(i).id() << ":\n" << file.site().cameras(i).calibration().DebugString() << "vs\n"
+        << w.site().cameras(i).calibration().DebugString();
+}
+
 TEST(SimWorld, CalibrationInTheSiteReproducesTheCameras) {
   const World w = makeWorld(panoptes::sim::standardScenario());
   // A scenario whose cameras come only from the site's calibration.
