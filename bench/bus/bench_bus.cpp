@@ -10,9 +10,12 @@
 //              "typed": Publisher/Subscriber<msg::Frame> (protobuf serialise,
 //              parse, payload checks: what nodes pay); "raw": RawWriter /
 //              RawReader (the backend alone, no protobuf).
+//              Beside it, CPU (user + system, both processes) per round trip:
+//              on a busy machine that figure is distorted far less than latency.
 //   throughput raw flood on panoptes/tracks2d (reliable, keep-last 8), as fast
 //              as the writer takes it, bounded in time and count; the rate is
-//              what the subscriber received, first to last sample.
+//              what the subscriber received, first to last sample. ddsperf
+//              runs with the same history (-k 8), so like meets like.
 //
 // The pong and the flood subscriber run in a separate process (this
 // executable with --peer), on the second vendor of the pair, in a partition
@@ -139,6 +142,19 @@ std::optional<Pair> parsePair(const std::string& s) {
   return Pair{*va, *vb};
 }
 
+// A comma-separated flag value into `out`; false when absent, empty or any item is bad.
+template <class T, class Parse>
+bool parseList(const std::optional<std::string>& value, Parse parse, std::vector<T>& out) {
+  if (!value) return false;
+  out.clear();
+  for (const auto& item : splitList(*value)) {
+    const auto parsed = parse(item);
+    if (!parsed) return false;
+    out.push_back(*parsed);
+  }
+  return !out.empty();
+}
+
 void usage() {
   std::fprintf(stderr,
                "usage: bench_bus [--seconds S] [--brief] [--sizes 100,100k,921600] [--pairs ff,cc,fc,cf]\n"
@@ -174,25 +190,9 @@ std::optional<Options> parseArgs(int argc, char** argv) {
       if (!v) return std::nullopt;
       o.domain = static_cast<std::uint32_t>(std::atoi(v->c_str()));
     } else if (a == "--sizes") {
-      const auto v = value();
-      if (!v) return std::nullopt;
-      o.sizes.clear();
-      for (const auto& item : splitList(*v)) {
-        const auto n = parseSize(item);
-        if (!n) return std::nullopt;
-        o.sizes.push_back(*n);
-      }
-      if (o.sizes.empty()) return std::nullopt;
+      if (!parseList(value(), parseSize, o.sizes)) return std::nullopt;
     } else if (a == "--pairs") {
-      const auto v = value();
-      if (!v) return std::nullopt;
-      o.pairs.clear();
-      for (const auto& item : splitList(*v)) {
-        const auto p = parsePair(item);
-        if (!p) return std::nullopt;
-        o.pairs.push_back(*p);
-      }
-      if (o.pairs.empty()) return std::nullopt;
+      if (!parseList(value(), parsePair, o.pairs)) return std::nullopt;
     } else if (a == "--peer") {
       o.peer = true;
     } else if (a == "--vendor") {
