@@ -6,9 +6,14 @@
 //       boxes cut by the image border are dropped (their bottom is not the
 //       foot). Each camera's walker id is offset (camera k: 1000 k + id) so
 //       it looks like a 2-D track id.
-//   (b) --mot DIR: per camera DIR/<camera id>.txt in MOTChallenge format
-//       (frame, id, x, y, w, h, conf, ...; frame from 1), e.g. the tracker's
-//       output on the rendered videos.
+//   (b) --mot PATTERN: per camera a MOTChallenge file (frame from 1, id, x,
+//       y, w, h, conf[, class, visibility]), PATTERN with {camera} replaced
+//       by the camera id ("runs/{camera}.txt"; without {camera}: a folder
+//       holding <camera id>.txt), e.g. the tracker's output on the rendered
+//       videos, or panoptes_dataset's DIR/{camera}/gt/gt.txt as a check of
+//       this path (a 9th column, visibility, is held to --min-visibility).
+//   In both, boxes touching the image border are dropped: their bottom is
+//   not the foot.
 //
 // Prints 3-D RMSE of matched targets, MODA and MODP on the ground plane
 // (match threshold 0.5 m, Hungarian matching per frame), ID switches of the
@@ -78,7 +83,13 @@ Options parse(int argc, char** argv) {
 }
 
 // MOTChallenge rows of one camera, by frame index (0-based).
-std::map<int, std::vector<Track2D>> readMot(const std::string& file) {
+std::string motFile(const std::string& pattern, const std::string& camera) {
+  const auto at = pattern.find("{camera}");
+  if (at == std::string::npos) return pattern + "/" + camera + ".txt";
+  return pattern.substr(0, at) + camera + pattern.substr(at + 8);
+}
+
+std::map<int, std::vector<Track2D>> readMot(const std::string& file, double min_visibility) {
   std::map<int, std::vector<Track2D>> rows;
   std::ifstream in(file);
   if (!in) {
@@ -92,6 +103,8 @@ std::map<int, std::vector<Track2D>> readMot(const std::string& file) {
     std::istringstream s(line);
     double frame = 0, id = 0, x = 0, y = 0, w = 0, h = 0;
     if (!(s >> frame >> id >> x >> y >> w >> h)) continue;
+    double conf = 0, cls = 0, visibility = 1;
+    if ((s >> conf >> cls >> visibility) && visibility < min_visibility) continue;
     Track2D t;
     t.id = static_cast<std::uint64_t>(id);
     t.box = {x, y, w, h};
@@ -138,7 +151,7 @@ int main(int argc, char** argv) {
   }
   std::vector<std::map<int, std::vector<Track2D>>> mot;
   if (!opt.mot_dir.empty())
-    for (const auto& cam : cameras) mot.push_back(readMot(opt.mot_dir + "/" + cam.id() + ".txt"));
+    for (const auto& cam : cameras) mot.push_back(readMot(motFile(opt.mot_dir, cam.id()), opt.min_visibility));
 
   const int frames = opt.seconds > 0 ? std::min(world->frameCount(), static_cast<int>(opt.seconds * world->fps()))
                                      : world->frameCount();
@@ -162,13 +175,18 @@ int main(int argc, char** argv) {
       frame.camera_id = cameras[c].id();
       frame.capture_time_ns = gt.time_ns;
       frame.frame_seq = static_cast<std::uint64_t>(f);
+      const cv::Size size = cameras[c].imageSize();
+      const auto atBorder = [&](double x, double y, double w, double h) {
+        return y + h >= size.height - 1.5 || x <= 0.5 || x + w >= size.width - 1.5;
+      };
       if (!mot.empty()) {
-        if (auto it = mot[c].find(f); it != mot[c].end()) frame.tracks = it->second;
+        if (auto it = mot[c].find(f); it != mot[c].end())
+          for (const Track2D& t : it->second)
+            if (!atBorder(t.box.x, t.box.y, t.box.width, t.box.height)) frame.tracks.push_back(t);
       } else {
-        const cv::Size size = cameras[c].imageSize();
         for (const auto& box : gt.boxes[c]) {
           if (box.visibility < opt.min_visibility) continue;
-          if (box.y + box.h >= size.height - 1.5 || box.x <= 0.5 || box.x + box.w >= size.width - 1.5) continue;
+          if (atBorder(box.x, box.y, box.w, box.h)) continue;
           Track2D t;
           t.id = 1000 * (c + 1) + box.walker_id;
           const double x0 = box.x + noise(rng), x1 = box.x + box.w + noise(rng);
