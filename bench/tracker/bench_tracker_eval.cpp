@@ -71,7 +71,7 @@ int main(int argc, char** argv) {
   int frames_flag = 0;
   bool check = false;
   std::string only;
-  double coast_report_s = 0.5;
+  double coast_report_s = 0;  // measured: reporting coasting boxes costs more FP than it gains
   for (int i = 1; i < argc; ++i) {
     const std::string_view a = argv[i];
     if (a == "--check") {

@@ -71,10 +71,20 @@ ForegroundDetector::ForegroundDetector(ForegroundDetector&&) noexcept = default;
 ForegroundDetector& ForegroundDetector::operator=(ForegroundDetector&&) noexcept = default;
 
 std::vector<Blob> ForegroundDetector::detect(const cv::Mat& image) {
+  // Downscale first (area averaging), then blur at the small size with the
+  // kernel scaled alike: the same smoothing for a quarter of the work.
   const cv::Mat* input = &image;
   if (scale_ != 1.0) {
     cv::resize(image, small_, cv::Size(), scale_, scale_, cv::INTER_AREA);
     input = &small_;
+  }
+  const int k = 2 * static_cast<int>(std::floor(config_.blur_kernel() * scale_ / 2)) + 1;
+  if (k > 1) {
+    cv::GaussianBlur(*input, blurred_, cv::Size(k, k), config_.blur_sigma() * scale_);
+    input = &blurred_;
+  } else if (scale_ == 1.0 && config_.blur_kernel() > 1) {
+    cv::GaussianBlur(*input, blurred_, cv::Size(config_.blur_kernel(), config_.blur_kernel()), config_.blur_sigma());
+    input = &blurred_;
   }
   // During the warm-up the model learns at its automatic rate (1/frames),
   // so that it settles fast; then at the configured one.

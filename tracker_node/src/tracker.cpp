@@ -59,6 +59,8 @@ constexpr double kCleanIou = 0.05;         // a detection touching another track
 constexpr double kCleanSize = 0.75;        // nor one whose size differs more than this ratio
 constexpr double kInitialSpeedSigma = 150; // px/s, velocity uncertainty of a new track
 constexpr double kColorBlend = 0.1;        // weight of a new hue histogram
+const cv::Size kAppearanceSize(12, 24);    // patches compared for association
+constexpr int kColorLearnEvery = 4;        // frames between hue histogram updates of a tracked target
 constexpr double kAnchorSlack = 3;         // px each side of the running match where the anchor is sought
 
 MatchMethod fromConfig(config::MatchMethodConfig m) { return static_cast<MatchMethod>(static_cast<int>(m)); }
@@ -103,6 +105,8 @@ struct TrackData {
   MatchMethod match_method = MatchMethod::kPrediction;
   int detection = -1;
   int overlap_frames = 0;  // consecutive frames on top of an older track
+  cv::Mat small_templ;     // the template at kAppearanceSize
+  std::uint32_t small_templ_source = ~0u;
 };
 
 }  // namespace
@@ -120,7 +124,7 @@ struct Tracker::Impl {
   std::int64_t frames = 0;
   std::int64_t last_ns = 0;
   cv::Size size;
-  cv::Mat gray, blurred, blurred_bgr;
+  cv::Mat gray, blurred, blurred_bgr, small_patch;
   bool have_blurred_bgr = false;
   const cv::Mat* match_image = nullptr;
   const cv::Mat* bgr = nullptr;
@@ -318,7 +322,7 @@ struct Tracker::Impl {
         double appearance = 1.0;
         if (w > 0 && !t.templ.empty()) {
           const cv::Mat patch = cut(*match_image, detections[j].box);
-          appearance = patch.empty() ? 0.0 : std::max(0.0, normalizedCorrelation(t.templ.current(), patch));
+          appearance = patch.empty() ? 0.0 : std::max(0.0, appearanceSimilarity(t, patch));
         }
         cost[static_cast<std::size_t>(i) * nd + j] = (1 - w) * (1 - overlap) + w * (1 - appearance);
       }
@@ -330,6 +334,17 @@ struct Tracker::Impl {
       }
     }
     return cost;
+  }
+
+  // NCC of the track's template and a detection's patch, both shrunk to
+  // a small fixed size (appearance for association, not localisation).
+  double appearanceSimilarity(TrackData& t, const cv::Mat& patch) {
+    if (t.small_templ.empty() || t.small_templ_source != t.out.age) {
+      cv::resize(t.templ.current(), t.small_templ, kAppearanceSize, 0, 0, cv::INTER_AREA);
+      t.small_templ_source = t.out.age;
+    }
+    cv::resize(patch, small_patch, kAppearanceSize, 0, 0, cv::INTER_AREA);
+    return normalizedCorrelation(t.small_templ, small_patch);
   }
 
   // A detection that overlaps no other track and has about the track's
@@ -430,7 +445,7 @@ struct Tracker::Impl {
     ++frames;
     preprocess(frame);
     std::vector<Blob> detections;
-    if (detector) detections = detector->detect(config.detect_in_color() && frame.channels() == 3 ? blurredBgr(frame) : blurred);
+    if (detector) detections = detector->detect(config.detect_in_color() && frame.channels() == 3 ? frame : gray);
 
     for (auto& t : tracks) {
       predict(*t, dt);
@@ -505,7 +520,8 @@ struct Tracker::Impl {
       if (confident || (!t.match && d_clean)) {
         t.templ.update(cut(*match_image, *z), config.max_drift(), config.update_blend());
       }
-      if ((confident || d_clean) && bgr->channels() == 3) {
+      if ((confident || d_clean) && bgr->channels() == 3 && (colorMode() || config.color_fallback()) &&
+          t.out.hits % kColorLearnEvery == 0) {
         t.color.learn(*bgr, *z, config.hue_bins(), config.min_saturation(), kColorBlend);
       }
     }

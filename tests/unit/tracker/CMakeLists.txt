@@ -10,3 +10,11 @@ target_include_directories(panoptes_tracker_tests PRIVATE ${CMAKE_CURRENT_SOURCE
 target_link_libraries(panoptes_tracker_tests PRIVATE panoptes_tracker opencv_imgproc GTest::gtest_main)
 panoptes_warnings(panoptes_tracker_tests)
 gtest_discover_tests(panoptes_tracker_tests PROPERTIES LABELS unit)
+
+# On the simulator's standard scenario, when the simulator is built.
+if(TARGET panoptes_sim)
+  add_executable(panoptes_tracker_sim_tests sim_regression_test.cpp)
+  target_link_libraries(panoptes_tracker_sim_tests PRIVATE panoptes_tracker panoptes_sim GTest::gtest_main)
+  panoptes_warnings(panoptes_tracker_sim_tests)
+  gtest_discover_tests(panoptes_tracker_sim_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+endif()

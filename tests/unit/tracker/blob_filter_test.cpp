@@ -84,11 +84,12 @@ TEST(TrackerBlobs, DetectorFindsMovingBlobAfterWarmup) {
     }
   }
   ASSERT_EQ(blobs.size(), 1u);
-  // The model runs at half resolution (2 px) and its trailing columns,
-  // covered for 6 frames, start to be learnt (2 px more): within 5 px.
+  // The model runs at half resolution (2 px), its blur spreads each edge
+  // by a pixel there (2 px), and the trailing columns, covered for 6
+  // frames, start to be learnt: within 5 px.
   EXPECT_NEAR(blobs[0].box.x, 100 + 4 * 9, 5);
   EXPECT_NEAR(blobs[0].box.width, 24, 5);
-  EXPECT_NEAR(blobs[0].box.height, 60, 3);
+  EXPECT_NEAR(blobs[0].box.height, 60, 5);
 }
 
 TEST(TrackerBlobs, IgnoreRegionHidesDetections) {

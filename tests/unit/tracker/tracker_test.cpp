@@ -236,7 +236,7 @@ TEST(TrackerRegression, SyntheticSequenceMotaAndIdf1) {
     scene.render(f, image, &truth);
     for (const auto& t : truth) gt.push_back({f + 1, t.walker + 1, t.box, 1, 1, t.visibility});
     for (const auto& t : tracker.update(image, f * kFrameNs)) {
-      if (t.state == TrackState::kConfirmed || t.state == TrackState::kCoasting) {
+      if (t.state == TrackState::kConfirmed) {  // as bench_tracker_eval reports
         results.push_back({f + 1, static_cast<long>(t.id), t.box, t.score, 1, 1});
       }
     }
@@ -245,8 +245,12 @@ TEST(TrackerRegression, SyntheticSequenceMotaAndIdf1) {
   RecordProperty("mota", std::to_string(m.mota));
   RecordProperty("idf1", std::to_string(m.idf1));
   std::printf("synthetic regression: %s\n", summary(m).c_str());
-  EXPECT_GE(m.mota, 0.0);
-  EXPECT_GE(m.idf1, 0.0);
+  // Measured when written: MOTA 0.81, IDF1 0.79 (4 walkers, 2 crossings,
+  // one pillar). The thresholds sit about 0.1 below, so that a change
+  // that breaks occlusion handling or identity keeping fails here while
+  // tuning noise does not.
+  EXPECT_GE(m.mota, 0.70);
+  EXPECT_GE(m.idf1, 0.68);
 }
 
 }  // namespace

@@ -1,6 +1,5 @@
 #pragma once
-// Foreground detection: Gaussian blur (done by the caller, shared with the
-// matching), background subtraction (MOG2 or KNN) on a possibly downscaled
+// Foreground detection: Gaussian blur, background subtraction (MOG2 or KNN) on a possibly downscaled
 // image, threshold (drops shadows), opening and closing, connected
 // components, and the rejection of regions that are not objects.
 
@@ -49,8 +48,9 @@ class ForegroundDetector {
   ForegroundDetector(ForegroundDetector&&) noexcept;
   ForegroundDetector& operator=(ForegroundDetector&&) noexcept;
 
-  // `image`: the blurred frame (gray or BGR). Learns the background and
-  // returns the blobs; empty during the warm-up frames.
+  // `image`: the frame (gray or BGR), blurred here after downscaling.
+  // Learns the background and returns the blobs; empty during the warm-up
+  // frames.
   std::vector<Blob> detect(const cv::Mat& image);
   const cv::Mat& mask() const { return mask_; }
   double scale() const { return scale_; }
@@ -60,7 +60,7 @@ class ForegroundDetector {
   BlobLimits limits_;
   double scale_ = 1;
   cv::Ptr<cv::BackgroundSubtractor> model_;
-  cv::Mat small_, raw_mask_, mask_, open_kernel_, close_kernel_, ignore_mask_;
+  cv::Mat small_, blurred_, raw_mask_, mask_, open_kernel_, close_kernel_, ignore_mask_;
   cv::Mat labels_, stats_, centroids_;
   long frames_ = 0;
 };

@@ -1,0 +1,43 @@
+// Regression on the simulator's standard scenario: the first 20 s of cam1,
+// scored as bench_tracker_eval scores it.
+#include <gtest/gtest.h>
+
+#include "panoptes/sim/world.hpp"
+#include "panoptes/tracker/mot_metrics.hpp"
+#include "panoptes/tracker/tracker.hpp"
+
+namespace panoptes::tracker {
+namespace {
+
+TEST(TrackerSimRegression, StandardScenarioCam1First20Seconds) {
+  std::string error;
+  auto world = sim::World::create(sim::standardScenario(), &error);
+  ASSERT_TRUE(world.has_value()) << error;
+  auto tracker = Tracker::create(config::TrackerConfig());
+  ASSERT_TRUE(tracker.ok());
+  const int frames = std::min(world->frameCount(), static_cast<int>(20 * world->fps()));
+  std::vector<MotEntry> gt, results;
+  cv::Mat bgr;
+  for (int f = 0; f < frames; ++f) {
+    if (world->inOutage(0, f)) continue;
+    std::vector<sim::GroundTruthBox> boxes;
+    world->render(0, f, bgr, &boxes);
+    for (const auto& b : boxes) gt.push_back({f + 1, static_cast<long>(b.walker_id), {b.x, b.y, b.w, b.h}, 1, 1, b.visibility});
+    const auto t_ns = world->startTimeNs() + static_cast<std::int64_t>(f * 1e9 / world->fps());
+    for (const auto& t : tracker->update(bgr, t_ns)) {
+      if (t.state == TrackState::kConfirmed) results.push_back({f + 1, static_cast<long>(t.id), t.box, t.score, 1, 1});
+    }
+  }
+  const MotMetrics m = evaluateMot(gt, results);
+  std::printf("sim regression cam1 20 s: %s\n", summary(m).c_str());
+  // Measured when written: MOTA 0.68, IDF1 0.83 (5 walkers, two of them
+  // side by side). Thresholds about 0.1 below: they catch a broken stage
+  // (detection offset, lost identities), not tuning noise. The issue's
+  // targets (0.80 / 0.75 mean over four cameras) are checked by
+  // bench_tracker_eval --check, not here.
+  EXPECT_GE(m.mota, 0.55);
+  EXPECT_GE(m.idf1, 0.70);
+}
+
+}  // namespace
+}  // namespace panoptes::tracker
