@@ -195,16 +195,11 @@ struct Tracker::Impl {
     const cv::Rect window = searchWindow(t);
     const double threshold =
         t.out.state == TrackState::kCoasting ? config.reacquire_threshold() : config.match_threshold();
-    std::optional<Match> m;
     if (colorMode()) {
-      m = t.color.search(*bgr, t.predicted, window);
-      if (m && m->score >= threshold && supported(m->box)) {
-        t.match = m;
-        t.match_method = MatchMethod::kColor;
-      }
+      colourSearch(t, window, threshold);
       return;
     }
-    m = t.searcher.search(*match_image, t.templ.current(), t.predicted.size(), window, settings);
+    auto m = t.searcher.search(*match_image, t.templ.current(), t.predicted.size(), window, settings);
     if (m && m->score >= threshold) {
       measureSize(t, *m);
       if (m->box.area() < config.min_area()) return;  // smaller than any object: lost
@@ -214,11 +209,15 @@ struct Tracker::Impl {
       return;
     }
     if (config.color_fallback() && t.color.valid() && t.out.state != TrackState::kTentative) {
-      m = t.color.search(*bgr, t.predicted, window);
-      if (m && m->score >= threshold && supported(m->box)) {
-        t.match = m;
-        t.match_method = MatchMethod::kColor;
-      }
+      colourSearch(t, window, threshold);
+    }
+  }
+
+  void colourSearch(TrackData& t, const cv::Rect& window, double threshold) {
+    const auto m = t.color.search(*bgr, t.predicted, window);
+    if (m && m->score >= threshold && supported(m->box)) {
+      t.match = m;
+      t.match_method = MatchMethod::kColor;
     }
   }
 
