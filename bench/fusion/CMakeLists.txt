@@ -1,12 +1,13 @@
 # fusion benchmarks
-#   bench_fusion_eval   accuracy on the standard scenario (needs panoptes_sim)
+#   bench_fusion_eval   accuracy on the standard scenario (simulator ground truth,
+#                       MOT files, or the 2-D tracker live on rendered frames)
 #   bench_fusion_speed  step time for 1..16 cameras and 1..64 targets
 add_executable(bench_fusion_speed bench_fusion_speed.cpp)
 target_link_libraries(bench_fusion_speed PRIVATE panoptes_fusion opencv_calib3d)
 panoptes_warnings(bench_fusion_speed)
 
 add_executable(bench_fusion_eval bench_fusion_eval.cpp)
-target_link_libraries(bench_fusion_eval PRIVATE panoptes_fusion panoptes_sim)
+target_link_libraries(bench_fusion_eval PRIVATE panoptes_fusion panoptes_sim panoptes_tracker panoptes_config)
 panoptes_warnings(bench_fusion_eval)
 
 if(BUILD_TESTING)

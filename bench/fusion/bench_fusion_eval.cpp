@@ -12,7 +12,9 @@
 //       holding <camera id>.txt), e.g. the tracker's output on the rendered
 //       videos, or panoptes_dataset's DIR/{camera}/gt/gt.txt as a check of
 //       this path (a 9th column, visibility, is held to --min-visibility).
-//   In both, boxes touching the image border are dropped: their bottom is
+//   (b) --tracker: the 2-D tracker core (tracker_node, the site's tracker
+//       settings per camera) run live on the rendered frames of each camera.
+//   In all, boxes touching the image border are dropped: their bottom is
 //   not the foot.
 //
 // Prints 3-D RMSE of matched targets, MODA and MODP on the ground plane
@@ -33,9 +35,11 @@
 
 #include <opencv2/core.hpp>
 
+#include "panoptes/common/config.hpp"
 #include "panoptes/fusion/assignment.hpp"
 #include "panoptes/fusion/fusion.hpp"
 #include "panoptes/sim/world.hpp"
+#include "panoptes/tracker/tracker.hpp"
 
 using namespace panoptes;
 using namespace panoptes::fusion;
@@ -49,6 +53,8 @@ struct Options {
   double noise_px = 1.0;
   double min_visibility = 0.5;
   std::string mot_dir;
+  bool tracker = false;
+  int confirm_min_cameras = 0;  // 0: the site's setting
   bool check = false;
   bool count_coasting = true;
   bool verbose = false;
@@ -69,13 +75,16 @@ Options parse(int argc, char** argv) {
     else if (a == "--noise-px") o.noise_px = std::stod(next());
     else if (a == "--min-visibility") o.min_visibility = std::stod(next());
     else if (a == "--mot") o.mot_dir = next();
+    else if (a == "--tracker") o.tracker = true;
+    else if (a == "--confirm-min-cameras") o.confirm_min_cameras = std::stoi(next());
     else if (a == "--check") o.check = true;
     else if (a == "--confirmed-only") o.count_coasting = false;
     else if (a == "--verbose") o.verbose = true;
     else {
       std::fprintf(stderr,
-                   "usage: bench_fusion_eval [--seconds S] [--noise-px P] [--min-visibility V] [--mot DIR]\n"
-                   "                         [--confirmed-only] [--check] [--verbose]\n");
+                   "usage: bench_fusion_eval [--seconds S] [--noise-px P] [--min-visibility V] [--mot PATTERN]\n"
+                   "                         [--tracker] [--confirm-min-cameras N] [--confirmed-only] [--check]\n"
+                   "                         [--verbose]\n");
       std::exit(2);
     }
   }
@@ -143,12 +152,24 @@ int main(int argc, char** argv) {
     }
     cameras.push_back(*model);
   }
-  const config::FusionConfig fusion_config = site.fusion();
+  config::FusionConfig fusion_config = site.fusion();
+  if (opt.confirm_min_cameras > 0) fusion_config.set_confirm_min_cameras(opt.confirm_min_cameras);
   auto fusion = Fusion::create(fusion_config, cameras);
   if (!fusion) {
     std::fprintf(stderr, "%s\n", fusion.error().c_str());
     return 2;
   }
+  std::vector<tracker::Tracker> trackers;
+  if (opt.tracker)
+    for (const auto& cam : site.cameras()) {
+      auto made = tracker::Tracker::create(config::trackerFor(site, cam));
+      if (!made.ok()) {
+        std::fprintf(stderr, "%s: tracker: %s\n", cam.id().c_str(), made.error().str().c_str());
+        return 2;
+      }
+      trackers.push_back(std::move(made.value()));
+    }
+  cv::Mat bgr;
   std::vector<std::map<int, std::vector<Track2D>>> mot;
   if (!opt.mot_dir.empty())
     for (const auto& cam : cameras) mot.push_back(readMot(motFile(opt.mot_dir, cam.id()), opt.min_visibility));
@@ -179,7 +200,20 @@ int main(int argc, char** argv) {
       const auto atBorder = [&](double x, double y, double w, double h) {
         return y + h >= size.height - 1.5 || x <= 0.5 || x + w >= size.width - 1.5;
       };
-      if (!mot.empty()) {
+      if (opt.tracker) {
+        world->render(c, f, bgr);
+        for (const tracker::Track& t : trackers[c].update(bgr, gt.time_ns)) {
+          if (atBorder(t.box.x, t.box.y, t.box.width, t.box.height)) continue;
+          Track2D x;
+          x.id = t.id;
+          x.box = t.box;
+          x.foot = t.foot;
+          x.velocity = t.velocity;
+          x.score = t.score;
+          x.state = static_cast<TrackState>(t.state);  // same numbers (tracks2d.proto)
+          frame.tracks.push_back(x);
+        }
+      } else if (!mot.empty()) {
         if (auto it = mot[c].find(f); it != mot[c].end())
           for (const Track2D& t : it->second)
             if (!atBorder(t.box.x, t.box.y, t.box.width, t.box.height)) frame.tracks.push_back(t);
@@ -276,8 +310,9 @@ int main(int argc, char** argv) {
   int switches = 0;
   std::printf("bench_fusion_eval: standard scenario, %d frames (%.1f s), %zu cameras, input %s\n", frames,
               frames / world->fps(), cameras.size(),
-              opt.mot_dir.empty() ? "ground-truth boxes + noise" : ("MOT files in " + opt.mot_dir).c_str());
-  if (opt.mot_dir.empty())
+              opt.tracker ? "2-D tracker on rendered frames"
+              : opt.mot_dir.empty() ? "ground-truth boxes + noise" : ("MOT files " + opt.mot_dir).c_str());
+  if (opt.mot_dir.empty() && !opt.tracker)
     std::printf("  box noise %.2f px per edge, boxes with visibility < %.2f dropped\n", opt.noise_px,
                 opt.min_visibility);
   std::printf("\n  walker  gt-frames  matched  global-ids  kept-one-id  switches\n");
@@ -301,7 +336,7 @@ int main(int argc, char** argv) {
   std::printf("  ID switches          %d\n", switches);
   std::printf("  kept one global id   %.1f%% of matched frames (mean over walkers)\n",
               kept_n > 0 ? 100 * kept_sum / kept_n : 0.0);
-  const bool tracker_input = !opt.mot_dir.empty();
+  const bool tracker_input = !opt.mot_dir.empty() || opt.tracker;
   const double rmse_target = tracker_input ? 0.20 : 0.05, moda_target = tracker_input ? 0.90 : 0.97;
   const bool pass = rmse <= rmse_target && moda >= moda_target;
   std::printf("  targets: RMSE <= %.2f m, MODA >= %.2f: %s\n", rmse_target, moda_target, pass ? "met" : "NOT met");

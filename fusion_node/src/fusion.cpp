@@ -1,6 +1,7 @@
 #include "panoptes/fusion/fusion.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -54,6 +55,7 @@ struct Track3D {
   std::vector<int> observations;
   double residual_px = 0;
   bool measured = false;
+  int max_cameras = 0;  // most cameras that saw it in one step
   cv::Vec2d z;      // measurement this step
   cv::Matx22d R;
 };
@@ -74,6 +76,7 @@ Expected<bool> checkConfig(const config::FusionConfig& c) {
   if (!positive(c.gate_ground_m())) return Error{"fusion.gate_ground_m must be > 0"};
   if (!positive(c.gate_reprojection_px())) return Error{"fusion.gate_reprojection_px must be > 0"};
   if (c.confirm_hits() < 1) return Error{"fusion.confirm_hits must be >= 1"};
+  if (c.confirm_min_cameras() < 1) return Error{"fusion.confirm_min_cameras must be >= 1"};
   if (!(c.max_coast_s() >= 0)) return Error{"fusion.max_coast_s must be >= 0"};
   if (!(c.tentative_max_coast_s() >= 0)) return Error{"fusion.tentative_max_coast_s must be >= 0"};
   if (!positive(c.process_noise())) return Error{"fusion.process_noise must be > 0"};
@@ -214,8 +217,10 @@ void Fusion::State::align(Nanos step_ns, Targets* out) {
           continue;
         }
         // A coasting 2-D track's box is its tracker's prediction, not a
-        // measurement; its memory entry is kept.
+        // measurement; its memory entry is kept. A tentative one is often
+        // a passing blob (shadow, noise) its tracker has not confirmed.
         if (track.state == TrackState::kCoasting) continue;
+        if (track.state == TrackState::kTentative && !config.use_tentative_tracks()) continue;
         const Track2D moved = predictTrack(track, dt);
         Observation o;
         o.camera = static_cast<int>(c);
@@ -527,7 +532,10 @@ void Fusion::State::updateTargets(Nanos step_ns) {
         t.filter.update(z, R);
       ++t.hits;
       t.last_seen_ns = step_ns;
-      if (t.state == TargetState::kCoasting || t.hits >= config.confirm_hits()) t.state = TargetState::kConfirmed;
+      t.max_cameras = std::max(t.max_cameras, std::popcount(t.cameras));
+      if (t.state == TargetState::kCoasting ||
+          (t.hits >= config.confirm_hits() && t.max_cameras >= config.confirm_min_cameras()))
+        t.state = TargetState::kConfirmed;
       continue;
     }
     t.cameras = 0;

@@ -434,6 +434,32 @@ TEST(FusionCreate, ErrorsAreValues) {
   EXPECT_FALSE(Fusion::create(zero_hits, rig).ok());
 }
 
+TEST(FusionTracking, ConfirmMinCamerasAndTentativeTracks) {
+  auto rig = ringRig(2);
+  config::FusionConfig cfg;
+  cfg.set_confirm_min_cameras(2);
+  const std::vector<Walker> walkers = {{[](double) { return cv::Point2d(1, 1); }}};
+  const auto onlyFirst = [](std::size_t c, std::size_t w, double s) { return c == 0 ? alwaysSeen(c, w, s) : 0; };
+  Fusion one_view = makeFusion(rig, cfg);
+  std::vector<Targets> a;
+  run(one_view, rig, walkers, onlyFirst, 0.5, 15, 10, 0.3, &a);
+  EXPECT_EQ(a.back().targets.at(0).state, TargetState::kTentative);  // one camera never confirms it
+  Fusion two_views = makeFusion(rig, cfg);
+  std::vector<Targets> b;
+  run(two_views, rig, walkers, alwaysSeen, 0.5, 15, 10, 0.3, &b);
+  EXPECT_EQ(b.back().targets.at(0).state, TargetState::kConfirmed);
+
+  // 2-D tracks their tracker calls tentative are not used by default.
+  Fusion fusion = makeFusion(rig);
+  CameraTracks f = frameOf(rig, 0, walkers, 0, alwaysSeen);
+  f.tracks.at(0).state = TrackState::kTentative;
+  EXPECT_TRUE(fusion.fuse({f}, atSeconds(0)).targets.empty());
+  config::FusionConfig use;
+  use.set_use_tentative_tracks(true);
+  Fusion fusion2 = makeFusion(rig, use);
+  EXPECT_EQ(fusion2.fuse({f}, atSeconds(0)).targets.size(), 1u);
+}
+
 TEST(FusionTracking, DeletedTwoDTrackIsForgotten) {
   // A 2-D track reported DELETED contributes nothing and its id may be
   // reused by the tracker for another object far away: no id theft.
