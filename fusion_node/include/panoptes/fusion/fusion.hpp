@@ -27,12 +27,23 @@
 //      left is clustered across cameras (same gates, one track per camera)
 //      and each cluster starts a tentative target;
 //   4. triangulation of each seen target: the foot point on the ground
-//      (reprojection error minimised over x, y with z = 0), the head (top
-//      centre of the box) for the height; one camera: ground intersection
-//      with single_camera_noise_m;
+//      (reprojection error minimised over x, y with z = 0, after removing
+//      the offset between a box's bottom centre and the ground point that
+//      a vertical body of body_radius_m / foot_radius_m predicts); views
+//      beyond gate_reprojection_px are dropped worst first; the head (top
+//      centre of the box, N-view DLT + Gauss-Newton) gives the height; one
+//      camera: its ground intersection with single_camera_noise_m. The
+//      Kalman measurement covariance combines per camera the pixel noise
+//      through the ground Jacobian and measurement_noise_m;
 //   5. Kalman update, lifecycle (tentative -> confirmed after confirm_hits
-//      steps seen -> coasting when unseen -> deleted after max_coast_s,
-//      reported once with state kDeleted).
+//      steps seen, by confirm_min_cameras cameras at once -> coasting when
+//      unseen -> deleted after max_coast_s, reported once with state
+//      kDeleted); two targets seen by disjoint cameras closer than
+//      merge_distance_m are merged into the older one.
+//
+// 2-D tracks: confirmed ones are measurements (tentative ones only with
+// use_tentative_tracks), coasting ones are not, deleted ones end their
+// memory entry.
 
 #include <cstdint>
 #include <memory>
