@@ -6,6 +6,7 @@
 // tracker alone (rendering excluded), one core.
 //
 //   bench_tracker_eval [--seconds S | --frames N] [--check] [--only METHOD]
+//                      [--config 'text-format TrackerConfig fields'] [--coast-report S]
 // --check exits 1 unless the default settings reach mean MOTA >= 0.80 and
 // mean IDF1 >= 0.75 (the targets).
 
@@ -16,6 +17,7 @@
 #include <string_view>
 #include <vector>
 
+#include <google/protobuf/text_format.h>
 #include <opencv2/core.hpp>
 
 #include "panoptes/sim/world.hpp"
@@ -60,7 +62,9 @@ bool reported(const tr::Track& t, double max_coast_report_s) {
 }
 
 int usage() {
-  std::fprintf(stderr, "usage: bench_tracker_eval [--seconds S | --frames N] [--check] [--only NAME] [--coast-report S]\n");
+  std::fprintf(stderr,
+               "usage: bench_tracker_eval [--seconds S | --frames N] [--check] [--only NAME] [--config TEXT] "
+               "[--coast-report S]\n");
   return 2;
 }
 
@@ -71,6 +75,7 @@ int main(int argc, char** argv) {
   int frames_flag = 0;
   bool check = false;
   std::string only;
+  std::string overrides;  // text-format TrackerConfig fields applied to every variant
   double coast_report_s = 0;  // measured: reporting coasting boxes costs more FP than it gains
   for (int i = 1; i < argc; ++i) {
     const std::string_view a = argv[i];
@@ -82,6 +87,8 @@ int main(int argc, char** argv) {
       frames_flag = std::atoi(argv[++i]);
     } else if (a == "--only" && i + 1 < argc) {
       only = argv[++i];
+    } else if (a == "--config" && i + 1 < argc) {
+      overrides = argv[++i];
     } else if (a == "--coast-report" && i + 1 < argc) {
       coast_report_s = std::atof(argv[++i]);
     } else {
@@ -100,6 +107,12 @@ int main(int argc, char** argv) {
   if (frames_flag > 0) frames = std::min(frames, frames_flag);
   const auto& cameras = world->cameras();
   auto all = variants();
+  for (auto& v : all) {
+    if (!google::protobuf::TextFormat::MergeFromString(overrides, &v.config)) {
+      std::fprintf(stderr, "--config: cannot parse '%s'\n", overrides.c_str());
+      return 2;
+    }
+  }
   if (!only.empty()) {
     std::erase_if(all, [&](const Variant& v) { return v.name.rfind(only, 0) != 0; });
     if (all.empty()) return usage();

@@ -30,7 +30,7 @@ TEST(TrackerSimRegression, StandardScenarioCam1First20Seconds) {
   }
   const MotMetrics m = evaluateMot(gt, results);
   std::printf("sim regression cam1 20 s: %s\n", summary(m).c_str());
-  // Measured when written: MOTA 0.68, IDF1 0.83 (5 walkers, two of them
+  // Measured when written: MOTA 0.66-0.68, IDF1 0.82-0.83 (5 walkers, two of them
   // side by side). Thresholds about 0.1 below: they catch a broken stage
   // (detection offset, lost identities), not tuning noise. The issue's
   // targets (0.80 / 0.75 mean over four cameras) are checked by
