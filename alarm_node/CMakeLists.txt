@@ -26,6 +26,7 @@ target_link_libraries(panoptes_alarm_sinks
   PRIVATE CURL::libcurl PkgConfig::MOSQUITTO)
 panoptes_warnings(panoptes_alarm_sinks)
 
-add_executable(alarm_node main.cpp)
-target_link_libraries(alarm_node PRIVATE panoptes_node)
+add_executable(alarm_node main.cpp node/alarm_node.cpp)
+target_include_directories(alarm_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(alarm_node PRIVATE panoptes_node panoptes_alarm panoptes_alarm_sinks)
 panoptes_warnings(alarm_node)

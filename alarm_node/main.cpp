@@ -1,27 +1,16 @@
-// alarm_node: joins the bus and reports its status; its pipeline comes with
-// its core (see docs/architecture.md).
-#include "panoptes/common/node.hpp"
-
-namespace {
-
-class AlarmNode final : public panoptes::Node {
- public:
-  void start() override {}
-  void stop() override {}
-  void fillStatus(panoptes::msg::NodeStatus& status) override {
-    status.set_state(panoptes::msg::RUNNING);
-    status.set_detail("waiting for its core: status only");
-  }
-};
-
-}  // namespace
+// alarm_node: rules on the 3-D targets, the alarm lifecycle, and sinks to
+// the outside world (log, JSON lines, webhook, MQTT, command hook).
+#include "node/alarm_node.hpp"
 
 int main(int argc, char** argv) {
   return panoptes::runNode(argc, argv,
                            {.role = "alarm",
-                            .summary = "Panoptes alarm node.",
+                            .summary = "Panoptes alarm node: zone, tripwire, loitering, speed, crowding, "
+                                       "lost-target and camera-health rules; alarms to the bus and to sinks.",
                             .needs_camera = false,
-                            .needs_config = false,
-                            .add_flags = {},
-                            .make = [](panoptes::NodeContext&) { return std::make_unique<AlarmNode>(); }});
+                            .needs_config = true,
+                            .add_flags = panoptes::alarm_node::addFlags,
+                            .make = [](panoptes::NodeContext& ctx) {
+                              return std::make_unique<panoptes::alarm_node::AlarmNode>(ctx);
+                            }});
 }

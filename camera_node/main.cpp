@@ -1,27 +1,15 @@
-// camera_node: joins the bus and reports its status; its pipeline comes with
-// its core (see docs/architecture.md).
-#include "panoptes/common/node.hpp"
-
-namespace {
-
-class CameraNode final : public panoptes::Node {
- public:
-  void start() override {}
-  void stop() override {}
-  void fillStatus(panoptes::msg::NodeStatus& status) override {
-    status.set_state(panoptes::msg::RUNNING);
-    status.set_detail("waiting for its core: status only");
-  }
-};
-
-}  // namespace
+// camera_node: one process per camera. Reads its source (video file, image
+// folder, device or URL, or the synthetic scene) and publishes Frames.
+#include "node/camera_node.hpp"
 
 int main(int argc, char** argv) {
   return panoptes::runNode(argc, argv,
                            {.role = "camera",
-                            .summary = "Panoptes camera node.",
+                            .summary = "Panoptes camera node: publishes one camera's frames on panoptes/frames.",
                             .needs_camera = true,
-                            .needs_config = false,
-                            .add_flags = {},
-                            .make = [](panoptes::NodeContext&) { return std::make_unique<CameraNode>(); }});
+                            .needs_config = true,
+                            .add_flags = panoptes::camera_node::addFlags,
+                            .make = [](panoptes::NodeContext& ctx) {
+                              return std::make_unique<panoptes::camera_node::CameraNode>(ctx);
+                            }});
 }

@@ -1,27 +1,16 @@
-// fusion_node: joins the bus and reports its status; its pipeline comes with
-// its core (see docs/architecture.md).
-#include "panoptes/common/node.hpp"
-
-namespace {
-
-class FusionNode final : public panoptes::Node {
- public:
-  void start() override {}
-  void stop() override {}
-  void fillStatus(panoptes::msg::NodeStatus& status) override {
-    status.set_state(panoptes::msg::RUNNING);
-    status.set_detail("waiting for its core: status only");
-  }
-};
-
-}  // namespace
+// fusion_node: 2-D tracks of every calibrated camera in, 3-D targets with
+// global identities out.
+#include "node/fusion_node.hpp"
 
 int main(int argc, char** argv) {
   return panoptes::runNode(argc, argv,
                            {.role = "fusion",
-                            .summary = "Panoptes fusion node.",
+                            .summary = "Panoptes fusion node: time alignment, cross-camera association, "
+                                       "triangulation and 3-D tracking of the cameras' 2-D tracks.",
                             .needs_camera = false,
-                            .needs_config = false,
-                            .add_flags = {},
-                            .make = [](panoptes::NodeContext&) { return std::make_unique<FusionNode>(); }});
+                            .needs_config = true,
+                            .add_flags = panoptes::fusion_node::addFlags,
+                            .make = [](panoptes::NodeContext& ctx) {
+                              return std::make_unique<panoptes::fusion_node::FusionNode>(ctx);
+                            }});
 }

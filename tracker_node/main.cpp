@@ -1,27 +1,16 @@
-// tracker_node: joins the bus and reports its status; its pipeline comes with
-// its core (see docs/architecture.md).
-#include "panoptes/common/node.hpp"
-
-namespace {
-
-class TrackerNode final : public panoptes::Node {
- public:
-  void start() override {}
-  void stop() override {}
-  void fillStatus(panoptes::msg::NodeStatus& status) override {
-    status.set_state(panoptes::msg::RUNNING);
-    status.set_detail("waiting for its core: status only");
-  }
-};
-
-}  // namespace
+// tracker_node: one per camera. Subscribes to its camera's frames, runs the
+// 2-D tracker core, publishes Tracks2D per processed frame.
+#include "node/tracker_node.hpp"
 
 int main(int argc, char** argv) {
   return panoptes::runNode(argc, argv,
                            {.role = "tracker",
-                            .summary = "Panoptes tracker node.",
+                            .summary = "Panoptes tracker node: background subtraction, blob filtering, template "
+                                       "matching with update and colour tracking on one camera's frames.",
                             .needs_camera = true,
-                            .needs_config = false,
-                            .add_flags = {},
-                            .make = [](panoptes::NodeContext&) { return std::make_unique<TrackerNode>(); }});
+                            .needs_config = true,
+                            .add_flags = panoptes::tracker_node::addFlags,
+                            .make = [](panoptes::NodeContext& ctx) {
+                              return std::make_unique<panoptes::tracker_node::TrackerNode>(ctx);
+                            }});
 }

@@ -5,7 +5,11 @@
 //   panoptes config check FILE
 #include <google/protobuf/util/json_util.h>
 
+#include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <iostream>
+#include <set>
 #include <memory>
 #include <thread>
 
@@ -32,9 +36,27 @@ constexpr const char* kUsage =
     "  topic echo TOPIC [--count N] [--timeout S] [--no-data]\n"
     "                                         print samples as JSON lines (frames: pixel data elided)\n"
     "  topic hz TOPIC [--duration S]          sample rate, per key and in total\n"
-    "  config check FILE                      parse and check a site file; exit 0 when it is good\n\n"
+    "  config check FILE                      parse and check a site file; exit 0 when it is good\n"
+    "  config cameras FILE                    the ids of the site's enabled cameras, one per line\n"
+    "  monitor [--seconds S] [--record FILE]  alarms as they happen and a live one-line status\n\n"
     "TOPIC is frames, tracks2d, targets3d, alarms or status (or the full name, panoptes/frames).\n"
     "Common options: --dds VENDOR --domain ID --dds-profile FILE --partition NAME --log-level LEVEL\n";
+
+// The ids of a site's enabled cameras, one per line (for scripts).
+int configCameras(int argc, char** argv) {
+  if (argc != 2) {
+    std::cerr << "panoptes config cameras: give exactly one FILE\n";
+    return 2;
+  }
+  config::LoadResult r = config::loadSite(argv[1]);
+  if (!r.ok()) {
+    std::cerr << r.errors.str();
+    return 1;
+  }
+  for (const auto& c : r.site->site.cameras())
+    if (c.enabled()) std::cout << c.id() << "\n";
+  return 0;
+}
 
 int configCheck(int argc, char** argv) {
   Flags flags("panoptes config check", "Parse and check a site (or scenario) file.");
@@ -215,6 +237,104 @@ int topicHz(int argc, char** argv) {
   return total > 0 ? 0 : 1;
 }
 
+
+// The operator's view: every alarm as it happens, and once a second one
+// line with node health, frame rates, targets and latency.
+int monitor(int argc, char** argv) {
+  Flags flags = topicFlags("monitor", "Print alarms as they happen and a live one-line status.");
+  flags.option("seconds", "S", "stop after S seconds (0: until Ctrl-C)", "0")
+      .option("record", "FILE", "also write every Targets3D and Alarm as JSON lines to FILE")
+      .option("expect-nodes", "N", "number of nodes expected (for the up count)", "0");
+  switch (flags.parse(argc, argv, std::cout, std::cerr)) {
+    case Flags::Outcome::Help: return 0;
+    case Flags::Outcome::Error: return 2;
+    case Flags::Outcome::Ok: break;
+  }
+  auto seconds = flags.getDouble("seconds", std::cerr);
+  auto expect = flags.getInt("expect-nodes", std::cerr);
+  if (!seconds || !expect) return 2;
+  ShutdownSignal& stop = ShutdownSignal::install();
+  auto p = openBus(flags);
+  std::ofstream record;
+  if (flags.isSet("record")) {
+    record.open(flags.get("record"));
+    if (!record) throw std::runtime_error("--record: cannot write '" + flags.get("record") + "'");
+  }
+  google::protobuf::util::JsonPrintOptions jopt;
+  jopt.preserve_proto_field_names = true;
+  std::mutex mutex;
+  std::map<std::string, msg::NodeStatus> nodes;
+  std::map<std::string, Nanos> node_seen;
+  msg::Targets3D last_targets;
+  Percentiles alarm_latency, target_latency;
+  std::uint64_t raised = 0, cleared = 0;
+  std::set<std::string> active;
+  bus::Subscriber<msg::NodeStatus> status(*p, bus::Topic::Status, [&](bus::Sample<msg::NodeStatus>&& s) {
+    std::lock_guard lock(mutex);
+    node_seen[s.msg.node_id()] = steadyNs();
+    nodes[s.msg.node_id()] = std::move(s.msg);
+  });
+  bus::Subscriber<msg::Targets3D> targets(*p, bus::Topic::Targets3D, [&](bus::Sample<msg::Targets3D>&& s) {
+    std::lock_guard lock(mutex);
+    target_latency.add(toMs(s.info.receive_ns - s.info.stamp_ns));
+    if (record.is_open()) {
+      std::string json;
+      (void)google::protobuf::util::MessageToJsonString(s.msg, &json, jopt);
+      record << "{\"targets3d\":" << json << "}\n";
+    }
+    last_targets = std::move(s.msg);
+  });
+  bus::Subscriber<msg::Alarm> alarms(*p, bus::Topic::Alarms, [&](bus::Sample<msg::Alarm>&& s) {
+    std::lock_guard lock(mutex);
+    const auto& a = s.msg;
+    if (a.state() == msg::RAISED) { ++raised; active.insert(a.alarm_id()); alarm_latency.add(toMs(s.info.receive_ns - s.info.stamp_ns)); }
+    if (a.state() == msg::CLEARED) { ++cleared; active.erase(a.alarm_id()); }
+    if (a.state() != msg::UPDATED) {
+      std::string targets_s;
+      for (auto id : a.target_ids()) targets_s += (targets_s.empty() ? "" : ",") + std::to_string(id);
+      std::printf("%s  ALARM %-7s %-14s %-12s target %s at (%.1f, %.1f)  %s\n", formatIso(a.time_ns()).c_str() + 11,
+                  a.state() == msg::RAISED ? "RAISED" : "CLEARED", a.rule_kind().c_str(), a.rule_id().c_str(),
+                  targets_s.empty() ? "-" : targets_s.c_str(), a.where().x(), a.where().y(), a.message().c_str());
+      std::fflush(stdout);
+    }
+    if (record.is_open()) {
+      std::string json;
+      (void)google::protobuf::util::MessageToJsonString(a, &json, jopt);
+      record << "{\"alarm\":" << json << "}\n";
+    }
+  });
+  const Nanos end = *seconds > 0 ? steadyNs() + fromSeconds(*seconds) : 0;
+  while (!stop.waitFor(std::chrono::seconds(1))) {
+    if (end && steadyNs() > end) break;
+    std::lock_guard lock(mutex);
+    int up = 0, degraded = 0;
+    std::string cams, trks;
+    double fusion_ms = 0;
+    for (const auto& [id, s] : nodes) {
+      if (steadyNs() - node_seen[id] > 3 * kNsPerSecond || s.state() == msg::STOPPING) continue;
+      ++up;
+      if (s.state() == msg::DEGRADED || s.state() == msg::OFFLINE) ++degraded;
+      auto fps = s.metrics().find("fps");
+      const std::string f = std::to_string(static_cast<int>(std::lround(fps != s.metrics().end() ? fps->second : 0.0)));
+      if (s.role() == "camera") cams += (cams.empty() ? "" : " ") + f;
+      if (s.role() == "tracker") trks += (trks.empty() ? "" : " ") + f;
+      if (s.role() == "fusion") fusion_ms = s.latency_p50_ms();
+    }
+    int confirmed = 0;
+    for (const auto& t : last_targets.targets())
+      if (t.state() == msg::TARGET_CONFIRMED || t.state() == msg::TARGET_COASTING) ++confirmed;
+    std::printf("%s  nodes %d%s up, %d degraded | camera fps [%s] | tracker fps [%s] | targets %d | alarms %zu active, %llu raised | latency to 3-D p50 %.0f ms (fusion says %.0f)\n",
+                formatIso(wallNs()).c_str() + 11, up, *expect ? ("/" + std::to_string(*expect)).c_str() : "", degraded,
+                cams.c_str(), trks.c_str(), confirmed, active.size(), static_cast<unsigned long long>(raised),
+                target_latency.percentile(50), fusion_ms);
+    std::fflush(stdout);
+    target_latency.reset();
+  }
+  std::printf("monitor: %llu alarm(s) raised, %llu cleared\n", static_cast<unsigned long long>(raised),
+              static_cast<unsigned long long>(cleared));
+  return 0;
+}
+
 }  // namespace
 }  // namespace panoptes
 
@@ -231,9 +351,11 @@ int main(int argc, char** argv) {
   const int sub_argc = argc - 2;
   try {
     if (group == "config" && cmd == "check") return configCheck(sub_argc, sub_argv);
+    if (group == "config" && cmd == "cameras") return configCameras(sub_argc, sub_argv);
     if (group == "topic" && cmd == "list") return topicList(sub_argc, sub_argv);
     if (group == "topic" && cmd == "echo") return topicEcho(sub_argc, sub_argv);
     if (group == "topic" && cmd == "hz") return topicHz(sub_argc, sub_argv);
+    if (group == "monitor") return monitor(argc - 1, argv + 1);
   } catch (const std::exception& e) {
     std::cerr << "panoptes " << group << " " << cmd << ": " << e.what() << "\n";
     return 1;

@@ -11,7 +11,8 @@ target_include_directories(node_process_test PRIVATE ${PROJECT_SOURCE_DIR}/tests
 target_link_libraries(node_process_test PRIVATE panoptes_bus GTest::gtest_main)
 target_compile_definitions(node_process_test PRIVATE
   CAMERA_NODE="$<TARGET_FILE:camera_node>" TRACKER_NODE="$<TARGET_FILE:tracker_node>"
-  FUSION_NODE="$<TARGET_FILE:fusion_node>" ALARM_NODE="$<TARGET_FILE:alarm_node>")
+  FUSION_NODE="$<TARGET_FILE:fusion_node>" ALARM_NODE="$<TARGET_FILE:alarm_node>"
+  STANDARD_SCENARIO="${PROJECT_SOURCE_DIR}/deploy/scenarios/standard.pbtxt")
 add_dependencies(node_process_test camera_node tracker_node fusion_node alarm_node)
 panoptes_warnings(node_process_test)
 gtest_discover_tests(node_process_test PROPERTIES LABELS integration TIMEOUT 60 DISCOVERY_TIMEOUT 30)
@@ -19,6 +20,7 @@ gtest_discover_tests(node_process_test PROPERTIES LABELS integration TIMEOUT 60 
 # The network rule: nodes of both vendors in a namespace whose only exit is a
 # counted trap; nothing may be sent into it. Needs root (skipped otherwise).
 add_test(NAME NetworkRule.NothingLeavesLoopback
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/network_trap_test.sh ${PROJECT_BINARY_DIR}/bin 5)
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/network_trap_test.sh ${PROJECT_BINARY_DIR}/bin 5
+          ${PROJECT_SOURCE_DIR}/deploy/scenarios/standard.pbtxt)
 set_tests_properties(NetworkRule.NothingLeavesLoopback PROPERTIES
   LABELS integration SKIP_RETURN_CODE 77 TIMEOUT 60)

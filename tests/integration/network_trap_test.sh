@@ -4,12 +4,13 @@
 # trap (a veth pair with both ends inside the namespace, carrying the
 # default route), and assert that nothing was sent into it.
 #
-#   network_trap_test.sh BIN_DIR [SECONDS]
+#   network_trap_test.sh BIN_DIR SECONDS SITE
 # Exit 0: nothing left loopback; 1: packets were sent (or setup failed);
 # 77: skipped (not root, or no `ip`).
 set -uo pipefail
 bin=${1:?usage: network_trap_test.sh BIN_DIR [SECONDS]}
 secs=${2:-5}
+site=${3:?usage: network_trap_test.sh BIN_DIR SECONDS SITE}
 if [ "$(id -u)" -ne 0 ] || ! command -v ip >/dev/null; then
   echo "SKIP: needs root and iproute2 to create a network namespace"
   exit 77
@@ -54,7 +55,7 @@ echo "trap works: a probe datagram moved tx_packets $before -> $after"
 
 # The nodes, both vendors, with their default (built-in loopback) profiles.
 base=$(tx)
-common=(--domain 7 --partition trap --log-level info)
+common=(--config "$site" --domain 7 --partition trap --log-level info)
 in_ns "$bin/camera_node" --camera cam1 --dds fastdds "${common[@]}" >"$logdir/camera.log" 2>&1 &
 in_ns "$bin/tracker_node" --camera cam1 --dds cyclonedds "${common[@]}" >"$logdir/tracker.log" 2>&1 &
 in_ns "$bin/fusion_node" --dds fastdds "${common[@]}" >"$logdir/fusion.log" 2>&1 &

@@ -34,7 +34,7 @@ TEST_P(NodeProcess, PublishesStatusAndStopsWithinOneSecond) {
   auto listener = testing::openParticipant(bus::Vendor::CycloneDds, partition);
   bus::Subscriber<msg::NodeStatus> status(*listener, bus::Topic::Status);
 
-  std::vector<std::string> argv = {c.path, "--dds", std::string(bus::vendorName(c.vendor)), "--domain",
+  std::vector<std::string> argv = {c.path, "--config", STANDARD_SCENARIO, "--dds", std::string(bus::vendorName(c.vendor)), "--domain",
                                    std::to_string(testing::testDomain()), "--partition", partition, "--node-id",
                                    std::string("test-") + c.role, "--log-level", "warn"};
   if (std::string(c.role) == "camera" || std::string(c.role) == "tracker") {
@@ -47,7 +47,8 @@ TEST_P(NodeProcess, PublishesStatusAndStopsWithinOneSecond) {
   std::vector<bus::Sample<msg::NodeStatus>> got;
   const auto end = std::chrono::steady_clock::now() + 15s;
   while (got.size() < 2 && std::chrono::steady_clock::now() < end)
-    if (auto s = status.wait(100ms); s && s->msg.state() == msg::RUNNING) got.push_back(std::move(*s));
+    // Running, or degraded (a tracker without frames says so): not stopping.
+    if (auto s = status.wait(100ms); s && s->msg.state() != msg::STOPPING) got.push_back(std::move(*s));
   ASSERT_EQ(got.size(), 2u) << c.role << " published no status";
   EXPECT_EQ(got[0].msg.node_id(), std::string("test-") + c.role);
   EXPECT_EQ(got[0].msg.role(), c.role);
@@ -87,9 +88,11 @@ TEST(NodeFlags, BadInputIsRefusedWithExitCode2) {
     return p.wait(10s);
   };
   EXPECT_EQ(run({TRACKER_NODE, "--bogus"}), 2);
-  EXPECT_EQ(run({TRACKER_NODE}), 2) << "--camera is required";
+  EXPECT_EQ(run({TRACKER_NODE, "--config", STANDARD_SCENARIO}), 2) << "--camera is required";
+  EXPECT_EQ(run({TRACKER_NODE, "--config", STANDARD_SCENARIO, "--camera", "cam9"}), 2) << "unknown camera";
+  EXPECT_EQ(run({FUSION_NODE}), 2) << "--config is required";
   EXPECT_EQ(run({FUSION_NODE, "--config", "/nonexistent.pbtxt"}), 2);
-  EXPECT_EQ(run({FUSION_NODE, "--dds", "opendds"}), 2);
+  EXPECT_EQ(run({FUSION_NODE, "--config", STANDARD_SCENARIO, "--dds", "opendds"}), 2);
   EXPECT_EQ(run({FUSION_NODE, "--log-level", "loud"}), 2);
   EXPECT_EQ(run({FUSION_NODE, "--help"}), 0);
 }

@@ -35,6 +35,8 @@ MadeSource makeSynthetic(const config::Camera& cam, const config::LoadedSite& si
   o.fps = syn.fps();
   o.loop = syn.loop();
   o.realtime = syn.realtime();
+  // Cameras rendering one scenario share frame 0's capture time.
+  if (syn.start_time_ns() > 0) o.start_ns = syn.start_time_ns();
   MadeSource m;
   m.source = std::make_unique<SyntheticSource>(std::make_shared<const sim::World>(std::move(*world)), o);
   return m;

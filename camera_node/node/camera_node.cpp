@@ -1,0 +1,152 @@
+#include "camera_node.hpp"
+
+#include <opencv2/imgproc.hpp>
+#include <spdlog/spdlog.h>
+
+#include "panoptes/common/frame_codec.hpp"
+
+namespace panoptes::camera_node {
+
+namespace {
+
+msg::Encoding encodingOf(config::FrameEncoding e) {
+  switch (e) {
+    case config::FRAME_GRAY8: return msg::GRAY8;
+    case config::FRAME_JPEG: return msg::JPEG;
+    default: return msg::BGR8;
+  }
+}
+
+std::unique_ptr<sources::FrameSource> makeSource(const NodeContext& ctx, const config::Camera& cam) {
+  auto made = sources::makeSource(cam, *ctx.site);
+  if (!made.ok()) throw std::runtime_error(made.error);
+  return std::move(made.source);
+}
+
+const config::Camera& cameraOf(const NodeContext& ctx) {
+  if (!ctx.site) throw std::runtime_error("--config is required");
+  return *config::findCamera(ctx.site->site, ctx.camera_id);
+}
+
+}  // namespace
+
+void addFlags(Flags& flags) {
+  flags.flag("exit-at-end", "exit when the source has no more frames (default: stay up and report it)");
+}
+
+CameraNode::CameraNode(NodeContext& ctx)
+    : ctx_(ctx),
+      camera_(cameraOf(ctx)),
+      source_(makeSource(ctx, camera_)),
+      frames_pub_(ctx.participant, bus::Topic::Frames),
+      exit_at_end_(ctx.flags.isSet("exit-at-end")),
+      describe_(source_->describe()),
+      nominal_fps_(source_->nominalFps()) {
+  spdlog::info("source: {} ({} fps)", describe_, nominal_fps_);
+}
+
+CameraNode::~CameraNode() { stop(); }
+
+void CameraNode::start() {
+  thread_ = std::thread([this] { run(); });
+}
+
+void CameraNode::stop() {
+  stop_ = true;
+  wake_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+bool CameraNode::sleepUntilWall(Nanos wall_ns) {
+  const Nanos now = wallNs();
+  if (wall_ns <= now) return !stop_;
+  std::unique_lock lock(wake_mutex_);
+  wake_.wait_for(lock, std::chrono::nanoseconds(std::min<Nanos>(wall_ns - now, 100 * kNsPerMs)),
+                 [&] { return stop_.load(); });
+  return !stop_;
+}
+
+void CameraNode::run() {
+  sources::SourceState last_state = sources::SourceState::kOk;
+  while (!stop_) {
+    if (auto due = source_->nextDueNs(); due && *due > wallNs()) {
+      sleepUntilWall(*due);
+      continue;
+    }
+    auto frame = source_->next(wallNs());
+    const sources::SourceState st = source_->state();
+    if (st != last_state) {
+      if (st == sources::SourceState::kOk) spdlog::info("source back: {}", source_->describe());
+      else spdlog::warn("source {}: {}", sources::toString(st), source_->message());
+      last_state = st;
+    }
+    {
+      std::lock_guard lock(mutex_);
+      state_ = st;
+      message_ = source_->message();
+    }
+    if (frame) {
+      publish(*frame);
+      continue;
+    }
+    if (source_->finished()) {
+      if (exit_at_end_) {
+        spdlog::info("source finished after {} frame(s); exiting (--exit-at-end)", source_->delivered());
+        ctx_.shutdown.requestStop();
+        return;
+      }
+      sleepUntilWall(wallNs() + 200 * kNsPerMs);
+    } else if (!source_->nextDueNs()) {
+      sleepUntilWall(wallNs() + 5 * kNsPerMs);  // offline without a retry time: poll gently
+    }
+  }
+}
+
+void CameraNode::publish(sources::SourceFrame& f) {
+  cv::Mat image = f.bgr;
+  if (camera_.resize_width() > 0 && camera_.resize_height() > 0 &&
+      (image.cols != static_cast<int>(camera_.resize_width()) || image.rows != static_cast<int>(camera_.resize_height())))
+    cv::resize(image, image, cv::Size(static_cast<int>(camera_.resize_width()), static_cast<int>(camera_.resize_height())),
+               0, 0, cv::INTER_AREA);
+  std::string error;
+  frame_.set_camera_id(camera_.id());
+  frame_.set_seq(++seq_);
+  frame_.set_capture_time_ns(f.capture_time_ns);
+  frame_.set_source_index(f.index);
+  frame_.set_nominal_fps(f.nominal_fps);
+  if (!encodeFrame(image, encodingOf(camera_.encoding()), static_cast<int>(camera_.jpeg_quality()), &frame_, &error)) {
+    std::lock_guard lock(mutex_);
+    ++encode_errors_;
+    --seq_;
+    return;
+  }
+  frames_pub_.publish(frame_, camera_.id(), f.capture_time_ns);
+  std::lock_guard lock(mutex_);
+  rate_.tick(steadyNs());
+}
+
+void CameraNode::fillStatus(msg::NodeStatus& status) {
+  std::lock_guard lock(mutex_);
+  const double hz = rate_.rate(steadyNs());
+  status.set_camera_id(camera_.id());
+  addTopicCounters(status, bus::Topic::Frames, frames_pub_.published(), hz);
+  auto& m = *status.mutable_metrics();
+  m["fps"] = hz;
+  m["nominal_fps"] = nominal_fps_;
+  m["frames"] = static_cast<double>(seq_);
+  m["encode_errors"] = static_cast<double>(encode_errors_);
+  switch (state_) {
+    case sources::SourceState::kOk:
+      status.set_state(msg::RUNNING);
+      status.set_detail(describe_);
+      break;
+    case sources::SourceState::kOffline:
+    case sources::SourceState::kEnded:
+    case sources::SourceState::kError:
+      status.set_state(msg::OFFLINE);
+      status.set_detail(std::string(sources::toString(state_)) + ": " + message_);
+      break;
+  }
+}
+
+}  // namespace panoptes::camera_node

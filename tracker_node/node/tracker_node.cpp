@@ -1,0 +1,207 @@
+#include "tracker_node.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <spdlog/spdlog.h>
+
+#include "panoptes/common/frame_codec.hpp"
+#include "panoptes/tracker/mot_metrics.hpp"
+
+namespace panoptes::tracker_node {
+
+using namespace std::chrono_literals;
+
+namespace {
+
+tracker::Tracker makeTracker(const NodeContext& ctx, const config::TrackerConfig& cfg) {
+  std::vector<cv::Mat> templates;
+  for (const auto& p : cfg.template_images()) {
+    const std::string path = ctx.site->resolve(p).string();
+    cv::Mat t = cv::imread(path, cv::IMREAD_COLOR);
+    if (t.empty()) throw std::runtime_error("tracker.template_images: cannot read image '" + path + "'");
+    templates.push_back(std::move(t));
+  }
+  auto made = tracker::Tracker::create(cfg, std::move(templates));
+  if (!made) throw std::runtime_error("tracker settings of camera '" + ctx.camera_id + "': " + made.error().str());
+  return std::move(made.value());
+}
+
+config::TrackerConfig trackerConfig(const NodeContext& ctx) {
+  if (!ctx.site) throw std::runtime_error("--config is required");
+  return config::trackerFor(ctx.site->site, *config::findCamera(ctx.site->site, ctx.camera_id));
+}
+
+std::size_t queueSize(const Flags& flags) {
+  std::ostringstream err;
+  auto n = flags.getInt("queue", err);
+  if (!n || *n < 1 || *n > 64) throw std::runtime_error("--queue must be a whole number within 1..64");
+  return static_cast<std::size_t>(*n);
+}
+
+}  // namespace
+
+void addFlags(Flags& flags) {
+  flags.option("annotate", "FILE", "write an annotated video (boxes, ids, paths) of this camera to FILE (.avi, MJPG)")
+      .option("mot", "FILE", "write this camera's tracks as a MOTChallenge result file")
+      .option("queue", "N", "frames waiting to be processed; when full the oldest is dropped and counted", "2");
+}
+
+TrackerNode::TrackerNode(NodeContext& ctx)
+    : ctx_(ctx),
+      camera_id_(ctx.camera_id),
+      config_(trackerConfig(ctx)),
+      tracker_(makeTracker(ctx, config_)),
+      frames_(ctx.participant, bus::Topic::Frames, {}, queueSize(ctx.flags)),
+      tracks_pub_(ctx.participant, bus::Topic::Tracks2D) {
+  frames_.setKeyFilter(camera_id_);
+  if (const std::string mot = ctx.flags.get("mot"); !mot.empty()) {
+    mot_.open(mot);
+    if (!mot_) throw std::runtime_error("--mot: cannot write '" + mot + "'");
+  }
+  annotate_path_ = ctx.flags.get("annotate");
+}
+
+TrackerNode::~TrackerNode() { stop(); }
+
+void TrackerNode::start() {
+  thread_ = std::thread([this] { run(); });
+}
+
+void TrackerNode::stop() {
+  stop_ = true;
+  frames_.close();
+  if (thread_.joinable()) thread_.join();
+  if (video_) video_->release();
+}
+
+void TrackerNode::run() {
+  while (!stop_) {
+    auto frame = frames_.wait(100ms);
+    if (!frame || stop_) continue;
+    process(*frame);
+  }
+}
+
+void TrackerNode::process(const bus::Sample<msg::Frame>& s) {
+  const Nanos t0 = steadyNs();
+  {
+    std::lock_guard lock(mutex_);
+    in_rate_.tick(t0);
+    last_frame_wall_ns_ = wallNs();
+  }
+  std::string error;
+  cv::Mat image = decodeFrame(s.msg, &error);
+  if (image.empty()) {
+    std::lock_guard lock(mutex_);
+    ++decode_errors_;
+    last_error_ = "frame " + std::to_string(s.msg.seq()) + ": " + error;
+    return;
+  }
+  const tracker::Tracks tracks = tracker_.update(image, s.msg.capture_time_ns());
+
+  msg::Tracks2D out;
+  out.set_camera_id(camera_id_);
+  out.set_frame_seq(s.msg.seq());
+  out.set_capture_time_ns(s.msg.capture_time_ns());
+  out.set_width(s.msg.width());
+  out.set_height(s.msg.height());
+  out.set_tracker_id(ctx_.node_id);
+  std::size_t live = 0;
+  for (const auto& t : tracks) {
+    auto* m = out.add_tracks();
+    m->set_id(t.id);
+    m->mutable_box()->set_x(t.box.x);
+    m->mutable_box()->set_y(t.box.y);
+    m->mutable_box()->set_w(t.box.width);
+    m->mutable_box()->set_h(t.box.height);
+    m->mutable_foot()->set_x(t.foot.x);
+    m->mutable_foot()->set_y(t.foot.y);
+    m->set_score(t.score);
+    m->mutable_velocity()->set_x(t.velocity.x);
+    m->mutable_velocity()->set_y(t.velocity.y);
+    // Same numbers on both sides (track.hpp).
+    m->set_state(static_cast<msg::TrackState>(t.state));
+    m->set_method(static_cast<msg::MatchMethod>(t.method));
+    m->set_hits(t.hits);
+    m->set_age(t.age);
+    m->set_coast_s(t.coast_s);
+    if (t.state != tracker::TrackState::kDeleted) ++live;
+  }
+  const Nanos t1 = steadyNs();
+  out.set_processing_ns(t1 - t0);
+  tracks_pub_.publish(out, camera_id_, s.msg.capture_time_ns());
+
+  if (mot_.is_open())
+    for (const auto& t : tracks)
+      if (t.state == tracker::TrackState::kConfirmed || t.state == tracker::TrackState::kCoasting)
+        mot_ << tracker::motResultLine(static_cast<int>(s.msg.seq()), t) << '\n';
+  if (!annotate_path_.empty()) annotate(image, tracks);
+
+  std::lock_guard lock(mutex_);
+  out_rate_.tick(t1);
+  processing_ms_.add(toMs(t1 - t0));
+  latency_ms_.add(toMs(wallNs() - s.msg.capture_time_ns()));
+  live_tracks_ = live;
+}
+
+void TrackerNode::annotate(const cv::Mat& image, const tracker::Tracks& tracks) {
+  cv::Mat canvas;
+  if (image.channels() == 1) cv::cvtColor(image, canvas, cv::COLOR_GRAY2BGR);
+  else canvas = image.clone();
+  if (!video_) {
+    video_ = std::make_unique<cv::VideoWriter>(annotate_path_, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 15.0,
+                                               canvas.size());
+    if (!video_->isOpened()) {
+      spdlog::error("--annotate: cannot write '{}'; annotation off", annotate_path_);
+      annotate_path_.clear();
+      video_.reset();
+      return;
+    }
+  }
+  for (const auto& t : tracks) {
+    if (t.state == tracker::TrackState::kDeleted || t.state == tracker::TrackState::kTentative) continue;
+    const cv::Scalar colour = cv::Scalar(static_cast<double>((t.id * 67) % 256), static_cast<double>((t.id * 141) % 256),
+                                         static_cast<double>((t.id * 211) % 256));
+    cv::rectangle(canvas, t.box, colour, t.state == tracker::TrackState::kCoasting ? 1 : 2);
+    for (std::size_t i = 1; i < t.path.size(); ++i) cv::line(canvas, t.path[i - 1], t.path[i], colour, 1);
+    cv::putText(canvas, std::to_string(t.id) + " " + tracker::name(t.method), t.box.tl() + cv::Point2d(0, -3),
+                cv::FONT_HERSHEY_SIMPLEX, 0.4, colour, 1);
+  }
+  video_->write(canvas);
+}
+
+void TrackerNode::fillStatus(msg::NodeStatus& status) {
+  const Nanos now = steadyNs();
+  const auto fs = frames_.stats();
+  std::lock_guard lock(mutex_);
+  status.set_camera_id(camera_id_);
+  const double in_hz = in_rate_.rate(now), out_hz = out_rate_.rate(now);
+  addTopicCounters(status, bus::Topic::Frames, fs, in_hz);
+  addTopicCounters(status, bus::Topic::Tracks2D, tracks_pub_.published(), out_hz);
+  status.set_latency_p50_ms(latency_ms_.percentile(50));
+  status.set_latency_p99_ms(latency_ms_.percentile(99));
+  auto& m = *status.mutable_metrics();
+  m["fps"] = out_hz;
+  m["tracks"] = static_cast<double>(live_tracks_);
+  m["processing_p50_ms"] = processing_ms_.percentile(50);
+  m["processing_p99_ms"] = processing_ms_.percentile(99);
+  m["dropped_frames"] = static_cast<double>(fs.overflow);
+  m["lost_frames"] = static_cast<double>(fs.drops);
+  m["decode_errors"] = static_cast<double>(decode_errors_);
+  const double silent_s = last_frame_wall_ns_ ? toSeconds(wallNs() - last_frame_wall_ns_) : -1;
+  if (fs.overflow > 0) {
+    status.set_state(msg::DEGRADED);
+    status.set_detail("falling behind: dropped " + std::to_string(fs.overflow) + " oldest frame(s) of " + camera_id_);
+  } else if (silent_s < 0 || silent_s > 2.0) {
+    status.set_state(msg::DEGRADED);
+    status.set_detail(silent_s < 0 ? "no frames from " + camera_id_ + " yet"
+                                   : "no frames from " + camera_id_ + " for " + std::to_string(static_cast<int>(silent_s)) + " s");
+  } else {
+    status.set_state(msg::RUNNING);
+    status.set_detail(last_error_);
+  }
+  processing_ms_.reset();
+  latency_ms_.reset();
+}
+
+}  // namespace panoptes::tracker_node

@@ -1,0 +1,62 @@
+#pragma once
+// tracker_node's adapter: frames of one camera in, Tracks2D out. It owns a
+// tracker::Tracker (the core) and does no image processing of its own.
+#include <atomic>
+#include <fstream>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include <opencv2/videoio.hpp>
+
+#include "panoptes/common/node.hpp"
+#include "panoptes/common/time.hpp"
+#include "panoptes/frame.pb.h"
+#include "panoptes/tracker/tracker.hpp"
+#include "panoptes/tracks2d.pb.h"
+
+namespace panoptes::tracker_node {
+
+// Node-specific flags: --annotate FILE (the report's resultant window, as a
+// video), --mot FILE (MOTChallenge results of this camera), --queue N.
+void addFlags(Flags& flags);
+
+class TrackerNode final : public Node {
+ public:
+  explicit TrackerNode(NodeContext& ctx);  // throws on a bad tracker config
+  ~TrackerNode() override;
+  void start() override;
+  void stop() override;
+  void fillStatus(msg::NodeStatus& status) override;
+
+ private:
+  void run();
+  void process(const bus::Sample<msg::Frame>& frame);
+  void annotate(const cv::Mat& image, const tracker::Tracks& tracks);
+
+  NodeContext& ctx_;
+  std::string camera_id_;
+  config::TrackerConfig config_;
+  tracker::Tracker tracker_;
+  bus::Subscriber<msg::Frame> frames_;
+  bus::Publisher<msg::Tracks2D> tracks_pub_;
+  std::thread thread_;
+  std::atomic<bool> stop_{false};
+
+  std::mutex mutex_;  // the figures below, read by the status thread
+  RateMeter in_rate_{2.0};
+  RateMeter out_rate_{2.0};
+  Percentiles processing_ms_{512};
+  Percentiles latency_ms_{512};
+  std::size_t live_tracks_ = 0;
+  std::uint64_t decode_errors_ = 0;
+  std::int64_t last_frame_wall_ns_ = 0;
+  std::string last_error_;
+
+  std::ofstream mot_;
+  std::string annotate_path_;
+  std::unique_ptr<cv::VideoWriter> video_;
+  std::map<std::uint64_t, std::vector<cv::Point2d>> paths_;
+};
+
+}  // namespace panoptes::tracker_node
