@@ -31,7 +31,9 @@ const config::Camera& cameraOf(const NodeContext& ctx) {
 }  // namespace
 
 void addFlags(Flags& flags) {
-  flags.flag("exit-at-end", "exit when the source has no more frames (default: stay up and report it)");
+  flags.flag("exit-at-end", "exit when the source has no more frames (default: stay up and report it)")
+      .option("wait-for-subscriber", "SECONDS",
+              "before reading the source, wait up to this long for a frame subscriber (a file's first frames are not lost)", "0");
 }
 
 CameraNode::CameraNode(NodeContext& ctx)
@@ -40,6 +42,7 @@ CameraNode::CameraNode(NodeContext& ctx)
       source_(makeSource(ctx, camera_)),
       frames_pub_(ctx.participant, bus::Topic::Frames),
       exit_at_end_(ctx.flags.isSet("exit-at-end")),
+      wait_subscriber_s_(std::strtod(ctx.flags.get("wait-for-subscriber").c_str(), nullptr)),
       describe_(source_->describe()),
       nominal_fps_(source_->nominalFps()) {
   spdlog::info("source: {} ({} fps)", describe_, nominal_fps_);
@@ -67,6 +70,10 @@ bool CameraNode::sleepUntilWall(Nanos wall_ns) {
 }
 
 void CameraNode::run() {
+  if (wait_subscriber_s_ > 0) {
+    const Nanos until = wallNs() + fromSeconds(wait_subscriber_s_);
+    while (!stop_ && frames_pub_.matchedReaders() == 0 && wallNs() < until) sleepUntilWall(wallNs() + 10 * kNsPerMs);
+  }
   sources::SourceState last_state = sources::SourceState::kOk;
   while (!stop_) {
     if (auto due = source_->nextDueNs(); due && *due > wallNs()) {

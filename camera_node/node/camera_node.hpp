@@ -34,6 +34,7 @@ class CameraNode final : public Node {
   std::unique_ptr<sources::FrameSource> source_;
   bus::Publisher<msg::Frame> frames_pub_;
   bool exit_at_end_ = false;
+  double wait_subscriber_s_ = 0;
   std::string describe_;   // fixed at start: the status thread reads these
   double nominal_fps_ = 0;
   std::thread thread_;
