@@ -79,7 +79,7 @@ TEST(Config, GoodFileLoads) {
   const Camera* cam2 = findCamera(s, "cam2");
   ASSERT_NE(cam2, nullptr);
   EXPECT_EQ(trackerFor(s, *cam2).method(), MATCH_SQDIFF_NORMED);
-  EXPECT_EQ(trackerFor(s, *findCamera(s, "cam1")).method(), MATCH_CCOEFF_NORMED);
+  EXPECT_EQ(trackerFor(s, *findCamera(s, "cam1")).method(), TrackerConfig().method()) << "the schema default";
   EXPECT_EQ(findCamera(s, "nope"), nullptr);
 }
 
