@@ -1,5 +1,6 @@
 #pragma once
 // Internal: the two vendor backends behind Participant::open.
+#include <map>
 #include <memory>
 #include <string>
 
@@ -14,6 +15,14 @@ extern const char* const kCycloneDdsLoopbackXml;
 // environment's, or the built-in loopback one. `origin` says which, for
 // messages. Throws std::runtime_error when a named file cannot be read.
 std::string profileXml(const ParticipantOptions& options, std::string* origin);
+
+// A remote or local endpoint seen by discovery, by endpoint GUID.
+struct DiscoveredEndpoint {
+  std::string topic, type;
+  bool writer = false;
+};
+// Endpoints summed up per topic (both backends list topics this way).
+std::vector<DiscoveredTopic> summarizeEndpoints(const std::map<std::string, DiscoveredEndpoint>& endpoints);
 
 std::unique_ptr<Participant> openFastDds(const ParticipantOptions& options);
 std::unique_ptr<Participant> openCycloneDds(const ParticipantOptions& options);

@@ -197,23 +197,10 @@ class CycloneParticipant final : public Participant {
     std::lock_guard lock(mutex_);
     drainBuiltin(pubs_, true);
     drainBuiltin(subs_, false);
-    std::map<std::string, DiscoveredTopic> byName;
-    for (const auto& [guid, e] : endpoints_) {
-      auto& d = byName[e.topic];
-      d.name = e.topic;
-      d.type = e.type;
-      (e.writer ? d.writers : d.readers)++;
-    }
-    std::vector<DiscoveredTopic> out;
-    for (auto& [n, d] : byName) out.push_back(d);
-    return out;
+    return summarizeEndpoints(endpoints_);
   }
 
  private:
-  struct Endpoint {
-    std::string topic, type;
-    bool writer;
-  };
 
   dds_entity_t topic(const TopicSpec& s) {
     std::lock_guard lock(mutex_);
@@ -250,7 +237,7 @@ class CycloneParticipant final : public Participant {
   dds_entity_t participant_ = 0, publisher_ = 0, subscriber_ = 0, pubs_ = 0, subs_ = 0;
   std::mutex mutex_;
   std::map<std::string, dds_entity_t> topics_;
-  std::map<std::string, Endpoint> endpoints_;
+  std::map<std::string, DiscoveredEndpoint> endpoints_;
 };
 
 }  // namespace

@@ -201,23 +201,10 @@ class FastParticipant final : public Participant, private dds::DomainParticipant
 
   std::vector<DiscoveredTopic> discoveredTopics() override {
     std::lock_guard lock(mutex_);
-    std::map<std::string, DiscoveredTopic> byName;
-    for (const auto& [guid, e] : endpoints_) {
-      auto& d = byName[e.topic];
-      d.name = e.topic;
-      d.type = e.type;
-      (e.writer ? d.writers : d.readers)++;
-    }
-    std::vector<DiscoveredTopic> out;
-    for (auto& [n, d] : byName) out.push_back(d);
-    return out;
+    return summarizeEndpoints(endpoints_);
   }
 
  private:
-  struct Endpoint {
-    std::string topic, type;
-    bool writer;
-  };
 
   dds::Topic* topic(const TopicSpec& s) {
     std::lock_guard lock(mutex_);
@@ -257,7 +244,7 @@ class FastParticipant final : public Participant, private dds::DomainParticipant
   dds::TypeSupport type_;
   std::mutex mutex_;
   std::map<std::string, dds::Topic*> topics_;
-  std::map<std::string, Endpoint> endpoints_;
+  std::map<std::string, DiscoveredEndpoint> endpoints_;
 };
 
 }  // namespace

@@ -48,5 +48,18 @@ std::string profileXml(const ParticipantOptions& options, std::string* origin) {
   return s.str();
 }
 
+std::vector<DiscoveredTopic> summarizeEndpoints(const std::map<std::string, DiscoveredEndpoint>& endpoints) {
+  std::map<std::string, DiscoveredTopic> byName;
+  for (const auto& [guid, e] : endpoints) {
+    auto& d = byName[e.topic];
+    d.name = e.topic;
+    d.type = e.type;
+    (e.writer ? d.writers : d.readers)++;
+  }
+  std::vector<DiscoveredTopic> out;
+  for (auto& [n, d] : byName) out.push_back(d);
+  return out;
+}
+
 }  // namespace detail
 }  // namespace panoptes::bus
