@@ -224,7 +224,8 @@ class CycloneParticipant final : public Participant {
         std::string guid(reinterpret_cast<const char*>(e->key.v), sizeof e->key.v);
         if (infos[i].instance_state != DDS_IST_ALIVE) {
           endpoints_.erase(guid);
-        } else if (infos[i].valid_data) {
+        } else if (infos[i].valid_data && !(e->topic_name && std::strncmp(e->topic_name, "DCPS", 4) == 0)) {
+          // (Cyclone's own built-in readers, DCPSPublication and friends, are not listed.)
           endpoints_[guid] = {e->topic_name ? e->topic_name : "", e->type_name ? e->type_name : "", writer};
         }
       }
