@@ -7,7 +7,7 @@ set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build="$root/build"
 install=1
-werror=OFF
+werror=""   # unset: keep what the build folder has (no rebuild between demo and test)
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-install) install=0 ;;
@@ -47,6 +47,6 @@ if [ "$install" = 1 ]; then
 fi
 
 echo "==> configuring $build"
-cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPANOPTES_WERROR="$werror" >/dev/null
+cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo ${werror:+-DPANOPTES_WERROR=$werror} >/dev/null
 echo "==> building (this takes a few minutes the first time)"
 cmake --build "$build" -j "$(nproc)"
