@@ -189,9 +189,12 @@ void TrackerNode::fillStatus(msg::NodeStatus& status) {
   m["lost_frames"] = static_cast<double>(fs.drops);
   m["decode_errors"] = static_cast<double>(decode_errors_);
   const double silent_s = last_frame_wall_ns_ ? toSeconds(wallNs() - last_frame_wall_ns_) : -1;
-  if (fs.overflow > 0) {
+  const std::uint64_t dropped_now = fs.overflow - overflow_reported_;
+  overflow_reported_ = fs.overflow;
+  if (dropped_now > 0) {
     status.set_state(msg::DEGRADED);
-    status.set_detail("falling behind: dropped " + std::to_string(fs.overflow) + " oldest frame(s) of " + camera_id_);
+    status.set_detail("falling behind: dropped " + std::to_string(dropped_now) + " oldest frame(s) of " + camera_id_ +
+                      " in the last period");
   } else if (silent_s < 0 || silent_s > 2.0) {
     status.set_state(msg::DEGRADED);
     status.set_detail(silent_s < 0 ? "no frames from " + camera_id_ + " yet"

@@ -50,6 +50,7 @@ class TrackerNode final : public Node {
   Percentiles latency_ms_{512};
   std::size_t live_tracks_ = 0;
   std::uint64_t decode_errors_ = 0;
+  std::uint64_t overflow_reported_ = 0;  // frames dropped as of the last status
   std::int64_t last_frame_wall_ns_ = 0;
   std::string last_error_;
 
