@@ -1,5 +1,7 @@
 #include "camera_node.hpp"
 
+#include <sstream>
+
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
@@ -28,6 +30,14 @@ const config::Camera& cameraOf(const NodeContext& ctx) {
   return *config::findCamera(ctx.site->site, ctx.camera_id);
 }
 
+double waitSeconds(const Flags& flags) {
+  std::ostringstream err;
+  const auto s = flags.getDouble("wait-for-subscriber", err);
+  if (!s || *s < 0) throw std::runtime_error("--wait-for-subscriber wants a number of seconds >= 0, got '" +
+                                             flags.get("wait-for-subscriber") + "'");
+  return *s;
+}
+
 }  // namespace
 
 void addFlags(Flags& flags) {
@@ -42,7 +52,7 @@ CameraNode::CameraNode(NodeContext& ctx)
       source_(makeSource(ctx, camera_)),
       frames_pub_(ctx.participant, bus::Topic::Frames),
       exit_at_end_(ctx.flags.isSet("exit-at-end")),
-      wait_subscriber_s_(std::strtod(ctx.flags.get("wait-for-subscriber").c_str(), nullptr)),
+      wait_subscriber_s_(waitSeconds(ctx.flags)),
       describe_(source_->describe()),
       nominal_fps_(source_->nominalFps()) {
   spdlog::info("source: {} ({} fps)", describe_, nominal_fps_);

@@ -225,18 +225,9 @@ void checkSite(const Site& site, const Locations& where, Diagnostics* errors) {
     checkCamera(c, p, site.cameras(i), site.require_calibration());
   }
 
-  const auto& t = site.tracker();
-  if (t.blur_kernel() < 1 || t.blur_kernel() % 2 == 0)
-    c.error("tracker.blur_kernel", "Gaussian kernel size must be odd and positive (is " + std::to_string(t.blur_kernel()) + ")");
-  c.unit("tracker.match_threshold", t.match_threshold());
-  c.unit("tracker.update_threshold", t.update_threshold());
-  if (!(t.scale_step() > 1.0)) c.error("tracker.scale_step", "must be greater than 1 (is " + Checker::fmt(t.scale_step()) + ")");
-  if (!(t.max_area() > t.min_area())) c.error("tracker.max_area", "must be greater than min_area");
-
-  const auto& f = site.fusion();
-  c.positive("fusion.sync_window_s", f.sync_window_s());
-  c.positive("fusion.max_coast_s", f.max_coast_s());
-  if (f.has_rate_hz()) c.positive("fusion.rate_hz", f.rate_hz());
+  // Tracker and fusion settings are checked by their cores
+  // (tracker::checkConfig, fusion::Fusion::create), which own those rules;
+  // the nodes refuse a bad value at start naming the field.
 
   for (int i = 0; i < site.zones_size(); ++i) {
     const std::string p = idx("zones", i);
