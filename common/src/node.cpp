@@ -117,6 +117,9 @@ StatusReporter::~StatusReporter() {
   thread_.join();
   const msg::NodeStatus last = make(msg::STOPPING);
   publisher_.publish(last, node_id_, last.time_ns());
+  // The process exits right after; give readers a moment to acknowledge the
+  // last word so monitors see STOPPING rather than a silent disappearance.
+  publisher_.flush(std::chrono::milliseconds(300));
 }
 
 msg::NodeStatus StatusReporter::make(msg::NodeState state) {

@@ -88,6 +88,9 @@ class CycloneWriter final : public RawWriter {
     spdlog::warn("Cyclone DDS write on {} failed (key '{}', {} bytes): {}", name_, key, payload.size(), err(rc));
     return false;
   }
+  bool flush(std::chrono::milliseconds timeout) override {
+    return dds_wait_for_acks(writer_, DDS_MSECS(timeout.count())) == DDS_RETCODE_OK;
+  }
   int matchedReaders() const override {
     dds_publication_matched_status_t st{};
     return dds_get_publication_matched_status(writer_, &st) == DDS_RETCODE_OK ? static_cast<int>(st.current_count) : 0;

@@ -89,6 +89,12 @@ class FastWriter final : public RawWriter, private dds::DataWriterListener {
     return false;
   }
   int matchedReaders() const override { return matched_.load(); }
+  bool flush(std::chrono::milliseconds timeout) override {
+    const auto ns = std::chrono::duration_cast<std::chrono::nanoseconds>(timeout).count();
+    const eprosima::fastrtps::Duration_t d(static_cast<std::int32_t>(ns / 1000000000),
+                                           static_cast<std::uint32_t>(ns % 1000000000));
+    return writer_->wait_for_acknowledgments(d) == eprosima::fastrtps::types::ReturnCode_t::RETCODE_OK;
+  }
 
  private:
   void on_publication_matched(dds::DataWriter*, const dds::PublicationMatchedStatus& st) override {

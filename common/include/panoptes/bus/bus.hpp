@@ -57,6 +57,10 @@ class RawWriter {
                      std::int64_t sent_ns, std::span<const std::uint8_t> payload) = 0;
   // Number of matched readers (for waiting on discovery).
   virtual int matchedReaders() const = 0;
+  // Waits up to `timeout` until every reliable reader acknowledged what was
+  // written; true when they all did. Used before a writer goes away so its
+  // last words (a STOPPING status, a final alarm) are not lost.
+  virtual bool flush(std::chrono::milliseconds timeout) = 0;
 };
 
 class RawReader {

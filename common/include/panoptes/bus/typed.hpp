@@ -99,6 +99,7 @@ class Publisher {
 
   std::uint64_t published() const { return published_.load(); }
   int matchedReaders() const { return writer_->matchedReaders(); }
+  bool flush(std::chrono::milliseconds timeout) { return writer_->flush(timeout); }
   Topic topic() const { return topic_; }
 
  private:
