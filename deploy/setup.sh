@@ -26,7 +26,7 @@ packages=(
   libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   libcurl4-openssl-dev libmosquitto-dev mosquitto
-  iproute2 procps
+  iproute2 procps docker-compose
 )
 
 if [ "$install" = 1 ]; then

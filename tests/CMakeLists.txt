@@ -1,7 +1,13 @@
 # Tests, all through ctest.
 #   unit/         cores in memory, no DDS
 #   integration/  real DDS participants, both vendors and across vendors
-#   e2e/          real processes on synthetic multi-view video
+#   e2e/          real processes on synthetic multi-view video, faults
+#   deploy/       docker-compose, Dockerfile, units and profiles are consistent
+#   lab/          several hosts as network namespaces
+#   demo/         the README's demo and what it writes
 add_subdirectory(unit)
 add_subdirectory(integration)
 add_subdirectory(e2e)
+add_subdirectory(deploy)
+add_subdirectory(lab)
+add_subdirectory(demo)

@@ -1,0 +1,1 @@
+# The README's demo (deploy/run-local.sh) and its outputs.

@@ -1,0 +1,1 @@
+# Deployment files: docker-compose.yml, Dockerfile, systemd units, DDS profiles.

@@ -1,0 +1,1 @@
+# Several hosts: network-namespace lab (deploy/lab.sh).
