@@ -52,7 +52,7 @@ RUN apt-get update \
       libfastrtps2.9 libfastcdr1 libddsc0debian \
       libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 \
       libopencv-videoio406 libopencv-video406 libopencv-calib3d406 \
-      libprotobuf32 libspdlog1.10 libfmt9 libcurl4 libmosquitto1 libstdc++6 \
+      libprotobuf32 libspdlog1.10 libfmt9 libcurl4 libmosquitto1 libstdc++6 libgcc-s1 libc6 \
       ca-certificates \
  && rm -rf /var/lib/apt/lists/*
 # The nodes run as this user; docker-compose may run them under other ids
