@@ -237,6 +237,15 @@ start_replica() {  # service, log: starts one replica in the background
   pids+=($!)
 }
 cmdline() { tr '\0' ' ' <"/proc/$1/cmdline" 2>/dev/null; }
+exec_of() {  # pid, program: its command line once it has exec'd the program (10 s at most)
+  local i
+  for i in $(seq 100); do
+    [[ $(cmdline "$1") == "$2 "* ]] && break
+    kill -0 "$1" 2>/dev/null || break
+    sleep 0.1
+  done
+  cmdline "$1"
+}
 declare -A replica_camera=()
 wait_claimed() {  # pid, log: the camera it took, or "" once it exited / 10 s passed
   local i cam
@@ -255,7 +264,7 @@ for i in $(seq "$ncams"); do
   if [ -z "$cam" ]; then fail "camera replica $i took no camera:"; cat "$tmp/camera-$i.log" >&2; continue; fi
   replica_camera[$pid]=$cam
   taken+=("$cam")
-  line=$(cmdline "$pid")
+  line=$(exec_of "$pid" camera_node)
   [[ $line == "camera_node "*"--camera $cam "* || $line == "camera_node "*"--camera $cam" ]] ||
     fail "camera replica $i (camera $cam) runs '$line'"
 done
@@ -293,13 +302,30 @@ fi
 start_replica tracker "$tmp/tracker.log"
 tpid=${pids[-1]}
 tcam=$(wait_claimed "$tpid" "$tmp/tracker.log")
-line=$(cmdline "$tpid")
+line=$(exec_of "$tpid" tracker_node)
 if [ -n "$tcam" ] && [[ $line == "tracker_node "*"$tmp/data/$tcam.annotated.avi"*"$tmp/data/$tcam.mot.txt"*"--camera $tcam"* ]] && [[ $line != *"{camera}"* ]]; then
   ok "tracker replica took $tcam and runs: ${line//$tmp/TMP}"
 else
   fail "tracker replica (camera '$tcam') runs '$line':"; cat "$tmp/tracker.log" >&2
 fi
-sleep 1  # let the nodes start fully, then stop them as docker would (SIGTERM)
+# The service's environment (vendor, empty profile: the built-in one) is
+# what the node ran with: each joined the bus and started.
+started() {  # log, vendor
+  local i
+  for i in $(seq 150); do
+    grep -q "joined DDS domain .* with $2" "$1" && grep -q "started" "$1" && return 0
+    sleep 0.1
+  done
+  return 1
+}
+camera_vendor=$(sed -n 's/^PANOPTES_DDS=//p' "$tmp/svc/camera/env")
+tracker_vendor=$(sed -n 's/^PANOPTES_DDS=//p' "$tmp/svc/tracker/env")
+for log in "$tmp"/camera-[0-9]*.log "$tmp/camera-restart.log"; do
+  started "$log" "$camera_vendor" || { fail "camera replica did not start on $camera_vendor ($(basename "$log")):"; cat "$log" >&2; }
+done
+started "$tmp/tracker.log" "$tracker_vendor" || { fail "tracker replica did not start on $tracker_vendor:"; cat "$tmp/tracker.log" >&2; }
+ok "the replicas' nodes started (cameras on $camera_vendor, tracker on $tracker_vendor)"
+# Stop them as docker would (SIGTERM).
 for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null; done
 for p in "${pids[@]}"; do
   for i in $(seq 50); do kill -0 "$p" 2>/dev/null || break; sleep 0.1; done
