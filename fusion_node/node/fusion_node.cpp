@@ -87,6 +87,8 @@ FusionNode::FusionNode(NodeContext& ctx)
       fusion_(makeFusion(ctx, config_)),
       targets_pub_(ctx.participant, bus::Topic::Targets3D),
       clock_(stepRate(ctx, config_), config_.latency_budget_s(), config_.camera_timeout_s()) {
+  for (const auto& cam : ctx.site->site.cameras())
+    if (cam.enabled()) known_.insert(cam.id());
   tracks_sub_ = std::make_unique<bus::Subscriber<msg::Tracks2D>>(
       ctx.participant, bus::Topic::Tracks2D, [this](bus::Sample<msg::Tracks2D>&& s) { onTracks(std::move(s)); });
 }
@@ -94,10 +96,30 @@ FusionNode::FusionNode(NodeContext& ctx)
 FusionNode::~FusionNode() { stop(); }
 
 void FusionNode::onTracks(bus::Sample<msg::Tracks2D>&& s) {
+  const Nanos now = wallNs();
+  // A camera's tracks are keyed by its id: a payload naming another camera
+  // lies about where it comes from. A capture time ahead of our clock by
+  // more than hosts' clocks can disagree would move the step clock (and the
+  // core, whose steps only go forward) into the future and stall fusion.
+  std::string why;
+  if (s.msg.camera_id() != s.info.key)
+    why = "tracks of camera '" + s.msg.camera_id() + "' under the key of '" + s.info.key + "'";
+  else if (s.msg.capture_time_ns() > now + fromSeconds(kMaxAheadS))
+    why = "capture time " + std::to_string(toSeconds(s.msg.capture_time_ns() - now)) + " s ahead of this host's clock";
+  if (!why.empty()) {
+    std::uint64_t n = 0;
+    {
+      std::lock_guard lock(mutex_);
+      n = ++refused_;
+    }
+    bus::reportMalformed(bus::spec(bus::Topic::Tracks2D).name, s.info.key, n, why);
+    return;
+  }
   {
     std::lock_guard lock(mutex_);
     pending_.push_back(toCore(s.msg));
-    clock_.observe(s.msg.camera_id(), s.msg.capture_time_ns(), wallNs());
+    // Only the site's cameras pace the steps; the core counts the others.
+    if (known_.count(s.msg.camera_id())) clock_.observe(s.msg.camera_id(), s.msg.capture_time_ns(), now);
   }
   wake_.notify_one();
 }
@@ -177,8 +199,9 @@ void FusionNode::publish(const fusion::Targets& t) {
 
 void FusionNode::fillStatus(msg::NodeStatus& status) {
   const Nanos now = steadyNs();
-  const auto ts = tracks_sub_ ? tracks_sub_->stats() : bus::SubscriberStats{};
+  auto ts = tracks_sub_ ? tracks_sub_->stats() : bus::SubscriberStats{};
   std::lock_guard lock(mutex_);
+  ts.malformed += refused_;  // parsed, but lying about their camera or time
   const double hz = step_rate_.rate(now);
   addTopicCounters(status, bus::Topic::Tracks2D, ts, 0);
   addTopicCounters(status, bus::Topic::Targets3D, targets_pub_.published(), hz);
@@ -191,6 +214,7 @@ void FusionNode::fillStatus(msg::NodeStatus& status) {
   m["step_p99_ms"] = step_ms_.percentile(99);
   m["late_frames"] = static_cast<double>(fusion_.lateFrames());
   m["unknown_camera_frames"] = static_cast<double>(fusion_.unknownCameraFrames());
+  m["refused_tracks"] = static_cast<double>(refused_);
   int used = 0;
   std::string missing;
   for (const auto& c : timing_) {
