@@ -84,6 +84,23 @@ void TrackerNode::run() {
 
 void TrackerNode::process(const bus::Sample<msg::Frame>& s) {
   const Nanos t0 = steadyNs();
+  // The key filter passes this camera's key; a payload naming another
+  // camera lies about where it comes from, and a capture time far ahead of
+  // this host's clock would be handed on to fusion as if it were now.
+  std::string why;
+  if (s.msg.camera_id() != camera_id_)
+    why = "frame of camera '" + s.msg.camera_id() + "' under the key of '" + camera_id_ + "'";
+  else if (s.msg.capture_time_ns() > wallNs() + fromSeconds(kMaxAheadS))
+    why = "capture time " + std::to_string(toSeconds(s.msg.capture_time_ns() - wallNs())) + " s ahead of this host's clock";
+  if (!why.empty()) {
+    std::uint64_t n = 0;
+    {
+      std::lock_guard lock(mutex_);
+      n = ++refused_;
+    }
+    bus::reportMalformed(bus::spec(bus::Topic::Frames).name, s.info.key, n, why);
+    return;
+  }
   {
     std::lock_guard lock(mutex_);
     in_rate_.tick(t0);
@@ -172,8 +189,9 @@ void TrackerNode::annotate(const cv::Mat& image, const tracker::Tracks& tracks) 
 
 void TrackerNode::fillStatus(msg::NodeStatus& status) {
   const Nanos now = steadyNs();
-  const auto fs = frames_.stats();
+  auto fs = frames_.stats();
   std::lock_guard lock(mutex_);
+  fs.malformed += refused_;  // parsed, but lying about their camera or time
   status.set_camera_id(camera_id_);
   const double in_hz = in_rate_.rate(now), out_hz = out_rate_.rate(now);
   addTopicCounters(status, bus::Topic::Frames, fs, in_hz);
@@ -188,6 +206,7 @@ void TrackerNode::fillStatus(msg::NodeStatus& status) {
   m["dropped_frames"] = static_cast<double>(fs.overflow);
   m["lost_frames"] = static_cast<double>(fs.drops);
   m["decode_errors"] = static_cast<double>(decode_errors_);
+  m["refused_frames"] = static_cast<double>(refused_);
   const double silent_s = last_frame_wall_ns_ ? toSeconds(wallNs() - last_frame_wall_ns_) : -1;
   const std::uint64_t dropped_now = fs.overflow - overflow_reported_;
   overflow_reported_ = fs.overflow;

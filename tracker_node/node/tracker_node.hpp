@@ -50,6 +50,10 @@ class TrackerNode final : public Node {
   Percentiles latency_ms_{512};
   std::size_t live_tracks_ = 0;
   std::uint64_t decode_errors_ = 0;
+  // Frames refused after parsing: another camera's id under this camera's
+  // key, or a capture time more than kMaxAheadS ahead of this host's clock.
+  static constexpr double kMaxAheadS = 2.0;
+  std::uint64_t refused_ = 0;
   std::uint64_t overflow_reported_ = 0;  // frames dropped as of the last status
   std::int64_t last_frame_wall_ns_ = 0;
   std::string last_error_;
