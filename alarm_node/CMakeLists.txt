@@ -1,5 +1,6 @@
 # alarm_node: rules, alarm lifecycle and sinks.
 #   panoptes_alarm        the core: rules on 3-D targets, alarm lifecycle (no DDS, no clock)
+#   panoptes_alarm_snapshot  JPEG crops of a target from the latest frames (no DDS)
 #   panoptes_alarm_sinks  log, JSON lines, webhook (libcurl), MQTT (libmosquitto), command hook
 #   alarm_node            the executable (node adapter over panoptes_node)
 find_package(PkgConfig REQUIRED)
@@ -15,6 +16,14 @@ target_link_libraries(panoptes_alarm PUBLIC panoptes_proto)
 target_compile_features(panoptes_alarm PUBLIC cxx_std_20)
 panoptes_warnings(panoptes_alarm)
 
+# Snapshots: the target cut from a camera's latest frame (fusion's camera model, OpenCV).
+add_library(panoptes_alarm_snapshot STATIC src/snapshot.cpp)
+target_include_directories(panoptes_alarm_snapshot PUBLIC include)
+target_link_libraries(panoptes_alarm_snapshot
+  PUBLIC panoptes_proto panoptes_fusion opencv_core
+  PRIVATE panoptes_frame_codec opencv_imgcodecs)
+panoptes_warnings(panoptes_alarm_snapshot)
+
 add_library(panoptes_alarm_sinks STATIC
   src/sink_set.cpp
   src/outputs/webhook_output.cpp
@@ -28,5 +37,5 @@ panoptes_warnings(panoptes_alarm_sinks)
 
 add_executable(alarm_node main.cpp node/alarm_node.cpp)
 target_include_directories(alarm_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(alarm_node PRIVATE panoptes_node panoptes_alarm panoptes_alarm_sinks)
+target_link_libraries(alarm_node PRIVATE panoptes_node panoptes_alarm panoptes_alarm_sinks panoptes_alarm_snapshot)
 panoptes_warnings(alarm_node)

@@ -21,7 +21,7 @@ void addFlags(Flags&) {}
 
 AlarmNode::AlarmNode(NodeContext& ctx) : ctx_(ctx), alarms_pub_(ctx.participant, bus::Topic::Alarms) {
   if (!ctx.site) throw std::runtime_error("--config is required");
-  auto made = alarm::Engine::create(ctx.site->site);
+  auto made = alarm::Engine::create(ctx.site->site, alarm::kTrackedInput);
   if (!made.ok()) {
     std::string all;
     for (const auto& e : made.errors) all += "\n  " + e.str();
@@ -42,11 +42,34 @@ AlarmNode::AlarmNode(NodeContext& ctx) : ctx_(ctx), alarms_pub_(ctx.participant,
     throw std::runtime_error("alarm sinks:" + all);
   }
   sinks_ = std::move(sinks.sinks);
+  for (const auto& r : ctx.site->site.rules())
+    if (r.snapshot()) snapshot_rules_.insert(r.id());
+  if (!snapshot_rules_.empty()) {
+    std::vector<std::string> problems;
+    config::Site site_copy = ctx.site->site;
+    for (auto& cam : *site_copy.mutable_cameras()) {  // calibration files relative to the site file
+      if (cam.calibration().has_opencv_yaml())
+        cam.mutable_calibration()->set_opencv_yaml(ctx.site->resolve(cam.calibration().opencv_yaml()).string());
+    }
+    cutter_ = std::make_unique<alarm::SnapshotCutter>(alarm::SnapshotCutter::create(site_copy, {}, &problems));
+    for (const auto& p : problems) spdlog::warn("snapshots: {}", p);
+    frames_ = std::make_unique<alarm::FrameStore>(cutter_->cameras());
+    if (frames_->cameras().empty()) {
+      spdlog::warn("snapshots: no camera of the site has a calibration; alarms go without snapshots");
+    } else {
+      frames_sub_ = std::make_unique<bus::Subscriber<msg::Frame>>(
+          ctx.participant, bus::Topic::Frames, [this](bus::Sample<msg::Frame>&& s) {
+            if (frames_->wants(s.msg.camera_id())) frames_->put(std::make_shared<const msg::Frame>(std::move(s.msg)));
+          });
+    }
+  }
   status_sub_ = std::make_unique<bus::Subscriber<msg::NodeStatus>>(
       ctx.participant, bus::Topic::Status, [this](bus::Sample<msg::NodeStatus>&& s) { onStatus(std::move(s)); });
   targets_sub_ = std::make_unique<bus::Subscriber<msg::Targets3D>>(
       ctx.participant, bus::Topic::Targets3D, [this](bus::Sample<msg::Targets3D>&& s) { onTargets(std::move(s)); });
-  spdlog::info("{} rule(s), {} sink(s)", engine_->ruleCount(), sinks_->size());
+  spdlog::info("{} rule(s), {} sink(s), snapshots from {} camera(s)", engine_->ruleCount(), sinks_->size(),
+               frames_ ? frames_->cameras().size() : 0);
+  output_ = std::thread([this] { runOutput(); });
 }
 
 AlarmNode::~AlarmNode() { stop(); }
@@ -60,6 +83,13 @@ void AlarmNode::stop() {
   if (ticker_.joinable()) ticker_.join();
   targets_sub_.reset();
   status_sub_.reset();
+  {
+    std::lock_guard lock(out_mutex_);
+    out_stop_ = true;  // the output thread sends what is queued, then ends
+  }
+  out_cv_.notify_all();
+  if (output_.joinable()) output_.join();
+  frames_sub_.reset();
   if (sinks_) sinks_->waitIdle(std::chrono::milliseconds(500));
 }
 
@@ -79,14 +109,74 @@ alarm::StepContext AlarmNode::context(std::int64_t time_ns) {
   return c;
 }
 
-void AlarmNode::emit(const std::vector<msg::Alarm>& alarms, std::int64_t stamp_ns) {
-  for (const auto& a : alarms) alarms_pub_.publish(a, a.alarm_id(), stamp_ns);
-  sinks_->publish(alarms);
-  std::lock_guard lock(mutex_);
-  if (!alarms.empty()) latency_ms_.add(toMs(wallNs() - stamp_ns));
-  for (const auto& a : alarms) {
-    if (a.state() == msg::RAISED) ++raised_;
-    if (a.state() == msg::CLEARED) ++cleared_;
+// On the step's thread: only what the snapshot needs is noted (no frame).
+void AlarmNode::emit(std::vector<msg::Alarm> alarms, std::int64_t stamp_ns) {
+  if (alarms.empty()) return;
+  Batch b;
+  b.stamp_ns = stamp_ns;
+  b.wants.resize(alarms.size());
+  if (frames_ && !frames_->cameras().empty()) {
+    std::lock_guard lock(mutex_);
+    for (std::size_t i = 0; i < alarms.size(); ++i) {
+      const msg::Alarm& a = alarms[i];
+      if (a.state() != msg::RAISED || a.target_ids_size() == 0 || !snapshot_rules_.count(a.rule_id())) continue;
+      alarm::SnapshotTarget t;
+      t.position = {a.where().x(), a.where().y(), a.where().z()};
+      const auto h = heights_.find(a.target_ids(0));
+      t.height_m = h != heights_.end() ? h->second : 0;
+      t.cameras.assign(a.evidence().cameras().begin(), a.evidence().cameras().end());
+      t.time_ns = a.time_ns();
+      b.wants[i] = std::move(t);
+    }
+  }
+  b.alarms = std::move(alarms);
+  {
+    std::lock_guard lock(out_mutex_);
+    out_queue_.push_back(std::move(b));
+  }
+  out_cv_.notify_one();
+}
+
+// The output thread: snapshots, then the bus and the sinks, in step order.
+void AlarmNode::runOutput() {
+  for (;;) {
+    Batch b;
+    std::size_t backlog = 0;
+    {
+      std::unique_lock lock(out_mutex_);
+      out_cv_.wait(lock, [&] { return out_stop_ || !out_queue_.empty(); });
+      if (out_queue_.empty()) return;  // stopping, everything sent
+      b = std::move(out_queue_.front());
+      out_queue_.pop_front();
+      backlog = out_queue_.size();
+    }
+    std::uint64_t cut = 0, missing = 0, skipped = 0;
+    for (std::size_t i = 0; i < b.alarms.size(); ++i) {
+      if (!b.wants[i]) continue;
+      if (backlog > kSnapshotBacklog) {  // falling behind: alarms first
+        ++skipped;
+        continue;
+      }
+      if (auto s = cutter_->cut(*b.wants[i], *frames_)) {
+        msg::Evidence& e = *b.alarms[i].mutable_evidence();
+        e.set_snapshot_camera(s->camera_id);
+        e.set_snapshot_jpeg(std::move(s->jpeg));
+        ++cut;
+      } else {
+        ++missing;
+      }
+    }
+    for (const auto& a : b.alarms) alarms_pub_.publish(a, a.alarm_id(), b.stamp_ns);
+    sinks_->publish(b.alarms);
+    std::lock_guard lock(mutex_);
+    latency_ms_.add(toMs(wallNs() - b.stamp_ns));
+    snapshots_ += cut;
+    snapshots_missing_ += missing;
+    snapshots_skipped_ += skipped;
+    for (const auto& a : b.alarms) {
+      if (a.state() == msg::RAISED) ++raised_;
+      if (a.state() == msg::CLEARED) ++cleared_;
+    }
   }
 }
 
@@ -101,7 +191,12 @@ void AlarmNode::onTargets(bus::Sample<msg::Targets3D>&& s) {
     last_step_wall_ns_ = wallNs();
   }
   const Nanos t1 = steadyNs();
-  emit(alarms, s.msg.time_ns());
+  if (frames_) {
+    std::lock_guard lock(mutex_);
+    heights_.clear();
+    for (const auto& t : s.msg.targets()) heights_[t.global_id()] = t.height_m();
+  }
+  emit(std::move(alarms), s.msg.time_ns());
   std::lock_guard lock(mutex_);
   step_ms_.add(toMs(t1 - t0));
   step_rate_.tick(t1);
@@ -120,7 +215,7 @@ void AlarmNode::runTicker() {
       t = last_step_ns_ ? last_step_ns_ + (wallNs() - last_step_wall_ns_) : wallNs();
       alarms = engine_->tick(t, context(t));
     }
-    emit(alarms, t);
+    emit(std::move(alarms), t);
   }
 }
 
@@ -146,6 +241,11 @@ void AlarmNode::fillStatus(msg::NodeStatus& status) {
   m["alarms_raised"] = static_cast<double>(raised_);
   m["alarms_cleared"] = static_cast<double>(cleared_);
   m["alarms_active"] = static_cast<double>(active);
+  if (frames_) {
+    m["snapshots"] = static_cast<double>(snapshots_);
+    m["snapshots_missing"] = static_cast<double>(snapshots_missing_);  // no recent frame showed the target
+    m["snapshots_skipped"] = static_cast<double>(snapshots_skipped_);  // output behind: sent without
+  }
   std::string failing;
   for (const auto& c : sinks_->counters()) {
     m["sink." + c.id + ".sent"] = static_cast<double>(c.sent);

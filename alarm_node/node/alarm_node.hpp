@@ -2,15 +2,29 @@
 // alarm_node's adapter: Targets3D in, rules evaluated by the alarm core,
 // alarms out on the alarms topic and to every configured sink. Camera
 // health comes from the status topic (camera nodes' own reports).
+//
+// The step (engine) runs on the Targets3D callback and hands each step's
+// alarms to one output thread, in order, which attaches snapshots (rules with
+// `snapshot: true`: a JPEG of the target cut from the latest frame of a camera
+// that saw it), publishes them on the bus and gives them to the sinks. The
+// frames of the site's calibrated cameras are subscribed only when a rule
+// wants snapshots; the latest one per camera is kept, encoded (no decode on
+// the frame path or in the step).
 #include <atomic>
+#include <condition_variable>
+#include <deque>
 #include <map>
+#include <optional>
+#include <set>
 #include <thread>
 #include <mutex>
 
 #include "panoptes/alarm/engine.hpp"
 #include "panoptes/alarm/sinks.hpp"
+#include "panoptes/alarm/snapshot.hpp"
 #include "panoptes/common/node.hpp"
 #include "panoptes/common/time.hpp"
+#include "panoptes/frame.pb.h"
 #include "panoptes/status.pb.h"
 #include "panoptes/targets3d.pb.h"
 
@@ -31,7 +45,16 @@ class AlarmNode final : public Node {
   void onStatus(bus::Sample<msg::NodeStatus>&& s);
   void runTicker();
   alarm::StepContext context(std::int64_t time_ns);
-  void emit(const std::vector<msg::Alarm>& alarms, std::int64_t stamp_ns);
+  void emit(std::vector<msg::Alarm> alarms, std::int64_t stamp_ns);
+  void runOutput();
+
+  // One step's alarms on their way out; `wants[i]`: what to cut for alarms[i].
+  struct Batch {
+    std::vector<msg::Alarm> alarms;
+    std::vector<std::optional<alarm::SnapshotTarget>> wants;
+    std::int64_t stamp_ns = 0;
+  };
+  static constexpr std::size_t kSnapshotBacklog = 32;  // batches queued: beyond, no snapshots
 
   NodeContext& ctx_;
   std::unique_ptr<alarm::Engine> engine_;
@@ -44,11 +67,22 @@ class AlarmNode final : public Node {
   std::atomic<bool> stop_{false};
   std::mutex mutex_;
   std::map<std::string, std::int64_t> camera_seen_;  // camera id -> last RUNNING status time
+  std::map<std::uint64_t, double> heights_;           // global id -> height_m of the last step
+  std::set<std::string> snapshot_rules_;              // rule ids with snapshot: true
+  std::unique_ptr<alarm::SnapshotCutter> cutter_;
+  std::unique_ptr<alarm::FrameStore> frames_;
+  std::uint64_t snapshots_ = 0, snapshots_missing_ = 0, snapshots_skipped_ = 0;
+  std::mutex out_mutex_;
+  std::condition_variable out_cv_;
+  std::deque<Batch> out_queue_;
+  bool out_stop_ = false;
+  std::thread output_;
   Percentiles step_ms_{512};
   Percentiles latency_ms_{512};
   RateMeter step_rate_{2.0};
   std::uint64_t raised_ = 0, cleared_ = 0;
   std::unique_ptr<bus::Subscriber<msg::NodeStatus>> status_sub_;
+  std::unique_ptr<bus::Subscriber<msg::Frame>> frames_sub_;
   std::unique_ptr<bus::Subscriber<msg::Targets3D>> targets_sub_;  // last: stopped first
 };
 

@@ -104,6 +104,9 @@ struct Slot {
   Vec3 velocity;
   std::vector<std::string> cameras;
   Nanos last_seen = 0;
+  Nanos first_seen = 0;          // fusion's first_seen_ns, or the first step here
+  bool measured = true;          // CONFIRMED in its last step (not COASTING)
+  bool born_near = false;        // first seen within duplicate_radius_m of another target
   std::uint64_t epoch = 0;       // step number it was last given in
   bool gone = false;             // deleted or vanished in this step
   std::deque<Vec3> path;
@@ -137,6 +140,7 @@ Targets targetsFrom(const msg::Targets3D& message) {
     t.position = {m.position().x(), m.position().y(), m.position().z()};
     t.velocity = {m.velocity().x(), m.velocity().y(), m.velocity().z()};
     t.cameras.assign(m.cameras().begin(), m.cameras().end());
+    t.first_seen_ns = m.first_seen_ns();
     switch (m.state()) {
       case msg::TARGET_TENTATIVE: t.state = TargetState::Tentative; break;
       case msg::TARGET_COASTING: t.state = TargetState::Coasting; break;
@@ -182,8 +186,27 @@ struct Engine::Impl {
   std::map<std::string, Nanos> camera_last_seen;
   std::uint64_t epoch = 0;
   Nanos first_step_ns = kNever;
-  SnapshotProvider* snapshots = nullptr;
   std::vector<msg::Alarm>* out = nullptr;
+  static constexpr std::size_t kNoSlot = static_cast<std::size_t>(-1);
+  std::size_t current_slot = kNoSlot;  // the target whose rule state advance() works on
+
+  // May the target at slot i raise an alarm of rule r now (EngineOptions)?
+  bool targetMayRaise(const RuleRuntime& r, std::size_t i, Nanos t) const {
+    const Slot& s = slots[i];
+    if (!s.measured || t - s.first_seen < toNs(options.min_target_age_s)) return false;
+    const double radius = options.duplicate_radius_m;
+    const auto kind = r.config.kind();
+    if (radius <= 0 || !(kind == config::RULE_ZONE_INTRUSION || kind == config::RULE_LOITERING ||
+                         kind == config::RULE_SPEED)) {
+      return true;
+    }
+    if (!s.born_near) return true;
+    for (std::size_t k = 0; k < slots.size(); ++k) {
+      if (k == i || !slots[k].used || !r.targets[k].cause.alarm) continue;
+      if (std::hypot(slots[k].pos.x - s.pos.x, slots[k].pos.y - s.pos.y) <= radius) return false;
+    }
+    return true;
+  }
 
   // --- lifecycle -----------------------------------------------------------
 
@@ -199,14 +222,6 @@ struct Engine::Impl {
     a->set_raised_time_ns(t);
     a->set_time_ns(t);
     fill(*a);
-    if (r.config.snapshot() && snapshots && a->target_ids_size() > 0) {
-      const std::vector<std::string> cams(a->evidence().cameras().begin(),
-                                          a->evidence().cameras().end());
-      if (auto snap = snapshots->snapshot(a->target_ids(0), cams, t)) {
-        a->mutable_evidence()->set_snapshot_camera(snap->camera_id);
-        a->mutable_evidence()->set_snapshot_jpeg(std::move(snap->jpeg));
-      }
-    }
     out->push_back(*a);
     c.alarm = std::move(a);
     c.last_update_ns = t;
@@ -237,7 +252,8 @@ struct Engine::Impl {
       c.condition_since = t;
     }
     if (!c.alarm) {
-      if (r.open && t - c.condition_since >= r.debounce && t >= c.cooldown_until) {
+      if (r.open && t - c.condition_since >= r.debounce && t >= c.cooldown_until &&
+          (current_slot == kNoSlot || targetMayRaise(r, current_slot, t))) {
         raise(r, c, key, t, fill);
       }
       return;
@@ -355,7 +371,8 @@ struct Engine::Impl {
     if (st.pending_side != 0) {
       if (banded == -st.pending_side) {
         st.pending_side = 0;  // went back before the crossing was confirmed
-      } else if (banded == st.pending_side && t - st.pending_since >= r.debounce) {
+      } else if (banded == st.pending_side && t - st.pending_since >= r.debounce &&
+                 targetMayRaise(r, i, t)) {
         const int to = st.pending_side;
         st.pending_side = 0;
         st.last_side = to;
@@ -509,6 +526,15 @@ struct Engine::Impl {
     s.velocity = target.velocity;
     s.cameras = target.cameras;
     s.last_seen = t;
+    if (s.epoch == 0) {
+      s.first_seen = target.first_seen_ns > 0 ? std::min<Nanos>(target.first_seen_ns, t) : t;
+      const double radius = options.duplicate_radius_m;
+      for (std::size_t k = 0; radius > 0 && k < slots.size() && !s.born_near; ++k) {
+        s.born_near = k != i && slots[k].used && slots[k].epoch != 0 &&
+                      std::hypot(slots[k].pos.x - s.pos.x, slots[k].pos.y - s.pos.y) <= radius;
+      }
+    }
+    s.measured = target.state != TargetState::Coasting;
     if (s.epoch == epoch) {  // the same id twice in one step: keep the last
       present.erase(std::remove(present.begin(), present.end(), i), present.end());
     }
@@ -539,7 +565,6 @@ struct Engine::Impl {
 Engine::Engine(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 Engine::~Engine() = default;
 
-void Engine::setSnapshotProvider(SnapshotProvider* provider) { impl_->snapshots = provider; }
 std::size_t Engine::ruleCount() const { return impl_->rules.size(); }
 
 EngineOrErrors Engine::create(const config::Site& site, EngineOptions options) {
@@ -654,8 +679,10 @@ EngineOrErrors Engine::create(const config::Site& site, EngineOptions options) {
     r.hysteresis = rule.hysteresis();
     impl->rules.push_back(std::move(r));
   }
-  if (options.update_period_s <= 0 || options.absent_grace_s < 0 || options.path_length < 0) {
-    error("options", "update_period_s must be > 0, absent_grace_s and path_length >= 0");
+  if (options.update_period_s <= 0 || options.absent_grace_s < 0 || options.path_length < 0 ||
+      options.min_target_age_s < 0 || options.duplicate_radius_m < 0) {
+    error("options", "update_period_s must be > 0; absent_grace_s, path_length, min_target_age_s and "
+                     "duplicate_radius_m >= 0");
   }
   if (result.errors.empty()) result.engine.reset(new Engine(std::move(impl)));
   return result;
@@ -709,13 +736,22 @@ std::vector<msg::Alarm> Engine::Impl::run(const Targets* targets, std::int64_t t
   for (RuleRuntime& r : m.rules) {
     switch (r.config.kind()) {
       case config::RULE_ZONE_INTRUSION:
-        for (const std::size_t i : m.present) m.zoneIntrusion(r, i, t);
+        for (const std::size_t i : m.present) {
+          m.current_slot = i;
+          m.zoneIntrusion(r, i, t);
+        }
         break;
       case config::RULE_LOITERING:
-        for (const std::size_t i : m.present) m.loitering(r, i, t);
+        for (const std::size_t i : m.present) {
+          m.current_slot = i;
+          m.loitering(r, i, t);
+        }
         break;
       case config::RULE_SPEED:
-        for (const std::size_t i : m.present) m.speed(r, i, t);
+        for (const std::size_t i : m.present) {
+          m.current_slot = i;
+          m.speed(r, i, t);
+        }
         break;
       case config::RULE_TRIPWIRE:
         for (const std::size_t i : m.present) m.tripwire(r, i, t);
@@ -726,13 +762,16 @@ std::vector<msg::Alarm> Engine::Impl::run(const Targets* targets, std::int64_t t
         }
         break;
       case config::RULE_CROWDING:
+        m.current_slot = Impl::kNoSlot;
         m.crowding(r, t);
         break;
       case config::RULE_CAMERA_HEALTH:
+        m.current_slot = Impl::kNoSlot;
         m.cameraHealth(r, t);
         break;
     }
   }
+  m.current_slot = Impl::kNoSlot;
   for (const std::size_t i : m.gone) {
     for (RuleRuntime& r : m.rules) m.targetGone(r, i, t);
     m.release(i);

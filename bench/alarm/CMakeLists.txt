@@ -1,6 +1,7 @@
 # alarm benchmarks
 #   bench_alarm_speed  step time, 200 targets x 50 rules, against bare point-in-polygon
-#   bench_alarm_eval   ground-truth tracks of the standard scenario vs expected events
+#   bench_alarm_eval   the standard scenario's expected events vs alarms on ground-truth
+#                      tracks and on fusion output (ground-truth boxes, tracker)
 add_executable(bench_alarm_speed bench_alarm_speed.cpp)
 target_link_libraries(bench_alarm_speed PRIVATE panoptes_alarm)
 panoptes_warnings(bench_alarm_speed)
@@ -9,8 +10,16 @@ if(BUILD_TESTING)
   set_tests_properties(bench_alarm_speed PROPERTIES LABELS bench)
 endif()
 
+# The two fusion inputs of the standard scenario (ground-truth boxes + noise,
+# the tracker on rendered frames), for any bench that runs the fusion core.
+add_library(panoptes_bench_observations STATIC observations.cpp)
+target_include_directories(panoptes_bench_observations PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(panoptes_bench_observations PUBLIC panoptes_fusion panoptes_sim panoptes_tracker
+  PRIVATE panoptes_config)
+panoptes_warnings(panoptes_bench_observations)
+
 add_executable(bench_alarm_eval bench_alarm_eval.cpp)
-target_link_libraries(bench_alarm_eval PRIVATE panoptes_alarm panoptes_sim)
+target_link_libraries(bench_alarm_eval PRIVATE panoptes_alarm panoptes_bench_observations)
 panoptes_warnings(bench_alarm_eval)
 if(BUILD_TESTING)
   add_test(NAME bench_alarm_eval COMMAND bench_alarm_eval --check)

@@ -1,14 +1,31 @@
-// The alarm core on the standard scenario's ground-truth 3-D tracks,
-// compared with the simulator's expected events: precision and recall per
-// rule, and the delay from each event to its alarm (p50, max).
-// Issue 6 target with ground-truth input: precision = recall = 1.0 for
-// every rule, delay <= the rule's debounce + one step.
+// The alarm core on the standard scenario, compared with the simulator's
+// expected events: precision and recall per rule, and the delay from each
+// event to its alarm (p50, max), for three inputs:
+//   gt       the ground-truth 3-D tracks (target id = walker id)
+//   boxes    the ground-truth 2-D boxes with 1 px noise through the fusion core
+//   tracker  the 2-D tracker core on the rendered frames of the four cameras,
+//            through the fusion core
+// (observations.hpp builds the two fusion inputs.) Fusion's global ids are
+// mapped to walkers by matching targets to walkers on the ground in every
+// step (Hungarian, 0.5 m): an alarm belongs to the walker its target was
+// last matched to, 0 (a false alarm) when it never was.
+// Issue 6 targets: with ground-truth input precision = recall = 1.0 for every
+// rule and delay <= the rule's debounce + one step; on fusion output
+// precision and recall >= 0.95 (the delay is reported: it includes fusion's
+// confirmation time).
 //
-//   bench_alarm_eval [--check] [--noise-m S]
+//   bench_alarm_eval [--input gt,boxes,tracker] [--check] [--noise-m S] [--verbose]
+//   --input    which inputs, comma-separated (default all three)
 //   --check    exit 1 when a target is missed
-//   --noise-m  add Gaussian noise of S metres to every position (and S m/s
-//              to every velocity), seeded: how the rules cope with jitter
-//              like a tracker's (the targets are for S = 0)
+//   --noise-m  gt input: add Gaussian noise of S metres to every position
+//              (and S m/s to every velocity), seeded
+//   --raw      fusion inputs: the engine's default options instead of
+//              alarm::kTrackedInput (what alarm_node uses: minimum target
+//              age, measured targets, duplicate radius); ground truth always
+//              runs with the default options
+//   --verbose  every alarm as it is raised or cleared
+//   --trace IDS fusion inputs: every step of the targets with these global ids
+//              (state, position, velocity, nearest walker)
 //
 // Event kinds and the alarm that answers each:
 //   zone_enter -> RAISED of the zone_intrusion rule, zone_exit -> its CLEARED,
@@ -18,25 +35,43 @@
 // bench also adds one rule of its own, camera_health on every camera, and
 // expects it when a camera's outage (World::inOutage) outlasts timeout_s.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <map>
+#include <optional>
 #include <random>
+#include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "observations.hpp"
 #include "panoptes/alarm/engine.hpp"
+#include "panoptes/fusion/assignment.hpp"
+#include "panoptes/fusion/fusion.hpp"
 #include "panoptes/sim/world.hpp"
 
 namespace {
 
 using namespace panoptes;
 
+enum class Input { GroundTruth, Boxes, Tracker };
+
+const char* inputName(Input in) {
+  switch (in) {
+    case Input::GroundTruth: return "ground-truth 3-D tracks";
+    case Input::Boxes: return "ground-truth boxes + 1 px noise -> fusion";
+    case Input::Tracker: return "2-D tracker on rendered frames -> fusion";
+  }
+  return "";
+}
+
 struct Event {
   double time_s = 0;
-  std::uint64_t target = 0;  // 0: a camera event
+  std::uint64_t target = 0;  // walker id; 0: a camera event
   std::string camera;
   std::string direction;
   bool matched = false;
@@ -44,9 +79,12 @@ struct Event {
 
 struct Answer {
   double time_s = 0;
-  std::uint64_t target = 0;
+  std::uint64_t target = 0;  // walker id (0: none)
+  std::uint64_t global_id = 0;
   std::string camera;
   std::string direction;
+  std::string cameras;       // cameras that saw the target
+  double age_s = -1;         // target age at the alarm (fusion input), seconds
   bool matched = false;
 };
 
@@ -74,33 +112,41 @@ std::string channelOf(const std::string& rule_kind, msg::AlarmState state) {
   return rule_kind;  // tripwire, loitering, camera_health, ...
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  bool check = false;
-  double noise_m = 0;
-  for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--check") == 0) {
-      check = true;
-    } else if (std::strcmp(argv[i], "--noise-m") == 0 && i + 1 < argc) {
-      noise_m = std::atof(argv[++i]);
-    } else {
-      std::fprintf(stderr, "usage: bench_alarm_eval [--check] [--noise-m S]\n");
-      return 2;
+alarm::Targets alarmTargets(const fusion::Targets& fused) {
+  alarm::Targets out;
+  for (const fusion::Target& t : fused.targets) {
+    alarm::Target g;
+    g.id = t.global_id;
+    g.position = {t.position.x, t.position.y, t.position.z};
+    g.velocity = {t.velocity.x, t.velocity.y, t.velocity.z};
+    g.cameras = t.cameras;
+    g.first_seen_ns = t.first_seen_ns;
+    switch (t.state) {
+      case fusion::TargetState::kTentative: g.state = alarm::TargetState::Tentative; break;
+      case fusion::TargetState::kConfirmed: g.state = alarm::TargetState::Confirmed; break;
+      case fusion::TargetState::kCoasting: g.state = alarm::TargetState::Coasting; break;
+      case fusion::TargetState::kDeleted: g.state = alarm::TargetState::Deleted; break;
     }
+    out.push_back(std::move(g));
   }
+  return out;
+}
+
+struct Result {
+  std::map<std::string, Channel> channels;  // key: rule_id + "/" + what
+  bool met = true;
+  double seconds = 0;  // wall time of the run
+};
+
+std::optional<Result> evaluate(const sim::World& world, Input input, double noise_m, bool verbose,
+                               const std::set<std::uint64_t>& trace, bool raw) {
+  const auto wall0 = std::chrono::steady_clock::now();
   std::mt19937 rng(6);
   std::normal_distribution<double> jitter(0.0, 1.0);
   auto noisy = [&](double v) { return noise_m > 0 ? v + noise_m * jitter(rng) : v; };
-  std::string error;
-  auto world = sim::World::create(sim::standardScenario(), &error);
-  if (!world) {
-    std::fprintf(stderr, "standard scenario: %s\n", error.c_str());
-    return 1;
-  }
-  const double fps = world->fps();
+  const double fps = world.fps();
   const double step_s = 1.0 / fps;
-  config::Site site = world->site();
+  config::Site site = world.site();
   // The bench's own camera-health rule (the standard site has none).
   constexpr double kHealthTimeout = 1.0;
   auto* health = site.add_rules();
@@ -108,48 +154,107 @@ int main(int argc, char** argv) {
   health->set_kind(config::RULE_CAMERA_HEALTH);
   health->set_timeout_s(kHealthTimeout);
 
-  auto made = alarm::Engine::create(site);
+  // Ground truth: the rules as they are; fusion output: what alarm_node uses.
+  const bool tracked = input != Input::GroundTruth && !raw;
+  auto made = alarm::Engine::create(site, tracked ? alarm::kTrackedInput : alarm::EngineOptions{});
   if (!made.ok()) {
     for (const auto& e : made.errors) std::fprintf(stderr, "site: %s\n", e.str().c_str());
-    return 1;
+    return std::nullopt;
   }
   alarm::Engine& engine = *made.engine;
 
-  std::map<std::string, Channel> channels;  // key: rule_id + "/" + what
+  std::optional<bench::ObservationSource> source;
+  std::optional<fusion::Fusion> fusion;
+  if (input != Input::GroundTruth) {
+    std::string error;
+    source = bench::ObservationSource::create(
+        world, input == Input::Tracker ? bench::FusionInput::Tracker : bench::FusionInput::GroundTruthBoxes, {},
+        &error);
+    if (!source) {
+      std::fprintf(stderr, "%s\n", error.c_str());
+      return std::nullopt;
+    }
+    auto f = fusion::Fusion::create(site.fusion(), source->cameras());
+    if (!f) {
+      std::fprintf(stderr, "fusion: %s\n", f.error().c_str());
+      return std::nullopt;
+    }
+    fusion.emplace(std::move(*f));
+  }
+
+  Result result;
   auto channel = [&](const std::string& rule_id, const std::string& what) -> Channel& {
-    Channel& c = channels[rule_id + "/" + what];
+    Channel& c = result.channels[rule_id + "/" + what];
     c.rule_id = rule_id;
     c.what = what;
     for (const auto& r : site.rules()) {
-      if (r.id() == rule_id) c.budget_s = (what == "zone_exit" ? r.debounce_s() : r.debounce_s()) + step_s;
+      if (r.id() == rule_id) c.budget_s = r.debounce_s() + step_s;
     }
     return c;
   };
-  for (const auto& e : world->expectedEvents()) {
+  for (const auto& e : world.expectedEvents()) {
     if (e.rule_id.empty()) continue;
     channel(e.rule_id, e.kind).events.push_back({e.time_s, e.walker_id, "", e.direction, false});
   }
 
-  // Feed every frame: active walkers as confirmed targets (id = walker id),
-  // every camera not in its outage as seen at this frame.
-  const std::int64_t t0 = world->startTimeNs();
-  const auto& cams = world->cameras();
+  // Feed every frame; every camera not in its outage is seen at this frame.
+  const std::int64_t t0 = world.startTimeNs();
+  const auto& cams = world.cameras();
   std::vector<double> outage_start(cams.size(), -1);
-  for (int f = 0; f < world->frameCount(); ++f) {
+  std::map<std::uint64_t, std::uint64_t> walker_of;  // global id -> walker last matched to it
+  fusion::HungarianScratch scratch;
+  std::vector<double> costs;
+  std::vector<int> assignment;
+  for (int f = 0; f < world.frameCount(); ++f) {
     const std::int64_t t = t0 + static_cast<std::int64_t>(std::llround(f * 1e9 / fps));
+    const std::vector<sim::WalkerState> walkers = world.walkers(f);
     alarm::Targets targets;
-    for (const sim::WalkerState& w : world->walkers(f)) {
-      if (!w.active) continue;
-      alarm::Target g;
-      g.id = w.id;
-      g.position = {noisy(w.position.x), noisy(w.position.y), w.position.z};
-      g.velocity = {noisy(w.velocity.x), noisy(w.velocity.y), w.velocity.z};
-      g.cameras = {"gt"};
-      targets.push_back(std::move(g));
+    if (input == Input::GroundTruth) {
+      for (const sim::WalkerState& w : walkers) {
+        if (!w.active) continue;
+        alarm::Target g;
+        g.id = w.id;
+        g.position = {noisy(w.position.x), noisy(w.position.y), w.position.z};
+        g.velocity = {noisy(w.velocity.x), noisy(w.velocity.y), w.velocity.z};
+        g.cameras = {"gt"};
+        targets.push_back(std::move(g));
+        walker_of[w.id] = w.id;
+      }
+    } else {
+      targets = alarmTargets(fusion->fuse(source->observe(f), t));
+      // Global ids to walkers: this step's matching on the ground.
+      std::vector<const sim::WalkerState*> truth;
+      for (const auto& w : walkers)
+        if (w.active) truth.push_back(&w);
+      const int rows = static_cast<int>(truth.size()), cols = static_cast<int>(targets.size());
+      costs.assign(static_cast<std::size_t>(rows * cols), fusion::kInfeasible);
+      for (int r = 0; r < rows; ++r)
+        for (int k = 0; k < cols; ++k) {
+          const auto& p = targets[static_cast<std::size_t>(k)].position;
+          const double d = std::hypot(truth[r]->position.x - p.x, truth[r]->position.y - p.y);
+          if (d <= 0.5) costs[static_cast<std::size_t>(r * cols + k)] = d;
+        }
+      fusion::solveAssignment(costs, rows, cols, &scratch, &assignment);
+      for (const alarm::Target& g : targets) {
+        if (trace.count(g.id) == 0) continue;
+        double nearest = 1e9;
+        std::uint32_t who = 0;
+        for (const auto* w : truth) {
+          const double d = std::hypot(w->position.x - g.position.x, w->position.y - g.position.y);
+          if (d < nearest) nearest = d, who = w->id;
+        }
+        std::printf("    trace t=%.3f target %llu state %d at (%.2f, %.2f) v (%.2f, %.2f) cameras %zu, walker %u at %.2f m\n",
+                    f / fps, static_cast<unsigned long long>(g.id), static_cast<int>(g.state), g.position.x,
+                    g.position.y, g.velocity.x, g.velocity.y, g.cameras.size(), who, nearest);
+      }
+      for (int r = 0; r < rows; ++r) {
+        const int k = assignment[static_cast<std::size_t>(r)];
+        if (k >= 0) walker_of[targets[static_cast<std::size_t>(k)].id] = truth[r]->id;
+      }
     }
     alarm::StepContext ctx;
     for (std::size_t c = 0; c < cams.size(); ++c) {
-      if (!world->inOutage(c, f)) {
+      if (!world.inOutage(c, f)) {
         ctx.cameras.push_back({cams[c].id, t});
         if (outage_start[c] >= 0) {
           // The outage ended; it is expected as an alarm if it outlasted the timeout.
@@ -168,27 +273,39 @@ int main(int argc, char** argv) {
     }
     for (const msg::Alarm& a : engine.step(targets, t, ctx)) {
       const std::string what = channelOf(a.rule_kind(), a.state());
+      if (verbose) {
+        std::printf("    t=%.3f %s %s: %s\n", static_cast<double>(a.time_ns() - t0) * 1e-9,
+                    msg::AlarmState_Name(a.state()).c_str(), a.rule_id().c_str(), a.message().c_str());
+      }
       if (what.empty()) continue;
       Answer ans;
       ans.time_s = static_cast<double>(a.time_ns() - t0) * 1e-9;
-      ans.target = a.target_ids_size() > 0 ? a.target_ids(0) : 0;
+      if (a.target_ids_size() > 0) {
+        ans.global_id = a.target_ids(0);
+        const auto w = walker_of.find(ans.global_id);
+        ans.target = w != walker_of.end() ? w->second : 0;
+      }
       ans.camera = a.rule_kind() == "camera_health" ? a.evidence().cameras(0) : "";
+      for (const auto& cam : a.evidence().cameras()) ans.cameras += (ans.cameras.empty() ? "" : ",") + cam;
+      for (const alarm::Target& g : targets) {
+        if (g.id == ans.global_id && g.first_seen_ns > 0) ans.age_s = static_cast<double>(t - g.first_seen_ns) * 1e-9;
+      }
       ans.direction = a.evidence().direction();
       channel(a.rule_id(), what).answers.push_back(ans);
     }
   }
 
   // Match each event to the first unmatched alarm of its channel for the
-  // same target (or camera) and direction, from the event time to 2 s
-  // after it (a window much wider than the budget, so a late alarm shows
-  // as a delay over the budget rather than as a miss).
+  // same walker (or camera) and direction, from the event time to 2 s after
+  // it (a window much wider than the budget, so a late alarm shows as a
+  // delay over the budget rather than as a miss).
   constexpr double kWindowS = 2.0;
-  bool all_met = true;
-  std::printf("bench_alarm_eval: standard scenario, %d frames at %.0f fps, ground-truth tracks"
-              " (noise %.3f m)\n", world->frameCount(), fps, noise_m);
+  const bool fused = input != Input::GroundTruth;
+  std::printf("\n  input: %s (%d frames at %.0f fps), engine options %s\n", inputName(input), world.frameCount(),
+              fps, tracked ? "kTrackedInput" : "default");
   std::printf("  %-20s %-13s %6s %6s %9s %6s %9s %9s %9s\n", "rule", "event", "events", "alarms",
               "precision", "recall", "delay_p50", "delay_max", "budget");
-  for (auto& [key, c] : channels) {
+  for (auto& [key, c] : result.channels) {
     std::vector<double> delays;
     for (Event& e : c.events) {
       for (Answer& a : c.answers) {
@@ -204,26 +321,94 @@ int main(int argc, char** argv) {
     const double precision = c.answers.empty() ? 1.0 : tp / static_cast<double>(c.answers.size());
     const double recall = c.events.empty() ? 1.0 : tp / static_cast<double>(c.events.size());
     const double dmax = delays.empty() ? 0 : *std::max_element(delays.begin(), delays.end());
-    const bool exact = precision == 1.0 && recall == 1.0;
-    const bool met = exact && dmax <= c.budget_s + 1e-6;
-    all_met = all_met && met;
+    const char* verdict = "ok";
+    if (fused) {
+      if (precision < 0.95 || recall < 0.95) verdict = "WRONG";
+    } else if (precision != 1.0 || recall != 1.0) {
+      verdict = "WRONG";
+    } else if (dmax > c.budget_s + 1e-6) {
+      verdict = "LATE";
+    }
+    result.met = result.met && std::strcmp(verdict, "ok") == 0;
     std::printf("  %-20s %-13s %6zu %6zu %9.3f %6.3f %8.3fs %8.3fs %8.3fs %s\n", c.rule_id.c_str(),
                 c.what.c_str(), c.events.size(), c.answers.size(), precision, recall,
-                percentile(delays, 50), dmax, c.budget_s, met ? "ok" : exact ? "LATE" : "WRONG");
+                percentile(delays, 50), dmax, fused ? 0.0 : c.budget_s, verdict);
     for (const Event& e : c.events) {
       if (!e.matched) {
-        std::printf("    missed: t=%.3f target %llu %s\n", e.time_s,
-                    static_cast<unsigned long long>(e.target), e.camera.c_str());
+        std::printf("    missed: t=%.3f walker %llu %s %s\n", e.time_s,
+                    static_cast<unsigned long long>(e.target), e.camera.c_str(), e.direction.c_str());
       }
     }
     for (const Answer& a : c.answers) {
       if (!a.matched) {
-        std::printf("    false alarm: t=%.3f target %llu %s\n", a.time_s,
-                    static_cast<unsigned long long>(a.target), a.camera.c_str());
+        std::printf("    false alarm: t=%.3f walker %llu (target %llu, age %.2f s, cameras %s) %s %s\n",
+                    a.time_s, static_cast<unsigned long long>(a.target),
+                    static_cast<unsigned long long>(a.global_id), a.age_s, a.cameras.c_str(), a.camera.c_str(),
+                    a.direction.c_str());
       }
     }
   }
-  std::printf("  targets (precision = recall = 1, delay <= debounce + one step): %s\n",
-              all_met ? "met" : "NOT met");
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  std::printf("  %s: %s (%.1f s)\n",
+              fused ? "target (precision, recall >= 0.95)"
+                    : "target (precision = recall = 1, delay <= debounce + one step)",
+              result.met ? "met" : "NOT met", result.seconds);
+  return result;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  bool check = false;
+  bool verbose = false;
+  bool raw = false;
+  double noise_m = 0;
+  std::set<std::uint64_t> trace;
+  std::vector<Input> inputs = {Input::GroundTruth, Input::Boxes, Input::Tracker};
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--check") == 0) {
+      check = true;
+    } else if (std::strcmp(argv[i], "--raw") == 0) {
+      raw = true;
+    } else if (std::strcmp(argv[i], "--verbose") == 0) {
+      verbose = true;
+    } else if (std::strcmp(argv[i], "--noise-m") == 0 && i + 1 < argc) {
+      noise_m = std::atof(argv[++i]);
+    } else if (std::strcmp(argv[i], "--trace") == 0 && i + 1 < argc) {
+      std::stringstream list(argv[++i]);
+      for (std::string id; std::getline(list, id, ',');) trace.insert(std::strtoull(id.c_str(), nullptr, 10));
+    } else if (std::strcmp(argv[i], "--input") == 0 && i + 1 < argc) {
+      inputs.clear();
+      std::stringstream list(argv[++i]);
+      for (std::string name; std::getline(list, name, ',');) {
+        if (name == "gt") inputs.push_back(Input::GroundTruth);
+        else if (name == "boxes") inputs.push_back(Input::Boxes);
+        else if (name == "tracker") inputs.push_back(Input::Tracker);
+        else {
+          std::fprintf(stderr, "--input: unknown input '%s' (gt, boxes, tracker)\n", name.c_str());
+          return 2;
+        }
+      }
+    } else {
+      std::fprintf(stderr,
+                   "usage: bench_alarm_eval [--input gt,boxes,tracker] [--check] [--noise-m S] [--raw] [--verbose]\n"
+                   "                        [--trace ID,ID...]\n");
+      return 2;
+    }
+  }
+  std::string error;
+  auto world = sim::World::create(sim::standardScenario(), &error);
+  if (!world) {
+    std::fprintf(stderr, "standard scenario: %s\n", error.c_str());
+    return 1;
+  }
+  std::printf("bench_alarm_eval: standard scenario, rules of its site (gt noise %.3f m)\n", noise_m);
+  bool all_met = true;
+  for (const Input in : inputs) {
+    const auto r = evaluate(*world, in, noise_m, verbose, trace, raw);
+    if (!r) return 1;
+    all_met = all_met && r->met;
+  }
+  std::printf("\n  all targets: %s\n", all_met ? "met" : "NOT met");
   return check && !all_met ? 1 : 0;
 }

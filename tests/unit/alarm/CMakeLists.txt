@@ -12,3 +12,10 @@ target_link_libraries(alarm_sinks_test PRIVATE panoptes_alarm_sinks PkgConfig::M
   GTest::gtest_main)
 panoptes_warnings(alarm_sinks_test)
 gtest_discover_tests(alarm_sinks_test PROPERTIES LABELS unit)
+
+# Snapshots: crops of rendered frames of the standard scenario.
+add_executable(alarm_snapshot_test snapshot_test.cpp)
+target_link_libraries(alarm_snapshot_test PRIVATE panoptes_alarm_snapshot panoptes_sim panoptes_frame_codec
+  opencv_imgcodecs opencv_imgproc GTest::gtest_main)
+panoptes_warnings(alarm_snapshot_test)
+gtest_discover_tests(alarm_snapshot_test PROPERTIES LABELS unit TIMEOUT 60)

@@ -430,27 +430,6 @@ TEST(AlarmSchedule, ARuleRaisesOnlyInsideItsWindowAndClearsWhenItCloses) {
   EXPECT_TRUE(run(*later, 30, 40, [](int) { return Targets{at(1, 5, 5)}; }, ctx).empty());
 }
 
-TEST(AlarmSnapshot, TheProviderIsAskedWhenASnapshotRuleRaises) {
-  struct Crops : SnapshotProvider {
-    int asked = 0;
-    std::optional<Snapshot> snapshot(std::uint64_t id, const std::vector<std::string>& cams,
-                                     std::int64_t) override {
-      ++asked;
-      return Snapshot{cams.at(0), "jpeg-of-" + std::to_string(id)};
-    }
-  } crops;
-  auto e = engine(R"(
-    rules { id: "with" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0 snapshot: true }
-    rules { id: "without" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0 })");
-  e->setSnapshotProvider(&crops);
-  auto raised = withState(run(*e, 0, 5, [](int) { return Targets{at(9, 5, 5)}; }), msg::RAISED);
-  ASSERT_EQ(raised.size(), 2u);
-  EXPECT_EQ(crops.asked, 1);
-  EXPECT_EQ(raised[0].evidence().snapshot_jpeg(), "jpeg-of-9");
-  EXPECT_EQ(raised[0].evidence().snapshot_camera(), "cam1");
-  EXPECT_TRUE(raised[1].evidence().snapshot_jpeg().empty());
-}
-
 TEST(AlarmEngine, EvidencePathHoldsRecentPositions) {
   auto e = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 2 })",
                   EngineOptions{.path_spacing_s = 0.5, .path_length = 3});
@@ -489,6 +468,7 @@ TEST(AlarmEngine, TargetsAndCameraTimesFromATargets3DMessage) {
   t->mutable_velocity()->set_y(-2);
   t->add_cameras("cam3");
   t->set_state(msg::TARGET_COASTING);
+  t->set_first_seen_ns(4 * kSecond);
   m.add_targets()->set_state(msg::TARGET_DELETED);
   auto* c = m.add_cameras();
   c->set_camera_id("cam3");
@@ -500,11 +480,95 @@ TEST(AlarmEngine, TargetsAndCameraTimesFromATargets3DMessage) {
   EXPECT_EQ(ts[0].velocity.y, -2);
   EXPECT_EQ(ts[0].cameras, std::vector<std::string>{"cam3"});
   EXPECT_EQ(ts[0].state, TargetState::Coasting);
+  EXPECT_EQ(ts[0].first_seen_ns, 4 * kSecond);
   EXPECT_EQ(ts[1].state, TargetState::Deleted);
   const auto seen = camerasSeenFrom(m);
   ASSERT_EQ(seen.size(), 1u);
   EXPECT_EQ(seen[0].camera_id, "cam3");
   EXPECT_EQ(seen[0].last_seen_ns, 5 * kSecond - 250'000'000);
+}
+
+// --- fusion output (EngineOptions kTrackedInput): young, coasting and split targets ---
+
+Target with(Target t, TargetState state, std::int64_t first_seen_ns = 0) {
+  t.state = state;
+  t.first_seen_ns = first_seen_ns;
+  return t;
+}
+
+TEST(AlarmTracked, AYoungTargetRaisesOnlyOnceOldEnough) {
+  const char* rules = R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0.5 })";
+  // A target that appears in the zone at step 0: the debounce (0.5 s) is
+  // over, but it raises at 1.5 s, when it is old enough.
+  auto e = engine(rules, kTrackedInput);
+  auto raised = withState(run(*e, 0, 30, [](int) { return Targets{at(3, 5, 5)}; }), msg::RAISED);
+  ASSERT_EQ(raised.size(), 1u);
+  EXPECT_NEAR(seconds(raised[0].time_ns()), 1.5, 1e-9);
+  // Fusion says it has existed for 2 s already: the debounce alone decides.
+  auto old = engine(rules, kTrackedInput);
+  raised = withState(run(*old, 0, 30, [](int) { return Targets{with(at(3, 5, 5), TargetState::Confirmed, kT0 - 2 * kSecond)}; }),
+                     msg::RAISED);
+  ASSERT_EQ(raised.size(), 1u);
+  EXPECT_NEAR(seconds(raised[0].time_ns()), 0.5, 1e-9);
+  // A ghost that lives 1.2 s raises nothing; the default options raise it.
+  auto ghost = [](int k) { return k < 12 ? Targets{at(4, 5, 5)} : Targets{}; };
+  auto tracked = engine(rules, kTrackedInput);
+  EXPECT_TRUE(run(*tracked, 0, 30, ghost).empty());
+  auto plain = engine(rules);
+  EXPECT_EQ(withState(run(*plain, 0, 30, ghost), msg::RAISED).size(), 1u);
+}
+
+TEST(AlarmTracked, ACoastingTargetRaisesNothingUntilMeasuredAgain) {
+  auto e = engine(R"(rules { id: "run" kind: RULE_SPEED speed_mps: 2.5 debounce_s: 0.5 })", kTrackedInput);
+  const std::int64_t born = kT0 - 10 * kSecond;
+  // Measured at 3 m/s for 0.3 s, then coasting with that velocity (a
+  // prediction) for 2 s: no alarm.
+  auto coasting = [&](int k) {
+    return Targets{with(at(5, 0.3 * k, 0, 3, 0), k < 3 ? TargetState::Confirmed : TargetState::Coasting, born)};
+  };
+  EXPECT_TRUE(run(*e, 0, 23, coasting).empty());
+  // Measured running again: the condition has held all along, so it raises at once.
+  auto raised = withState(run(*e, 23, 5, [&](int k) {
+                            return Targets{with(at(5, 0.3 * k, 0, 3, 0), TargetState::Confirmed, born)};
+                          }),
+                          msg::RAISED);
+  ASSERT_EQ(raised.size(), 1u);
+  EXPECT_NEAR(seconds(raised[0].time_ns()), 2.3, 1e-9);
+}
+
+TEST(AlarmTracked, AYoungTargetsTripwireCrossingWaitsPendingInsteadOfBeingLost) {
+  auto e = engine(R"(rules { id: "door" kind: RULE_TRIPWIRE tripwire: "door" debounce_s: 0.2 })", kTrackedInput);
+  // Appears at x = 19.5 at step 0 and crosses x = 20 at step 5 (0.5 s old):
+  // the crossing is confirmed when it is 1.5 s old.
+  auto raised = withState(run(*e, 0, 30, [](int k) { return Targets{at(8, 19.5 + 0.1 * k, 5, 1, 0)}; }),
+                          msg::RAISED);
+  ASSERT_EQ(raised.size(), 1u);
+  EXPECT_NEAR(seconds(raised[0].time_ns()), 1.5, 1e-9);
+  EXPECT_EQ(raised[0].evidence().direction(), "b_to_a");  // +x across the door (AlarmTripwire above)
+}
+
+TEST(AlarmTracked, ASplitTargetRaisesOnceButTwoPeopleWhoCameApartRaiseTwice) {
+  const char* rules = R"(rules { id: "loiter" kind: RULE_LOITERING zone: "lobby" dwell_s: 2 debounce_s: 0 })";
+  const std::int64_t born = kT0 - 10 * kSecond;
+  // Target 1 loiters from step 0 (raised at 2 s). At 1 s fusion splits it: a
+  // second id, 0.2 m away, that stays beside it: no second alarm.
+  auto e = engine(rules, kTrackedInput);
+  auto split = [&](int k) {
+    Targets ts{with(at(1, 5, 5), TargetState::Confirmed, born)};
+    if (k >= 10) ts.push_back(with(at(2, 5.2, 5), TargetState::Confirmed, kT0 + k * kStep - 2 * kSecond));
+    return ts;
+  };
+  auto raised = withState(run(*e, 0, 60, split), msg::RAISED);
+  ASSERT_EQ(raised.size(), 1u);
+  EXPECT_EQ(raised[0].target_ids(0), 1u);
+  // Two people who were first seen 3 m apart and now stand 0.3 m apart in the zone: one alarm each.
+  auto pair = engine(rules, kTrackedInput);
+  auto apart = [&](int k) {
+    const double close = k < 5 ? 3.0 : 0.3;
+    return Targets{with(at(1, 5, 5), TargetState::Confirmed, born),
+                   with(at(2, 5 + close, 5), TargetState::Confirmed, born)};
+  };
+  EXPECT_EQ(withState(run(*pair, 0, 60, apart), msg::RAISED).size(), 2u);
 }
 
 TEST(AlarmGeometry, PolygonAndSegment) {

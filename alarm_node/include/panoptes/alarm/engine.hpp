@@ -45,7 +45,8 @@
 // once when the set of targets involved changes (crowding).
 // Alarm ids are "<rule_id>/<cause>/<raised_time_ns>" (cause: "t<target id>",
 // the zone id, or the camera id): stable for the alarm's life and unique.
-// Tentative targets are ignored (treated as absent).
+// Tentative targets are ignored (treated as absent). Young and coasting
+// targets, and near-duplicates of an alarmed target, wait (EngineOptions).
 
 #include <cstdint>
 #include <memory>
@@ -74,6 +75,7 @@ struct Target {
   Vec3 velocity;                       // metres per second
   std::vector<std::string> cameras;    // cameras that saw it in this step
   TargetState state = TargetState::Confirmed;
+  std::int64_t first_seen_ns = 0;      // when fusion created it (0: unknown, first step seen)
 };
 // Every live target of one fusion step (mirrors panoptes.msg.Targets3D).
 using Targets = std::vector<Target>;
@@ -90,21 +92,6 @@ struct StepContext {
   std::vector<CameraSeen> cameras;   // for camera_health rules
 };
 
-// A JPEG crop of a target. The node implements the provider (it has the
-// recent frames); the core only asks, when a rule with `snapshot` raises.
-struct Snapshot {
-  std::string camera_id;
-  std::string jpeg;
-};
-class SnapshotProvider {
- public:
-  virtual ~SnapshotProvider() = default;
-  // Called inside step(), so it must be quick; nullopt when none is at hand.
-  virtual std::optional<Snapshot> snapshot(std::uint64_t target_id,
-                                           const std::vector<std::string>& cameras,
-                                           std::int64_t time_ns) = 0;
-};
-
 struct EngineOptions {
   double update_period_s = 1.0;   // UPDATED at most this often per alarm
   double absent_grace_s = 0.5;    // a target missing this long is gone
@@ -114,7 +101,28 @@ struct EngineOptions {
   // after an update) carry only `where`, unless this is set. The path is
   // most of an alarm message's cost (bench_alarm_speed --path).
   bool path_in_updates = false;
+  // Robustness to a real tracker's output (bench_alarm_eval, tracker input):
+  // a target raises an alarm of its own (zone, loitering, speed, tripwire)
+  // only when it is at least `min_target_age_s` old (Target::first_seen_ns,
+  // else its first step here) and measured in this step (CONFIRMED, not
+  // COASTING: a coasting target's position and speed are predictions). Until
+  // then its condition may hold and its debounce runs, so it raises at the
+  // first step it qualifies (a tripwire crossing stays pending). 0: off.
+  // alarm_node uses kTrackedInput's values.
+  double min_target_age_s = 0;
+  // A target that appeared within this many metres of another one (a split:
+  // fusion gave one person a second global id) raises no zone, loitering or
+  // speed alarm while it is this close to a target whose alarm of the same
+  // rule is active: the person raises once. People who came in apart and
+  // walk together raise one alarm each. 0: off.
+  double duplicate_radius_m = 0;
 };
+// The settings for fusion output (alarm_node, bench_alarm_eval): 1.5 s is
+// longer than the ghost targets fusion makes of a tracker's short-lived
+// false tracks lived in the standard scenario, and shorter than any walker
+// takes from appearing at the edge of the area to a zone; 1 m is about two
+// people side by side.
+inline constexpr EngineOptions kTrackedInput{.min_target_age_s = 1.5, .duplicate_radius_m = 0.5};
 
 struct ConfigError {
   std::string field;     // "rules[2].zone"
@@ -151,9 +159,6 @@ class Engine {
   // For when no Targets3D arrives (fusion silent): call it about once a
   // second so a camera that stops is still reported.
   std::vector<msg::Alarm> tick(std::int64_t time_ns, const StepContext& context = {});
-
-  // Not owned; may be null (no snapshots).
-  void setSnapshotProvider(SnapshotProvider* provider);
 
   // The latest message of every active alarm.
   std::vector<msg::Alarm> activeAlarms() const;
