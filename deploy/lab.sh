@@ -27,7 +27,8 @@
 # rendered profiles), logs/, record.jsonl (every Targets3D and alarm, from
 # panoptes monitor), status.jsonl (every node status), alarms.jsonl (the
 # alarm node's sink), faults.jsonl, links.tsv (bytes per host link),
-# nodes.tsv (each node: host, alive at the end, exit code).
+# multicast.tsv (groups joined on each host's link), nodes.tsv (each node:
+# host, alive at the end, exit code).
 # Exit 0: ran and removed everything; 1: a node died, or something was
 # left; 2: bad usage or not root.
 set -uo pipefail
@@ -44,7 +45,7 @@ while [ $# -gt 0 ]; do
     --out) out=${2-}; shift ;;
     --discovery) discovery=${2-}; shift ;;
     --link-fault) faults+=("${2-}"); shift ;;
-    -h|--help) sed -n '2,32p' "$0"; exit 0 ;;
+    -h|--help) awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"; exit 0 ;;
     *) echo "lab.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
   shift
@@ -107,7 +108,10 @@ if [ -n "$stale" ]; then
   teardown
 fi
 
-rm -rf "$out"
+mkdir -p "$out" || die "cannot write --out '$out'"
+# Only what an earlier run wrote there goes.
+rm -rf "$out/logs" "$out/dds"
+rm -f "$out"/{site.pbtxt,start_ns,record.jsonl,status.jsonl,alarms.jsonl,faults.jsonl,links.tsv,nodes.tsv,monitor.txt,multicast.tsv} "$out"/cam*.mot.txt
 mkdir -p "$out/logs" "$out/dds" || die "cannot write --out '$out'"
 pids=() names=() node_hosts=()
 finished=0
@@ -115,7 +119,7 @@ cleanup() {
   local rc=$?
   trap - EXIT INT TERM
   if [ $finished -eq 0 ]; then
-    echo "==> interrupted: stopping the lab"
+    echo "==> stopping the lab (interrupted, or a step failed)"
   fi
   teardown
   if [ -n "$(lab_namespaces)" ]; then
@@ -226,21 +230,28 @@ done
 n_nodes=${#pids[@]}
 
 # --- Observers on corehost: every status to status.jsonl, and the monitor.
+# Both stop at a fixed time, 1 s after the window (SIGINT: a clean stop),
+# however long they took to start.
 end_ns=$(( start_ns + seconds * 1000000000 ))
-observe_s=$(( (end_ns - $(date +%s%N)) / 1000000000 + 1 ))
 ip netns exec "$prefix-corehost" env PANOPTES_FASTDDS_PROFILE="$out/dds/fastdds-corehost.xml" \
-  "$bin/panoptes" topic echo status --dds fastdds --timeout "$observe_s" >"$out/status.jsonl" 2>"$out/logs/status-echo.log" &
+  "$bin/panoptes" topic echo status --dds fastdds >"$out/status.jsonl" 2>"$out/logs/status-echo.log" &
 observer=$!
+ip netns exec "$prefix-corehost" env PANOPTES_FASTDDS_PROFILE="$out/dds/fastdds-corehost.xml" \
+  "$bin/panoptes" monitor --dds fastdds --expect-nodes "$nodes" --record "$out/record.jsonl" \
+  >"$out/monitor.txt" 2>"$out/logs/monitor.log" &
+monitor=$!
+tail -n +1 -f --pid="$monitor" "$out/monitor.txt" &
 link_bytes() {  # HOST -> "rx tx"
   echo "$(in_ns "$prefix-$1" cat /sys/class/net/eth0/statistics/rx_bytes) $(in_ns "$prefix-$1" cat /sys/class/net/eth0/statistics/tx_bytes)"
 }
 declare -A bytes0
 for h in "${hosts[@]}"; do bytes0[$h]=$(link_bytes "$h"); done
 t0=$(date +%s%N)
-ip netns exec "$prefix-corehost" env PANOPTES_FASTDDS_PROFILE="$out/dds/fastdds-corehost.xml" \
-  "$bin/panoptes" monitor --dds fastdds --expect-nodes "$nodes" --record "$out/record.jsonl" --seconds "$observe_s" \
-  2>"$out/logs/monitor.log" | tee "$out/monitor.txt" &
-monitor=$!
+sleep_until() {  # ns since the epoch
+  local now
+  now=$(date +%s%N)
+  [ "$1" -gt "$now" ] && sleep "$(awk -v d=$(($1 - now)) 'BEGIN{printf "%.3f", d / 1e9}')"
+}
 
 # --- Link faults, at their times after frame 0.
 : >"$out/faults.jsonl"
@@ -248,23 +259,29 @@ for k in "${!fault_host[@]}"; do
   fh=${fault_host[$k]}
   # (%.0f: mawk's %d stops at 2^31)
   down_at=$(( start_ns + $(awk -v s="${fault_at[$k]}" 'BEGIN{printf "%.0f", s * 1e9}') ))
-  now=$(date +%s%N)
-  [ "$down_at" -gt "$now" ] && sleep "$(awk -v d=$((down_at - now)) 'BEGIN{printf "%.3f", d / 1e9}')"
+  sleep_until "$down_at"
   ip -n "$prefix-$fh" link set eth0 down
   down_ns=$(date +%s%N)
   up_at=$(( down_ns + $(awk -v s="${fault_for[$k]}" 'BEGIN{printf "%.0f", s * 1e9}') ))
   echo "==> link fault: $fh (${addr[$fh]}) down"
-  now=$(date +%s%N)
-  [ "$up_at" -gt "$now" ] && sleep "$(awk -v d=$((up_at - now)) 'BEGIN{printf "%.3f", d / 1e9}')"
+  sleep_until "$up_at"
   ip -n "$prefix-$fh" link set eth0 up
   up_ns=$(date +%s%N)
   echo "==> link fault: $fh (${addr[$fh]}) up again after $(( (up_ns - down_ns) / 1000000 )) ms"
   printf '{"host":"%s","down_ns":%s,"up_ns":%s}\n' "$fh" "$down_ns" "$up_ns" >>"$out/faults.jsonl"
 done
 
-wait "$monitor"
+sleep_until $((end_ns + 1000000000))
+kill -INT "$monitor" "$observer" 2>/dev/null
+for _ in $(seq 50); do kill -0 "$monitor" 2>/dev/null || kill -0 "$observer" 2>/dev/null || break; sleep 0.1; done
+kill -KILL "$monitor" "$observer" 2>/dev/null
+wait "$monitor" "$observer" 2>/dev/null
 t1=$(date +%s%N)
-wait "$observer" 2>/dev/null
+# Multicast groups joined on each host's link while the nodes ran (none
+# with the unicast and discovery-server profiles).
+for h in "${hosts[@]}"; do
+  printf '%s\t%s\n' "$h" "$(ip -n "$prefix-$h" maddr show dev eth0 | awk '$1 == "inet" {print $2}' | grep -v '^224\.0\.0\.1$' | tr '\n' ' ')"
+done >"$out/multicast.tsv"
 
 # --- What each link carried (frames are 921,600 bytes at 15 fps per camera).
 printf 'host\taddress\trx_bytes\ttx_bytes\trx_MBps\ttx_MBps\n' >"$out/links.tsv"

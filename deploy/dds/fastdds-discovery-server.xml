@@ -21,7 +21,11 @@
   - @SERVER_ADDRESS@: the discovery server's address.
   deploy/dds/render-profile.sh fills both from its options.
   Transport settings as in fastdds-unicast.xml (4 MB socket buffers, shared
-  memory between nodes of one host).
+  memory between nodes of one host). A client still joins the default
+  discovery multicast group (it listens; discovery goes to the server). An
+  empty metatraffic unicast locator, as in fastdds-unicast.xml, would stop
+  that, but then clients on the server's own host lost their data traffic
+  in the lab (the server holds 0.0.0.0 on port 7411), so it is left out.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
