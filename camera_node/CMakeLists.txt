@@ -56,3 +56,22 @@ panoptes_warnings(camera_node)
 add_executable(panoptes_site tools/panoptes_site.cpp)
 target_link_libraries(panoptes_site PRIVATE panoptes_sim panoptes_config panoptes_node)
 panoptes_warnings(panoptes_site)
+
+# panoptes_run_eval: a recorded run scored against the synthetic world's
+# ground truth (3-D accuracy, expected alarms). No DDS.
+add_library(panoptes_run_eval STATIC tools/run_eval/run_eval.cpp)
+target_include_directories(panoptes_run_eval PUBLIC tools)
+target_link_libraries(panoptes_run_eval PUBLIC panoptes_sim panoptes_proto)
+panoptes_warnings(panoptes_run_eval)
+
+# panoptes_report: the demo's recorder and its mosaic, map and summary.
+add_executable(panoptes_report
+  tools/report/panoptes_report.cpp
+  tools/report/run_data.cpp
+  tools/report/mosaic.cpp
+  tools/report/map_video.cpp
+  tools/report/summary.cpp)
+target_link_libraries(panoptes_report PRIVATE
+  panoptes_run_eval panoptes_config panoptes_node panoptes_bus panoptes_logging
+  opencv_videoio opencv_imgproc opencv_calib3d)
+panoptes_warnings(panoptes_report)

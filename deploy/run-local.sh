@@ -3,8 +3,13 @@
 # synthetic scenario (or your own site file): one camera node and one
 # tracker per camera, fusion, alarms. The cameras speak Cyclone DDS and the
 # rest Fast DDS, to show that they mix. Prints alarms as they happen and a
-# one-line status every second. Ctrl-C stops everything cleanly.
+# one-line status every second. Stops at the end of the scenario (or of the
+# site's video files), after --seconds, or on Ctrl-C, and then writes into
+# the output folder: mosaic.avi (every camera's annotated video), map.avi
+# (top-down 3-D tracks, zones, tripwires, alarms) and summary.txt/.json
+# (targets, alarms, accuracy against the ground truth, latency, CPU, drops).
 #   deploy/run-local.sh [--seconds N] [--config SITE] [--out DIR] [--build-dir DIR]
+#                       [--camera-dds VENDOR] [--dds VENDOR] [--no-videos]
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build="$root/build"
@@ -13,7 +18,12 @@ config=""
 out="$root/build/demo"
 camera_dds=cyclonedds
 rest_dds=fastdds
+no_videos=""
 while [ $# -gt 0 ]; do
+  case "$1" in
+    --seconds|--config|--out|--build-dir|--camera-dds|--dds)
+      [ $# -ge 2 ] || { echo "run-local.sh: $1 needs a value" >&2; exit 2; } ;;
+  esac
   case "$1" in
     --seconds) seconds=$2; shift ;;
     --config) config=$2; shift ;;
@@ -21,13 +31,25 @@ while [ $# -gt 0 ]; do
     --build-dir) build=$2; shift ;;
     --camera-dds) camera_dds=$2; shift ;;
     --dds) rest_dds=$2; shift ;;
-    -h|--help) sed -n '2,8p' "$0"; exit 0 ;;
+    --no-videos) no_videos=1 ;;
+    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
     *) echo "run-local.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
 done
+if [ -n "$seconds" ] && ! [[ "$seconds" =~ ^[0-9]+([.][0-9]+)?$ ]]; then
+  echo "run-local.sh: --seconds must be a number of seconds, not '$seconds'" >&2
+  exit 2
+fi
 bin="$build/bin"
-mkdir -p "$out/logs"
+for exe in camera_node tracker_node fusion_node alarm_node panoptes panoptes_site panoptes_report; do
+  [ -x "$bin/$exe" ] || { echo "run-local.sh: $bin/$exe not found: build first (deploy/demo.sh builds)" >&2; exit 2; }
+done
+mkdir -p "$out/logs" || exit 2
+out=$(cd "$out" && pwd)
+# What an earlier run left here would be mixed into this run's report.
+rm -f "$out"/record.jsonl "$out"/timing.jsonl "$out"/alarms.jsonl "$out"/*.annotated.avi "$out"/*.mot.txt \
+  "$out"/mosaic.avi "$out"/map.avi "$out"/summary.txt "$out"/summary.json
 # Our own domain partition, so two demos (or a test) on one host never mix.
 export PANOPTES_PARTITION="demo-$$"
 export PANOPTES_DOMAIN="${PANOPTES_DOMAIN:-0}"
@@ -41,30 +63,87 @@ fi
 "$bin/panoptes" config check "$config" || exit 2
 cameras=$("$bin/panoptes" config cameras "$config") || exit 2
 ncam=$(echo "$cameras" | wc -w)
+[ "$ncam" -gt 0 ] || { echo "run-local.sh: $config has no enabled camera" >&2; exit 2; }
 
-pids=()
+node_pids=() node_names=() camera_pids=()
 start() {  # name, command...
   local name=$1; shift
   "$@" >"$out/logs/$name.log" 2>&1 &
-  pids+=($!)
+  node_pids+=($!)
+  node_names+=("$name")
 }
-stop_all() {
-  trap - INT TERM
-  echo "==> stopping"
-  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null; done
-  for p in "${pids[@]}"; do wait "$p" 2>/dev/null; done
-  echo "==> logs in $out/logs, alarms in $out/alarms.jsonl, record in $out/record.jsonl"
+alive() { [ -e "/proc/$1" ] && [ "$(cut -d' ' -f3 "/proc/$1/stat" 2>/dev/null)" != Z ]; }
+# SIGTERM to the given pids; whatever is still running after 5 s is killed.
+terminate() {
+  local p
+  for p in "$@"; do kill -TERM "$p" 2>/dev/null; done
+  local deadline=$(($(date +%s%N) + 5000000000))
+  while [ "$(date +%s%N)" -lt $deadline ]; do
+    local left=0
+    for p in "$@"; do alive "$p" && left=1; done
+    [ $left = 0 ] && break
+    sleep 0.1
+  done
+  for p in "$@"; do
+    if alive "$p"; then
+      echo "==> pid $p ($(tr '\0' ' ' <"/proc/$p/cmdline" 2>/dev/null | cut -c1-60)) did not stop within 5 s: killed"
+      kill -KILL "$p" 2>/dev/null
+    fi
+  done
+  for p in "$@"; do wait "$p" 2>/dev/null; done
 }
-trap 'stop_all; exit 0' INT TERM
+interrupted=0
+trap 'interrupted=1' INT TERM
 
-echo "==> $ncam camera(s) on $camera_dds; trackers, fusion and alarms on $rest_dds"
+echo "==> $ncam camera(s) on $camera_dds; trackers, fusion and alarms on $rest_dds; output in $out"
+# The recorder (latency, CPU, drops) and the monitor listen before the nodes start.
+"$bin/panoptes_report" record --out "$out/timing.jsonl" --dds "$rest_dds" >"$out/logs/recorder.log" 2>&1 &
+recorder_pid=$!
+"$bin/panoptes" monitor --dds "$rest_dds" --expect-nodes $((2 * ncam + 2)) --record "$out/record.jsonl" \
+  ${seconds:+--seconds "$seconds"} &
+monitor_pid=$!
 start fusion "$bin/fusion_node" --config "$config" --dds "$rest_dds"
 start alarm "$bin/alarm_node" --config "$config" --dds "$rest_dds"
 for cam in $cameras; do
   start "tracker-$cam" "$bin/tracker_node" --config "$config" --camera "$cam" --dds "$rest_dds" \
     --annotate "$out/$cam.annotated.avi" --mot "$out/$cam.mot.txt"
   start "camera-$cam" "$bin/camera_node" --config "$config" --camera "$cam" --dds "$camera_dds" --exit-at-end
+  camera_pids+=($!)
 done
-"$bin/panoptes" monitor --dds "$rest_dds" --expect-nodes $((2 * ncam + 2)) --record "$out/record.jsonl" \
-  ${seconds:+--seconds "$seconds"}
-stop_all
+
+# Run until Ctrl-C, the monitor's --seconds, or every camera has reached the
+# end of its source (then 2 s more, for the last frames to get through).
+cameras_done_at=0
+reported_dead=" "
+while [ $interrupted = 0 ] && alive $monitor_pid; do
+  sleep 0.5 &
+  wait $! 2>/dev/null
+  running=0
+  for p in "${camera_pids[@]}"; do alive "$p" && running=1; done
+  if [ $running = 0 ]; then
+    [ $cameras_done_at != 0 ] || { cameras_done_at=$(date +%s); echo "==> every camera reached the end of its source"; }
+    [ $(($(date +%s) - cameras_done_at)) -ge 2 ] && break
+  fi
+  for i in "${!node_pids[@]}"; do
+    p=${node_pids[$i]}
+    if ! alive "$p" && [[ "$reported_dead" != *" $p "* ]] && [[ "${node_names[$i]}" != camera-* ]]; then
+      wait "$p"; code=$?
+      echo "==> ${node_names[$i]} exited (code $code); see $out/logs/${node_names[$i]}.log"
+      reported_dead+="$p "
+    fi
+  done
+done
+[ $interrupted = 1 ] && echo "==> interrupted"
+echo "==> stopping"
+# Nodes first (the trackers close their videos), then the listeners, which
+# so see the nodes' last words.
+terminate "${node_pids[@]}"
+terminate $monitor_pid $recorder_pid
+trap - INT TERM
+
+echo "==> writing the mosaic, the map and the summary"
+"$bin/panoptes_report" write --run "$out" --config "$config" ${no_videos:+--no-videos} \
+  || echo "==> the report could not be written; see above"
+echo "==> in $out: mosaic.avi, map.avi, summary.txt, summary.json, per-camera annotated videos and MOT tracks,"
+echo "    record.jsonl (every 3-D step and alarm), timing.jsonl, logs/"
+exit 0
