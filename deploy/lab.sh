@@ -19,8 +19,9 @@
 #   host). Cameras on Cyclone DDS, everything else on Fast DDS.
 # --discovery server: every node on Fast DDS, a CLIENT of a Fast DDS
 #   discovery server on corehost (deploy/dds/fastdds-discovery-server.xml).
-# --link-fault HOST:AT:FOR takes HOST's link down AT seconds after frame 0
-#   of the scenario and brings it back FOR seconds later (repeatable).
+# --link-fault HOST:AT:FOR takes HOST's link down (its port on the bridge,
+#   like a cut cable) AT seconds after frame 0 of the scenario and brings it
+#   back FOR seconds later (repeatable).
 # --seconds N: how much of the scenario to run (default 30).
 #
 # Writes to --out (default BUILD/lab): site.pbtxt, start_ns, dds/ (the
@@ -260,12 +261,16 @@ for k in "${!fault_host[@]}"; do
   # (%.0f: mawk's %d stops at 2^31)
   down_at=$(( start_ns + $(awk -v s="${fault_at[$k]}" 'BEGIN{printf "%.0f", s * 1e9}') ))
   sleep_until "$down_at"
-  ip -n "$prefix-$fh" link set eth0 down
+  # The switch's port goes down, as when a cable is cut: the host loses its
+  # carrier and its packets are dropped. (Downing the host's own eth0
+  # instead makes every send fail, and Cyclone DDS logs each failed write:
+  # ~12,000 lines a second per camera.)
+  ip -n "$switch" link set "l-$fh" down
   down_ns=$(date +%s%N)
   up_at=$(( down_ns + $(awk -v s="${fault_for[$k]}" 'BEGIN{printf "%.0f", s * 1e9}') ))
   echo "==> link fault: $fh (${addr[$fh]}) down"
   sleep_until "$up_at"
-  ip -n "$prefix-$fh" link set eth0 up
+  ip -n "$switch" link set "l-$fh" up
   up_ns=$(date +%s%N)
   echo "==> link fault: $fh (${addr[$fh]}) up again after $(( (up_ns - down_ns) / 1000000 )) ms"
   printf '{"host":"%s","down_ns":%s,"up_ns":%s}\n' "$fh" "$down_ns" "$up_ns" >>"$out/faults.jsonl"
