@@ -152,15 +152,24 @@ void AlarmNode::runOutput() {
     }
     std::uint64_t cut = 0, missing = 0, skipped = 0;
     for (std::size_t i = 0; i < b.alarms.size(); ++i) {
-      if (!b.wants[i]) continue;
+      msg::Alarm& a = b.alarms[i];
+      if (!b.wants[i]) {
+        const auto held = snapshot_of_.find(a.alarm_id());
+        if (held == snapshot_of_.end()) continue;
+        a.mutable_evidence()->set_snapshot_camera(held->second.first);
+        a.mutable_evidence()->set_snapshot_jpeg(held->second.second);
+        if (a.state() == msg::CLEARED) snapshot_of_.erase(held);
+        continue;
+      }
       if (backlog > kSnapshotBacklog) {  // falling behind: alarms first
         ++skipped;
         continue;
       }
       if (auto s = cutter_->cut(*b.wants[i], *frames_)) {
-        msg::Evidence& e = *b.alarms[i].mutable_evidence();
+        msg::Evidence& e = *a.mutable_evidence();
         e.set_snapshot_camera(s->camera_id);
         e.set_snapshot_jpeg(std::move(s->jpeg));
+        if (a.state() != msg::CLEARED) snapshot_of_[a.alarm_id()] = {e.snapshot_camera(), e.snapshot_jpeg()};
         ++cut;
       } else {
         ++missing;

@@ -71,6 +71,10 @@ class AlarmNode final : public Node {
   std::set<std::string> snapshot_rules_;              // rule ids with snapshot: true
   std::unique_ptr<alarm::SnapshotCutter> cutter_;
   std::unique_ptr<alarm::FrameStore> frames_;
+  // Output thread only: the snapshot of each active alarm, sent with its
+  // UPDATED and CLEARED too, so a late joiner (transient-local: the latest
+  // message of each alarm) sees it.
+  std::map<std::string, std::pair<std::string, std::string>> snapshot_of_;  // alarm id -> camera, JPEG
   std::uint64_t snapshots_ = 0, snapshots_missing_ = 0, snapshots_skipped_ = 0;
   std::mutex out_mutex_;
   std::condition_variable out_cv_;

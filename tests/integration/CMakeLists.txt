@@ -24,3 +24,14 @@ add_test(NAME NetworkRule.NothingLeavesLoopback
           ${PROJECT_SOURCE_DIR}/deploy/scenarios/standard.pbtxt)
 set_tests_properties(NetworkRule.NothingLeavesLoopback PROPERTIES
   LABELS integration SKIP_RETURN_CODE 77 TIMEOUT 60)
+
+# alarm_node as a process: a late joiner gets the active alarm (with its
+# snapshot) and its clear; the node on one vendor, the rest on the other.
+add_executable(alarm_node_test alarm_node_test.cpp)
+target_include_directories(alarm_node_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(alarm_node_test PRIVATE panoptes_bus panoptes_fusion opencv_imgcodecs opencv_calib3d
+  GTest::gtest_main)
+target_compile_definitions(alarm_node_test PRIVATE ALARM_NODE="$<TARGET_FILE:alarm_node>")
+add_dependencies(alarm_node_test alarm_node)
+panoptes_warnings(alarm_node_test)
+gtest_discover_tests(alarm_node_test PROPERTIES LABELS integration TIMEOUT 90 DISCOVERY_TIMEOUT 30)

@@ -1,0 +1,195 @@
+// The alarm_node process over real DDS: Targets3D that put a target inside a
+// zone raise an alarm; a participant that joins later receives the active
+// alarm (transient-local), with its snapshot cut from the camera's latest
+// frame; clearing reaches it; a participant that joins after the clear sees
+// the alarm as CLEARED, never as active. The node runs on one vendor and
+// everything else on the other.
+#include <fstream>
+#include <map>
+#include <thread>
+
+#include <gtest/gtest.h>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "panoptes/alarm.pb.h"
+#include "panoptes/bus/typed.hpp"
+#include "panoptes/common/time.hpp"
+#include "panoptes/frame.pb.h"
+#include "panoptes/fusion/camera_model.hpp"
+#include "panoptes/status.pb.h"
+#include "panoptes/targets3d.pb.h"
+#include "support/bus_fixture.hpp"
+#include "support/process.hpp"
+
+namespace panoptes {
+namespace {
+
+using namespace std::chrono_literals;
+
+// cam1 of the standard scenario.
+const char* kCamera = R"(
+cameras {
+  id: "cam1" file { path: "unused.avi" }
+  calibration {
+    intrinsics { fx: 395.16709009121649 fy: 395.16709009121649 cx: 319.5 cy: 239.5 distortion: [-0.06, 0.012, 0, 0] width: 640 height: 480 }
+    extrinsics { rvec: [1.9705208277526582, -0.993887807464237, 0.53295303048019549] tvec: [-0.16782806430601532, 2.5461028079068129, 3.0346654234693378] }
+  }
+}
+)";
+
+struct VendorCase {
+  bus::Vendor node;
+  bus::Vendor others;
+};
+
+std::string caseName(const ::testing::TestParamInfo<VendorCase>& i) {
+  auto n = [](bus::Vendor v) { return v == bus::Vendor::FastDds ? std::string("Fast") : std::string("Cyclone"); };
+  return "Node" + n(i.param.node) + "Others" + n(i.param.others);
+}
+
+class AlarmNodeProcess : public ::testing::TestWithParam<VendorCase> {};
+
+TEST_P(AlarmNodeProcess, LateJoinerGetsTheActiveAlarmWithItsSnapshotAndThenItsClear) {
+  const VendorCase& c = GetParam();
+  const std::string partition = testing::uniquePartition();
+  const std::string dir = ::testing::TempDir();
+
+  // A 2 m square zone around the ground point under pixel (320, 360) of cam1.
+  auto model = fusion::CameraModel::create(
+      "cam1", cv::Matx33d(395.16709009121649, 0, 319.5, 0, 395.16709009121649, 239.5, 0, 0, 1),
+      {-0.06, 0.012, 0, 0}, cv::Matx33d::eye(), {0, 0, 0}, {640, 480});
+  ASSERT_TRUE(model);
+  cv::Matx33d R;
+  cv::Rodrigues(cv::Vec3d(1.9705208277526582, -0.993887807464237, 0.53295303048019549), R);
+  model = fusion::CameraModel::create("cam1", model->K(), model->distortion(), R,
+                                      {-0.16782806430601532, 2.5461028079068129, 3.0346654234693378}, {640, 480});
+  ASSERT_TRUE(model);
+  const auto hit = model->groundHit({320, 360});
+  ASSERT_TRUE(hit);
+  const double zx = hit->point.x, zy = hit->point.y;
+  const std::string site_file = dir + "/alarm-node-site-" + partition + ".pbtxt";
+  {
+    std::ofstream f(site_file);
+    f << kCamera;
+    f << "zones { id: \"lobby\" points { x: " << zx - 1 << " y: " << zy - 1 << " } points { x: " << zx + 1
+      << " y: " << zy - 1 << " } points { x: " << zx + 1 << " y: " << zy + 1 << " } points { x: " << zx - 1
+      << " y: " << zy + 1 << " } }\n";
+    f << "rules { id: \"r_lobby\" kind: RULE_ZONE_INTRUSION zone: \"lobby\" debounce_s: 0.2 cooldown_s: 1 "
+         "snapshot: true }\n";
+    f << "sinks { id: \"log\" log {} }\n";
+  }
+
+  auto others = testing::openParticipant(c.others, partition);
+  bus::Publisher<msg::Targets3D> targets(*others, bus::Topic::Targets3D);
+  bus::Publisher<msg::Frame> frames(*others, bus::Topic::Frames);
+  bus::Subscriber<msg::NodeStatus> status(*others, bus::Topic::Status);
+
+  testing::Process node({ALARM_NODE, "--config", site_file, "--dds", std::string(bus::vendorName(c.node)),
+                         "--domain", std::to_string(testing::testDomain()), "--partition", partition,
+                         "--node-id", "test-alarm", "--log-level", "warn"},
+                        {}, dir + "/alarm-node-" + partition + ".log");
+
+  // A grey gradient frame from cam1 and a target standing at (x, y).
+  cv::Mat image(480, 640, CV_8UC3);
+  for (int r = 0; r < image.rows; ++r) image.row(r).setTo(cv::Scalar(r / 2, 128, 255 - r / 2));
+  std::uint64_t seq = 0;
+  const std::int64_t born = wallNs() - 30 * kNsPerSecond;
+  auto publishStep = [&](double x, double y) {
+    const std::int64_t now = wallNs();
+    msg::Frame f;
+    f.set_camera_id("cam1");
+    f.set_seq(++seq);
+    f.set_capture_time_ns(now);
+    f.set_width(640);
+    f.set_height(480);
+    f.set_encoding(msg::BGR8);
+    f.set_step(640 * 3);
+    f.set_data(image.data, image.total() * image.elemSize());
+    frames.publish(f, "cam1", now);
+    msg::Targets3D m;
+    m.set_time_ns(now);
+    m.set_step(seq);
+    auto* t = m.add_targets();
+    t->set_global_id(7);
+    t->mutable_position()->set_x(x);
+    t->mutable_position()->set_y(y);
+    t->add_cameras("cam1");
+    t->set_state(msg::TARGET_CONFIRMED);
+    t->set_height_m(1.7);
+    t->set_first_seen_ns(born);
+    targets.publish(m, "", now);
+  };
+
+  // Until the node says an alarm is active (its status, 1 Hz): the target in the zone.
+  bool active = false;
+  const auto raise_end = std::chrono::steady_clock::now() + 20s;
+  while (!active && std::chrono::steady_clock::now() < raise_end && node.running()) {
+    publishStep(zx, zy);
+    while (auto s = status.wait(100ms)) {
+      const auto& m = s->msg.metrics();
+      if (s->msg.node_id() == "test-alarm" && m.count("alarms_active") && m.at("alarms_active") >= 1) active = true;
+    }
+  }
+  ASSERT_TRUE(active) << "alarm_node reported no active alarm within 20 s";
+
+  // A new participant joins now and gets the active alarm without asking.
+  auto late = testing::openParticipant(c.others, partition);
+  bus::Subscriber<msg::Alarm> alarms(*late, bus::Topic::Alarms);
+  std::optional<msg::Alarm> got;
+  const auto late_end = std::chrono::steady_clock::now() + 10s;
+  while (!got && std::chrono::steady_clock::now() < late_end) {
+    publishStep(zx, zy);
+    while (auto s = alarms.wait(100ms))
+      if (s->msg.rule_id() == "r_lobby") got = s->msg;
+  }
+  ASSERT_TRUE(got) << "the late joiner received no alarm within 10 s";
+  EXPECT_NE(got->state(), msg::CLEARED);
+  ASSERT_EQ(got->target_ids_size(), 1);
+  EXPECT_EQ(got->target_ids(0), 7u);
+  EXPECT_EQ(got->zone_id(), "lobby");
+  EXPECT_EQ(got->evidence().snapshot_camera(), "cam1");
+  const std::string& jpeg = got->evidence().snapshot_jpeg();
+  const cv::Mat crop = cv::imdecode(std::vector<unsigned char>(jpeg.begin(), jpeg.end()), cv::IMREAD_COLOR);
+  ASSERT_FALSE(crop.empty()) << "no JPEG snapshot in the alarm's evidence";
+  // A 1.7 m person about 3-4 m from the camera: taller than wide, tens of pixels at least.
+  EXPECT_GT(crop.rows, crop.cols);
+  EXPECT_GT(crop.rows, 40);
+  const std::string alarm_id = got->alarm_id();
+
+  // The target walks 5 m away: the same alarm is CLEARED.
+  bool cleared = false;
+  const auto clear_end = std::chrono::steady_clock::now() + 10s;
+  while (!cleared && std::chrono::steady_clock::now() < clear_end) {
+    publishStep(zx + 5, zy);
+    while (auto s = alarms.wait(100ms))
+      if (s->msg.alarm_id() == alarm_id && s->msg.state() == msg::CLEARED) cleared = true;
+  }
+  EXPECT_TRUE(cleared) << "no CLEARED for " << alarm_id << " within 10 s";
+
+  // A participant that joins after the clear sees that alarm as cleared, and nothing active.
+  auto later = testing::openParticipant(c.others, partition);
+  bus::Subscriber<msg::Alarm> after(*later, bus::Topic::Alarms);
+  std::map<std::string, msg::AlarmState> seen;
+  const auto after_end = std::chrono::steady_clock::now() + 10s;
+  while (!seen.count(alarm_id) && std::chrono::steady_clock::now() < after_end) {
+    publishStep(zx + 5, zy);
+    while (auto s = after.wait(100ms)) seen[s->msg.alarm_id()] = s->msg.state();
+  }
+  ASSERT_TRUE(seen.count(alarm_id)) << "the second late joiner did not get the alarm's last state";
+  for (const auto& [id, state] : seen) EXPECT_EQ(state, msg::CLEARED) << id;
+
+  node.signal(SIGTERM);
+  const auto code = node.wait(5s);
+  ASSERT_TRUE(code.has_value()) << "alarm_node did not exit within 5 s of SIGTERM";
+  EXPECT_EQ(*code, 0);
+}
+
+const VendorCase kCases[] = {
+    {bus::Vendor::FastDds, bus::Vendor::CycloneDds},
+    {bus::Vendor::CycloneDds, bus::Vendor::FastDds},
+};
+INSTANTIATE_TEST_SUITE_P(Vendors, AlarmNodeProcess, ::testing::ValuesIn(kCases), caseName);
+
+}  // namespace
+}  // namespace panoptes
