@@ -1,7 +1,7 @@
 # End-to-end tests: the real node executables on the synthetic multi-view
 # world, observed over the bus and checked against the simulator's ground
 # truth. Run alone (RUN_SERIAL): ten processes share two cores.
-add_executable(pipeline_test pipeline_test.cpp)
+add_executable(pipeline_test pipeline_test.cpp e2e_support.hpp)
 target_include_directories(pipeline_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(pipeline_test PRIVATE panoptes_bus panoptes_sim GTest::gtest_main)
 target_compile_definitions(pipeline_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
@@ -16,3 +16,14 @@ target_compile_definitions(camera_delivery_test PRIVATE BIN_DIR="${CMAKE_RUNTIME
 add_dependencies(camera_delivery_test camera_node panoptes_site)
 panoptes_warnings(camera_delivery_test)
 gtest_discover_tests(camera_delivery_test PROPERTIES LABELS e2e TIMEOUT 90 DISCOVERY_TIMEOUT 30)
+
+# Faults (issue 7): corrupted messages on every topic, a tracker killed and
+# restarted, a camera that stops; two runs of the ten processes, ~35 s and
+# ~30 s. Alone, like pipeline_test.
+add_executable(fault_test fault_test.cpp e2e_support.hpp)
+target_include_directories(fault_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(fault_test PRIVATE panoptes_bus panoptes_sim GTest::gtest_main)
+target_compile_definitions(fault_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+add_dependencies(fault_test camera_node tracker_node fusion_node alarm_node panoptes_site)
+panoptes_warnings(fault_test)
+gtest_discover_tests(fault_test PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 150 DISCOVERY_TIMEOUT 30)

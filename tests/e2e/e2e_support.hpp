@@ -1,0 +1,415 @@
+#pragma once
+// Shared by the end-to-end tests (pipeline_test, fault_test): the standard
+// synthetic scenario's site, the ten node processes (cameras on Cyclone DDS,
+// the rest on Fast DDS), an observer on the bus, and the checks against the
+// simulator's ground truth (3-D accuracy, expected alarms).
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "panoptes/alarm.pb.h"
+#include "panoptes/bus/typed.hpp"
+#include "panoptes/common/time.hpp"
+#include "panoptes/sim/world.hpp"
+#include "panoptes/status.pb.h"
+#include "panoptes/targets3d.pb.h"
+#include "panoptes/tracks2d.pb.h"
+#include "support/bus_fixture.hpp"
+#include "support/process.hpp"
+
+namespace panoptes::e2e {
+
+inline std::string bin(const std::string& name) { return std::string(BIN_DIR) + "/" + name; }
+
+inline const std::vector<std::string>& cameraIds() {
+  static const std::vector<std::string> ids = {"cam1", "cam2", "cam3", "cam4"};
+  return ids;
+}
+
+// The site file of the standard scenario rendered live, frame 0 captured at
+// `start` on every camera; `extra_text` (text format) is appended to it
+// (more rules, say). Alarms also go to `dir`/alarms.jsonl.
+inline std::string writeSite(const std::string& dir, Nanos start, const std::string& extra_text = "") {
+  const std::string site = dir + "/site.pbtxt";
+  testing::Process p({bin("panoptes_site"), "--standard", "--out", site, "--start-ns", std::to_string(start),
+                      "--sink-jsonl", dir + "/alarms.jsonl"},
+                     {}, dir + "/site.log");
+  const auto code = p.wait(std::chrono::seconds(30));
+  if (code != 0) return {};
+  if (!extra_text.empty()) std::ofstream(site, std::ios::app) << "\n" << extra_text << "\n";
+  return site;
+}
+
+// What the observer saw, with wall-clock receive times.
+struct Observed {
+  struct TargetsAt {
+    msg::Targets3D msg;
+    Nanos receive_ns = 0;
+  };
+  struct AlarmAt {
+    msg::Alarm msg;
+    Nanos receive_ns = 0;
+  };
+  struct TracksAt {  // a Tracks2D, summarised
+    std::string camera_id;
+    Nanos receive_ns = 0;
+    Nanos capture_ns = 0;
+    std::uint64_t seq = 0;
+    int confirmed = 0;
+  };
+  std::vector<TargetsAt> targets;
+  std::vector<AlarmAt> alarms;
+  std::vector<msg::NodeStatus> statuses;         // every status, in arrival order
+  std::map<std::string, msg::NodeStatus> status;  // latest non-STOPPING per node id
+  std::vector<TracksAt> tracks;
+};
+
+// A participant on the bus (Cyclone DDS, as the cameras) listening to
+// targets, alarms and status, and to tracks when asked.
+class Observer {
+ public:
+  Observer(const std::string& partition, bool with_tracks)
+      : participant_(testing::openParticipant(bus::Vendor::CycloneDds, partition)) {
+    targets_ = std::make_unique<bus::Subscriber<msg::Targets3D>>(
+        *participant_, bus::Topic::Targets3D, [this](bus::Sample<msg::Targets3D>&& s) {
+          std::lock_guard lock(mutex_);
+          seen_.targets.push_back({std::move(s.msg), s.info.receive_ns});
+        });
+    alarms_ = std::make_unique<bus::Subscriber<msg::Alarm>>(*participant_, bus::Topic::Alarms,
+                                                            [this](bus::Sample<msg::Alarm>&& s) {
+                                                              std::lock_guard lock(mutex_);
+                                                              seen_.alarms.push_back({std::move(s.msg), s.info.receive_ns});
+                                                            });
+    status_ = std::make_unique<bus::Subscriber<msg::NodeStatus>>(
+        *participant_, bus::Topic::Status, [this](bus::Sample<msg::NodeStatus>&& s) {
+          std::lock_guard lock(mutex_);
+          seen_.statuses.push_back(s.msg);
+          if (s.msg.state() != msg::STOPPING) seen_.status[s.msg.node_id()] = std::move(s.msg);
+        });
+    if (with_tracks)
+      tracks_ = std::make_unique<bus::Subscriber<msg::Tracks2D>>(
+          *participant_, bus::Topic::Tracks2D, [this](bus::Sample<msg::Tracks2D>&& s) {
+            int confirmed = 0;
+            for (const auto& t : s.msg.tracks()) confirmed += t.state() == msg::CONFIRMED ? 1 : 0;
+            std::lock_guard lock(mutex_);
+            seen_.tracks.push_back({s.msg.camera_id(), s.info.receive_ns, s.msg.capture_time_ns(), s.info.seq, confirmed});
+          });
+  }
+  ~Observer() {
+    tracks_.reset();
+    status_.reset();
+    alarms_.reset();
+    targets_.reset();
+  }
+
+  bus::Participant& participant() { return *participant_; }
+  // Runs `f(const Observed&)` under the lock.
+  template <class F>
+  auto with(F&& f) {
+    std::lock_guard lock(mutex_);
+    return f(static_cast<const Observed&>(seen_));
+  }
+  // A copy of everything so far.
+  Observed snapshot() {
+    std::lock_guard lock(mutex_);
+    return seen_;
+  }
+  bus::SubscriberStats alarmStats() const { return alarms_->stats(); }
+  bus::SubscriberStats statusStats() const { return status_->stats(); }
+  bus::SubscriberStats targetStats() const { return targets_->stats(); }
+
+ private:
+  std::unique_ptr<bus::Participant> participant_;
+  std::mutex mutex_;
+  Observed seen_;
+  std::unique_ptr<bus::Subscriber<msg::Targets3D>> targets_;
+  std::unique_ptr<bus::Subscriber<msg::Alarm>> alarms_;
+  std::unique_ptr<bus::Subscriber<msg::NodeStatus>> status_;
+  std::unique_ptr<bus::Subscriber<msg::Tracks2D>> tracks_;
+};
+
+// Waits (up to `timeout`) until the whole pipeline is up: `nodes` nodes report
+// RUNNING (or DEGRADED) on the status topic and every camera was used by
+// one of the last 15 Targets3D steps (a second). On a loaded machine
+// processes may take seconds to start; faults are timed from this moment,
+// not from the scenario's start. `why` says what was missing.
+inline bool waitReady(Observer& o, std::size_t nodes, std::chrono::milliseconds timeout, std::string* why = nullptr) {
+  return testing::waitUntil(
+      [&] {
+        return o.with([&](const Observed& run) {
+          std::size_t up = 0;
+          // DEGRADED counts as up: a tracker on a loaded machine may be dropping frames.
+          for (const auto& [id, s] : run.status) up += s.state() == msg::RUNNING || s.state() == msg::DEGRADED ? 1 : 0;
+          std::set<std::string> used;
+          for (std::size_t i = run.targets.size() > 15 ? run.targets.size() - 15 : 0; i < run.targets.size(); ++i)
+            for (const auto& c : run.targets[i].msg.cameras())
+              if (c.used()) used.insert(c.camera_id());
+          if (why)
+            *why = std::to_string(up) + " node(s) up, " + std::to_string(run.targets.size()) + " Targets3D, " +
+                   std::to_string(used.size()) + " camera(s) used in the last 15";
+          return up >= nodes && used.size() == cameraIds().size();
+        });
+      },
+      timeout);
+}
+
+// The ten node processes of the standard pipeline, by node id ("fusion",
+// "alarm", "tracker-cam1", "camera-cam1", ...): fusion, alarm and trackers
+// on Fast DDS, cameras on Cyclone DDS, each logging to `dir`/<id>.log (a
+// restarted node to <id>.<n>.log).
+class Pipeline {
+ public:
+  Pipeline(std::string dir, std::string site, std::string partition)
+      : dir_(std::move(dir)), site_(std::move(site)), partition_(std::move(partition)) {}
+  ~Pipeline() = default;  // Process kills what is still running
+
+  void startAll() {
+    start("fusion");
+    start("alarm");
+    for (const auto& cam : cameraIds()) {
+      start("tracker-" + cam);
+      start("camera-" + cam);
+    }
+  }
+  // Starts (or starts again) one node.
+  void start(const std::string& id) {
+    const auto dash = id.find('-');
+    const std::string role = id.substr(0, dash);
+    const std::string exe = role + "_node";
+    const std::string dds = role == "camera" ? "cyclonedds" : "fastdds";
+    std::vector<std::string> argv = {bin(exe), "--config", site_, "--dds", dds, "--domain",
+                                     std::to_string(testing::testDomain()), "--partition", partition_};
+    if (dash != std::string::npos) {
+      argv.push_back("--camera");
+      argv.push_back(id.substr(dash + 1));
+    }
+    const int n = starts_[id]++;
+    const std::string log = dir_ + "/" + id + (n ? "." + std::to_string(n) : "") + ".log";
+    procs_[id] = std::make_unique<testing::Process>(argv, std::vector<std::string>{}, log);
+  }
+  testing::Process& operator[](const std::string& id) { return *procs_.at(id); }
+  // SIGKILL and reap: the node dies without a word, as on a crash.
+  void kill(const std::string& id) {
+    auto& p = *procs_.at(id);
+    p.signal(SIGKILL);
+    p.wait(std::chrono::seconds(5));
+  }
+  // Ids of nodes that are not running (`except` is expected to be down).
+  std::vector<std::string> dead(const std::vector<std::string>& except = {}) {
+    std::vector<std::string> out;
+    for (auto& [id, p] : procs_)
+      if (std::find(except.begin(), except.end(), id) == except.end() && !p->running()) out.push_back(id);
+    return out;
+  }
+  // SIGTERM to every running node; ids of those that did not exit 0 within `timeout`.
+  std::vector<std::string> stopAll(std::chrono::milliseconds timeout = std::chrono::seconds(5)) {
+    std::vector<std::string> live;
+    for (auto& [id, p] : procs_)
+      if (p->running()) {
+        p->signal(SIGTERM);
+        live.push_back(id);
+      }
+    std::vector<std::string> bad;
+    for (const auto& id : live)
+      if (procs_.at(id)->wait(timeout) != 0) bad.push_back(id);
+    return bad;
+  }
+  const std::string& dir() const { return dir_; }
+
+ private:
+  std::string dir_, site_, partition_;
+  std::map<std::string, std::unique_ptr<testing::Process>> procs_;
+  std::map<std::string, int> starts_;
+};
+
+// Scenario seconds of a capture time.
+inline double scenarioSeconds(Nanos t, Nanos start) { return toSeconds(t - start); }
+
+// The walkers inside the area at scenario time `t_s` (nearest frame).
+inline std::vector<sim::WalkerState> walkersAt(const sim::World& world, double t_s) {
+  const int frame = static_cast<int>(std::lround(t_s * world.fps()));
+  std::vector<sim::WalkerState> out;
+  if (frame < 0 || frame >= world.frameCount()) return out;
+  for (const auto& w : world.walkers(frame))
+    if (w.present) out.push_back(w);
+  return out;
+}
+
+inline bool confirmedOrCoasting(const msg::Target3D& x) {
+  return x.state() == msg::TARGET_CONFIRMED || x.state() == msg::TARGET_COASTING;
+}
+
+// Greedy one-to-one match of confirmed/coasting targets to the walkers
+// present, nearest first within `gate_m`: walker id -> target index.
+inline std::map<std::uint32_t, int> matchWalkers(const msg::Targets3D& m, const std::vector<sim::WalkerState>& truth,
+                                                 double gate_m, double* squared_error = nullptr) {
+  struct Pair {
+    double d;
+    std::size_t w;
+    int t;
+  };
+  std::vector<Pair> pairs;
+  for (int i = 0; i < m.targets_size(); ++i) {
+    const auto& x = m.targets(i);
+    if (!confirmedOrCoasting(x)) continue;
+    for (std::size_t w = 0; w < truth.size(); ++w) {
+      const double d = std::hypot(truth[w].position.x - x.position().x(), truth[w].position.y - x.position().y());
+      if (d < gate_m) pairs.push_back({d, w, i});
+    }
+  }
+  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
+  std::map<std::uint32_t, int> out;
+  std::vector<bool> target_used(static_cast<std::size_t>(m.targets_size()), false);
+  for (const auto& p : pairs) {
+    const std::uint32_t id = truth[p.w].id;
+    if (out.count(id) || target_used[static_cast<std::size_t>(p.t)]) continue;
+    out[id] = p.t;
+    target_used[static_cast<std::size_t>(p.t)] = true;
+    if (squared_error) *squared_error += p.d * p.d;
+  }
+  return out;
+}
+
+// 3-D accuracy of the steps whose time falls in [from_s, to_s) of the
+// scenario: confirmed/coasting targets matched one-to-one to the walkers
+// present within 0.5 m (the multi-view pedestrian benchmarks' threshold).
+struct Accuracy {
+  long steps = 0, matched = 0, truth = 0, false_positives = 0;
+  double rmse = 0, recall = 0, moda = 0;
+};
+inline Accuracy accuracy(const std::vector<Observed::TargetsAt>& targets, const sim::World& world, Nanos start,
+                         double from_s, double to_s) {
+  Accuracy a;
+  double se = 0;
+  for (const auto& [m, receive_ns] : targets) {
+    const double t = scenarioSeconds(m.time_ns(), start);
+    const int frame = static_cast<int>(std::lround(t * world.fps()));
+    if (t < from_s || t >= to_s || frame >= world.frameCount()) continue;
+    ++a.steps;
+    const auto truth = walkersAt(world, t);
+    const auto match = matchWalkers(m, truth, 0.5, &se);
+    long confirmed = 0;
+    for (const auto& x : m.targets()) confirmed += confirmedOrCoasting(x) ? 1 : 0;
+    a.truth += static_cast<long>(truth.size());
+    a.matched += static_cast<long>(match.size());
+    a.false_positives += confirmed - static_cast<long>(match.size());
+  }
+  a.rmse = a.matched ? std::sqrt(se / static_cast<double>(a.matched)) : 1e9;
+  a.recall = a.truth ? static_cast<double>(a.matched) / static_cast<double>(a.truth) : 0;
+  a.moda = a.truth ? 1.0 - static_cast<double>((a.truth - a.matched) + a.false_positives) / static_cast<double>(a.truth) : 0;
+  return a;
+}
+
+// The expected events of the scenario in [from_s, window_s - 3) that must
+// raise an alarm, matched
+// one-to-one to RAISED alarms of their rule raised within [-1 s, +3 s] of
+// the event (debounce plus a margin) and nearest in place. An alarm of such
+// a rule that matches no event is a duplicate when it names a walker (the
+// one nearest its place) whose event of that rule was already reported,
+// else a false alarm.
+struct AlarmMatch {
+  int expected = 0, found = 0, duplicates = 0, false_alarms = 0;
+  std::vector<std::string> missed, duplicated, matched;
+};
+inline AlarmMatch matchAlarms(const sim::World& world, const std::vector<Observed::AlarmAt>& alarms, Nanos start,
+                              double window_s, double from_s = 0) {
+  AlarmMatch r;
+  std::vector<const msg::Alarm*> raised;
+  std::set<std::string> rules;
+  for (const auto& e : world.expectedEvents())
+    if (!e.rule_id.empty()) rules.insert(e.rule_id);
+  for (const auto& a : alarms)
+    if (a.msg.state() == msg::RAISED && rules.count(a.msg.rule_id())) raised.push_back(&a.msg);
+  std::vector<bool> used(raised.size(), false);
+  std::map<std::pair<std::string, std::uint32_t>, double> reported;  // (rule, walker) -> event time
+  for (const auto& e : world.expectedEvents()) {
+    if (e.rule_id.empty() || e.kind == "zone_exit" || e.time_s + 3.0 > window_s || e.time_s < from_s) continue;
+    ++r.expected;
+    const Nanos at = start + fromSeconds(e.time_s);
+    int best = -1;
+    double best_d = 1e9;
+    for (std::size_t i = 0; i < raised.size(); ++i) {
+      const auto& a = *raised[i];
+      if (used[i] || a.rule_id() != e.rule_id || a.time_ns() <= at - kNsPerSecond || a.time_ns() >= at + 3 * kNsPerSecond)
+        continue;
+      const double d = std::hypot(a.where().x() - e.position.x, a.where().y() - e.position.y);
+      if (d < best_d) {
+        best_d = d;
+        best = static_cast<int>(i);
+      }
+    }
+    char line[160];
+    std::snprintf(line, sizeof line, "%s %s walker %u at %.2f s", e.kind.c_str(), e.rule_id.c_str(), e.walker_id, e.time_s);
+    if (best < 0) {
+      r.missed.push_back(line);
+      continue;
+    }
+    r.matched.push_back(line);
+    used[static_cast<std::size_t>(best)] = true;
+    ++r.found;
+    reported[{e.rule_id, e.walker_id}] = e.time_s;
+  }
+  for (std::size_t i = 0; i < raised.size(); ++i) {
+    if (used[i]) continue;
+    const auto& a = *raised[i];
+    const double t = scenarioSeconds(a.time_ns(), start);
+    if (t + 3.0 > window_s || t < from_s) continue;  // its event may lie outside the window
+    double best_d = 1e9;
+    std::uint32_t walker = 0;
+    for (const auto& w : walkersAt(world, t)) {
+      const double d = std::hypot(a.where().x() - w.position.x, a.where().y() - w.position.y);
+      if (d < best_d) {
+        best_d = d;
+        walker = w.id;
+      }
+    }
+    const auto it = reported.find({a.rule_id(), walker});
+    if (walker != 0 && best_d < 1.0 && it != reported.end() && it->second < t) {
+      ++r.duplicates;
+      char line[200];
+      std::snprintf(line, sizeof line, "%s again for walker %u at %.2f s (alarm %s, event at %.2f s)", a.rule_id().c_str(),
+                    walker, t, a.alarm_id().c_str(), it->second);
+      r.duplicated.push_back(line);
+    } else {
+      ++r.false_alarms;
+    }
+  }
+  return r;
+}
+
+inline void print(const char* what, const Accuracy& a) {
+  std::printf("%s: %ld steps, RMSE %.3f m, recall %.3f, MODA %.3f, false positives %ld\n", what, a.steps, a.rmse,
+              a.recall, a.moda, a.false_positives);
+}
+
+inline void print(const char* what, const AlarmMatch& m) {
+  std::printf("%s: %d of %d expected events raised their alarm; %d duplicate(s), %d other alarm(s)\n", what, m.found,
+              m.expected, m.duplicates, m.false_alarms);
+  for (const auto& s : m.matched) std::printf("  raised: %s\n", s.c_str());
+  for (const auto& s : m.missed) std::printf("  missed: %s\n", s.c_str());
+  for (const auto& s : m.duplicated) std::printf("  duplicate: %s\n", s.c_str());
+}
+
+// The counters of `topic` in a status ("sub" or "pub"), or nullptr.
+inline const msg::TopicCounters* counters(const msg::NodeStatus& s, const std::string& topic, const std::string& dir) {
+  for (const auto& c : s.topics())
+    if (c.topic() == topic && c.direction() == dir) return &c;
+  return nullptr;
+}
+
+inline double metric(const msg::NodeStatus& s, const std::string& name, double fallback = -1) {
+  const auto it = s.metrics().find(name);
+  return it == s.metrics().end() ? fallback : it->second;
+}
+
+}  // namespace panoptes::e2e
