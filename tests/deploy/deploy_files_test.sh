@@ -9,8 +9,9 @@
 #      packages; its run stage installs the package of every shared library
 #      the copied binaries link (or the library is in an essential package).
 #   4. the site service's script, run for real: writes a site that checks,
-#      whose MQTT sink is the mosquitto service; refuses a camera count that
-#      differs from the site's. The camera/tracker replica wrapper, run for
+#      whose MQTT sink is the mosquitto service (the alarm node, run with
+#      mosquitto on a port set through PANOPTES_MQTT_PORT, connects to it);
+#      refuses a camera count that differs from the site's. The camera/tracker replica wrapper, run for
 #      real with the real nodes: N replicas take N distinct cameras, one
 #      more is refused, a freed camera is taken again, "{camera}" is filled.
 #   5. the systemd units verify (systemd-analyze verify, any message is a
@@ -20,7 +21,7 @@
 #   deploy_files_test.sh SOURCE_DIR BIN_DIR
 set -uo pipefail
 src=${1:?source dir}
-bin=${2:?bin dir}
+bin=$(cd "${2:?bin dir}" && pwd) || exit 1
 compose="$src/deploy/docker-compose.yml"
 dockerfile="$src/deploy/Dockerfile"
 units="$src/deploy/systemd"
@@ -223,9 +224,53 @@ else
   fail "site service refused PANOPTES_CAMERAS=$wrong without naming the fix:"; cat "$tmp/site-wrong.log" >&2
 fi
 
+partition="deploy-test-$$"  # the nodes run below: their own DDS partition
+
+# The alarm node of the compose file reaches the mosquitto service: both
+# follow PANOPTES_MQTT_PORT (set here to a free port), run for real.
+mq_test_port=$((20000 + $$ % 20000))
+while ss -ltn 2>/dev/null | grep -q ":$mq_test_port "; do mq_test_port=$((mq_test_port + 1)); done
+mkdir -p "$tmp/mq/data"
+env -i PATH="$PATH" HOME="$tmp" PANOPTES_MQTT_PORT="$mq_test_port" docker-compose -f "$compose" config >"$tmp/mq/config.yml" 2>"$tmp/mq/config.err" ||
+  fail "docker-compose config with PANOPTES_MQTT_PORT=$mq_test_port: $(cat "$tmp/mq/config.err")"
+python3 - "$tmp/mq/config.yml" "$tmp/mq" <<'EOF' || fail "cannot read the mosquitto and alarm services"
+import sys, yaml
+s = yaml.safe_load(open(sys.argv[1]))["services"]
+d = sys.argv[2]
+def lines(name, items): open(f"{d}/{name}", "w").write("".join(f"{x}\n" for x in items))
+lines("mosquitto.argv", s["mosquitto"]["command"])
+lines("alarm.argv", s["alarm"]["command"])
+lines("alarm.env", [f"{k}={v}" for k, v in s["alarm"]["environment"].items()])
+lines("site.env", [f"{k}={v}" for k, v in s["site"]["environment"].items()])
+EOF
+mapfile -t e < <(sed -e "s|=/data/|=$tmp/mq/data/|" "$tmp/mq/site.env")
+env -i PATH="$bin:$PATH" "${e[@]}" sh -euc "$site_script" >"$tmp/mq/site.log" 2>&1 || { fail "site service (MQTT port $mq_test_port):"; cat "$tmp/mq/site.log" >&2; }
+mapfile -t mq_argv <"$tmp/mq/mosquitto.argv"
+mapfile -t alarm_argv < <(sed -e "s|^/data/|$tmp/mq/data/|" "$tmp/mq/alarm.argv")
+mapfile -t alarm_env < <(sed -e "s|^PANOPTES_PARTITION=.*|PANOPTES_PARTITION=$partition|" \
+  -e "s|^PANOPTES_DOMAIN=.*|PANOPTES_DOMAIN=${PANOPTES_TEST_DOMAIN:-42}|" "$tmp/mq/alarm.env")
+if [[ " ${mq_argv[*]} " == *" $mq_test_port "* ]] && command -v "${mq_argv[0]}" >/dev/null; then
+  "${mq_argv[@]}" >"$tmp/mq/mosquitto.log" 2>&1 &
+  pids+=($!)
+  for i in $(seq 50); do ss -ltn | grep -q "127.0.0.1:$mq_test_port " && break; sleep 0.1; done
+  env -i PATH="$bin:$PATH" HOME="$tmp" "${alarm_env[@]}" "${alarm_argv[@]}" >"$tmp/mq/alarm.log" 2>&1 &
+  pids+=($!)
+  for i in $(seq 200); do grep -q "as panoptes-alarm" "$tmp/mq/mosquitto.log" && break; sleep 0.1; done
+  if grep -q "New client connected from 127.0.0.1.* as panoptes-alarm" "$tmp/mq/mosquitto.log"; then
+    ok "the alarm service's MQTT sink connects to the mosquitto service (port $mq_test_port): $(grep -o 'New client connected.*' "$tmp/mq/mosquitto.log" | head -1)"
+  else
+    fail "the alarm service did not connect to the mosquitto service on port $mq_test_port within 20 s:"
+    cat "$tmp/mq/mosquitto.log" "$tmp/mq/alarm.log" >&2
+  fi
+  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null; done
+  for p in "${pids[@]}"; do wait "$p" 2>/dev/null; done
+  pids=()
+else
+  fail "the mosquitto service's command '${mq_argv[*]}' does not follow PANOPTES_MQTT_PORT=$mq_test_port, or ${mq_argv[0]} is missing (deploy/setup.sh installs mosquitto)"
+fi
+
 # The replica wrapper with the real nodes, on the built-in loopback profile,
 # in a partition of its own.
-partition="deploy-test-$$"
 start_replica() {  # service, log: starts one replica in the background
   local service=$1 log=$2 wrapper envs args
   wrapper=$(script_of "$service" entrypoint 2)
