@@ -52,6 +52,8 @@ while [ $# -gt 0 ]; do
   shift
 done
 die() { echo "lab.sh: $*" >&2; exit 2; }
+t_start=$(date +%s%N)
+say() { echo "==> [$(awk -v d=$(( $(date +%s%N) - t_start )) 'BEGIN{printf "%5.1f", d / 1e9}') s] $*"; }
 [[ $seconds =~ ^[0-9]+$ ]] && [ "$seconds" -ge 5 ] || die "--seconds '$seconds': give a whole number of seconds, at least 5"
 [ "$discovery" = unicast ] || [ "$discovery" = server ] || die "--discovery '$discovery': expected unicast or server"
 [ "$(id -u)" -eq 0 ] || die "needs root: it creates network namespaces with 'ip netns' (run as root or with sudo)"
@@ -105,7 +107,7 @@ teardown() {
 
 stale=$(lab_namespaces | tr '\n' ' ')
 if [ -n "$stale" ]; then
-  echo "==> removing a stale lab: $stale"
+  say "removing a stale lab: $stale"
   teardown
 fi
 
@@ -120,14 +122,14 @@ cleanup() {
   local rc=$?
   trap - EXIT INT TERM
   if [ $finished -eq 0 ]; then
-    echo "==> stopping the lab (interrupted, or a step failed)"
+    say "stopping the lab (interrupted, or a step failed)"
   fi
   teardown
   if [ -n "$(lab_namespaces)" ]; then
     echo "lab.sh: namespaces left after teardown: $(lab_namespaces | tr '\n' ' ')" >&2
     rc=1
   else
-    echo "==> lab removed: no namespace or link left"
+    say "lab removed: no namespace or link left"
   fi
   exit $rc
 }
@@ -140,7 +142,7 @@ in_ns() { local ns=$1; shift; ip netns exec "$ns" "$@"; }
 # host with a veth into the bridge. Nothing is created in the root
 # namespace; no host has a default route; IPv6 is off, so nothing but the
 # addresses below exists.
-echo "==> building the lab: ${hosts[*]} on a bridge in $switch (10.77.0.0/24)"
+say "building the lab: ${hosts[*]} on a bridge in $switch (10.77.0.0/24)"
 ip netns add "$switch" || exit 1
 in_ns "$switch" sysctl -qw net.ipv6.conf.all.disable_ipv6=1 net.ipv6.conf.default.disable_ipv6=1
 ip -n "$switch" link add br0 type bridge || exit 1
@@ -158,11 +160,19 @@ for h in "${hosts[@]}"; do
   ip -n "$ns" addr add "${addr[$h]}/24" dev eth0
   ip -n "$ns" link set eth0 up
 done
-# Every host reaches every other: a datagram from h shows up at o.
-rx_packets() { in_ns "$prefix-$1" cat /sys/class/net/eth0/statistics/rx_packets; }
+# Counters of a host's link, through netlink (no process in the namespace).
+link_stats() {  # HOST -> "rx_bytes rx_packets tx_bytes tx_packets"
+  ip -n "$prefix-$1" -s -o link show eth0 | sed 's/\\/\n/g' |
+    awk '/RX:/ {getline; rb = $1; rp = $2} /TX:/ {getline; tb = $1; tp = $2} END {print rb, rp, tb, tp}'
+}
+rx_packets() { link_stats "$1" | awk '{print $2}'; }
+link_bytes() { link_stats "$1" | awk '{print $1, $3}'; }  # HOST -> "rx tx"
+# Every host reaches corehost and back (so every port of the bridge
+# forwards): a datagram from h shows up at o.
 for h in "${hosts[@]}"; do
   for o in "${hosts[@]}"; do
     [ "$h" = "$o" ] && continue
+    [ "$h" = corehost ] || [ "$o" = corehost ] || continue
     ok=0
     for _ in $(seq 20); do
       before=$(rx_packets "$o")
@@ -173,8 +183,9 @@ for h in "${hosts[@]}"; do
     [ $ok -eq 1 ] || { echo "lab.sh: $h cannot reach $o (${addr[$o]})" >&2; exit 1; }
   done
 done
+say "hosts reach each other"
 rmem=$(cat /proc/sys/net/core/rmem_max)
-[ "$rmem" -ge 4194304 ] || echo "==> warning: net.core.rmem_max is $rmem; the profiles ask for 4 MB socket buffers (frames may be lost)"
+[ "$rmem" -ge 4194304 ] || say "warning: net.core.rmem_max is $rmem; the profiles ask for 4 MB socket buffers (frames may be lost)"
 
 # --- DDS profiles, rendered per host from the committed templates.
 dds="$root/deploy/dds"
@@ -199,6 +210,7 @@ echo "$start_ns" >"$out/start_ns"
 "$bin/panoptes_site" --standard --out "$out/site.pbtxt" --start-ns "$start_ns" --sink-jsonl "$out/alarms.jsonl" \
   >"$out/logs/panoptes_site.log" 2>&1 || { cat "$out/logs/panoptes_site.log" >&2; exit 1; }
 cameras=$("$bin/panoptes" config cameras "$out/site.pbtxt") || exit 1
+say "site written"
 
 export PANOPTES_PARTITION="lab-$$"
 export PANOPTES_DOMAIN="${PANOPTES_DOMAIN:-0}"
@@ -213,7 +225,7 @@ run_on() {
   pids+=($!) names+=("$name") node_hosts+=("$h")
 }
 site=(--config "$out/site.pbtxt")
-echo "==> discovery: $discovery; cameras on $camera_dds, trackers, fusion and alarms on fastdds"
+say "discovery: $discovery; cameras on $camera_dds, trackers, fusion and alarms on fastdds"
 if [ "$discovery" = server ]; then
   run_on corehost discovery-server fast-discovery-server -i 0 -l "${addr[corehost]}" -p 11811
   sleep 0.5
@@ -229,6 +241,7 @@ for cam in $cameras; do
   nodes=$((nodes + 2))
 done
 n_nodes=${#pids[@]}
+say "nodes launched"
 
 # --- Observers on corehost: every status to status.jsonl, and the monitor.
 # Both stop at a fixed time, 1 s after the window (SIGINT: a clean stop),
@@ -242,9 +255,7 @@ ip netns exec "$prefix-corehost" env PANOPTES_FASTDDS_PROFILE="$out/dds/fastdds-
   >"$out/monitor.txt" 2>"$out/logs/monitor.log" &
 monitor=$!
 tail -n +1 -f --pid="$monitor" "$out/monitor.txt" &
-link_bytes() {  # HOST -> "rx tx"
-  echo "$(in_ns "$prefix-$1" cat /sys/class/net/eth0/statistics/rx_bytes) $(in_ns "$prefix-$1" cat /sys/class/net/eth0/statistics/tx_bytes)"
-}
+say "observers launched"
 declare -A bytes0
 for h in "${hosts[@]}"; do bytes0[$h]=$(link_bytes "$h"); done
 t0=$(date +%s%N)
@@ -268,14 +279,15 @@ for k in "${!fault_host[@]}"; do
   ip -n "$switch" link set "l-$fh" down
   down_ns=$(date +%s%N)
   up_at=$(( down_ns + $(awk -v s="${fault_for[$k]}" 'BEGIN{printf "%.0f", s * 1e9}') ))
-  echo "==> link fault: $fh (${addr[$fh]}) down"
+  say "link fault: $fh (${addr[$fh]}) down"
   sleep_until "$up_at"
   ip -n "$switch" link set "l-$fh" up
   up_ns=$(date +%s%N)
-  echo "==> link fault: $fh (${addr[$fh]}) up again after $(( (up_ns - down_ns) / 1000000 )) ms"
+  say "link fault: $fh (${addr[$fh]}) up again after $(( (up_ns - down_ns) / 1000000 )) ms"
   printf '{"host":"%s","down_ns":%s,"up_ns":%s}\n' "$fh" "$down_ns" "$up_ns" >>"$out/faults.jsonl"
 done
 
+say "nodes started; frame 0 of the scenario is at +$(( (start_ns - t_start) / 1000000000 )) s"
 sleep_until $((end_ns + 1000000000))
 kill -INT "$monitor" "$observer" 2>/dev/null
 for _ in $(seq 50); do kill -0 "$monitor" 2>/dev/null || kill -0 "$observer" 2>/dev/null || break; sleep 0.1; done
@@ -296,7 +308,7 @@ for h in "${hosts[@]}"; do
   awk -v h="$h" -v a="${addr[$h]}" -v rx=$((rx1 - rx0)) -v tx=$((tx1 - tx0)) -v d=$((t1 - t0)) \
     'BEGIN{printf "%s\t%s\t%.0f\t%.0f\t%.1f\t%.1f\n", h, a, rx, tx, rx / (d / 1e9) / 1e6, tx / (d / 1e9) / 1e6}' >>"$out/links.tsv"
 done
-echo "==> traffic per host link over $(( (t1 - t0) / 1000000000 )) s (MB/s):"
+say "traffic per host link over $(( (t1 - t0) / 1000000000 )) s (MB/s):"
 awk -F'\t' 'NR > 1 {printf "    %-9s %-11s in %6.1f  out %6.1f\n", $1, $2, $5, $6}' "$out/links.tsv"
 
 # --- Stop the nodes: each must still be running, and exit cleanly.
@@ -336,6 +348,6 @@ for k in "${order[@]}"; do
     failed=1
   fi
 done
-echo "==> $n_nodes processes stopped; logs in $out/logs, record in $out/record.jsonl, status in $out/status.jsonl"
+say "$n_nodes processes stopped; logs in $out/logs, record in $out/record.jsonl, status in $out/status.jsonl"
 finished=1
 exit $failed

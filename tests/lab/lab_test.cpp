@@ -284,7 +284,10 @@ void expectKeptUp(const LabRun& run, double seconds) {
   EXPECT_GT(covered, seconds - 2) << "fusion fell behind real time";
 }
 
-constexpr double kUnicastSeconds = 28;
+// The scenario's first expected events (a tripwire crossing at 7.9 s, two
+// zone entries at 9.3 s) fall in the first 24 s; a longer window adds none
+// before 26 s and costs CI time.
+constexpr double kUnicastSeconds = 24;
 
 TEST(Lab, UnicastPeersSpreadOverFourHosts) {
   LabRun run;
@@ -298,9 +301,9 @@ TEST(Lab, UnicastPeersSpreadOverFourHosts) {
 }
 
 TEST(Lab, CameraHostLinkDownAndBack) {
-  constexpr double kSeconds = 22, kAt = 11, kFor = 3;
+  constexpr double kSeconds = 20, kAt = 10, kFor = 3;
   LabRun run;
-  ASSERT_NO_FATAL_FAILURE(runLab("linkfault", kSeconds, {"--link-fault", "camhost2:11:3"}, run));
+  ASSERT_NO_FATAL_FAILURE(runLab("linkfault", kSeconds, {"--link-fault", "camhost2:10:3"}, run));
   ASSERT_EQ(run.faults.size(), 1u) << "the fault was not recorded";
   const Fault& f = run.faults[0];
   EXPECT_EQ(f.host, "camhost2");
@@ -363,7 +366,7 @@ TEST(Lab, CameraHostLinkDownAndBack) {
 }
 
 TEST(Lab, FastDdsDiscoveryServer) {
-  constexpr double kSeconds = 14;
+  constexpr double kSeconds = 12;
   LabRun run;
   ASSERT_NO_FATAL_FAILURE(runLab("server", kSeconds, {"--discovery", "server"}, run));
   expectEveryNodeRunningOnItsHost(run);
