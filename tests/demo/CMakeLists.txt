@@ -1,1 +1,12 @@
-# The README's demo (deploy/run-local.sh) and its outputs.
+# The README's demo (deploy/run-local.sh) and its outputs: the real script
+# and node processes; Ctrl-C, video-file sites, the mosaic, map and summary.
+# Run alone (RUN_SERIAL): ten processes share two cores.
+add_executable(demo_test demo_test.cpp)
+target_include_directories(demo_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(demo_test PRIVATE panoptes_bus panoptes_proto opencv_videoio GTest::gtest_main)
+target_compile_definitions(demo_test PRIVATE
+  BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}" BUILD_DIR="${PROJECT_BINARY_DIR}" SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(demo_test camera_node tracker_node fusion_node alarm_node panoptes panoptes_site panoptes_report
+  panoptes_dataset)
+panoptes_warnings(demo_test)
+gtest_discover_tests(demo_test PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 150 DISCOVERY_TIMEOUT 30)

@@ -39,7 +39,7 @@ std::optional<VideoInfo> writeMosaic(Run& run, const std::filesystem::path& out)
     x.camera = run.cameras[i];
     x.path = (run.dir / (x.camera + ".annotated.avi")).string();
     if (!std::filesystem::exists(x.path)) {
-      x.why = "no video (" + x.path + " missing)";
+      x.why = "no video (file missing)";
     } else if (!x.capture.open(x.path, cv::CAP_FFMPEG) || !x.capture.isOpened()) {
       x.why = "video unreadable";
     } else {

@@ -81,6 +81,7 @@ struct NodeFigures {
   std::vector<double> cpu;
   double rss_mb = 0;
   int samples = 0, degraded = 0;
+  double processing_p99_ms = 0;  // worst 1 s period
   bool stopped = false;  // its STOPPING status was seen
   msg::NodeStatus last;  // last status before STOPPING
 };
@@ -297,6 +298,7 @@ std::string writeSummary(Run& run, const std::optional<VideoInfo>& mosaic, const
       if (n.samples++ > 0) n.cpu.push_back(s.cpu_percent());
       n.rss_mb = std::max(n.rss_mb, static_cast<double>(s.rss_bytes()) / (1024.0 * 1024.0));
       if (s.state() == msg::DEGRADED) ++n.degraded;
+      n.processing_p99_ms = std::max(n.processing_p99_ms, metric(s, "processing_p99_ms"));
       n.last = s;
     }
     auto order = [](const std::string& role) {
@@ -347,8 +349,8 @@ std::string writeSummary(Run& run, const std::optional<VideoInfo>& mosaic, const
       const auto lost = static_cast<std::uint64_t>(metric(n->last, "lost_frames"));
       total_dropped += dropped + lost;
       t << "  " << n->camera << ": " << received << " received, " << dropped << " dropped (queue full), " << lost
-        << " lost on the bus (sequence gaps), processing p99 " << fixed(metric(n->last, "processing_p99_ms"), 1)
-        << " ms (last period)\n";
+        << " lost on the bus (sequence gaps), processing p99 up to " << fixed(n->processing_p99_ms, 1)
+        << " ms\n";
       Struct x;
       set(x, "camera", str(n->camera));
       set(x, "node", str(n->id));

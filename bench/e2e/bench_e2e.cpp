@@ -1,0 +1,255 @@
+// End to end: latency from capture to the published 3-D target and to the
+// alarm (p50, p99), CPU per node and frames dropped, with the whole system
+// running as the demo runs it (deploy/run-local.sh: four camera nodes of
+// 640x480 at 15 fps on Cyclone DDS, four trackers, fusion and alarms on Fast
+// DDS, each its own process) on the standard scenario. The site gets one
+// extra rule, a zone over the whole area, so that every target raises an
+// alarm that is updated each second: enough alarm messages for a p99.
+//
+// Printed beside two baselines of the same run: one bus hop of a 640x480
+// frame (Cyclone DDS -> Fast DDS at 15 Hz, as camera -> tracker, measured
+// here just before the system starts) and the frame period. PASS/FAIL per
+// target: capture -> alarm p50 <= 40 ms and p99 <= 100 ms, no frame dropped
+// by any tracker.
+//
+//   bench_e2e [--seconds S] [--out DIR] [--strict]
+#include <google/protobuf/struct.pb.h>
+#include <google/protobuf/util/json_util.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <vector>
+
+#include "panoptes/bus/typed.hpp"
+#include "panoptes/common/flags.hpp"
+#include "panoptes/common/time.hpp"
+#include "panoptes/frame.pb.h"
+#include "support/process.hpp"
+
+using namespace panoptes;
+namespace fs = std::filesystem;
+using google::protobuf::Struct;
+using google::protobuf::Value;
+
+namespace {
+
+constexpr std::uint32_t kDomain = 78;  // this bench's own DDS domain
+constexpr double kTargetP50Ms = 40, kTargetP99Ms = 100;
+
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const double r = p / 100.0 * static_cast<double>(v.size() - 1);
+  const auto lo = static_cast<std::size_t>(r);
+  const auto hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (v[hi] - v[lo]) * (r - static_cast<double>(lo));
+}
+
+// One hop of a 640x480 BGR frame, Cyclone DDS publisher -> Fast DDS
+// subscriber, paced at 15 Hz: one-way latency samples in ms.
+std::vector<double> frameHop(int frames) {
+  const std::string partition = "bench-e2e-hop-" + std::to_string(getpid());
+  bus::ParticipantOptions po, so;
+  po.vendor = bus::Vendor::CycloneDds;
+  so.vendor = bus::Vendor::FastDds;
+  po.domain_id = so.domain_id = kDomain;
+  po.partition = so.partition = partition;
+  auto pub_p = bus::Participant::open(po);
+  auto sub_p = bus::Participant::open(so);
+  std::mutex mutex;
+  std::vector<double> ms;
+  bus::Subscriber<msg::Frame> sub(*sub_p, bus::Topic::Frames, [&](bus::Sample<msg::Frame>&& s) {
+    std::lock_guard lock(mutex);
+    ms.push_back(toMs(s.info.receive_ns - s.info.stamp_ns));
+  });
+  bus::Publisher<msg::Frame> pub(*pub_p, bus::Topic::Frames);
+  msg::Frame f;
+  f.set_camera_id("hop");
+  f.set_width(640);
+  f.set_height(480);
+  f.set_encoding(msg::BGR8);
+  f.set_data(std::string(640 * 480 * 3, '\x5a'));
+  // Discovery: publish until the first arrives (at most 10 s), then measure.
+  const Nanos deadline = steadyNs() + 10 * kNsPerSecond;
+  for (std::uint64_t seq = 1;; ++seq) {
+    f.set_seq(seq);
+    f.set_capture_time_ns(wallNs());
+    pub.publish(f, "hop", f.capture_time_ns());
+    std::this_thread::sleep_for(std::chrono::milliseconds(67));
+    std::lock_guard lock(mutex);
+    if (!ms.empty() || steadyNs() > deadline) break;
+  }
+  {
+    std::lock_guard lock(mutex);
+    ms.clear();
+  }
+  const Nanos period = kNsPerSecond / 15;
+  Nanos next = steadyNs();
+  for (int i = 0; i < frames; ++i) {
+    f.set_seq(static_cast<std::uint64_t>(1000 + i));
+    f.set_capture_time_ns(wallNs());
+    pub.publish(f, "hop", f.capture_time_ns());
+    next += period;
+    std::this_thread::sleep_for(std::chrono::nanoseconds(std::max<Nanos>(0, next - steadyNs())));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  std::lock_guard lock(mutex);
+  return ms;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+const Value* at(const Struct& s, const std::string& path) {
+  const Struct* cur = &s;
+  std::size_t from = 0;
+  while (true) {
+    const auto dot = path.find('.', from);
+    auto it = cur->fields().find(path.substr(from, dot == std::string::npos ? std::string::npos : dot - from));
+    if (it == cur->fields().end()) return nullptr;
+    if (dot == std::string::npos) return &it->second;
+    cur = &it->second.struct_value();
+    from = dot + 1;
+  }
+}
+double num(const Struct& s, const std::string& path) {
+  const Value* v = at(s, path);
+  return v ? v->number_value() : 0;
+}
+
+const char* verdict(bool ok) { return ok ? "PASS" : "FAIL"; }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Flags flags("bench_e2e", "End-to-end latency (capture to 3-D target and to alarm), CPU per node, dropped frames.");
+  flags.option("seconds", "S", "seconds of the standard scenario to run (it lasts 60)", "60")
+      .option("out", "DIR", "run folder to keep (default: a temporary one, removed)")
+      .flag("strict", "exit 1 when a target is missed (default: only when nothing could be measured)");
+  switch (flags.parse(argc, argv, std::cout, std::cerr)) {
+    case Flags::Outcome::Help: return 0;
+    case Flags::Outcome::Error: return 2;
+    case Flags::Outcome::Ok: break;
+  }
+  const auto seconds = flags.getDouble("seconds", std::cerr);
+  if (!seconds || *seconds < 5 || *seconds > 60) {
+    std::cerr << "bench_e2e: --seconds must be within 5..60\n";
+    return 2;
+  }
+  const bool keep = flags.isSet("out");
+  const fs::path dir = keep ? fs::path(flags.get("out")) : fs::temp_directory_path() / ("bench-e2e-" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  const std::string bin = std::string(BUILD_DIR) + "/bin";
+
+  // Baseline 1: one bus hop of a frame, in this run.
+  const std::vector<double> hop = frameHop(45);
+  if (hop.empty()) {
+    std::cerr << "bench_e2e: no frame crossed the bus in the baseline\n";
+    return 1;
+  }
+  const double hop50 = percentile(hop, 50), hop99 = percentile(hop, 99);
+  const double period_ms = 1000.0 / 15;
+
+  // The site: the standard scenario's, starting 5 s from now, plus a zone
+  // over the whole area whose intrusion rule fires for every target.
+  const std::string site = (dir / "site.pbtxt").string();
+  {
+    testing::Process p({bin + "/panoptes_site", "--standard", "--out", site, "--start-in", "5", "--no-log-sink"}, {},
+                       (dir / "site.log").string());
+    if (p.wait(std::chrono::seconds(30)) != 0) {
+      std::cerr << "bench_e2e: panoptes_site failed:\n" << slurp(dir / "site.log");
+      return 1;
+    }
+    std::ofstream(site, std::ios::app)
+        << "\n# bench_e2e: every target in the area raises an alarm, updated each second.\n"
+           "zones { id: \"bench_all\" name: \"whole area\" points { x: -1 y: -1 } points { x: 13 y: -1 }"
+           " points { x: 13 y: 9 } points { x: -1 y: 9 } }\n"
+           "rules { id: \"r_bench_all\" kind: RULE_ZONE_INTRUSION zone: \"bench_all\" }\n";
+  }
+  const std::string run_dir = (dir / "run").string();
+  const double run_s = 5 + *seconds + 1;  // start delay, scenario, the last steps
+  testing::Process run({"/bin/bash", std::string(SOURCE_DIR) + "/deploy/run-local.sh", "--build-dir", BUILD_DIR, "--out",
+                        run_dir, "--config", site, "--seconds", std::to_string(run_s), "--no-videos"},
+                       {"PANOPTES_DOMAIN=" + std::to_string(kDomain)}, (dir / "run.log").string());
+  const auto code = run.wait(std::chrono::milliseconds(static_cast<long>((run_s + 60) * 1000)));
+  if (!code || *code != 0) {
+    run.signal(SIGINT);
+    run.wait(std::chrono::seconds(30));
+    std::cerr << "bench_e2e: the run failed or hung; " << (dir / "run.log").string() << ":\n" << slurp(dir / "run.log");
+    return 1;
+  }
+  Struct s;
+  if (!google::protobuf::util::JsonStringToMessage(slurp(fs::path(run_dir) / "summary.json"), &s).ok()) {
+    std::cerr << "bench_e2e: no summary.json in " << run_dir << "\n" << slurp(dir / "run.log");
+    return 1;
+  }
+
+  const double t50 = num(s, "latency.capture_to_target_ms.p50"), t99 = num(s, "latency.capture_to_target_ms.p99");
+  const double a50 = num(s, "latency.capture_to_alarm_any_state_ms.p50");
+  const double a99 = num(s, "latency.capture_to_alarm_any_state_ms.p99");
+  const double r50 = num(s, "latency.capture_to_alarm_ms.p50"), r99 = num(s, "latency.capture_to_alarm_ms.p99");
+  const int tn = static_cast<int>(num(s, "latency.capture_to_target_ms.count"));
+  const int an = static_cast<int>(num(s, "latency.capture_to_alarm_any_state_ms.count"));
+  const int rn = static_cast<int>(num(s, "latency.capture_to_alarm_ms.count"));
+
+  std::printf("bench_e2e: 4 cameras 640x480 at 15 fps (standard scenario, %.0f s), cameras on Cyclone DDS, trackers,\n"
+              "fusion and alarms on Fast DDS; latency from capture to a listener's receipt, after a 2 s warm-up\n",
+              *seconds);
+  std::printf("baselines: one bus hop of a 640x480 frame (Cyclone -> Fast, 15 Hz, %zu frames) p50 %.2f ms, p99 %.2f ms;"
+              " frame period %.1f ms\n\n",
+              hop.size(), hop50, hop99, period_ms);
+  std::printf("%-34s %8s %8s %7s %9s %9s %12s  %s\n", "figure", "p50 ms", "p99 ms", "samples", "p50/hop", "p50/period",
+              "target", "result");
+  auto row = [&](const char* name, double p50, double p99, int n, const char* target, const char* result) {
+    std::printf("%-34s %8.1f %8.1f %7d %9.1f %9.2f %12s  %s\n", name, p50, p99, n, hop50 > 0 ? p50 / hop50 : 0,
+                p50 / period_ms, target, result);
+  };
+  const bool p50_ok = an > 0 && a50 <= kTargetP50Ms, p99_ok = an > 0 && a99 <= kTargetP99Ms;
+  row("capture -> 3-D target", t50, t99, tn, "-", "");
+  row("capture -> alarm (all messages)", a50, a99, an, "p50 <= 40", verdict(p50_ok));
+  std::printf("%-34s %8s %8s %7s %9s %9s %12s  %s\n", "", "", "", "", "", "", "p99 <= 100", verdict(p99_ok));
+  row("capture -> alarm (raised only)", r50, r99, rn, "-", "");
+
+  std::printf("\nCPU per node (%% of one core, mean over the run's statuses; the machine has %u cores):\n",
+              std::thread::hardware_concurrency());
+  const Value* nodes = at(s, "nodes");
+  if (nodes)
+    for (const auto& n : nodes->list_value().values()) {
+      const auto& x = n.struct_value();
+      std::printf("  %-16s %6.1f %%  (max %5.1f %%)\n", at(x, "id")->string_value().c_str(), num(x, "cpu_percent_mean"),
+                  num(x, "cpu_percent_max"));
+    }
+  const double total_cpu = num(s, "total_cpu_percent");
+  std::printf("  %-16s %6.1f %%  = %.2f of the machine\n", "total", total_cpu,
+              total_cpu / (100.0 * std::max(1u, std::thread::hardware_concurrency())));
+
+  double dropped = 0, lost = 0, received = 0;
+  if (const Value* t = at(s, "trackers"))
+    for (const auto& v : t->list_value().values()) {
+      dropped += num(v.struct_value(), "dropped_frames");
+      lost += num(v.struct_value(), "lost_frames");
+      received += num(v.struct_value(), "frames_received");
+    }
+  const double expected_frames = 4 * 15 * *seconds;
+  const bool keeps_up = dropped == 0 && lost == 0 && received > 0;
+  std::printf("\nframes at the trackers: %.0f received (%.2f of 4 x 15 fps x %.0f s), %.0f dropped (queue full), %.0f lost"
+              " on the bus   target 0 dropped  %s\n",
+              received, received / expected_frames, *seconds, dropped, lost, verdict(keeps_up));
+  std::printf("3-D accuracy on the same run: RMSE %.3f m, MODA %.3f, recall %.3f\n", num(s, "accuracy.rmse_m"),
+              num(s, "accuracy.moda"), num(s, "accuracy.recall"));
+  if (keep) std::printf("run folder: %s\n", run_dir.c_str());
+  else fs::remove_all(dir);
+  if (tn == 0 || an == 0) {
+    std::fprintf(stderr, "bench_e2e: nothing measured (no 3-D steps or no alarms)\n");
+    return 1;
+  }
+  return flags.isSet("strict") && !(p50_ok && p99_ok && keeps_up) ? 1 : 0;
+}
