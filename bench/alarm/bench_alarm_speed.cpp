@@ -3,8 +3,10 @@
 // the bare cost of 200 x 50 point-in-polygon tests (crossing number over
 // the same polygons, no state, no alarms).
 //
-//   bench_alarm_speed [--seconds 2] [--targets 200] [--rules 50] [--path 8] [--max-ms X]
+//   bench_alarm_speed [--seconds 2] [--targets 200] [--rules 50] [--path 8] [--tracked 1] [--max-ms X]
 // --path: evidence path length (EngineOptions::path_length).
+// --tracked: 1 (default) the engine options alarm_node uses
+// (alarm::kTrackedInput: minimum target age, duplicate radius), 0 the defaults.
 // --max-ms: exit 1 when the median step's CPU time is longer (off by
 // default: a shared machine's timing is not a test). Step times are given
 // as thread CPU time (what the step costs) and as wall time.
@@ -34,6 +36,7 @@ struct Args {
   int rules = 50;
   double max_ms = 0;
   int path = alarm::EngineOptions{}.path_length;
+  bool tracked = true;
 };
 
 Args parse(int argc, char** argv) {
@@ -46,6 +49,7 @@ Args parse(int argc, char** argv) {
     else if (k == "--rules") a.rules = static_cast<int>(v);
     else if (k == "--max-ms") a.max_ms = v;
     else if (k == "--path") a.path = static_cast<int>(v);
+    else if (k == "--tracked") a.tracked = v != 0;
     else {
       std::fprintf(stderr, "unknown flag %s\n", argv[i]);
       std::exit(2);
@@ -133,7 +137,7 @@ int main(int argc, char** argv) {
   const Args args = parse(argc, argv);
   std::mt19937 rng(6);
   const config::Site site = makeSite(args.rules, rng);
-  alarm::EngineOptions options;
+  alarm::EngineOptions options = args.tracked ? alarm::kTrackedInput : alarm::EngineOptions{};
   options.path_length = args.path;
   auto made = alarm::Engine::create(site, options);
   if (!made.ok()) {
@@ -197,9 +201,9 @@ int main(int argc, char** argv) {
   const double p50 = percentile(step_cpu_ms, 50);
   const double p99 = percentile(step_ms, 99);
   const double b50 = percentile(base_ms, 50);  // wall; short enough to be rarely preempted
-  std::printf("bench_alarm_speed: %d targets, %zu rules, %zu steps, %zu alarm messages (%.1f per "
+  std::printf("bench_alarm_speed (engine options %s): %d targets, %zu rules, %zu steps, %zu alarm messages (%.1f per "
               "step, busiest %zu), %zu pip hits\n",
-              args.targets, engine.ruleCount(), step_ms.size(), alarms,
+              args.tracked ? "kTrackedInput" : "default", args.targets, engine.ruleCount(), step_ms.size(), alarms,
               static_cast<double>(alarms) / static_cast<double>(std::max<std::size_t>(1, step_ms.size())),
               most, hits);
   std::printf("  step cpu  p50 %.4f ms  mean %.4f ms  p99 %.4f ms  max %.4f ms  (target <= 1 ms)\n",
