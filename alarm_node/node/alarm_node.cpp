@@ -94,8 +94,11 @@ void AlarmNode::stop() {
 }
 
 void AlarmNode::onStatus(bus::Sample<msg::NodeStatus>&& s) {
-  // A camera is seen while its camera node says it delivers frames.
+  // A camera is seen while its camera node says it is RUNNING and delivers
+  // frames: a status that goes on while its frame rate is 0 is a camera
+  // whose frames stopped.
   if (s.msg.role() != "camera" || s.msg.camera_id().empty() || s.msg.state() != msg::RUNNING) return;
+  if (const auto fps = s.msg.metrics().find("fps"); fps != s.msg.metrics().end() && !(fps->second > 0)) return;
   std::lock_guard lock(mutex_);
   auto& t = camera_seen_[s.msg.camera_id()];
   t = std::max(t, s.msg.time_ns());

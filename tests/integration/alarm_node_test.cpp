@@ -2,7 +2,8 @@
 // zone raise an alarm; a participant that joins later receives the active
 // alarm (transient-local), with its snapshot cut from the camera's latest
 // frame; clearing reaches it; a participant that joins after the clear sees
-// the alarm as CLEARED, never as active. The node runs on one vendor and
+// the alarm as CLEARED, never as active. A camera whose frames stop while
+// its status goes on raises camera health. The node runs on one vendor and
 // everything else on the other.
 #include <fstream>
 #include <map>
@@ -182,6 +183,59 @@ TEST_P(AlarmNodeProcess, LateJoinerGetsTheActiveAlarmWithItsSnapshotAndThenItsCl
   node.signal(SIGTERM);
   const auto code = node.wait(5s);
   ASSERT_TRUE(code.has_value()) << "alarm_node did not exit within 5 s of SIGTERM";
+  EXPECT_EQ(*code, 0);
+}
+
+// Camera health through the status topic: a camera node that reports
+// RUNNING with frames raises nothing; when its frame rate drops to 0 (frames
+// stopped, status goes on) the alarm is raised; frames again clear it.
+TEST_P(AlarmNodeProcess, ACameraWhoseFramesStopWhileItsStatusGoesOnRaisesCameraHealth) {
+  const VendorCase& c = GetParam();
+  const std::string partition = testing::uniquePartition();
+  const std::string dir = ::testing::TempDir();
+  const std::string site_file = dir + "/alarm-health-site-" + partition + ".pbtxt";
+  {
+    std::ofstream f(site_file);
+    f << kCamera;
+    f << "rules { id: \"r_health\" kind: RULE_CAMERA_HEALTH camera: \"cam1\" timeout_s: 1.5 debounce_s: 0 "
+         "cooldown_s: 0 }\n";
+  }
+  auto others = testing::openParticipant(c.others, partition);
+  bus::Publisher<msg::NodeStatus> camera_status(*others, bus::Topic::Status);
+  bus::Subscriber<msg::Alarm> alarms(*others, bus::Topic::Alarms);
+  testing::Process node({ALARM_NODE, "--config", site_file, "--dds", std::string(bus::vendorName(c.node)),
+                         "--domain", std::to_string(testing::testDomain()), "--partition", partition,
+                         "--node-id", "test-alarm-health", "--log-level", "warn"},
+                        {}, dir + "/alarm-health-" + partition + ".log");
+  auto report = [&](double fps) {
+    msg::NodeStatus st;
+    st.set_node_id("fake-cam1");
+    st.set_role("camera");
+    st.set_camera_id("cam1");
+    st.set_state(msg::RUNNING);
+    st.set_time_ns(wallNs());
+    (*st.mutable_metrics())["fps"] = fps;
+    camera_status.publish(st, st.node_id(), st.time_ns());
+  };
+  // Waits up to `timeout` for a r_health message in `state`, reporting `fps` every 200 ms.
+  auto waitFor = [&](msg::AlarmState state, double fps, std::chrono::seconds timeout) {
+    const auto end = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < end && node.running()) {
+      report(fps);
+      while (auto s = alarms.wait(200ms))
+        if (s->msg.rule_id() == "r_health" && s->msg.state() == state) return true;
+    }
+    return false;
+  };
+  // Frames flowing: no alarm for 3 s (twice the timeout) once the node runs.
+  EXPECT_FALSE(waitFor(msg::RAISED, 15, 5s)) << "camera health raised while the camera delivered frames";
+  // Frames stop, the status goes on: raised within the timeout plus the node's 1 s tick.
+  EXPECT_TRUE(waitFor(msg::RAISED, 0, 10s)) << "no camera health alarm when the frames stopped";
+  // Frames again: cleared.
+  EXPECT_TRUE(waitFor(msg::CLEARED, 15, 10s)) << "the camera health alarm was not cleared";
+  node.signal(SIGTERM);
+  const auto code = node.wait(5s);
+  ASSERT_TRUE(code.has_value());
   EXPECT_EQ(*code, 0);
 }
 
