@@ -9,7 +9,9 @@
 # (top-down 3-D tracks, zones, tripwires, alarms) and summary.txt/.json
 # (targets, alarms, accuracy against the ground truth, latency, CPU, drops).
 #   deploy/run-local.sh [--seconds N] [--config SITE] [--out DIR] [--build-dir DIR]
-#                       [--camera-dds VENDOR] [--dds VENDOR] [--no-videos]
+#                       [--camera-dds VENDOR] [--dds VENDOR] [--no-videos] [--start-in S]
+# (--start-in: the built-in scenario's frame 0 is captured S seconds after
+# the start, default 4; give more on a slow or busy machine.)
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build="$root/build"
@@ -19,9 +21,10 @@ out="$root/build/demo"
 camera_dds=cyclonedds
 rest_dds=fastdds
 no_videos=""
+start_in=4
 while [ $# -gt 0 ]; do
   case "$1" in
-    --seconds|--config|--out|--build-dir|--camera-dds|--dds)
+    --seconds|--config|--out|--build-dir|--camera-dds|--dds|--start-in)
       [ $# -ge 2 ] || { echo "run-local.sh: $1 needs a value" >&2; exit 2; } ;;
   esac
   case "$1" in
@@ -31,16 +34,19 @@ while [ $# -gt 0 ]; do
     --build-dir) build=$2; shift ;;
     --camera-dds) camera_dds=$2; shift ;;
     --dds) rest_dds=$2; shift ;;
+    --start-in) start_in=$2; shift ;;
     --no-videos) no_videos=1 ;;
-    -h|--help) sed -n '2,12p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
     *) echo "run-local.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
 done
-if [ -n "$seconds" ] && ! [[ "$seconds" =~ ^[0-9]+([.][0-9]+)?$ ]]; then
-  echo "run-local.sh: --seconds must be a number of seconds, not '$seconds'" >&2
-  exit 2
-fi
+for v in "$seconds" "$start_in"; do
+  if [ -n "$v" ] && ! [[ "$v" =~ ^[0-9]+([.][0-9]+)?$ ]]; then
+    echo "run-local.sh: --seconds and --start-in take a number of seconds, not '$v'" >&2
+    exit 2
+  fi
+done
 bin="$build/bin"
 for exe in camera_node tracker_node fusion_node alarm_node panoptes panoptes_site panoptes_report; do
   [ -x "$bin/$exe" ] || { echo "run-local.sh: $bin/$exe not found: build first (deploy/demo.sh builds)" >&2; exit 2; }
@@ -56,9 +62,9 @@ export PANOPTES_DOMAIN="${PANOPTES_DOMAIN:-0}"
 
 if [ -z "$config" ]; then
   config="$out/site.pbtxt"
-  # Frame 0 of the scenario is captured 4 s from now, on every camera.
-  "$bin/panoptes_site" --standard --out "$config" --start-in 4 --sink-jsonl "$out/alarms.jsonl" || exit 1
-  [ -n "$seconds" ] || seconds=66
+  # Frame 0 of the scenario is captured $start_in s from now, on every camera.
+  "$bin/panoptes_site" --standard --out "$config" --start-in "$start_in" --sink-jsonl "$out/alarms.jsonl" || exit 1
+  [ -n "$seconds" ] || seconds=$(awk "BEGIN{print $start_in + 62}")
 fi
 "$bin/panoptes" config check "$config" || exit 2
 cameras=$("$bin/panoptes" config cameras "$config") || exit 2
