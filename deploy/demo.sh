@@ -1,7 +1,7 @@
 #!/bin/bash
 # The README's run command: installs what is needed, builds, and starts
 # Panoptes locally on the built-in synthetic scene. Ctrl-C stops it.
-#   deploy/demo.sh [--seconds N] [--config SITE] [--out DIR]
+#   deploy/demo.sh [--no-install] [any deploy/run-local.sh option: --seconds N --config SITE --out DIR ...]
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 setup_args=()
