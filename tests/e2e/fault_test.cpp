@@ -458,7 +458,12 @@ TEST(Faults, CorruptedMessagesThenTrackerRestart) {
   for (auto& [t, w] : writers) w->flush(2000ms);
 
   // Tracker restart.
-  ASSERT_TRUE(runUntil(pipeline, std::max(r.start + fromSeconds(kKillAt), burst_to + 3 * kNsPerSecond)));
+  // Kill when at least two walkers are in the area through the outage (so
+  // there are targets to keep), at 12 s or a little later on a slow machine.
+  double kill_s = std::max(kKillAt, e2e::scenarioSeconds(burst_to, r.start) + 3.0);
+  while (kill_s < 45.0 && (e2e::walkersAt(*world, kill_s).size() < 2 || e2e::walkersAt(*world, kill_s + kOutage).size() < 2))
+    kill_s += 0.5;
+  ASSERT_TRUE(runUntil(pipeline, r.start + fromSeconds(kill_s)));
   const Nanos kill_ns = wallNs();
   pipeline.kill("tracker-" + kCam);
   ASSERT_TRUE(runUntil(pipeline, kill_ns + fromSeconds(kOutage), {"tracker-" + kCam}));
@@ -632,13 +637,18 @@ TEST(Faults, CameraStops) {
 
   // The health alarm: raised for cam3 once its silence reaches the rule's
   // timeout (its last RUNNING status came at most 1 s before the kill), and
-  // for no other camera.
+  // for no other camera once the pipeline was up (while nodes start on a
+  // loaded machine a camera may well be silent for 3 s: that alarm is right).
   Nanos raised = 0;
   int others = 0, raised_count = 0;
   for (const auto& a : run.alarms) {
-    if (a.msg.rule_id() != "r_health" || a.msg.state() != msg::RAISED) continue;
+    if (a.msg.rule_id() != "r_health" || a.msg.state() != msg::RAISED || a.receive_ns < ready_ns) continue;
     const std::string cam = a.msg.evidence().cameras_size() ? a.msg.evidence().cameras(0) : "";
     if (cam == kCam) {
+      if (a.receive_ns < stop_ns) {
+        ++others;  // before the stop: as wrong as for another camera
+        continue;
+      }
       ++raised_count;
       if (!raised) raised = a.receive_ns;
     } else {

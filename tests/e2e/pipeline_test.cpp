@@ -27,6 +27,14 @@ TEST(Pipeline, StandardScenarioTracksWalkersIn3DAndRaisesTheExpectedAlarms) {
   e2e::Observer observer(partition, false);
   e2e::Pipeline pipeline(dir, site, partition);
   pipeline.startAll();
+  std::string why;
+  ASSERT_TRUE(e2e::waitReady(observer, 10, 60s, &why)) << "the pipeline did not come up within 60 s (" << why
+                                                       << "); logs in " << dir;
+  // Checked from 2 s after the pipeline is up (background models warm up):
+  // on a loaded machine the nodes may take seconds to start.
+  const double from_s = std::max(2.0, e2e::scenarioSeconds(wallNs(), start) + 2.0);
+  std::printf("e2e: pipeline up at scenario %.2f s\n", from_s - 2.0);
+  ASSERT_LT(from_s, kScenarioSeconds - 15) << "the nodes took too long to start (machine overloaded?)";
   const Nanos end = start + fromSeconds(kScenarioSeconds);
   while (wallNs() < end + kNsPerSecond) {
     std::this_thread::sleep_for(200ms);
@@ -46,9 +54,8 @@ TEST(Pipeline, StandardScenarioTracksWalkersIn3DAndRaisesTheExpectedAlarms) {
   ASSERT_TRUE(world) << error;
   const e2e::Observed run = observer.snapshot();
 
-  // 3-D, after the first 2 s (background models warm up).
-  const e2e::Accuracy acc = e2e::accuracy(run.targets, *world, start, 2.0, kScenarioSeconds + 1);
-  ASSERT_GT(acc.steps, static_cast<long>(kScenarioSeconds * 10)) << "Targets3D steps received: fusion below 10 Hz";
+  const e2e::Accuracy acc = e2e::accuracy(run.targets, *world, start, from_s, kScenarioSeconds + 1);
+  ASSERT_GT(acc.steps, static_cast<long>((kScenarioSeconds - from_s) * 10)) << "Targets3D steps received: fusion below 10 Hz";
   e2e::print("e2e 3-D", acc);
   // Thresholds from measured runs of this test on a loaded 2-core machine
   // (RMSE 0.20-0.21 m, recall 0.95, MODA 0.02 with the tracker's many false
@@ -60,10 +67,11 @@ TEST(Pipeline, StandardScenarioTracksWalkersIn3DAndRaisesTheExpectedAlarms) {
 
   // Alarms: each expected event of the window that names a rule raises an
   // alarm of that rule within its debounce plus a margin.
-  const e2e::AlarmMatch alarms = e2e::matchAlarms(*world, run.alarms, start, kScenarioSeconds);
+  const e2e::AlarmMatch alarms = e2e::matchAlarms(*world, run.alarms, start, kScenarioSeconds, from_s);
   e2e::print("e2e alarms", alarms);
   std::printf("e2e alarms: %zu alarm messages\n", run.alarms.size());
-  ASSERT_GT(alarms.expected, 3);
+  // 5 events with the pipeline up at ~3 s; fewer when it came up late.
+  ASSERT_GT(alarms.expected, 0);
   EXPECT_GE(alarms.found, alarms.expected - 1) << "at most one expected alarm may be missed (tracker output is not ground truth)";
 
   // The JSON-lines sink wrote the alarms too.
