@@ -5,9 +5,11 @@
 #include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <filesystem>
+#include <algorithm>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -199,14 +201,17 @@ TEST(Demo, CtrlCStopsEveryProcessAndTheReportIsStillWritten) {
   EXPECT_EQ(mosaic.frames, static_cast<int>(number(s, "videos.mosaic.frames")));
   ASSERT_TRUE(at(s, "ground_truth") && at(s, "ground_truth")->bool_value()) << "the standard scenario has a ground truth";
   expectCommonSummary(s, dir);
-  // Accuracy against the ground truth: present and sane. (tests/e2e holds
-  // the accuracy thresholds; here a misaligned ground truth, recall near 0,
-  // or a broken matcher is what must fail.)
+  // Accuracy against the ground truth: present and consistent. tests/e2e
+  // holds the accuracy thresholds; here what must fail is a ground truth
+  // misaligned in time or space, whose chance matches within 0.5 m would
+  // have an RMSE near 0.35 m (uniform in the disc) instead of the ~0.2 m
+  // measured; a loaded machine lowers recall, not the RMSE of matches.
   EXPECT_GT(number(s, "accuracy.steps"), 100);
-  EXPECT_GT(number(s, "accuracy.recall"), 0.3);
+  EXPECT_GT(number(s, "accuracy.recall"), 0.0);
   EXPECT_LE(number(s, "accuracy.recall"), 1.0);
   EXPECT_GT(number(s, "accuracy.rmse_m"), 0.0);
-  EXPECT_LT(number(s, "accuracy.rmse_m"), 0.5);
+  EXPECT_LT(number(s, "accuracy.rmse_m"), 0.3);
+  EXPECT_GE(number(s, "accuracy.walkers_found"), 1);
   // The first expected events (gate crossing at 7.9 s, restricted zone at 9.3 s).
   const double events = number(s, "alarms.expected.events");
   EXPECT_GE(events, 2);
@@ -250,17 +255,24 @@ TEST(Demo, RunsOnVideoFilesAndCopesWithMissingOrTruncatedVideos) {
   EXPECT_EQ(mosaic.size, cv::Size(1280, 960));
   EXPECT_GT(readVideo(dir + "/run/map.avi").frames, 30);
 
-  // cam2's video gone, cam3's cut to a third.
-  fs::remove(dir + "/run/cam2.annotated.avi");
-  fs::resize_file(dir + "/run/cam3.annotated.avi", fs::file_size(dir + "/run/cam3.annotated.avi") / 3);
+  // The shortest camera video gone, the next shortest cut to a third; the
+  // longest stays and sets the mosaic's length.
+  std::vector<std::pair<int, std::string>> by_length;
+  for (const std::string cam : {"cam1", "cam2", "cam3", "cam4"})
+    by_length.emplace_back(readVideo(dir + "/run/" + cam + ".annotated.avi").frames, cam);
+  std::sort(by_length.begin(), by_length.end());
+  const std::string gone = by_length[0].second, cut_short = by_length[1].second;
+  fs::remove(dir + "/run/" + gone + ".annotated.avi");
+  const std::string cut_file = dir + "/run/" + cut_short + ".annotated.avi";
+  fs::resize_file(cut_file, fs::file_size(cut_file) / 3);
   {
     testing::Process again({std::string(BIN_DIR) + "/panoptes_report", "write", "--run", dir + "/run", "--config", site}, {},
                            dir + "/report.log");
     ASSERT_EQ(again.wait(60s), 0) << slurp(dir + "/report.log");
   }
   const std::string text = slurp(dir + "/run/summary.txt");
-  EXPECT_NE(text.find("camera 'cam2': no video"), std::string::npos) << text;
-  EXPECT_NE(text.find("camera 'cam3'"), std::string::npos) << text;
+  EXPECT_NE(text.find("camera '" + gone + "': no video"), std::string::npos) << text;
+  EXPECT_NE(text.find("camera '" + cut_short + "'"), std::string::npos) << text;
   const Video cut = readVideo(dir + "/run/mosaic.avi");
   EXPECT_EQ(cut.frames, mosaic.frames) << "the longest camera video sets the mosaic's length";
   EXPECT_EQ(cut.size, cv::Size(1280, 960));
