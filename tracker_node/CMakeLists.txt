@@ -8,13 +8,14 @@ add_library(panoptes_tracker STATIC
   src/color_model.cpp
   src/config_check.cpp
   src/detection.cpp
+  src/geometry.cpp
   src/mot_metrics.cpp
   src/template_match.cpp
   src/tracker.cpp)
 target_include_directories(panoptes_tracker PUBLIC include PRIVATE src)
 target_compile_features(panoptes_tracker PUBLIC cxx_std_20)
 target_link_libraries(panoptes_tracker
-  PUBLIC panoptes_proto opencv_core
+  PUBLIC panoptes_proto panoptes_fusion opencv_core
   PRIVATE opencv_imgproc opencv_video)
 panoptes_warnings(panoptes_tracker)
 add_library(panoptes::tracker ALIAS panoptes_tracker)

@@ -7,10 +7,18 @@
 //
 //   bench_tracker_eval [--seconds S | --frames N] [--check] [--only METHOD]
 //                      [--config 'text-format TrackerConfig fields'] [--coast-report S]
+//                      [--dump DIR] [--detections]
+// --detections also scores the foreground detector alone (each blob a
+// result): precision, recall and MOTP bound what tracking can reach.
+// --dump writes DIR/<camera>.gt.txt and DIR/<camera>.<method>.txt, the
+// MOTChallenge files it scored (panoptes_moteval reads them).
 // --check exits 1 unless the default settings reach mean MOTA >= 0.80 and
 // mean IDF1 >= 0.75 (the targets).
 
 #include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <optional>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -19,8 +27,11 @@
 
 #include <google/protobuf/text_format.h>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "panoptes/sim/world.hpp"
+#include "panoptes/tracker/detection.hpp"
+#include "panoptes/tracker/geometry.hpp"
 #include "panoptes/tracker/mot_metrics.hpp"
 #include "panoptes/tracker/tracker.hpp"
 
@@ -64,7 +75,7 @@ bool reported(const tr::Track& t, double max_coast_report_s) {
 int usage() {
   std::fprintf(stderr,
                "usage: bench_tracker_eval [--seconds S | --frames N] [--check] [--only NAME] [--config TEXT] "
-               "[--coast-report S]\n");
+               "[--coast-report S] [--dump DIR] [--detections]\n");
   return 2;
 }
 
@@ -76,6 +87,8 @@ int main(int argc, char** argv) {
   bool check = false;
   std::string only;
   std::string overrides;  // text-format TrackerConfig fields applied to every variant
+  std::string dump;
+  bool detections_too = false;
   double coast_report_s = 0;  // measured: reporting coasting boxes costs more FP than it gains
   for (int i = 1; i < argc; ++i) {
     const std::string_view a = argv[i];
@@ -89,6 +102,10 @@ int main(int argc, char** argv) {
       only = argv[++i];
     } else if (a == "--config" && i + 1 < argc) {
       overrides = argv[++i];
+    } else if (a == "--detections") {
+      detections_too = true;
+    } else if (a == "--dump" && i + 1 < argc) {
+      dump = argv[++i];
     } else if (a == "--coast-report" && i + 1 < argc) {
       coast_report_s = std::atof(argv[++i]);
     } else {
@@ -129,7 +146,14 @@ int main(int argc, char** argv) {
   for (std::size_t c = 0; c < cameras.size(); ++c) {
     std::vector<tr::Tracker> trackers;
     for (const auto& v : all) {
-      auto created = tr::Tracker::create(v.config);
+      tr::PersonSize person;
+      if (auto model = panoptes::fusion::CameraModel::fromCalibration(cameras[c].id, world->site().cameras(static_cast<int>(c)).calibration())) {
+        person = tr::personSizeFrom(*model, v.config.person_height_m(), v.config.person_width_m());
+      } else {
+        std::fprintf(stderr, "%s: %s\n", cameras[c].id.c_str(), model.error().c_str());
+        return 2;
+      }
+      auto created = tr::Tracker::create(v.config, {}, person);
       if (!created.ok()) {
         std::fprintf(stderr, "%s: %s\n", v.name.c_str(), created.error().str().c_str());
         return 2;
@@ -138,6 +162,13 @@ int main(int argc, char** argv) {
     }
     std::vector<tr::MotEntry> gt;
     std::vector<std::vector<tr::MotEntry>> results(all.size());
+    std::optional<tr::ForegroundDetector> detector;
+    if (detections_too) {
+      auto model = panoptes::fusion::CameraModel::fromCalibration(cameras[c].id, world->site().cameras(static_cast<int>(c)).calibration());
+      if (!model) return 2;
+      detector.emplace(all.front().config, tr::personSizeFrom(*model, all.front().config.person_height_m(), all.front().config.person_width_m()));
+    }
+    std::vector<tr::MotEntry> blobs;
     std::vector<double> busy_s(all.size(), 0.0);
     int processed = 0;
     for (int f = 0; f < frames; ++f) {
@@ -148,6 +179,13 @@ int main(int argc, char** argv) {
       for (const auto& b : boxes) {
         gt.push_back({f + 1, static_cast<long>(b.walker_id), cv::Rect2d(b.x, b.y, b.w, b.h), 1, 1, b.visibility});
       }
+      if (detector) {
+        cv::Mat gray;
+        cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+        long id = 0;
+        for (const auto& b : detector->detect(all.front().config.detect_in_color() ? bgr : gray))
+          blobs.push_back({f + 1, ++id + 1000L * f, b.box, 1, 1, 1});
+      }
       for (std::size_t v = 0; v < all.size(); ++v) {
         const auto start = std::chrono::steady_clock::now();
         const tr::Tracks tracks = trackers[v].update(bgr, t_ns);
@@ -157,6 +195,25 @@ int main(int argc, char** argv) {
         }
       }
       ++processed;
+    }
+    if (!dump.empty()) {
+      std::filesystem::create_directories(dump);
+      std::ofstream g(dump + "/" + cameras[c].id + ".gt.txt");
+      for (const auto& e : gt)
+        g << e.frame << ',' << e.id << ',' << e.box.x << ',' << e.box.y << ',' << e.box.width << ',' << e.box.height
+          << ",1,1," << e.visibility << '\n';
+      for (std::size_t v = 0; v < all.size(); ++v) {
+        std::string name = all[v].name.substr(0, all[v].name.find(' '));
+        std::ofstream r(dump + "/" + cameras[c].id + "." + name + ".txt");
+        for (const auto& e : results[v])
+          r << e.frame << ',' << e.id << ',' << e.box.x << ',' << e.box.y << ',' << e.box.width << ',' << e.box.height
+            << ',' << e.conf << ",-1,-1,-1\n";
+      }
+    }
+    if (detector) {
+      const auto m = tr::evaluateMot(gt, blobs);
+      std::printf("  detector alone %s: precision %.3f  recall %.3f  MOTP %.3f  TP %ld  FP %ld  FN %ld\n",
+                  cameras[c].id.c_str(), m.precision, m.recall, m.motp, m.tp, m.fp, m.fn);
     }
     for (std::size_t v = 0; v < all.size(); ++v) {
       cells[v][c].m = tr::evaluateMot(gt, results[v]);

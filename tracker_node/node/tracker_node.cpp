@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "panoptes/common/frame_codec.hpp"
+#include "panoptes/tracker/geometry.hpp"
 #include "panoptes/tracker/mot_metrics.hpp"
 
 namespace panoptes::tracker_node {
@@ -21,7 +22,18 @@ tracker::Tracker makeTracker(const NodeContext& ctx, const config::TrackerConfig
     if (t.empty()) throw std::runtime_error("tracker.template_images: cannot read image '" + path + "'");
     templates.push_back(std::move(t));
   }
-  auto made = tracker::Tracker::create(cfg, std::move(templates));
+  // A calibrated camera tells the size of a person at each place: people
+  // side by side are then split by it (tracker.use_geometry).
+  tracker::PersonSize person;
+  const config::Camera& camera = *config::findCamera(ctx.site->site, ctx.camera_id);
+  if (cfg.use_geometry() && camera.calibration().has_extrinsics()) {
+    auto model = fusion::CameraModel::fromCalibration(ctx.camera_id, camera.calibration(), ctx.site->dir);
+    if (!model) throw std::runtime_error(model.error());
+    person = tracker::personSizeFrom(*model, cfg.person_height_m(), cfg.person_width_m());
+  } else if (cfg.use_geometry()) {
+    spdlog::info("camera '{}' has no extrinsics: blobs are split by tracker.person_aspect", ctx.camera_id);
+  }
+  auto made = tracker::Tracker::create(cfg, std::move(templates), std::move(person));
   if (!made) throw std::runtime_error("tracker settings of camera '" + ctx.camera_id + "': " + made.error().str());
   return std::move(made.value());
 }

@@ -55,6 +55,8 @@ std::optional<Error> checkConfig(const config::TrackerConfig& c) {
       range("scale_margin", c.scale_margin(), 0, 1),
       range("person_aspect", c.person_aspect(), 0, 100),
       range("min_support", c.min_support(), 0, 1),
+      range("person_height_m", c.person_height_m(), 0.1, 10),
+      range("person_width_m", c.person_width_m(), 0.05, 5),
   };
   for (const auto& e : checks) {
     if (e) return e;

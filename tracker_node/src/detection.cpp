@@ -1,5 +1,6 @@
 #include "panoptes/tracker/detection.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <opencv2/imgproc.hpp>
@@ -9,12 +10,54 @@ namespace panoptes::tracker {
 namespace {
 
 constexpr double kSplitShare = 0.6;  // of person_aspect, below which a blob is several people
+constexpr double kSplitWidth = 1.5;  // expected person widths a blob must span to be split
+constexpr double kSplitSlack = 0.3;  // share of a part's width a cut may move to find a valley
+
+// Splits component `label` (box `b` in mask pixels) into `parts` columns,
+// each cut moved to the thinnest column of the mask near its even place;
+// each part's box is then fitted to its own pixels.
+void splitAtValleys(const cv::Mat& labels, int label, const cv::Rect& b, int parts, double to_image,
+                    std::vector<Blob>& out) {
+  std::vector<int> column(static_cast<std::size_t>(b.width), 0);
+  for (int y = b.y; y < b.y + b.height; ++y) {
+    const int* row = labels.ptr<int>(y);
+    for (int x = 0; x < b.width; ++x) column[static_cast<std::size_t>(x)] += row[b.x + x] == label;
+  }
+  std::vector<int> cuts = {0};
+  const double part = static_cast<double>(b.width) / parts;
+  for (int k = 1; k < parts; ++k) {
+    const int centre = static_cast<int>(std::lround(k * part));
+    const int reach = std::max(1, static_cast<int>(kSplitSlack * part));
+    int best = centre;
+    for (int x = std::max(cuts.back() + 1, centre - reach); x <= std::min(b.width - 1, centre + reach); ++x) {
+      if (column[static_cast<std::size_t>(x)] < column[static_cast<std::size_t>(best)]) best = x;
+    }
+    cuts.push_back(best);
+  }
+  cuts.push_back(b.width);
+  for (int k = 0; k < parts; ++k) {
+    int top = b.height, bottom = -1, pixels = 0;
+    for (int y = 0; y < b.height; ++y) {
+      const int* row = labels.ptr<int>(b.y + y);
+      int n = 0;
+      for (int x = cuts[static_cast<std::size_t>(k)]; x < cuts[static_cast<std::size_t>(k) + 1]; ++x) n += row[b.x + x] == label;
+      if (n == 0) continue;
+      top = std::min(top, y);
+      bottom = y;
+      pixels += n;
+    }
+    if (bottom < top) continue;
+    const int x0 = b.x + cuts[static_cast<std::size_t>(k)], x1 = b.x + cuts[static_cast<std::size_t>(k) + 1];
+    out.push_back({cv::Rect2d(x0 * to_image, (b.y + top) * to_image, (x1 - x0) * to_image, (bottom - top + 1) * to_image),
+                   pixels * to_image * to_image});
+  }
+}
 
 }  // namespace
 
-BlobLimits BlobLimits::from(const config::TrackerConfig& config) {
+BlobLimits BlobLimits::from(const config::TrackerConfig& config, PersonSize person_size) {
   return {config.min_area(), config.max_area(), config.min_aspect(), config.max_aspect(), config.min_fill(),
-          config.person_aspect()};
+          config.person_aspect(), config.use_geometry() ? std::move(person_size) : PersonSize()};
 }
 
 std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, double scale, cv::Mat& labels,
@@ -37,7 +80,18 @@ std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, doubl
     // person coming in is cut to any width.
     const bool at_border = s[cv::CC_STAT_LEFT] == 0 || s[cv::CC_STAT_LEFT] + s[cv::CC_STAT_WIDTH] >= mask.cols;
     int parts = 1;
-    if (limits.person_aspect > 0 && aspect < kSplitShare * limits.person_aspect && !at_border) {
+    if (limits.person_size) {
+      const auto person = at_border ? std::nullopt : limits.person_size({box.x + box.width / 2, box.y + box.height});
+      if (person && person->width > 0 && box.width >= kSplitWidth * person->width) {
+        parts = std::max(1, static_cast<int>(std::lround(box.width / person->width)));
+        while (parts > 1 && area / parts < limits.min_area) --parts;
+      }
+      if (parts > 1) {
+        splitAtValleys(labels, i, cv::Rect(s[cv::CC_STAT_LEFT], s[cv::CC_STAT_TOP], s[cv::CC_STAT_WIDTH], s[cv::CC_STAT_HEIGHT]),
+                       parts, to_image, blobs);
+        continue;
+      }
+    } else if (limits.person_aspect > 0 && aspect < kSplitShare * limits.person_aspect && !at_border) {
       parts = std::max(1, static_cast<int>(std::lround(w * limits.person_aspect / h)));
       while (parts > 1 && area / parts < limits.min_area) --parts;
     }
@@ -48,8 +102,8 @@ std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, doubl
   return blobs;
 }
 
-ForegroundDetector::ForegroundDetector(const config::TrackerConfig& config)
-    : config_(config), limits_(BlobLimits::from(config)), scale_(config.detect_scale()) {
+ForegroundDetector::ForegroundDetector(const config::TrackerConfig& config, PersonSize person_size)
+    : config_(config), limits_(BlobLimits::from(config, std::move(person_size))), scale_(config.detect_scale()) {
   if (config.background() == config::BG_KNN) {
     model_ = cv::createBackgroundSubtractorKNN(config.history(), config.var_threshold(), config.detect_shadows());
   } else {

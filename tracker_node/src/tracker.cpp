@@ -57,6 +57,7 @@ constexpr double kBirthMargin = 0.15;      // tracks' boxes grown by this share 
 constexpr double kBirthOverlap = 0.3;      // share of a detection covered by a track: no birth
 constexpr double kCleanIou = 0.05;         // a detection touching another track is not "clean"
 constexpr double kCleanSize = 0.75;        // nor one whose size differs more than this ratio
+constexpr double kDetectionWeight = 0.7;   // of a detection no other track touches, against the match
 constexpr double kInitialSpeedSigma = 150; // px/s, velocity uncertainty of a new track
 constexpr double kColorBlend = 0.1;        // weight of a new hue histogram
 const cv::Size kAppearanceSize(12, 24);    // patches compared for association
@@ -119,6 +120,7 @@ struct Tracker::Impl {
   std::vector<cv::Mat> given_templates;
   std::vector<int> pending_templates;
   std::optional<ForegroundDetector> detector;
+  PersonSize person_size;
   std::vector<std::unique_ptr<TrackData>> tracks;
   std::uint64_t next_id = 1;
   std::int64_t frames = 0;
@@ -353,6 +355,11 @@ struct Tracker::Impl {
     const cv::Rect2d ref = reference(t);
     const double rw = d.box.width / ref.width, rh = d.box.height / ref.height;
     if (rw < kCleanSize || rw > 1 / kCleanSize || rh < kCleanSize || rh > 1 / kCleanSize) return false;
+    return alone(t, d);
+  }
+
+  // A detection no other track overlaps: it is this target's alone.
+  bool alone(const TrackData& t, const Blob& d) const {
     for (const auto& o : tracks) {
       if (o.get() == &t || o->out.state == TrackState::kTentative) continue;
       if (iou(reference(*o), d.box) > kCleanIou) return false;
@@ -431,7 +438,7 @@ struct Tracker::Impl {
   void restart(cv::Size new_size) {
     tracks.clear();
     size = new_size;
-    if (!templateOnly()) detector.emplace(config);
+    if (!templateOnly()) detector.emplace(config, person_size);
     pending_templates.clear();
     for (int i = 0; i < static_cast<int>(given_templates.size()); ++i) pending_templates.push_back(i);
   }
@@ -460,6 +467,7 @@ struct Tracker::Impl {
       const Blob* d = t.detection >= 0 ? &detections[static_cast<std::size_t>(t.detection)] : nullptr;
       if (d) used[static_cast<std::size_t>(t.detection)] = 1;
       const bool d_clean = d && clean(t, *d);
+      const bool d_alone = d && (d_clean || alone(t, *d));
       std::optional<cv::Rect2d> z;
       double score = 0;
       MatchMethod how = MatchMethod::kPrediction;
@@ -472,7 +480,7 @@ struct Tracker::Impl {
           score = 1 - cost[i * static_cast<std::size_t>(nd) + static_cast<std::size_t>(t.detection)];
         }
       } else if (t.match && d) {
-        z = d_clean ? blend(t.match->box, d->box, 0.5) : t.match->box;
+        z = d_alone ? blend(t.match->box, d->box, kDetectionWeight) : t.match->box;
         how = t.match_method;
         score = t.match->score;
       } else if (t.match) {
@@ -582,7 +590,8 @@ struct Tracker::Impl {
   }
 };
 
-Result<Tracker> Tracker::create(const config::TrackerConfig& config, std::vector<cv::Mat> templates) {
+Result<Tracker> Tracker::create(const config::TrackerConfig& config, std::vector<cv::Mat> templates,
+                                PersonSize person_size) {
   if (auto e = checkConfig(config)) return *e;
   if (config.mode() == config::MODE_TEMPLATE_ONLY) {
     if (templates.empty()) return Error{"template_images", "MODE_TEMPLATE_ONLY needs at least one template"};
@@ -595,6 +604,7 @@ Result<Tracker> Tracker::create(const config::TrackerConfig& config, std::vector
   }
   auto impl = std::make_unique<Impl>();
   impl->config = config;
+  impl->person_size = std::move(person_size);
   impl->method = fromConfig(config.method());
   impl->settings.method = impl->method;
   impl->settings.scale_levels = config.scale_levels();

@@ -2,6 +2,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "panoptes/tracker/detection.hpp"
+#include "panoptes/tracker/geometry.hpp"
 
 namespace panoptes::tracker {
 namespace {
@@ -36,7 +37,7 @@ TEST(TrackerBlobs, DropsSpecksFlatThinAndSparseKeepsPerson) {
 TEST(TrackerBlobs, EachLimitDropsWhatItShould) {
   cv::Mat labels, stats, centroids;
   const cv::Mat mask = sceneMask();
-  BlobLimits open{0, 1e9, 0, 1e9, 0};
+  BlobLimits open{0, 1e9, 0, 1e9, 0, 0, {}};
   EXPECT_EQ(findBlobs(mask, open, 1.0, labels, stats, centroids).size(), 5u);  // nothing filtered
   BlobLimits area = open;
   area.min_area = 150;
@@ -51,6 +52,70 @@ TEST(TrackerBlobs, EachLimitDropsWhatItShould) {
   BlobLimits small = open;
   small.max_area = 1500;  // the person is ~2000 px^2, the flat bar 1200
   EXPECT_EQ(findBlobs(mask, small, 1.0, labels, stats, centroids).size(), 4u);
+}
+
+// Two people side by side at different heights (one nearer): with the
+// expected width of a person (30 px here) the blob is cut at the thinnest
+// column between them, and each part's box fits its own pixels.
+TEST(TrackerBlobs, PersonSizeSplitsPeopleSideBySideAtTheValley) {
+  cv::Mat mask(300, 300, CV_8U, cv::Scalar(0));
+  cv::rectangle(mask, cv::Rect(100, 100, 30, 100), 255, cv::FILLED);  // x 100..129, y 100..199
+  cv::rectangle(mask, cv::Rect(130, 120, 4, 20), 255, cv::FILLED);    // arms touching: a thin bridge
+  cv::rectangle(mask, cv::Rect(134, 110, 28, 90), 255, cv::FILLED);   // x 134..161, y 110..199
+  BlobLimits limits = defaults();
+  limits.person_aspect = 0;
+  int calls = 0;
+  limits.person_size = [&](const cv::Point2d&) {
+    ++calls;
+    return std::optional<cv::Size2d>(cv::Size2d(30, 100));
+  };
+  cv::Mat labels, stats, centroids;
+  auto blobs = findBlobs(mask, limits, 1.0, labels, stats, centroids);
+  EXPECT_EQ(calls, 1);
+  ASSERT_EQ(blobs.size(), 2u);
+  EXPECT_NEAR(blobs[0].box.x, 100, 1);
+  EXPECT_NEAR(blobs[0].box.width, 30, 3);
+  EXPECT_NEAR(blobs[0].box.y, 100, 1);
+  EXPECT_NEAR(blobs[1].box.x + blobs[1].box.width, 162, 1);
+  EXPECT_NEAR(blobs[1].box.y, 110, 1);
+  EXPECT_NEAR(blobs[1].box.height, 90, 1);
+
+  // One person of the expected size is left whole, whatever its aspect;
+  // so is a blob where the camera knows no size (above the horizon).
+  cv::Mat one(300, 300, CV_8U, cv::Scalar(0));
+  cv::rectangle(one, cv::Rect(100, 100, 40, 60), 255, cv::FILLED);
+  EXPECT_EQ(findBlobs(one, limits, 1.0, labels, stats, centroids).size(), 1u);
+  limits.person_size = [](const cv::Point2d&) { return std::optional<cv::Size2d>(); };
+  EXPECT_EQ(findBlobs(mask, limits, 1.0, labels, stats, centroids).size(), 1u);
+}
+
+// The expected box of a 1.8 m x 0.5 m person from a camera 4 m high
+// looking down 30 degrees, compared with the box around the projection
+// of the person at the same place.
+TEST(TrackerGeometry, PersonSizeMatchesTheProjectedPerson) {
+  const cv::Matx33d K(500, 0, 320, 0, 500, 240, 0, 0, 1);
+  auto cam = fusion::cameraLookingAt("cam", K, {}, {0, -8, 4}, {0, 0, 0}, {640, 480});
+  ASSERT_TRUE(cam);
+  const PersonSize size = personSizeFrom(*cam, 1.8, 0.5);
+  const auto foot = cam->project({1, 0, 0});
+  ASSERT_TRUE(foot);
+  const auto got = size(*foot);
+  ASSERT_TRUE(got);
+  const auto head = cam->project({1, 0, 1.8});
+  const auto left = cam->project({0.75, 0, 0.9}), right = cam->project({1.25, 0, 0.9});
+  ASSERT_TRUE(head && left && right);
+  EXPECT_NEAR(got->height, foot->y - head->y, 0.1 * got->height);
+  // The box spans the person at every height: at least the waist's width,
+  // wider by the perspective of the nearer feet.
+  EXPECT_GE(got->width, right->x - left->x);
+  EXPECT_LE(got->width, 1.3 * (right->x - left->x));
+  // Farther away, smaller; above the horizon, unknown.
+  const auto far = size(*cam->project({1, 10, 0}));
+  ASSERT_TRUE(far);
+  EXPECT_LT(far->height, 0.7 * got->height);
+  auto level = fusion::cameraLookingAt("level", K, {}, {0, -8, 4}, {0, 0, 3}, {640, 480});
+  ASSERT_TRUE(level);
+  EXPECT_FALSE(personSizeFrom(*level, 1.8, 0.5)({320, 10}));
 }
 
 TEST(TrackerBlobs, HalfResolutionMaskReportsImagePixels) {

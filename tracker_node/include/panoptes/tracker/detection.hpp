@@ -3,10 +3,13 @@
 // image, threshold (drops shadows), opening and closing, connected
 // components, and the rejection of regions that are not objects.
 
+#include <functional>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
+#include <opencv2/core/types.hpp>
 
 #include "panoptes/config/tracker.pb.h"
 
@@ -15,6 +18,11 @@ class BackgroundSubtractor;
 }
 
 namespace panoptes::tracker {
+
+// The image box one standing person whose foot is at `foot` (image pixels)
+// would fill, from the camera's calibration; nullopt where it is unknown
+// (off the ground, above the horizon).
+using PersonSize = std::function<std::optional<cv::Size2d>(const cv::Point2d& foot)>;
 
 // Limits on a connected component, in full-resolution pixels.
 struct BlobLimits {
@@ -27,7 +35,10 @@ struct BlobLimits {
   // its width is people side by side: it is split into equal columns, as
   // many as persons of this shape fit its width (0: never split).
   double person_aspect = 0;
-  static BlobLimits from(const config::TrackerConfig& config);
+  // With it, a blob is split by the expected width of a person at its foot
+  // (and where its mask is thinnest) instead of by person_aspect.
+  PersonSize person_size;
+  static BlobLimits from(const config::TrackerConfig& config, PersonSize person_size = {});
 };
 
 struct Blob {
@@ -43,7 +54,7 @@ std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, doubl
 
 class ForegroundDetector {
  public:
-  explicit ForegroundDetector(const config::TrackerConfig& config);
+  explicit ForegroundDetector(const config::TrackerConfig& config, PersonSize person_size = {});
   ~ForegroundDetector();
   ForegroundDetector(ForegroundDetector&&) noexcept;
   ForegroundDetector& operator=(ForegroundDetector&&) noexcept;

@@ -14,6 +14,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "panoptes/config/tracker.pb.h"
+#include "panoptes/tracker/detection.hpp"
 #include "panoptes/tracker/track.hpp"
 
 namespace panoptes::tracker {
@@ -26,8 +27,10 @@ class Tracker {
   // Refuses bad settings (even blur kernel, thresholds out of range, ...).
   // In MODE_TEMPLATE_ONLY the templates (BGR or gray patches, e.g. a face
   // cropped from the first frame) are required; they are ignored otherwise.
+  // With `person_size` (from the camera's calibration, see geometry.hpp)
+  // blobs of people side by side are split by the expected width of one.
   static Result<Tracker> create(const config::TrackerConfig& config,
-                                std::vector<cv::Mat> templates = {});
+                                std::vector<cv::Mat> templates = {}, PersonSize person_size = {});
 
   Tracker(Tracker&&) noexcept;
   Tracker& operator=(Tracker&&) noexcept;
