@@ -333,8 +333,11 @@ inline AlarmMatch matchAlarms(const sim::World& world, const std::vector<Observe
   std::vector<bool> used(raised.size(), false);
   std::map<std::pair<std::string, std::uint32_t>, double> reported;  // (rule, walker) -> event time
   for (const auto& e : world.expectedEvents()) {
-    if (e.rule_id.empty() || e.kind == "zone_exit" || e.time_s + 3.0 > window_s || e.time_s < from_s) continue;
-    ++r.expected;
+    if (e.rule_id.empty() || e.kind == "zone_exit") continue;
+    // Events outside the window still take their alarm (so it is not
+    // mistaken for a duplicate); only those inside are counted.
+    const bool counted = e.time_s + 3.0 <= window_s && e.time_s >= from_s;
+    if (counted) ++r.expected;
     const Nanos at = start + fromSeconds(e.time_s);
     int best = -1;
     double best_d = 1e9;
@@ -351,30 +354,37 @@ inline AlarmMatch matchAlarms(const sim::World& world, const std::vector<Observe
     char line[160];
     std::snprintf(line, sizeof line, "%s %s walker %u at %.2f s", e.kind.c_str(), e.rule_id.c_str(), e.walker_id, e.time_s);
     if (best < 0) {
-      r.missed.push_back(line);
+      if (counted) r.missed.push_back(line);
       continue;
     }
-    r.matched.push_back(line);
     used[static_cast<std::size_t>(best)] = true;
-    ++r.found;
     reported[{e.rule_id, e.walker_id}] = e.time_s;
+    if (!counted) continue;
+    r.matched.push_back(line);
+    ++r.found;
   }
   for (std::size_t i = 0; i < raised.size(); ++i) {
     if (used[i]) continue;
     const auto& a = *raised[i];
     const double t = scenarioSeconds(a.time_ns(), start);
     if (t + 3.0 > window_s || t < from_s) continue;  // its event may lie outside the window
-    double best_d = 1e9;
+    // The walkers it may be about: within 1 m of its place (two walking side
+    // by side are both candidates). A duplicate when each already had its
+    // event of this rule reported.
     std::uint32_t walker = 0;
+    bool all_reported = false;
+    std::map<std::pair<std::string, std::uint32_t>, double>::const_iterator it = reported.end();
     for (const auto& w : walkersAt(world, t)) {
-      const double d = std::hypot(a.where().x() - w.position.x, a.where().y() - w.position.y);
-      if (d < best_d) {
-        best_d = d;
+      if (std::hypot(a.where().x() - w.position.x, a.where().y() - w.position.y) >= 1.0) continue;
+      const auto rep = reported.find({a.rule_id(), w.id});
+      const bool before = rep != reported.end() && rep->second < t;
+      all_reported = (walker == 0 || all_reported) && before;
+      if (walker == 0 || before) {
         walker = w.id;
+        it = rep;
       }
     }
-    const auto it = reported.find({a.rule_id(), walker});
-    if (walker != 0 && best_d < 1.0 && it != reported.end() && it->second < t) {
+    if (walker != 0 && all_reported) {
       ++r.duplicates;
       char line[200];
       std::snprintf(line, sizeof line, "%s again for walker %u at %.2f s (alarm %s, event at %.2f s)", a.rule_id().c_str(),
