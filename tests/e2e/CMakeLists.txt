@@ -17,9 +17,10 @@ add_dependencies(camera_delivery_test camera_node panoptes_site)
 panoptes_warnings(camera_delivery_test)
 gtest_discover_tests(camera_delivery_test PROPERTIES LABELS e2e TIMEOUT 90 DISCOVERY_TIMEOUT 30)
 
-# Faults (issue 7): corrupted messages on every topic, a tracker killed and
-# restarted, a camera that stops; two runs of the ten processes, ~35 s and
-# ~30 s. Alone, like pipeline_test.
+# Faults (issue 7): corrupted messages on every topic and a tracker killed
+# and restarted (one run of the ten processes, ~40 s), a camera that stops
+# (~30 s), alarm_node fed a Targets3D from the future (~11 s). Alone, like
+# pipeline_test.
 add_executable(fault_test fault_test.cpp e2e_support.hpp)
 target_include_directories(fault_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(fault_test PRIVATE panoptes_bus panoptes_sim GTest::gtest_main)
