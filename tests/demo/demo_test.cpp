@@ -217,6 +217,7 @@ TEST(Demo, CtrlCStopsEveryProcessAndTheReportIsStillWritten) {
   EXPECT_GE(events, 2);
   EXPECT_EQ(number(s, "alarms.expected.matched") + number(s, "alarms.expected.missed"), events);
   EXPECT_TRUE(fs::exists(dir + "/summary.txt"));
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);  // ~100 MB of video; kept when a check failed
 }
 
 // A site of real video files (written by panoptes_dataset): the demo runs on
@@ -276,6 +277,7 @@ TEST(Demo, RunsOnVideoFilesAndCopesWithMissingOrTruncatedVideos) {
   const Video cut = readVideo(dir + "/run/mosaic.avi");
   EXPECT_EQ(cut.frames, mosaic.frames) << "the longest camera video sets the mosaic's length";
   EXPECT_EQ(cut.size, cv::Size(1280, 960));
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }
 
 }  // namespace
