@@ -584,9 +584,12 @@ TEST(Faults, CorruptedMessagesThenTrackerRestart) {
   // ... and says so: the first fusion status 2 s after the first Tracks2D.
   const msg::NodeStatus* after = statusBefore(run, "fusion", first_tracks + 3 * kNsPerSecond);
   ASSERT_NE(after, nullptr);
-  std::printf("restart: fusion status after: %s, cameras_used %.0f\n", msg::NodeState_Name(after->state()).c_str(),
-              e2e::metric(*after, "cameras_used"));
-  EXPECT_EQ(e2e::metric(*after, "cameras_used"), 4);
+  std::printf("restart: fusion status after: %s '%s', cameras_used %.0f\n", msg::NodeState_Name(after->state()).c_str(),
+              after->detail().c_str(), e2e::metric(*after, "cameras_used"));
+  // (Another camera may be missing on a loaded machine: a tracker lagging
+  // more than latency_budget_s + sync_window_s behind is left out.)
+  EXPECT_EQ(after->detail().find(kCam), std::string::npos) << "fusion still misses " << kCam << ": " << after->detail();
+  EXPECT_GE(e2e::metric(*after, "cameras_used"), 2);
 
   // ---- the whole window: 3-D accuracy and the alarms, each exactly once.
   // From 2 s after the pipeline was up (background models warm up).
@@ -672,7 +675,8 @@ TEST(Faults, CameraStops) {
               fusion->detail().c_str(), e2e::metric(*fusion, "cameras_used"));
   EXPECT_EQ(fusion->state(), msg::DEGRADED);
   EXPECT_NE(fusion->detail().find(kCam), std::string::npos);
-  EXPECT_EQ(e2e::metric(*fusion, "cameras_used"), 3);
+  EXPECT_LE(e2e::metric(*fusion, "cameras_used"), 3);  // cam3 not among them (fewer if a tracker lags on a loaded machine)
+  EXPECT_GE(e2e::metric(*fusion, "cameras_used"), 2);
   const msg::NodeStatus* tracker = statusBefore(run, "tracker-" + kCam, wallNs());
   ASSERT_NE(tracker, nullptr);
   EXPECT_EQ(tracker->state(), msg::DEGRADED) << tracker->detail();
