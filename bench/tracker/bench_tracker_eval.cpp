@@ -202,6 +202,12 @@ int main(int argc, char** argv) {
       for (const auto& e : gt)
         g << e.frame << ',' << e.id << ',' << e.box.x << ',' << e.box.y << ',' << e.box.width << ',' << e.box.height
           << ",1,1," << e.visibility << '\n';
+      if (detector) {
+        std::ofstream r(dump + "/" + cameras[c].id + ".DETECTIONS.txt");
+        for (const auto& e : blobs)
+          r << e.frame << ',' << e.id << ',' << e.box.x << ',' << e.box.y << ',' << e.box.width << ',' << e.box.height
+            << ",1,-1,-1,-1\n";
+      }
       for (std::size_t v = 0; v < all.size(); ++v) {
         std::string name = all[v].name.substr(0, all[v].name.find(' '));
         std::ofstream r(dump + "/" + cameras[c].id + "." + name + ".txt");

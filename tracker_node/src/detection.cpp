@@ -11,6 +11,7 @@ namespace {
 
 constexpr double kSplitShare = 0.6;  // of person_aspect, below which a blob is several people
 constexpr double kSplitWidth = 1.5;  // expected person widths a blob must span to be split
+constexpr double kOccludedShare = 0.7;  // of a person's expected height, below which the feet are hidden
 constexpr double kSplitSlack = 0.3;  // share of a part's width a cut may move to find a valley
 
 // Splits component `label` (box `b` in mask pixels) into `parts` columns,
@@ -51,6 +52,24 @@ void splitAtValleys(const cv::Mat& labels, int label, const cv::Rect& b, int par
     out.push_back({cv::Rect2d(x0 * to_image, (b.y + top) * to_image, (x1 - x0) * to_image, (bottom - top + 1) * to_image),
                    pixels * to_image * to_image});
   }
+}
+
+// A blob much shorter than a person standing where its bottom is shows a
+// person whose lower part is hidden (behind a wall, a bench, another
+// person): its box is grown down to where a person whose head is at the
+// blob's top would stand, so that the foot point is on the ground.
+void extendHiddenFeet(Blob& b, const PersonSize& person_size, double image_height) {
+  const double top = b.box.y;
+  double foot = b.box.y + b.box.height;
+  const double cx = b.box.x + b.box.width / 2;
+  const auto here = person_size({cx, foot});
+  if (!here || b.box.height >= kOccludedShare * here->height) return;
+  for (int k = 0; k < 4; ++k) {  // foot = top + height(foot), converges in a few steps
+    const auto s = person_size({cx, foot});
+    if (!s) return;
+    foot = std::min(image_height, top + s->height);
+  }
+  if (foot > b.box.y + b.box.height) b.box.height = foot - b.box.y;
 }
 
 }  // namespace
@@ -98,6 +117,9 @@ std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, doubl
     for (int k = 0; k < parts; ++k) {
       blobs.push_back({cv::Rect2d(box.x + box.width * k / parts, box.y, box.width / parts, box.height), area / parts});
     }
+  }
+  if (limits.person_size) {
+    for (auto& b : blobs) extendHiddenFeet(b, limits.person_size, mask.rows * to_image);
   }
   return blobs;
 }

@@ -50,7 +50,8 @@ namespace {
 constexpr double kForbidden = 1e6;
 constexpr double kMinVisible = 0.25;       // share of a box inside the image to search for it
 constexpr double kDuplicateIou = 0.5;      // two tracks matched onto one place
-constexpr double kDuplicateInside = 0.7;   // or one mostly inside the other: the younger yields
+constexpr double kDuplicateInside = 0.7;
+constexpr double kGhostIou = 0.25;         // a track without a detection on top of one with: a ghost   // or one mostly inside the other: the younger yields
 constexpr double kPartRatio = 0.5;         // area ratio below which the smaller box is a part of the larger
 constexpr int kDuplicateFrames = 8;        // frames on top of an older track before a track ends
 constexpr double kBirthMargin = 0.15;      // tracks' boxes grown by this share when checking births
@@ -295,7 +296,15 @@ struct Tracker::Impl {
         if (a == b || b->out.state == TrackState::kDeleted || b->out.state == TrackState::kTentative) continue;
         const cv::Rect2d ra = boxOf(a->kf.statePost), rb = boxOf(b->kf.statePost);
         const double inside = (ra & rb).area() / std::min(ra.area(), rb.area());
-        if (iou(ra, rb) <= kDuplicateIou && inside <= kDuplicateInside) continue;
+        const double overlap = iou(ra, rb);
+        // A track that has no detection of its own while it overlaps one
+        // that has is a ghost beside that target (a template that slid
+        // onto part of it): it yields even at a looser overlap.
+        if (overlap > kGhostIou && a->detection < 0 && b->detection >= 0) {
+          overlapped = true;
+          continue;
+        }
+        if (overlap <= kDuplicateIou && inside <= kDuplicateInside) continue;
         // A box mostly inside a much larger one is a part of that target;
         // otherwise the younger of two alike boxes yields.
         const double ratio = ra.area() / rb.area();

@@ -64,14 +64,9 @@ TEST(TrackerBlobs, PersonSizeSplitsPeopleSideBySideAtTheValley) {
   cv::rectangle(mask, cv::Rect(134, 110, 28, 90), 255, cv::FILLED);   // x 134..161, y 110..199
   BlobLimits limits = defaults();
   limits.person_aspect = 0;
-  int calls = 0;
-  limits.person_size = [&](const cv::Point2d&) {
-    ++calls;
-    return std::optional<cv::Size2d>(cv::Size2d(30, 100));
-  };
+  limits.person_size = [&](const cv::Point2d&) { return std::optional<cv::Size2d>(cv::Size2d(30, 100)); };
   cv::Mat labels, stats, centroids;
   auto blobs = findBlobs(mask, limits, 1.0, labels, stats, centroids);
-  EXPECT_EQ(calls, 1);
   ASSERT_EQ(blobs.size(), 2u);
   EXPECT_NEAR(blobs[0].box.x, 100, 1);
   EXPECT_NEAR(blobs[0].box.width, 30, 3);
@@ -83,10 +78,34 @@ TEST(TrackerBlobs, PersonSizeSplitsPeopleSideBySideAtTheValley) {
   // One person of the expected size is left whole, whatever its aspect;
   // so is a blob where the camera knows no size (above the horizon).
   cv::Mat one(300, 300, CV_8U, cv::Scalar(0));
-  cv::rectangle(one, cv::Rect(100, 100, 40, 60), 255, cv::FILLED);
+  cv::rectangle(one, cv::Rect(100, 100, 40, 80), 255, cv::FILLED);
   EXPECT_EQ(findBlobs(one, limits, 1.0, labels, stats, centroids).size(), 1u);
   limits.person_size = [](const cv::Point2d&) { return std::optional<cv::Size2d>(); };
   EXPECT_EQ(findBlobs(mask, limits, 1.0, labels, stats, centroids).size(), 1u);
+}
+
+// A person whose legs are hidden (behind a wall): the blob is the upper
+// half; its box is grown down to where a person with that head stands.
+// A person's height grows 0.2 px per pixel lower in the image here.
+TEST(TrackerBlobs, HiddenFeetAreExtendedToThePersonsHeight) {
+  cv::Mat mask(300, 300, CV_8U, cv::Scalar(0));
+  cv::rectangle(mask, cv::Rect(100, 100, 30, 40), 255, cv::FILLED);  // top 100, bottom 140
+  BlobLimits limits = defaults();
+  limits.person_size = [](const cv::Point2d& foot) {
+    return std::optional<cv::Size2d>(cv::Size2d(30, 70 + 0.2 * (foot.y - 150)));
+  };
+  cv::Mat labels, stats, centroids;
+  auto blobs = findBlobs(mask, limits, 1.0, labels, stats, centroids);
+  ASSERT_EQ(blobs.size(), 1u);
+  // foot = 100 + 70 + 0.2 (foot - 150): foot = 175.
+  EXPECT_NEAR(blobs[0].box.y, 100, 0.5);
+  EXPECT_NEAR(blobs[0].box.y + blobs[0].box.height, 175, 1.0);
+  // A whole person (70 px where 75 are expected) is left as it is.
+  cv::Mat whole(300, 300, CV_8U, cv::Scalar(0));
+  cv::rectangle(whole, cv::Rect(100, 100, 30, 70), 255, cv::FILLED);
+  blobs = findBlobs(whole, limits, 1.0, labels, stats, centroids);
+  ASSERT_EQ(blobs.size(), 1u);
+  EXPECT_NEAR(blobs[0].box.height, 70, 0.5);
 }
 
 // The expected box of a 1.8 m x 0.5 m person from a camera 4 m high

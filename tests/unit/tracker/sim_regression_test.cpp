@@ -36,7 +36,7 @@ TEST(TrackerSimRegression, StandardScenarioCam1First20Seconds) {
   }
   const MotMetrics m = evaluateMot(gt, results);
   std::printf("sim regression cam1 20 s: %s\n", summary(m).c_str());
-  // Measured: MOTA 0.79, IDF1 0.72 (5 walkers, two of them side by side;
+  // Measured: MOTA 0.81, IDF1 0.73 (5 walkers, two of them side by side;
   // without geometry 0.60 / 0.72). Thresholds about 0.08 below: they catch a broken stage
   // (detection offset, lost identities), not tuning noise. The issue's
   // targets (0.80 / 0.75 mean over four cameras) are checked by
