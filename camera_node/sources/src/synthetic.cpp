@@ -32,6 +32,14 @@ std::optional<std::int64_t> SyntheticSource::nextDueNs() const {
 std::optional<SourceFrame> SyntheticSource::next(std::int64_t now_ns) {
   if (finished()) return std::nullopt;
   if (!start_ns_) start_ns_ = now_ns;
+  // A live camera does not keep what it showed while nobody read it: a
+  // node started late, or stalled, goes on at the frame due now rather
+  // than sending the missed ones at once with old capture times. Jitter
+  // below kMaxLagNs is caught up frame by frame (nothing is skipped).
+  constexpr std::int64_t kMaxLagNs = 500'000'000;
+  if (options_.realtime && now_ns - timeOf(next_k_) > kMaxLagNs) {
+    next_k_ = static_cast<std::uint64_t>(std::floor(static_cast<double>(now_ns - *start_ns_) * fps_ / 1e9));
+  }
   const int frames = world_->frameCount();
   // World frame of source frame k, by time (the source may run at another rate).
   auto worldFrame = [&](std::uint64_t k) {

@@ -284,6 +284,29 @@ TEST(SourcesSynthetic, DeliversEveryFrameOnTheSimulatorClock) {
   EXPECT_EQ(src.delivered(), static_cast<std::uint64_t>(world->frameCount()));
 }
 
+// A node started 2 s after the scenario's start (or stalled that long)
+// goes on at the frame due now, as a live camera would; a short lag is
+// caught up frame by frame.
+TEST(SourcesSynthetic, LateStartGoesOnAtTheFrameDueNow) {
+  const auto world = makeWorld(shortScenario());
+  SyntheticSource::Options o;
+  o.camera = 0;
+  o.loop = true;
+  o.start_ns = 1000 * kSecond;
+  SyntheticSource src(world, o);
+  auto f = src.next(1000 * kSecond + 2050 * kSecond / 1000);
+  ASSERT_TRUE(f) << src.message();
+  EXPECT_EQ(f->index, 20u);
+  EXPECT_EQ(f->capture_time_ns, 1000 * kSecond + 2 * kSecond);
+  // 0.3 s behind: the next frames come one by one, none skipped.
+  f = src.next(1000 * kSecond + 2400 * kSecond / 1000);
+  ASSERT_TRUE(f);
+  EXPECT_EQ(f->index, 21u);
+  f = src.next(1000 * kSecond + 2400 * kSecond / 1000);
+  ASSERT_TRUE(f);
+  EXPECT_EQ(f->index, 22u);
+}
+
 TEST(SourcesSynthetic, FramesHeldByTheCallerAreNeverOverwritten) {
   const auto world = makeWorld(shortScenario());
   SyntheticSource src(world, {});
