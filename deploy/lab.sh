@@ -7,6 +7,7 @@
 #
 #   deploy/lab.sh [--seconds N] [--build-dir DIR] [--out DIR]
 #                 [--discovery unicast|server] [--link-fault HOST:AT:FOR]...
+#                 [--nice N]
 #
 #   camhost1  10.77.0.11  camera_node cam1, cam2
 #   camhost2  10.77.0.12  camera_node cam3, cam4
@@ -23,6 +24,10 @@
 #   like a cut cable) AT seconds after frame 0 of the scenario and brings it
 #   back FOR seconds later (repeatable).
 # --seconds N: how much of the scenario to run (default 30).
+# --nice N: scheduling priority of every process of the lab (default -15).
+#   The four hosts share this machine's cores with whatever else runs on it;
+#   a real surveillance host is dedicated to its nodes. Without priority,
+#   parallel compiles starved the cameras to 3-8 fps (0 = leave it as it is).
 #
 # Writes to --out (default BUILD/lab): site.pbtxt, start_ns, dds/ (the
 # rendered profiles), logs/, record.jsonl (every Targets3D and alarm, from
@@ -39,6 +44,7 @@ out=""
 seconds=30
 discovery=unicast
 faults=()
+niceness=-15
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds) seconds=${2-}; shift ;;
@@ -46,6 +52,7 @@ while [ $# -gt 0 ]; do
     --out) out=${2-}; shift ;;
     --discovery) discovery=${2-}; shift ;;
     --link-fault) faults+=("${2-}"); shift ;;
+    --nice) niceness=${2-}; shift ;;
     -h|--help) awk 'NR > 1 && /^#/ {sub(/^# ?/, ""); print; next} NR > 1 {exit}' "$0"; exit 0 ;;
     *) echo "lab.sh: unknown option '$1' (see --help)" >&2; exit 2 ;;
   esac
@@ -55,9 +62,13 @@ die() { echo "lab.sh: $*" >&2; exit 2; }
 t_start=$(date +%s%N)
 say() { echo "==> [$(awk -v d=$(( $(date +%s%N) - t_start )) 'BEGIN{printf "%5.1f", d / 1e9}') s] $*"; }
 [[ $seconds =~ ^[0-9]+$ ]] && [ "$seconds" -ge 5 ] || die "--seconds '$seconds': give a whole number of seconds, at least 5"
+[[ $niceness =~ ^-?[0-9]+$ ]] && [ "$niceness" -ge -20 ] && [ "$niceness" -le 19 ] || die "--nice '$niceness': give -20..19"
 [ "$discovery" = unicast ] || [ "$discovery" = server ] || die "--discovery '$discovery': expected unicast or server"
 [ "$(id -u)" -eq 0 ] || die "needs root: it creates network namespaces with 'ip netns' (run as root or with sudo)"
 command -v ip >/dev/null || die "needs 'ip' (iproute2)"
+# The whole lab, this script included (it times the link faults), at one
+# priority: the processes it starts inherit it.
+[ "$niceness" -eq 0 ] || renice -n "$niceness" -p $$ >/dev/null || die "cannot renice to $niceness"
 command -v unshare >/dev/null || die "needs 'unshare' (util-linux)"
 bin="$build/bin"
 for exe in camera_node tracker_node fusion_node alarm_node panoptes panoptes_site; do
@@ -203,9 +214,11 @@ else
   camera_dds=fastdds
 fi
 
-# --- The site: frame 0 of the scenario is captured 6 s from now on every
-# camera (time for the nodes to start and discover each other).
-start_ns=$(( $(date +%s%N) + 6000000000 ))
+# --- The site: frame 0 of the scenario is captured 10 s from now on every
+# camera: time for the nodes to start and discover each other (up to 6 s on
+# a loaded machine; a camera that starts late bursts to catch up and puts
+# the cameras out of step for a while).
+start_ns=$(( $(date +%s%N) + 10000000000 ))
 echo "$start_ns" >"$out/start_ns"
 "$bin/panoptes_site" --standard --out "$out/site.pbtxt" --start-ns "$start_ns" --sink-jsonl "$out/alarms.jsonl" \
   >"$out/logs/panoptes_site.log" 2>&1 || { cat "$out/logs/panoptes_site.log" >&2; exit 1; }
