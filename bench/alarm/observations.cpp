@@ -1,6 +1,7 @@
 #include "observations.hpp"
 
 #include "panoptes/common/config.hpp"
+#include "panoptes/tracker/geometry.hpp"
 
 namespace panoptes::bench {
 
@@ -25,8 +26,15 @@ std::optional<ObservationSource> ObservationSource::create(const sim::World& wor
   source.cameras_ = std::move(*models);
   source.last_foot_.resize(source.cameras_.size());
   if (input == FusionInput::Tracker) {
-    for (const auto& cam : world.site().cameras()) {
-      auto made = tracker::Tracker::create(config::trackerFor(world.site(), cam));
+    for (int c = 0; c < world.site().cameras_size(); ++c) {
+      const auto& cam = world.site().cameras(c);
+      // As tracker_node runs it: with the camera's calibration.
+      const config::TrackerConfig settings = config::trackerFor(world.site(), cam);
+      tracker::PersonSize person;
+      if (settings.use_geometry())
+        person = tracker::personSizeFrom(source.cameras_[static_cast<std::size_t>(c)], settings.person_height_m(),
+                                         settings.person_width_m());
+      auto made = tracker::Tracker::create(settings, {}, std::move(person));
       if (!made.ok()) {
         *error = cam.id() + ": tracker: " + made.error().str();
         return std::nullopt;

@@ -1,14 +1,14 @@
 #pragma once
 // Fusion input built from the standard scenario, for benches that run the
-// fusion core (bench_alarm_eval; bench_fusion_eval builds the same two
-// inputs inline and can move to this):
+// fusion core (bench_alarm_eval, bench_fusion_eval):
 //   GroundTruthBoxes  the simulator's 2-D boxes with Gaussian pixel noise on
 //                     every box edge; boxes with visibility below
 //                     min_visibility are dropped, and each camera's walker id
 //                     is offset (camera k: 1000 k + id) so it looks like a
 //                     2-D track id; image velocity from the previous noisy foot.
 //   Tracker           the 2-D tracker core (the site's tracker settings per
-//                     camera) run live on the rendered frames.
+//                     camera, its calibration for person sizes) run live on
+//                     the rendered frames.
 // In both, boxes touching the image border are dropped (their bottom is not
 // the foot) and a camera in its outage contributes nothing.
 #include <cstdint>

@@ -7,7 +7,7 @@ target_link_libraries(bench_fusion_speed PRIVATE panoptes_fusion opencv_calib3d)
 panoptes_warnings(bench_fusion_speed)
 
 add_executable(bench_fusion_eval bench_fusion_eval.cpp)
-target_link_libraries(bench_fusion_eval PRIVATE panoptes_fusion panoptes_sim panoptes_tracker panoptes_config)
+target_link_libraries(bench_fusion_eval PRIVATE panoptes_bench_observations panoptes_config)
 panoptes_warnings(bench_fusion_eval)
 
 if(BUILD_TESTING)

@@ -28,7 +28,6 @@
 #include <cstdlib>
 #include <fstream>
 #include <map>
-#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -38,8 +37,8 @@
 #include "panoptes/common/config.hpp"
 #include "panoptes/fusion/assignment.hpp"
 #include "panoptes/fusion/fusion.hpp"
+#include "observations.hpp"
 #include "panoptes/sim/world.hpp"
-#include "panoptes/tracker/tracker.hpp"
 
 using namespace panoptes;
 using namespace panoptes::fusion;
@@ -143,15 +142,13 @@ int main(int argc, char** argv) {
     return 2;
   }
   const config::Site& site = world->site();
-  std::vector<CameraModel> cameras;
-  for (const auto& cam : site.cameras()) {
-    auto model = CameraModel::fromCalibration(cam.id(), cam.calibration());
-    if (!model) {
-      std::fprintf(stderr, "%s\n", model.error().c_str());
-      return 2;
-    }
-    cameras.push_back(*model);
+  std::string models_error;
+  auto models = bench::cameraModels(site, &models_error);
+  if (!models) {
+    std::fprintf(stderr, "%s\n", models_error.c_str());
+    return 2;
   }
+  const std::vector<CameraModel> cameras = std::move(*models);
   config::FusionConfig fusion_config = site.fusion();
   if (opt.confirm_min_cameras > 0) fusion_config.set_confirm_min_cameras(opt.confirm_min_cameras);
   auto fusion = Fusion::create(fusion_config, cameras);
@@ -159,28 +156,25 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", fusion.error().c_str());
     return 2;
   }
-  std::vector<tracker::Tracker> trackers;
-  if (opt.tracker)
-    for (const auto& cam : site.cameras()) {
-      auto made = tracker::Tracker::create(config::trackerFor(site, cam));
-      if (!made.ok()) {
-        std::fprintf(stderr, "%s: tracker: %s\n", cam.id().c_str(), made.error().str().c_str());
-        return 2;
-      }
-      trackers.push_back(std::move(made.value()));
+  // Ground-truth boxes with noise or the live tracker (shared with
+  // bench_alarm_eval); MOT files are read here.
+  std::optional<bench::ObservationSource> source;
+  if (opt.mot_dir.empty()) {
+    std::string source_error;
+    source = bench::ObservationSource::create(
+        *world, opt.tracker ? bench::FusionInput::Tracker : bench::FusionInput::GroundTruthBoxes,
+        {opt.noise_px, opt.min_visibility, 12345}, &source_error);
+    if (!source) {
+      std::fprintf(stderr, "%s\n", source_error.c_str());
+      return 2;
     }
-  cv::Mat bgr;
+  }
   std::vector<std::map<int, std::vector<Track2D>>> mot;
   if (!opt.mot_dir.empty())
     for (const auto& cam : cameras) mot.push_back(readMot(motFile(opt.mot_dir, cam.id()), opt.min_visibility));
 
   const int frames = opt.seconds > 0 ? std::min(world->frameCount(), static_cast<int>(opt.seconds * world->fps()))
                                      : world->frameCount();
-  std::mt19937 rng(12345);
-  std::normal_distribution<double> noise(0, opt.noise_px);
-  // Image velocity per (camera, walker) from the previous frame's noisy foot.
-  std::vector<std::map<std::uint32_t, cv::Point2d>> last_foot(cameras.size());
-
   std::map<std::uint32_t, WalkerStats> walkers;
   double sq_sum = 0, modp_sum = 0;
   long gt_total = 0, tp = 0, fp = 0, fn = 0;
@@ -190,51 +184,22 @@ int main(int argc, char** argv) {
   for (int f = 0; f < frames; ++f) {
     const sim::GroundTruthFrame gt = world->groundTruth(f);
     Observations obs;
-    for (std::size_t c = 0; c < cameras.size(); ++c) {
-      if (world->inOutage(c, f)) continue;
-      CameraTracks frame;
-      frame.camera_id = cameras[c].id();
-      frame.capture_time_ns = gt.time_ns;
-      frame.frame_seq = static_cast<std::uint64_t>(f);
-      const cv::Size size = cameras[c].imageSize();
-      const auto atBorder = [&](double x, double y, double w, double h) {
-        return y + h >= size.height - 1.5 || x <= 0.5 || x + w >= size.width - 1.5;
-      };
-      if (opt.tracker) {
-        world->render(c, f, bgr);
-        for (const tracker::Track& t : trackers[c].update(bgr, gt.time_ns)) {
-          if (atBorder(t.box.x, t.box.y, t.box.width, t.box.height)) continue;
-          Track2D x;
-          x.id = t.id;
-          x.box = t.box;
-          x.foot = t.foot;
-          x.velocity = t.velocity;
-          x.score = t.score;
-          x.state = static_cast<TrackState>(t.state);  // same numbers (tracks2d.proto)
-          frame.tracks.push_back(x);
-        }
-      } else if (!mot.empty()) {
+    if (source) {
+      obs = source->observe(f);
+    } else {
+      for (std::size_t c = 0; c < cameras.size(); ++c) {
+        if (world->inOutage(c, f)) continue;
+        CameraTracks frame;
+        frame.camera_id = cameras[c].id();
+        frame.capture_time_ns = gt.time_ns;
+        frame.frame_seq = static_cast<std::uint64_t>(f);
+        const cv::Size size = cameras[c].imageSize();
         if (auto it = mot[c].find(f); it != mot[c].end())
           for (const Track2D& t : it->second)
-            if (!atBorder(t.box.x, t.box.y, t.box.width, t.box.height)) frame.tracks.push_back(t);
-      } else {
-        for (const auto& box : gt.boxes[c]) {
-          if (box.visibility < opt.min_visibility) continue;
-          if (atBorder(box.x, box.y, box.w, box.h)) continue;
-          Track2D t;
-          t.id = 1000 * (c + 1) + box.walker_id;
-          const double x0 = box.x + noise(rng), x1 = box.x + box.w + noise(rng);
-          const double y0 = box.y + noise(rng), y1 = box.y + box.h + noise(rng);
-          t.box = {x0, y0, x1 - x0, y1 - y0};
-          t.foot = {(x0 + x1) / 2, y1};
-          auto& prev = last_foot[c];
-          if (auto p = prev.find(box.walker_id); p != prev.end()) t.velocity = (t.foot - p->second) * world->fps();
-          prev[box.walker_id] = t.foot;
-          t.state = TrackState::kConfirmed;
-          frame.tracks.push_back(t);
-        }
+            if (!(t.box.y + t.box.height >= size.height - 1.5 || t.box.x <= 0.5 || t.box.x + t.box.width >= size.width - 1.5))
+              frame.tracks.push_back(t);
+        obs.push_back(std::move(frame));
       }
-      obs.push_back(std::move(frame));
     }
     const Targets out = fusion->fuse(obs, gt.time_ns);
 
