@@ -320,6 +320,7 @@ inline Accuracy accuracy(const std::vector<Observed::TargetsAt>& targets, const 
 struct AlarmMatch {
   int expected = 0, found = 0, duplicates = 0, false_alarms = 0;
   std::vector<std::string> missed, duplicated, matched;
+  std::vector<double> duplicate_times;  // scenario seconds of each duplicate
 };
 inline AlarmMatch matchAlarms(const sim::World& world, const std::vector<Observed::AlarmAt>& alarms, Nanos start,
                               double window_s, double from_s = 0) {
@@ -386,6 +387,7 @@ inline AlarmMatch matchAlarms(const sim::World& world, const std::vector<Observe
     }
     if (walker != 0 && all_reported) {
       ++r.duplicates;
+      r.duplicate_times.push_back(t);
       char line[200];
       std::snprintf(line, sizeof line, "%s again for walker %u at %.2f s (alarm %s, event at %.2f s)", a.rule_id().c_str(),
                     walker, t, a.alarm_id().c_str(), it->second);
