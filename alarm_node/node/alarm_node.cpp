@@ -198,6 +198,16 @@ void AlarmNode::onTargets(bus::Sample<msg::Targets3D>&& s) {
   std::vector<msg::Alarm> alarms;
   {
     std::lock_guard lock(engine_mutex_);
+    const Nanos now = wallNs();
+    std::string why;
+    if (s.msg.time_ns() > now + fromSeconds(kMaxAheadS))
+      why = "step time " + std::to_string(toSeconds(s.msg.time_ns() - now)) + " s ahead of this host's clock";
+    else if (s.msg.time_ns() < last_step_ns_)
+      why = "step time " + std::to_string(toSeconds(last_step_ns_ - s.msg.time_ns())) + " s before the last step";
+    if (!why.empty()) {
+      bus::reportMalformed(bus::spec(bus::Topic::Targets3D).name, s.info.key, ++refused_, why);
+      return;
+    }
     alarms = engine_->step(alarm::targetsFrom(s.msg), s.msg.time_ns(), ctx);
     last_step_ns_ = s.msg.time_ns();
     last_step_wall_ns_ = wallNs();
@@ -235,14 +245,19 @@ void AlarmNode::fillStatus(msg::NodeStatus& status) {
   const Nanos now = steadyNs();
   const auto ts = targets_sub_ ? targets_sub_->stats() : bus::SubscriberStats{};
   std::size_t active = 0;
+  std::uint64_t refused = 0;
   {
     // Lock order: engine_mutex_ before mutex_ (as in runTicker), never nested the other way.
     std::lock_guard engine_lock(engine_mutex_);
     active = engine_->activeAlarms().size();
+    refused = refused_;
   }
   std::lock_guard lock(mutex_);
   const double hz = step_rate_.rate(now);
-  addTopicCounters(status, bus::Topic::Targets3D, ts, hz);
+  bus::SubscriberStats targets_stats = ts;
+  targets_stats.malformed += refused;
+  addTopicCounters(status, bus::Topic::Targets3D, targets_stats, hz);
+  if (status_sub_) addTopicCounters(status, bus::Topic::Status, status_sub_->stats(), 0);
   addTopicCounters(status, bus::Topic::Alarms, alarms_pub_.published(), 0);
   status.set_latency_p50_ms(latency_ms_.percentile(50));
   status.set_latency_p99_ms(latency_ms_.percentile(99));

@@ -32,6 +32,7 @@
 #include <string>
 #include <vector>
 
+#include <google/protobuf/text_format.h>
 #include <opencv2/core.hpp>
 
 #include "panoptes/common/config.hpp"
@@ -57,6 +58,7 @@ struct Options {
   bool check = false;
   bool count_coasting = true;
   bool verbose = false;
+  std::string fusion_overrides;  // text-format FusionConfig fields over the site's
 };
 
 Options parse(int argc, char** argv) {
@@ -79,11 +81,12 @@ Options parse(int argc, char** argv) {
     else if (a == "--check") o.check = true;
     else if (a == "--confirmed-only") o.count_coasting = false;
     else if (a == "--verbose") o.verbose = true;
+    else if (a == "--fusion") o.fusion_overrides = next();
     else {
       std::fprintf(stderr,
                    "usage: bench_fusion_eval [--seconds S] [--noise-px P] [--min-visibility V] [--mot PATTERN]\n"
                    "                         [--tracker] [--confirm-min-cameras N] [--confirmed-only] [--check]\n"
-                   "                         [--verbose]\n");
+                   "                         [--verbose] [--fusion 'FusionConfig fields']\n");
       std::exit(2);
     }
   }
@@ -151,6 +154,10 @@ int main(int argc, char** argv) {
   const std::vector<CameraModel> cameras = std::move(*models);
   config::FusionConfig fusion_config = site.fusion();
   if (opt.confirm_min_cameras > 0) fusion_config.set_confirm_min_cameras(opt.confirm_min_cameras);
+  if (!google::protobuf::TextFormat::MergeFromString(opt.fusion_overrides, &fusion_config)) {
+    std::fprintf(stderr, "--fusion: cannot parse '%s'\n", opt.fusion_overrides.c_str());
+    return 2;
+  }
   auto fusion = Fusion::create(fusion_config, cameras);
   if (!fusion) {
     std::fprintf(stderr, "%s\n", fusion.error().c_str());

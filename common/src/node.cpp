@@ -102,7 +102,8 @@ StatusReporter::StatusReporter(bus::Participant& participant, std::string node_i
       period_(std::chrono::nanoseconds(fromSeconds(period_s > 0 ? period_s : 1.0))),
       fill_(std::move(fill)),
       started_ns_(wallNs()),
-      host_(hostName()) {
+      host_(hostName()),
+      vendor_(bus::vendorName(participant.vendor())) {
   last_cpu_s_ = cpuSeconds();
   last_cpu_wall_ns_ = steadyNs();
   thread_ = std::thread([this] { run(); });
@@ -132,6 +133,7 @@ msg::NodeStatus StatusReporter::make(msg::NodeState state) {
   s.set_started_ns(started_ns_);
   s.set_state(msg::RUNNING);
   s.set_version(PANOPTES_VERSION);
+  s.set_dds_vendor(vendor_);
   const double cpu = cpuSeconds();
   const std::int64_t now = steadyNs();
   const double dt = toSeconds(now - last_cpu_wall_ns_);

@@ -120,6 +120,7 @@ TEST_P(BusPair, Targets3DArriveIntact) {
   for (int i = 0; i < 20; ++i) {
     msg::Targets3D t;
     t.set_step(static_cast<std::uint64_t>(i + 1));
+    t.set_time_ns(std::int64_t{1'000'000'000} * (i + 1));
     auto* x = t.add_targets();
     x->set_global_id(7);
     x->mutable_position()->set_x(1.25 * i);

@@ -1,5 +1,6 @@
 #pragma once
 // Internal: the two vendor backends behind Participant::open.
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
@@ -23,6 +24,19 @@ struct DiscoveredEndpoint {
 };
 // Endpoints summed up per topic (both backends list topics this way).
 std::vector<DiscoveredTopic> summarizeEndpoints(const std::map<std::string, DiscoveredEndpoint>& endpoints);
+
+// Failed writes, logged at most once a second per writer with the count of
+// those not logged (a dead link fails every write; a line each would flood
+// the log and slow the writer down). Call under the writer's lock.
+class WriteFailureLog {
+ public:
+  // True when this failure is to be logged; `suppressed` is how many were not since.
+  bool shouldLog(std::uint64_t* suppressed);
+
+ private:
+  std::int64_t last_ns_ = 0;
+  std::uint64_t suppressed_ = 0;
+};
 
 std::unique_ptr<Participant> openFastDds(const ParticipantOptions& options);
 std::unique_ptr<Participant> openCycloneDds(const ParticipantOptions& options);

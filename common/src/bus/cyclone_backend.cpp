@@ -85,7 +85,9 @@ class CycloneWriter final : public RawWriter {
     s.payload._release = false;
     const dds_return_t rc = dds_write(writer_, &s);
     if (rc == DDS_RETCODE_OK) return true;
-    spdlog::warn("Cyclone DDS write on {} failed (key '{}', {} bytes): {}", name_, key, payload.size(), err(rc));
+    if (std::uint64_t more = 0; failures_.shouldLog(&more))
+      spdlog::warn("Cyclone DDS write on {} failed (key '{}', {} bytes): {}{}", name_, key, payload.size(), err(rc),
+                   more ? fmt::format(" ({} more failed in the last second)", more) : std::string());
     return false;
   }
   bool flush(std::chrono::milliseconds timeout) override {
@@ -100,6 +102,7 @@ class CycloneWriter final : public RawWriter {
   std::string name_;
   dds_entity_t writer_ = 0;
   std::mutex mutex_;
+  WriteFailureLog failures_;
   std::string key_;
 };
 

@@ -85,7 +85,9 @@ class FastWriter final : public RawWriter, private dds::DataWriterListener {
     env_.sent_ns(sent_ns);
     env_.payload().assign(payload.begin(), payload.end());
     if (writer_->write(&env_)) return true;
-    spdlog::warn("Fast DDS write on {} failed (key '{}', {} bytes)", name_, key, payload.size());
+    if (std::uint64_t more = 0; failures_.shouldLog(&more))
+      spdlog::warn("Fast DDS write on {} failed (key '{}', {} bytes){}", name_, key, payload.size(),
+                   more ? fmt::format(" ({} more failed in the last second)", more) : std::string());
     return false;
   }
   int matchedReaders() const override { return matched_.load(); }
@@ -104,6 +106,7 @@ class FastWriter final : public RawWriter, private dds::DataWriterListener {
   dds::DataWriter* writer_ = nullptr;
   std::string name_;
   std::mutex mutex_;
+  WriteFailureLog failures_;
   panoptes::wire::Envelope env_;
   std::atomic<int> matched_{0};
 };

@@ -4,6 +4,7 @@
 #include <stdexcept>
 
 #include "backend.hpp"
+#include "panoptes/common/time.hpp"
 
 namespace panoptes::bus {
 
@@ -46,6 +47,18 @@ std::string profileXml(const ParticipantOptions& options, std::string* origin) {
   s << in.rdbuf();
   if (origin) *origin = file;
   return s.str();
+}
+
+bool WriteFailureLog::shouldLog(std::uint64_t* suppressed) {
+  const std::int64_t now = steadyNs();
+  if (last_ns_ != 0 && now - last_ns_ < kNsPerSecond) {
+    ++suppressed_;
+    return false;
+  }
+  last_ns_ = now;
+  *suppressed = suppressed_;
+  suppressed_ = 0;
+  return true;
 }
 
 std::vector<DiscoveredTopic> summarizeEndpoints(const std::map<std::string, DiscoveredEndpoint>& endpoints) {

@@ -63,6 +63,7 @@ std::string checkTracks(const msg::Tracks2D& t) {
 }
 
 std::string checkTargets(const msg::Targets3D& t) {
+  if (t.time_ns() <= 0) return "Targets3D has no step time";
   for (int i = 0; i < t.targets_size(); ++i) {
     const auto& x = t.targets(i);
     if (!finite(x.position()) || !finite(x.velocity())) return "target " + std::to_string(i) + " has a non-finite position or velocity";

@@ -90,6 +90,7 @@ class StatusReporter {
   Fill fill_;
   std::int64_t started_ns_;
   std::string host_;
+  std::string vendor_;  // "fastdds" or "cyclonedds"
   std::mutex mutex_;
   std::condition_variable cv_;
   bool stop_ = false;
