@@ -43,7 +43,7 @@ add_subdirectory(bench)
 
 # `cmake --install build --prefix /usr/local` puts the nodes and tools on a
 # host (docs/deploy.md), with the DDS profiles and the standard scenario.
-install(TARGETS camera_node tracker_node fusion_node alarm_node panoptes panoptes_site panoptes_calibrate
+install(TARGETS camera_node tracker_node fusion_node alarm_node panoptes panoptes_site panoptes_calibrate panoptes_report
         RUNTIME DESTINATION bin)
 install(DIRECTORY deploy/dds/ DESTINATION share/panoptes/dds)
 install(FILES deploy/scenarios/standard.pbtxt DESTINATION share/panoptes/scenarios)
