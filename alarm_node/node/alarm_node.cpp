@@ -95,10 +95,15 @@ void AlarmNode::stop() {
 
 void AlarmNode::onStatus(bus::Sample<msg::NodeStatus>&& s) {
   // A camera is seen while its camera node says it is RUNNING and delivers
-  // frames: a status that goes on while its frame rate is 0 is a camera
-  // whose frames stopped.
+  // frames: a status that goes on while its frame rate is 0 after frames
+  // came is a camera whose frames stopped. One that has sent none yet is
+  // waiting for its source's start (a scheduled synthetic scene), not silent.
   if (s.msg.role() != "camera" || s.msg.camera_id().empty() || s.msg.state() != msg::RUNNING) return;
-  if (const auto fps = s.msg.metrics().find("fps"); fps != s.msg.metrics().end() && !(fps->second > 0)) return;
+  const auto& m = s.msg.metrics();
+  const auto fps = m.find("fps");
+  const auto frames = m.find("frames");
+  const bool delivered = frames == m.end() || frames->second > 0;
+  if (fps != m.end() && !(fps->second > 0) && delivered) return;
   std::lock_guard lock(mutex_);
   auto& t = camera_seen_[s.msg.camera_id()];
   t = std::max(t, s.msg.time_ns());

@@ -6,6 +6,10 @@
   room for 640x480x3 frames), discovery by unicast to 127.0.0.1 only.
   maxInitialPeersRange 40: the participants of one host get ids 0..39 and
   each is probed (the default 4 would miss the 6th node of the demo).
+  Discovery: announcements every second (default 3 s) and 10 initial ones
+  200 ms apart, lease 10 s: a restarted node (a tracker killed and started
+  again) was found by its Fast DDS peers only at the next periodic
+  announcement, up to 3 s later (the fault e2e test measured 2.5 s).
   Multi-host profiles (unicast peers, discovery server) are beside this file.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
@@ -36,6 +40,20 @@
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
+          <discovery_config>
+            <leaseDuration>
+              <sec>10</sec>
+            </leaseDuration>
+            <leaseAnnouncement>
+              <sec>1</sec>
+            </leaseAnnouncement>
+            <initialAnnouncements>
+              <count>10</count>
+              <period>
+                <nanosec>200000000</nanosec>
+              </period>
+            </initialAnnouncements>
+          </discovery_config>
           <initialPeersList>
             <locator>
               <udpv4>
