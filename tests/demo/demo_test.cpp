@@ -156,8 +156,10 @@ TEST(Demo, CtrlCStopsEveryProcessAndTheReportIsStillWritten) {
   const std::string dir = freshDir("ctrlc");
   testing::Process script({"/bin/bash", kScript, "--build-dir", BUILD_DIR, "--out", dir, "--seconds", "90"}, demoEnv(),
                           dir + "/script.log");
-  // Run until fusion has published ~12 s of steps (the nodes' start-up is
+  // Run until fusion has published ~14 s of steps (the nodes' start-up is
   // slower on a loaded machine; the bound keeps the test within its timeout).
+  // The report counts an expected event only when the run lasted 3 s past it
+  // (the alarm's matching window): the zone entries at 9.3 s need 12.3 s.
   auto steps = [&] {
     std::ifstream in(dir + "/record.jsonl");
     std::string line;
@@ -166,9 +168,9 @@ TEST(Demo, CtrlCStopsEveryProcessAndTheReportIsStillWritten) {
     return n;
   };
   const bool ran = testing::waitUntil(
-      [&] { return !script.running() || steps() >= 180; }, 90s);
+      [&] { return !script.running() || steps() >= 210; }, 90s);
   ASSERT_TRUE(script.running()) << "the demo ended early:\n" << slurp(dir + "/script.log");
-  ASSERT_TRUE(ran) << "fewer than 180 fusion steps after 90 s:\n" << slurp(dir + "/script.log");
+  ASSERT_TRUE(ran) << "fewer than 210 fusion steps after 90 s:\n" << slurp(dir + "/script.log");
   const auto before = processesMentioning(dir, script.pid());
   ASSERT_GE(before.size(), 12u) << "4 cameras, 4 trackers, fusion, alarm, monitor, recorder:" << join(before);
 
