@@ -55,7 +55,7 @@ std::size_t queueSize(const Flags& flags) {
 void addFlags(Flags& flags) {
   flags.option("annotate", "FILE", "write an annotated video (boxes, ids, paths) of this camera to FILE (.avi, MJPG)")
       .option("mot", "FILE", "write this camera's tracks as a MOTChallenge result file")
-      .option("queue", "N", "frames waiting to be processed; when full the oldest is dropped and counted", "2");
+      .option("queue", "N", "frames waiting to be processed; when full the oldest is dropped and counted", "4");
 }
 
 TrackerNode::TrackerNode(NodeContext& ctx)
