@@ -203,11 +203,8 @@ void AlarmNode::onTargets(bus::Sample<msg::Targets3D>&& s) {
   std::vector<msg::Alarm> alarms;
   {
     std::lock_guard lock(engine_mutex_);
-    const Nanos now = wallNs();
-    std::string why;
-    if (s.msg.time_ns() > now + fromSeconds(kMaxAheadS))
-      why = "step time " + std::to_string(toSeconds(s.msg.time_ns() - now)) + " s ahead of this host's clock";
-    else if (s.msg.time_ns() < last_step_ns_)
+    std::string why = aheadOfClock(s.msg.time_ns(), "step time");
+    if (why.empty() && s.msg.time_ns() < last_step_ns_)
       why = "step time " + std::to_string(toSeconds(last_step_ns_ - s.msg.time_ns())) + " s before the last step";
     if (!why.empty()) {
       bus::reportMalformed(bus::spec(bus::Topic::Targets3D).name, s.info.key, ++refused_, why);

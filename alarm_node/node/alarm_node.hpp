@@ -62,10 +62,9 @@ class AlarmNode final : public Node {
   bus::Publisher<msg::Alarm> alarms_pub_;
   std::mutex engine_mutex_;  // the engine: steps and ticks come from two threads
   std::int64_t last_step_ns_ = 0;       // step clock of the last Targets3D
-  // Targets3D refused: more than kMaxAheadS ahead of this host's clock (it
+  // Targets3D refused: more than kMaxClockAheadS ahead of this host's clock (it
   // would move the step clock into the future: every target new again,
   // every camera silent), or older than the last step. Counted as malformed.
-  static constexpr double kMaxAheadS = 2.0;
   std::uint64_t refused_ = 0;  // under engine_mutex_
   std::int64_t last_step_wall_ns_ = 0;  // wall clock when it came
   std::thread ticker_;

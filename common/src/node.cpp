@@ -80,6 +80,12 @@ std::uint64_t rssBytes() {
 
 }  // namespace
 
+std::string aheadOfClock(std::int64_t time_ns, std::string_view what) {
+  const Nanos now = wallNs();
+  if (time_ns <= now + fromSeconds(kMaxClockAheadS)) return {};
+  return std::string(what) + " " + std::to_string(toSeconds(time_ns - now)) + " s ahead of this host's clock";
+}
+
 void addTopicCounters(msg::NodeStatus& status, bus::Topic topic, const bus::SubscriberStats& s, double rate_hz) {
   auto* c = status.add_topics();
   fillCounters(c, topic, "sub", rate_hz);

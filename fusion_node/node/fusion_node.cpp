@@ -104,8 +104,8 @@ void FusionNode::onTracks(bus::Sample<msg::Tracks2D>&& s) {
   std::string why;
   if (s.msg.camera_id() != s.info.key)
     why = "tracks of camera '" + s.msg.camera_id() + "' under the key of '" + s.info.key + "'";
-  else if (s.msg.capture_time_ns() > now + fromSeconds(kMaxAheadS))
-    why = "capture time " + std::to_string(toSeconds(s.msg.capture_time_ns() - now)) + " s ahead of this host's clock";
+  else
+    why = aheadOfClock(s.msg.capture_time_ns(), "capture time");
   if (!why.empty()) {
     std::uint64_t n = 0;
     {

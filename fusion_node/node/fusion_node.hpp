@@ -68,8 +68,7 @@ class FusionNode final : public Node {
   Percentiles latency_ms_{512};
   std::size_t targets_ = 0;
   // Tracks2D refused after parsing: another camera's id under a camera's
-  // key, or a capture time more than kMaxAheadS ahead of this host's clock.
-  static constexpr double kMaxAheadS = 2.0;
+  // key, or a capture time more than kMaxClockAheadS ahead of this host's clock.
   std::uint64_t refused_ = 0;
   std::set<std::string> known_;  // the site's enabled cameras
   std::vector<fusion::CameraTiming> timing_;

@@ -102,8 +102,8 @@ void TrackerNode::process(const bus::Sample<msg::Frame>& s) {
   std::string why;
   if (s.msg.camera_id() != camera_id_)
     why = "frame of camera '" + s.msg.camera_id() + "' under the key of '" + camera_id_ + "'";
-  else if (s.msg.capture_time_ns() > wallNs() + fromSeconds(kMaxAheadS))
-    why = "capture time " + std::to_string(toSeconds(s.msg.capture_time_ns() - wallNs())) + " s ahead of this host's clock";
+  else
+    why = aheadOfClock(s.msg.capture_time_ns(), "capture time");
   if (!why.empty()) {
     std::uint64_t n = 0;
     {

@@ -17,6 +17,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <thread>
 
 #include "panoptes/bus/bus.hpp"
@@ -59,6 +60,14 @@ class ShutdownSignal {
 };
 
 // Counters of a subscriber or publisher, for NodeStatus.
+// Hosts' clocks may disagree by this much. A message stamped further ahead
+// of this host's clock would move a step clock into the future; nodes refuse
+// it and count it as malformed.
+inline constexpr double kMaxClockAheadS = 2.0;
+// Why `time_ns` cannot be taken ("capture time 3600.0 s ahead of this
+// host's clock"; `what` names the stamp), or empty when it can.
+std::string aheadOfClock(std::int64_t time_ns, std::string_view what);
+
 void addTopicCounters(msg::NodeStatus& status, bus::Topic topic, const bus::SubscriberStats& s,
                       double rate_hz);
 void addTopicCounters(msg::NodeStatus& status, bus::Topic topic, std::uint64_t published,
