@@ -57,10 +57,14 @@ AlarmNode::AlarmNode(NodeContext& ctx) : ctx_(ctx), alarms_pub_(ctx.participant,
     if (frames_->cameras().empty()) {
       spdlog::warn("snapshots: no camera of the site has a calibration; alarms go without snapshots");
     } else {
+      // Only the channels of the cameras kept cross the bus to us.
+      const std::set<std::string>& kept = frames_->cameras();
       frames_sub_ = std::make_unique<bus::Subscriber<msg::Frame>>(
-          ctx.participant, bus::Topic::Frames, [this](bus::Sample<msg::Frame>&& s) {
+          ctx.participant, bus::Topic::Frames,
+          [this](bus::Sample<msg::Frame>&& s) {
             if (frames_->wants(s.msg.camera_id())) frames_->put(std::make_shared<const msg::Frame>(std::move(s.msg)));
-          });
+          },
+          64, bus::Channels::of(std::vector<std::string>(kept.begin(), kept.end())));
     }
   }
   status_sub_ = std::make_unique<bus::Subscriber<msg::NodeStatus>>(

@@ -81,7 +81,8 @@ int main(int argc, char** argv) {
     o.partition = partition;
     auto participant = bus::Participant::open(o);
     std::atomic<std::uint64_t> got{0};
-    bus::Subscriber<msg::Frame> frames(*participant, bus::Topic::Frames, [&](bus::Sample<msg::Frame>&&) { ++got; });
+    bus::Subscriber<msg::Frame> frames(*participant, bus::Topic::Frames, [&](bus::Sample<msg::Frame>&&) { ++got; }, 64,
+                                       bus::Channels::all());
     testing::Process cam({std::string(BIN_DIR) + "/camera_node", "--config", dir + "/site.pbtxt", "--camera", "cam1",
                           "--dds", std::string(bus::vendorName(pub)), "--domain", "79", "--partition", partition,
                           "--wait-for-subscriber", "10", "--log-level", "warn"},

@@ -62,11 +62,15 @@ std::vector<double> frameHop(int frames) {
   auto sub_p = bus::Participant::open(so);
   std::mutex mutex;
   std::vector<double> ms;
-  bus::Subscriber<msg::Frame> sub(*sub_p, bus::Topic::Frames, [&](bus::Sample<msg::Frame>&& s) {
-    std::lock_guard lock(mutex);
-    ms.push_back(toMs(s.info.receive_ns - s.info.stamp_ns));
-  });
-  bus::Publisher<msg::Frame> pub(*pub_p, bus::Topic::Frames);
+  // On a channel of its own, as a camera's frames go to its tracker.
+  bus::Subscriber<msg::Frame> sub(
+      *sub_p, bus::Topic::Frames,
+      [&](bus::Sample<msg::Frame>&& s) {
+        std::lock_guard lock(mutex);
+        ms.push_back(toMs(s.info.receive_ns - s.info.stamp_ns));
+      },
+      64, bus::Channels::one("hop"));
+  bus::Publisher<msg::Frame> pub(*pub_p, bus::Topic::Frames, "hop");
   msg::Frame f;
   f.set_camera_id("hop");
   f.set_width(640);

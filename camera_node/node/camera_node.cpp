@@ -50,7 +50,7 @@ CameraNode::CameraNode(NodeContext& ctx)
     : ctx_(ctx),
       camera_(cameraOf(ctx)),
       source_(makeSource(ctx, camera_)),
-      frames_pub_(ctx.participant, bus::Topic::Frames),
+      frames_pub_(ctx.participant, bus::Topic::Frames, camera_.id()),  // this camera's channel
       exit_at_end_(ctx.flags.isSet("exit-at-end")),
       wait_subscriber_s_(waitSeconds(ctx.flags)),
       describe_(source_->describe()),

@@ -125,15 +125,38 @@ int topicList(int argc, char** argv) {
   return 0;
 }
 
-// Runs `body` with a subscriber of the right message type for `topic`.
+// Runs `body` with a subscriber of the right message type for `topic`, on
+// `channels` of it.
 template <class F>
-void withSubscriber(bus::Participant& p, bus::Topic topic, F&& body) {
+void withSubscriber(bus::Participant& p, bus::Topic topic, const bus::Channels& channels, F&& body) {
   switch (topic) {
-    case bus::Topic::Frames: { bus::Subscriber<msg::Frame> s(p, topic); body(s); break; }
-    case bus::Topic::Tracks2D: { bus::Subscriber<msg::Tracks2D> s(p, topic); body(s); break; }
-    case bus::Topic::Targets3D: { bus::Subscriber<msg::Targets3D> s(p, topic); body(s); break; }
-    case bus::Topic::Alarms: { bus::Subscriber<msg::Alarm> s(p, topic); body(s); break; }
-    case bus::Topic::Status: { bus::Subscriber<msg::NodeStatus> s(p, topic); body(s); break; }
+    case bus::Topic::Frames: { bus::Subscriber<msg::Frame> s(p, topic, {}, 64, channels); body(s); break; }
+    case bus::Topic::Tracks2D: { bus::Subscriber<msg::Tracks2D> s(p, topic, {}, 64, channels); body(s); break; }
+    case bus::Topic::Targets3D: { bus::Subscriber<msg::Targets3D> s(p, topic, {}, 64, channels); body(s); break; }
+    case bus::Topic::Alarms: { bus::Subscriber<msg::Alarm> s(p, topic, {}, 64, channels); body(s); break; }
+    case bus::Topic::Status: { bus::Subscriber<msg::NodeStatus> s(p, topic, {}, 64, channels); body(s); break; }
+  }
+}
+
+// --channel A,B (frames: camera ids): those channels; unset: all of them.
+void addChannelFlag(Flags& flags) {
+  flags.option("channel", "NAMES", "only these channels, comma-separated (frames: camera ids); default all");
+}
+std::optional<bus::Channels> channelsArg(const Flags& flags, const std::string& cmd) {
+  if (!flags.isSet("channel")) return bus::Channels::all();
+  std::vector<std::string> names;
+  const std::string v = flags.get("channel");
+  for (std::size_t from = 0;;) {
+    const auto comma = v.find(',', from);
+    names.push_back(v.substr(from, comma == std::string::npos ? std::string::npos : comma - from));
+    if (comma == std::string::npos) break;
+    from = comma + 1;
+  }
+  try {
+    return bus::Channels::of(std::move(names));
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "panoptes topic " << cmd << ": --channel '" << v << "': " << e.what() << "\n";
+    return std::nullopt;
   }
 }
 
@@ -154,6 +177,7 @@ int topicEcho(int argc, char** argv) {
       .option("timeout", "SECONDS", "stop after this long (0: no limit)", "0")
       .flag("no-data", "leave out frame pixel data (the default for frames)")
       .flag("with-data", "include frame pixel data (base64)");
+  addChannelFlag(flags);
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
     case Flags::Outcome::Help: return 0;
     case Flags::Outcome::Error: return 2;
@@ -162,14 +186,15 @@ int topicEcho(int argc, char** argv) {
   auto topic = topicArg(flags, "echo");
   auto count = flags.getInt("count", std::cerr);
   auto timeout = flags.getDouble("timeout", std::cerr);
-  if (!topic || !count || !timeout) return 2;
+  auto channels = channelsArg(flags, "echo");
+  if (!topic || !count || !timeout || !channels) return 2;
   ShutdownSignal& stop = ShutdownSignal::install();
   auto p = openBus(flags);
   const bool with_data = flags.isSet("with-data");
   const Nanos end = *timeout > 0 ? steadyNs() + fromSeconds(*timeout) : 0;
   long long n = 0;
   int code = 0;
-  withSubscriber(*p, *topic, [&](auto& sub) {
+  withSubscriber(*p, *topic, *channels, [&](auto& sub) {
     google::protobuf::util::JsonPrintOptions opt;
     opt.preserve_proto_field_names = true;
     while (!stop.stopRequested() && (*count == 0 || n < *count)) {
@@ -196,6 +221,7 @@ int topicEcho(int argc, char** argv) {
 int topicHz(int argc, char** argv) {
   Flags flags = topicFlags("hz", "Measure the sample rate of a topic.");
   flags.positionalHelp("TOPIC").option("duration", "SECONDS", "how long to measure", "5");
+  addChannelFlag(flags);
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
     case Flags::Outcome::Help: return 0;
     case Flags::Outcome::Error: return 2;
@@ -203,13 +229,14 @@ int topicHz(int argc, char** argv) {
   }
   auto topic = topicArg(flags, "hz");
   auto duration = flags.getDouble("duration", std::cerr);
-  if (!topic || !duration || *duration <= 0) return 2;
+  auto channels = channelsArg(flags, "hz");
+  if (!topic || !duration || *duration <= 0 || !channels) return 2;
   ShutdownSignal& stop = ShutdownSignal::install();
   auto p = openBus(flags);
   std::map<std::string, std::pair<std::uint64_t, Nanos>> per_key;  // count, first receive
   std::uint64_t total = 0, drops = 0;
   Nanos first = 0, last = 0;
-  withSubscriber(*p, *topic, [&](auto& sub) {
+  withSubscriber(*p, *topic, *channels, [&](auto& sub) {
     const Nanos end = steadyNs() + fromSeconds(*duration);
     while (!stop.stopRequested() && steadyNs() < end) {
       auto s = sub.wait(100ms);

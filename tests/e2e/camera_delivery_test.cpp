@@ -54,7 +54,8 @@ TEST_P(CameraDelivery, EveryFrameOfAVideoFile) {
   }
   const std::string site = dir_ + "/site.pbtxt";
   std::ofstream(site) << "require_calibration: false\ncameras { id: \"cam1\" file { path: \"cam1.avi\" } }\n";
-  bus::Subscriber<msg::Frame> frames(*sub_, bus::Topic::Frames, {}, 256);
+  // cam1's channel, as its tracker listens.
+  bus::Subscriber<msg::Frame> frames(*sub_, bus::Topic::Frames, {}, 256, bus::Channels::one("cam1"));
   auto cam = camera(site, {"--exit-at-end", "--wait-for-subscriber", "10"});
   std::vector<msg::Frame> got;
   const auto end = std::chrono::steady_clock::now() + 30s;
@@ -81,7 +82,8 @@ TEST_P(CameraDelivery, EveryFrameOfTheSyntheticSource) {
                        dir_ + "/site.log");
     ASSERT_EQ(p.wait(30s), 0);
   }
-  bus::Subscriber<msg::Frame> frames(*sub_, bus::Topic::Frames, {}, 256);
+  // Every channel, as tools listen.
+  bus::Subscriber<msg::Frame> frames(*sub_, bus::Topic::Frames, {}, 256, bus::Channels::all());
   auto cam = camera(site, {"--wait-for-subscriber", "10"});
   constexpr std::size_t kFrames = 45;
   std::vector<msg::Frame> got;

@@ -415,14 +415,18 @@ TEST(Faults, CorruptedMessagesThenTrackerRestart) {
   ASSERT_TRUE(world);
 
   // The injector: raw writers on the observer's participant (Cyclone DDS;
-  // the nodes that read these topics run Fast DDS, cameras aside).
+  // the nodes that read these topics run Fast DDS, cameras aside). Frames
+  // go on cam1's channel, where cam1's camera publishes and its tracker
+  // listens (the injected frames are all under key cam1).
   std::map<bus::Topic, std::unique_ptr<bus::RawWriter>> writers;
   for (const bus::Topic t : {bus::Topic::Frames, bus::Topic::Tracks2D, bus::Topic::Targets3D, bus::Topic::Alarms,
                              bus::Topic::Status})
-    writers[t] = observer.participant().createWriter(t);
-  // Readers: frames: 4 trackers; tracks2d: fusion + observer; targets3d:
-  // alarm + observer; alarms: observer; status: alarm + observer.
-  const std::map<bus::Topic, int> readers = {{bus::Topic::Frames, 4}, {bus::Topic::Tracks2D, 2},
+    writers[t] = observer.participant().createWriter(t, t == bus::Topic::Frames ? "cam1" : "");
+  // Readers: frames on cam1's channel: tracker-cam1 (the other trackers
+  // listen to their own cameras only; the alarm node keeps no frames in
+  // this site); tracks2d: fusion + observer; targets3d: alarm + observer;
+  // alarms: observer; status: alarm + observer.
+  const std::map<bus::Topic, int> readers = {{bus::Topic::Frames, 1}, {bus::Topic::Tracks2D, 2},
                                              {bus::Topic::Targets3D, 2}, {bus::Topic::Alarms, 1},
                                              {bus::Topic::Status, 2}};
   std::string why;
@@ -437,6 +441,7 @@ TEST(Faults, CorruptedMessagesThenTrackerRestart) {
   for (const auto& [t, n] : readers)
     ASSERT_TRUE(testing::waitUntil([&] { return writers[t]->matchedReaders() >= n; }, 10s))
         << bus::spec(t).name << ": " << writers[t]->matchedReaders() << " reader(s) matched, want " << n;
+  EXPECT_EQ(writers[bus::Topic::Frames]->matchedReaders(), 1) << "only cam1's tracker listens on cam1's channel";
 
   const auto bad = corruptions(wallNs());
   const auto wrong = lies(wallNs());

@@ -6,6 +6,13 @@ target_link_libraries(bus_test PRIVATE panoptes_bus GTest::gtest_main)
 panoptes_warnings(bus_test)
 gtest_discover_tests(bus_test PROPERTIES LABELS integration TIMEOUT 60 DISCOVERY_TIMEOUT 30)
 
+# Per-camera frame channels (DDS partitions): filtering, "all", isolation.
+add_executable(channels_test channels_test.cpp)
+target_include_directories(channels_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(channels_test PRIVATE panoptes_bus GTest::gtest_main)
+panoptes_warnings(channels_test)
+gtest_discover_tests(channels_test PROPERTIES LABELS integration TIMEOUT 60 DISCOVERY_TIMEOUT 30)
+
 add_executable(node_process_test node_process_test.cpp)
 target_include_directories(node_process_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(node_process_test PRIVATE panoptes_bus GTest::gtest_main)

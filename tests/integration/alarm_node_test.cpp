@@ -83,7 +83,7 @@ TEST_P(AlarmNodeProcess, LateJoinerGetsTheActiveAlarmWithItsSnapshotAndThenItsCl
 
   auto others = testing::openParticipant(c.others, partition);
   bus::Publisher<msg::Targets3D> targets(*others, bus::Topic::Targets3D);
-  bus::Publisher<msg::Frame> frames(*others, bus::Topic::Frames);
+  bus::Publisher<msg::Frame> frames(*others, bus::Topic::Frames, "cam1");  // as cam1's camera node
   bus::Subscriber<msg::NodeStatus> status(*others, bus::Topic::Status);
 
   testing::Process node({ALARM_NODE, "--config", site_file, "--dds", std::string(bus::vendorName(c.node)),

@@ -63,7 +63,9 @@ TrackerNode::TrackerNode(NodeContext& ctx)
       camera_id_(ctx.camera_id),
       config_(trackerConfig(ctx)),
       tracker_(makeTracker(ctx, config_)),
-      frames_(ctx.participant, bus::Topic::Frames, {}, queueSize(ctx.flags)),
+      // Only this camera's channel crosses the bus to us; the key filter
+      // stays as a defence (a writer on the channel under another key).
+      frames_(ctx.participant, bus::Topic::Frames, {}, queueSize(ctx.flags), bus::Channels::one(camera_id_)),
       tracks_pub_(ctx.participant, bus::Topic::Tracks2D) {
   frames_.setKeyFilter(camera_id_);
   if (const std::string mot = ctx.flags.get("mot"); !mot.empty()) {

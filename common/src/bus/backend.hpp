@@ -4,6 +4,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "panoptes/bus/bus.hpp"
 
@@ -16,6 +17,9 @@ extern const char* const kCycloneDdsLoopbackXml;
 // environment's, or the built-in loopback one. `origin` says which, for
 // messages. Throws std::runtime_error when a named file cannot be read.
 std::string profileXml(const ParticipantOptions& options, std::string* origin);
+
+// "'a', 'b'" or "the default partition", for messages.
+std::string describePartitions(const std::vector<std::string>& partitions);
 
 // A remote or local endpoint seen by discovery, by endpoint GUID.
 struct DiscoveredEndpoint {

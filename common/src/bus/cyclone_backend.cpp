@@ -4,6 +4,7 @@
 #include <map>
 #include <mutex>
 #include <stdexcept>
+#include <vector>
 
 #include <dds/dds.h>
 #include <spdlog/spdlog.h>
@@ -172,17 +173,8 @@ class CycloneParticipant final : public Participant {
     if (participant_ < 0)
       throw std::runtime_error("Cyclone DDS could not create a participant on domain " + std::to_string(o.domain_id) +
                                " (config from " + origin + "): " + err(participant_));
-    dds_qos_t* q = dds_create_qos();
-    if (!o.partition.empty()) dds_qset_partition1(q, o.partition.c_str());
-    publisher_ = dds_create_publisher(participant_, q, nullptr);
-    subscriber_ = dds_create_subscriber(participant_, q, nullptr);
-    dds_delete_qos(q);
     pubs_ = dds_create_reader(participant_, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr);
     subs_ = dds_create_reader(participant_, DDS_BUILTIN_TOPIC_DCPSSUBSCRIPTION, nullptr, nullptr);
-    if (publisher_ < 0 || subscriber_ < 0) {
-      dds_delete(participant_);
-      throw std::runtime_error("Cyclone DDS could not create publisher or subscriber");
-    }
     spdlog::debug("Cyclone DDS participant on domain {} ({})", o.domain_id, origin);
   }
   ~CycloneParticipant() override { dds_delete(participant_); }
@@ -190,13 +182,17 @@ class CycloneParticipant final : public Participant {
   Vendor vendor() const override { return Vendor::CycloneDds; }
   const ParticipantOptions& options() const override { return options_; }
 
-  std::unique_ptr<RawWriter> createWriter(Topic t) override {
+  using Participant::createReader;
+  using Participant::createWriter;
+  std::unique_ptr<RawWriter> createWriter(Topic t, std::string_view channel) override {
     const TopicSpec& s = spec(t);
-    return std::make_unique<CycloneWriter>(publisher_, topic(s), s);
+    return std::make_unique<CycloneWriter>(entityFor(publishers_, writerPartitions(options_.partition, t, channel), true),
+                                           topic(s), s);
   }
-  std::unique_ptr<RawReader> createReader(Topic t, RawCallback cb) override {
+  std::unique_ptr<RawReader> createReader(Topic t, const Channels& channels, RawCallback cb) override {
     const TopicSpec& s = spec(t);
-    return std::make_unique<CycloneReader>(subscriber_, topic(s), s, std::move(cb));
+    return std::make_unique<CycloneReader>(
+        entityFor(subscribers_, readerPartitions(options_.partition, t, channels), false), topic(s), s, std::move(cb));
   }
 
   std::vector<DiscoveredTopic> discoveredTopics() override {
@@ -207,6 +203,30 @@ class CycloneParticipant final : public Participant {
   }
 
  private:
+
+  // Partition QoS applies to publishers and subscribers in Cyclone, not to
+  // writers and readers: one of each per set of partitions (a channel),
+  // made when first needed and kept until the participant goes.
+  dds_entity_t entityFor(std::map<std::string, dds_entity_t>& cache, const std::vector<std::string>& partitions,
+                         bool publisher) {
+    std::string key;
+    for (const auto& p : partitions) key += p + '\n';
+    std::lock_guard lock(mutex_);
+    if (auto it = cache.find(key); it != cache.end()) return it->second;
+    QosGuard q{dds_create_qos()};
+    if (!partitions.empty()) {
+      std::vector<const char*> names;
+      for (const auto& p : partitions) names.push_back(p.c_str());
+      dds_qset_partition(q.q, static_cast<std::uint32_t>(names.size()), names.data());
+    }
+    const dds_entity_t e = publisher ? dds_create_publisher(participant_, q.q, nullptr)
+                                     : dds_create_subscriber(participant_, q.q, nullptr);
+    if (e < 0)
+      throw std::runtime_error(std::string("Cyclone DDS refused a ") + (publisher ? "publisher" : "subscriber") +
+                               " in " + describePartitions(partitions) + ": " + err(e));
+    cache.emplace(key, e);
+    return e;
+  }
 
   dds_entity_t topic(const TopicSpec& s) {
     std::lock_guard lock(mutex_);
@@ -241,8 +261,9 @@ class CycloneParticipant final : public Participant {
   }
 
   ParticipantOptions options_;
-  dds_entity_t participant_ = 0, publisher_ = 0, subscriber_ = 0, pubs_ = 0, subs_ = 0;
+  dds_entity_t participant_ = 0, pubs_ = 0, subs_ = 0;
   std::mutex mutex_;
+  std::map<std::string, dds_entity_t> publishers_, subscribers_;  // by joined partitions
   std::map<std::string, dds_entity_t> topics_;
   std::map<std::string, DiscoveredEndpoint> endpoints_;
 };

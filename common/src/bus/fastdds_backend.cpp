@@ -176,17 +176,11 @@ class FastParticipant final : public Participant, private dds::DomainParticipant
     if (!participant_)
       throw std::runtime_error("Fast DDS could not create a participant on domain " + std::to_string(o.domain_id) +
                                " with profile 'panoptes' from " + origin);
-    dds::PublisherQos pq = participant_->get_default_publisher_qos();
-    dds::SubscriberQos sq = participant_->get_default_subscriber_qos();
-    if (!o.partition.empty()) {
-      pq.partition().push_back(o.partition.c_str());
-      sq.partition().push_back(o.partition.c_str());
-    }
-    publisher_ = participant_->create_publisher(pq);
-    subscriber_ = participant_->create_subscriber(sq);
     type_ = dds::TypeSupport(new panoptes::wire::EnvelopePubSubType());
-    if (!publisher_ || !subscriber_ || type_.register_type(participant_) != ReturnCode_t::RETCODE_OK)
-      throw std::runtime_error("Fast DDS could not set up publisher, subscriber or type");
+    if (type_.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
+      dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+      throw std::runtime_error("Fast DDS could not register the envelope type");
+    }
     spdlog::debug("Fast DDS participant on domain {} ({})", o.domain_id, origin);
   }
 
@@ -199,13 +193,16 @@ class FastParticipant final : public Participant, private dds::DomainParticipant
   Vendor vendor() const override { return Vendor::FastDds; }
   const ParticipantOptions& options() const override { return options_; }
 
-  std::unique_ptr<RawWriter> createWriter(Topic t) override {
+  using Participant::createReader;
+  using Participant::createWriter;
+  std::unique_ptr<RawWriter> createWriter(Topic t, std::string_view channel) override {
     const TopicSpec& s = spec(t);
-    return std::make_unique<FastWriter>(publisher_, topic(s), s);
+    return std::make_unique<FastWriter>(publisherFor(writerPartitions(options_.partition, t, channel)), topic(s), s);
   }
-  std::unique_ptr<RawReader> createReader(Topic t, RawCallback cb) override {
+  std::unique_ptr<RawReader> createReader(Topic t, const Channels& channels, RawCallback cb) override {
     const TopicSpec& s = spec(t);
-    return std::make_unique<FastReader>(subscriber_, topic(s), s, std::move(cb));
+    return std::make_unique<FastReader>(subscriberFor(readerPartitions(options_.partition, t, channels)), topic(s), s,
+                                        std::move(cb));
   }
 
   std::vector<DiscoveredTopic> discoveredTopics() override {
@@ -214,6 +211,36 @@ class FastParticipant final : public Participant, private dds::DomainParticipant
   }
 
  private:
+
+  // Partition QoS is the publisher's and subscriber's: one of each per set
+  // of partitions (a channel), made when first needed and kept.
+  static std::string joined(const std::vector<std::string>& partitions) {
+    std::string k;
+    for (const auto& p : partitions) k += p + '\n';
+    return k;
+  }
+  dds::Publisher* publisherFor(const std::vector<std::string>& partitions) {
+    std::lock_guard lock(mutex_);
+    dds::Publisher*& pub = publishers_[joined(partitions)];
+    if (!pub) {
+      dds::PublisherQos q = participant_->get_default_publisher_qos();
+      for (const auto& p : partitions) q.partition().push_back(p.c_str());
+      pub = participant_->create_publisher(q);
+      if (!pub) throw std::runtime_error("Fast DDS refused a publisher in partition(s) " + describePartitions(partitions));
+    }
+    return pub;
+  }
+  dds::Subscriber* subscriberFor(const std::vector<std::string>& partitions) {
+    std::lock_guard lock(mutex_);
+    dds::Subscriber*& sub = subscribers_[joined(partitions)];
+    if (!sub) {
+      dds::SubscriberQos q = participant_->get_default_subscriber_qos();
+      for (const auto& p : partitions) q.partition().push_back(p.c_str());
+      sub = participant_->create_subscriber(q);
+      if (!sub) throw std::runtime_error("Fast DDS refused a subscriber in partition(s) " + describePartitions(partitions));
+    }
+    return sub;
+  }
 
   dds::Topic* topic(const TopicSpec& s) {
     std::lock_guard lock(mutex_);
@@ -248,10 +275,10 @@ class FastParticipant final : public Participant, private dds::DomainParticipant
 
   ParticipantOptions options_;
   dds::DomainParticipant* participant_ = nullptr;
-  dds::Publisher* publisher_ = nullptr;
-  dds::Subscriber* subscriber_ = nullptr;
   dds::TypeSupport type_;
   std::mutex mutex_;
+  std::map<std::string, dds::Publisher*> publishers_;    // by joined partitions
+  std::map<std::string, dds::Subscriber*> subscribers_;
   std::map<std::string, dds::Topic*> topics_;
   std::map<std::string, DiscoveredEndpoint> endpoints_;
 };

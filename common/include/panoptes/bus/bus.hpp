@@ -33,7 +33,9 @@ struct ParticipantOptions {
   // PANOPTES_FASTDDS_PROFILE / PANOPTES_CYCLONEDDS_PROFILE if set, else the
   // built-in loopback profile (deploy/dds/*-loopback.xml, compiled in).
   std::string profile_file;
-  // DDS partition isolating this deployment (or test); "" = default.
+  // DDS partition isolating this deployment (or test); "" = default. No
+  // '/' and no wildcard characters (* ? [ ] \): channels are partitions
+  // under it (see Channels), and a pattern would match other deployments.
   std::string partition;
   std::string name = "panoptes";   // participant name, for tools
 };
@@ -69,6 +71,45 @@ class RawReader {
   virtual int matchedWriters() const = 0;
 };
 
+// Channels split a topic so that a reader gets only the part it asks for,
+// filtered by DDS before anything is sent: the frames of each camera go on
+// the camera's channel, and a tracker listens to its camera's channel only.
+// A channel is a DDS partition under the deployment's,
+// "<partition>/<topic>/<channel>" ("demo-42/frames/cam1"; without a
+// deployment partition "frames/cam1"), so it works across vendors on the
+// wire. A writer publishes on one channel or on none (the deployment's
+// partition itself, as every topic but frames does); a reader listens to
+// none (the default), to a list, or to all of them: the pattern
+// "<partition>/<topic>/*" plus the deployment's partition, so tools see
+// every writer of the topic in their deployment and none of another's.
+class Channels {
+ public:
+  Channels() = default;  // none: the deployment's partition only
+  // Throws std::invalid_argument when a name is empty or has '/' or a
+  // wildcard character, or when the list is empty.
+  static Channels one(std::string name);
+  static Channels of(std::vector<std::string> names);
+  static Channels all();
+
+  bool none() const { return !all_ && names_.empty(); }
+  bool isAll() const { return all_; }
+  const std::vector<std::string>& names() const { return names_; }  // sorted, unique
+
+ private:
+  bool all_ = false;
+  std::vector<std::string> names_;
+};
+
+// "" when `name` may be a channel (or, with what = "partition", a
+// deployment partition), else why not.
+std::string checkChannelName(std::string_view name, std::string_view what = "channel");
+
+// The DDS partitions a writer on `channel` ("" = none) or a reader on
+// `channels` of `topic` uses in a deployment with partition `deployment`.
+// An empty list is DDS's default partition.
+std::vector<std::string> writerPartitions(std::string_view deployment, Topic topic, std::string_view channel);
+std::vector<std::string> readerPartitions(std::string_view deployment, Topic topic, const Channels& channels);
+
 struct DiscoveredTopic {
   std::string name;
   std::string type;
@@ -85,9 +126,16 @@ class Participant {
 
   virtual Vendor vendor() const = 0;
   virtual const ParticipantOptions& options() const = 0;
-  virtual std::unique_ptr<RawWriter> createWriter(Topic topic) = 0;
-  // The callback runs on a middleware thread; keep it short.
-  virtual std::unique_ptr<RawReader> createReader(Topic topic, RawCallback callback) = 0;
+  // A writer on `channel` of the topic ("" = no channel; see Channels).
+  // Throws std::invalid_argument for a bad channel name.
+  virtual std::unique_ptr<RawWriter> createWriter(Topic topic, std::string_view channel) = 0;
+  std::unique_ptr<RawWriter> createWriter(Topic topic) { return createWriter(topic, {}); }
+  // A reader of `channels` of the topic. The callback runs on a middleware
+  // thread; keep it short.
+  virtual std::unique_ptr<RawReader> createReader(Topic topic, const Channels& channels, RawCallback callback) = 0;
+  std::unique_ptr<RawReader> createReader(Topic topic, RawCallback callback) {
+    return createReader(topic, Channels(), std::move(callback));
+  }
   // Endpoints seen on the domain (remote and local), by topic name.
   virtual std::vector<DiscoveredTopic> discoveredTopics() = 0;
 };

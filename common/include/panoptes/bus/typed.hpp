@@ -1,11 +1,14 @@
 #pragma once
 // Typed publishers and subscribers over a protobuf message bound to a topic.
 //
-//   bus::Publisher<msg::Frame> pub(participant, bus::Topic::Frames);
+//   bus::Publisher<msg::Frame> pub(participant, bus::Topic::Frames, "cam1");  // cam1's channel
 //   pub.publish(frame, frame.camera_id(), frame.capture_time_ns());
 //
-//   bus::Subscriber<msg::Frame> sub(participant, bus::Topic::Frames);
+//   bus::Subscriber<msg::Frame> sub(participant, bus::Topic::Frames, {}, 64, bus::Channels::one("cam1"));
 //   if (auto s = sub.wait(100ms)) use(s->msg, s->info);
+//
+// Frames go on per-camera channels (bus.hpp, Channels); every other topic
+// uses none.
 //
 // A payload that does not parse, or parses but fails its topic's checks
 // (checkPayload), is counted as malformed and logged; delivery goes on.
@@ -80,8 +83,10 @@ class SequenceTracker {
 template <class Msg>
 class Publisher {
  public:
-  Publisher(Participant& participant, Topic topic)
-      : topic_(topic), writer_(participant.createWriter(topic)) {}
+  // On `channel` of the topic ("" = none). Throws std::invalid_argument
+  // for a bad channel name.
+  Publisher(Participant& participant, Topic topic, std::string_view channel = {})
+      : topic_(topic), writer_(participant.createWriter(topic, channel)) {}
 
   // Publishes `msg` under instance `key` with capture time `stamp_ns`.
   // Sequence numbers are per key, from 1. False when the middleware refused.
@@ -118,11 +123,12 @@ class Subscriber {
 
   // With a callback, samples are handed to it on a middleware thread. Without
   // one, they queue (at most `queue_capacity`, the oldest pushed out and
-  // counted as overflow) for wait()/take().
+  // counted as overflow) for wait()/take(). `channels`: which channels of
+  // the topic to listen to (none by default; frames are on channels).
   Subscriber(Participant& participant, Topic topic, Callback callback = {},
-             std::size_t queue_capacity = 64)
+             std::size_t queue_capacity = 64, const Channels& channels = {})
       : topic_(topic), callback_(std::move(callback)), capacity_(std::max<std::size_t>(1, queue_capacity)) {
-    reader_ = participant.createReader(topic, [this](const RawSample& raw) { onRaw(raw); });
+    reader_ = participant.createReader(topic, channels, [this](const RawSample& raw) { onRaw(raw); });
   }
 
   ~Subscriber() { reader_.reset(); }  // stop deliveries before members go
