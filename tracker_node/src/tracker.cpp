@@ -59,6 +59,7 @@ constexpr double kBirthOverlap = 0.3;      // share of a detection covered by a 
 constexpr double kCleanIou = 0.05;         // a detection touching another track is not "clean"
 constexpr double kCleanSize = 0.75;        // nor one whose size differs more than this ratio
 constexpr double kDetectionWeight = 0.7;   // of a detection no other track touches, against the match
+constexpr int kReanchorFrames = 4;         // frames on clean detections without a template match: new template
 constexpr double kInitialSpeedSigma = 150; // px/s, velocity uncertainty of a new track
 constexpr double kColorBlend = 0.1;        // weight of a new hue histogram
 const cv::Size kAppearanceSize(12, 24);    // patches compared for association
@@ -107,6 +108,10 @@ struct TrackData {
   MatchMethod match_method = MatchMethod::kPrediction;
   int detection = -1;
   int overlap_frames = 0;  // consecutive frames on top of an older track
+  // The box reported this frame when it differs from the filter's: the
+  // detection of a target no other track touches.
+  std::optional<cv::Rect2d> detected_box;
+  int clean_unmatched = 0;  // consecutive frames held by a clean detection while its template found nothing
   cv::Mat small_templ;     // the template at kAppearanceSize
   std::uint32_t small_templ_source = ~0u;
 };
@@ -473,6 +478,7 @@ struct Tracker::Impl {
 
     for (std::size_t i = 0; i < tracks.size(); ++i) {
       TrackData& t = *tracks[i];
+      t.detected_box.reset();
       const Blob* d = t.detection >= 0 ? &detections[static_cast<std::size_t>(t.detection)] : nullptr;
       if (d) used[static_cast<std::size_t>(t.detection)] = 1;
       const bool d_clean = d && clean(t, *d);
@@ -517,6 +523,11 @@ struct Tracker::Impl {
         continue;
       }
       t.kf.correct(measurementOf(*z));
+      // The detection of a target alone fits its pixels; the filter's
+      // estimate lags behind by its noise model (a box off by IoU 0.2-0.5
+      // is a false positive and a miss at once). The filter still gets the
+      // blended measurement, so the motion stays smooth.
+      if (d && d_alone) t.detected_box = d->box;
       t.last_measured_ns = t_ns;
       t.out.coast_s = 0;
       t.out.score = std::clamp(score, 0.0, 1.0);
@@ -535,6 +546,21 @@ struct Tracker::Impl {
       const bool confident = t.match && t.match->score >= config.update_threshold();
       if (confident || (!t.match && d_clean)) {
         t.templ.update(cut(*match_image, *z), config.max_drift(), config.update_blend());
+      }
+      // A target held by clean detections while its template finds nothing
+      // for a few frames looks otherwise now (it turned, it stood still in
+      // another light) and the drift guard refuses every update: template
+      // and anchor start again from the detection. Left stale, the track
+      // lives on detections alone and loses its target at the next
+      // crossing, where the detection is shared.
+      t.clean_unmatched = !t.match && d_clean ? t.clean_unmatched + 1 : 0;
+      if (t.clean_unmatched >= kReanchorFrames) {
+        const cv::Mat patch = cut(*match_image, d->box);
+        if (!patch.empty()) {
+          t.templ.reset(patch);
+          t.templ.anchorHere();
+        }
+        t.clean_unmatched = 0;
       }
       if ((confident || d_clean) && bgr->channels() == 3 && (colorMode() || config.color_fallback()) &&
           t.out.hits % kColorLearnEvery == 0) {
@@ -578,7 +604,9 @@ struct Tracker::Impl {
     Tracks out;
     out.reserve(tracks.size());
     for (auto& t : tracks) {
-      const cv::Rect2d box = t->out.state == TrackState::kDeleted ? t->predicted : boxOf(t->kf.statePost);
+      cv::Rect2d box = boxOf(t->kf.statePost);
+      if (t->out.state == TrackState::kDeleted) box = t->predicted;
+      else if (t->detected_box) box = *t->detected_box;
       t->out.box = box;
       t->out.foot = footPoint(box);
       t->out.velocity = {t->kf.statePost.at<double>(4), t->kf.statePost.at<double>(5)};

@@ -1,9 +1,11 @@
+#include <algorithm>
 #include <map>
 
 #include <gtest/gtest.h>
 
 #include <set>
 
+#include "panoptes/tracker/detection.hpp"
 #include "panoptes/tracker/mot_metrics.hpp"
 #include "panoptes/tracker/template_match.hpp"
 #include "panoptes/tracker/tracker.hpp"
@@ -164,6 +166,79 @@ TEST(TrackerLifecycle, GrowingTargetBoxFollowsItsSize) {
   ASSERT_NE(t, nullptr);
   // Height within 10 % of the truth (~120 px).
   EXPECT_NEAR(t->box.height, truth[0].box.height, 0.1 * truth[0].box.height);
+}
+
+TEST(TrackerLifecycle, LoneTargetIsReportedAtItsDetection) {
+  // A target no other track touches is reported where its detection is
+  // (the detection fits its pixels; the filter's box lags behind by its
+  // noise model). The same detector beside the tracker, on the same
+  // frames, gives the blob to compare with.
+  SyntheticScene scene;
+  scene.add({{120, 40}, {1.5, 0.5}, {16, 40}, {180, 60, 160}, 1.02, kEnter});
+  config::TrackerConfig c;
+  c.set_max_area(100000);
+  Tracker tracker = make(c);
+  ForegroundDetector detector(c);
+  cv::Mat image;
+  int compared = 0;
+  for (int f = 0; f < kEnter + 30; ++f) {
+    std::vector<TruthBox> truth;
+    scene.render(f, image, &truth);
+    const Tracks tracks = tracker.update(image, f * kFrameNs);
+    const std::vector<Blob> blobs = detector.detect(image);
+    if (f < kEnter + 6 || truth.empty()) continue;
+    const Track* t = bestTrack(tracks, truth[0].box, 0.3);
+    ASSERT_NE(t, nullptr) << "frame " << f;
+    ASSERT_EQ(blobs.size(), 1u) << "frame " << f;
+    EXPECT_NE(t->method, MatchMethod::kPrediction) << "frame " << f << ": measured";
+    EXPECT_NEAR(t->box.x, blobs[0].box.x, 1e-6) << "frame " << f;
+    EXPECT_NEAR(t->box.y, blobs[0].box.y, 1e-6) << "frame " << f;
+    EXPECT_NEAR(t->box.width, blobs[0].box.width, 1e-6) << "frame " << f;
+    EXPECT_NEAR(t->box.height, blobs[0].box.height, 1e-6) << "frame " << f;
+    EXPECT_NEAR(t->foot.y, blobs[0].box.br().y, 1e-6) << "frame " << f;
+    ++compared;
+  }
+  EXPECT_GE(compared, 20);
+}
+
+TEST(TrackerTemplate, TargetThatChangedItsLookGetsANewTemplate) {
+  // The target turns: from frame `turn` on its pixels are inverted, which
+  // no template of the old look matches and the drift guard refuses to
+  // learn. Held by its clean detection, the track starts a new template
+  // and anchor from it and is matched by template again, same id.
+  SyntheticScene scene;
+  scene.add({{40, 90}, {2, 0}, {24, 60}, {40, 60, 200}, 1.0, kEnter});
+  Tracker tracker = make();
+  const int turn = kEnter + 20, frames = kEnter + 45;
+  cv::Mat image;
+  std::uint64_t id_before = 0;
+  std::vector<MatchMethod> after;
+  std::set<std::uint64_t> ids_after;
+  for (int f = 0; f < frames; ++f) {
+    std::vector<TruthBox> truth;
+    scene.render(f, image, &truth);
+    if (f >= turn) {
+      ASSERT_EQ(truth.size(), 1u);
+      cv::Mat roi = image(cv::Rect(truth[0].box) & cv::Rect(0, 0, image.cols, image.rows));
+      cv::bitwise_not(roi, roi);
+    }
+    const Tracks tracks = tracker.update(image, f * kFrameNs);
+    if (truth.empty()) continue;
+    const Track* t = bestTrack(tracks, truth[0].box, 0.5);
+    if (f == turn - 1) {
+      ASSERT_NE(t, nullptr);
+      ASSERT_TRUE(isTemplateMethod(t->method)) << name(t->method);
+      id_before = t->id;
+    }
+    if (f >= turn + 10) {
+      ASSERT_NE(t, nullptr) << "frame " << f;
+      after.push_back(t->method);
+      ids_after.insert(t->id);
+    }
+  }
+  EXPECT_EQ(ids_after, std::set<std::uint64_t>{id_before});
+  const auto by_template = std::count_if(after.begin(), after.end(), isTemplateMethod);
+  EXPECT_GE(by_template, static_cast<long>(after.size()) - 2) << "matched by template again after the turn";
 }
 
 TEST(TrackerColor, ColourModeFollowsColouredBlob) {
