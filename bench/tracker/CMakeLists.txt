@@ -8,6 +8,10 @@ if(TARGET panoptes_sim)
   if(BUILD_TESTING)
     add_test(NAME TrackerBench.EvalBrief COMMAND bench_tracker_eval --seconds 8)
     set_tests_properties(TrackerBench.EvalBrief PROPERTIES LABELS bench TIMEOUT 600)
+    # The issue's targets with the default settings on the whole standard
+    # scenario (60 s, four cameras; about 20 s of one core).
+    add_test(NAME TrackerBench.DefaultMeetsTargets COMMAND bench_tracker_eval --only default --check)
+    set_tests_properties(TrackerBench.DefaultMeetsTargets PROPERTIES LABELS bench TIMEOUT 600)
   endif()
 endif()
 

@@ -5,7 +5,7 @@
 // and ID switches per camera and their mean, and frames per second of the
 // tracker alone (rendering excluded), one core.
 //
-//   bench_tracker_eval [--seconds S | --frames N] [--check] [--only METHOD]
+//   bench_tracker_eval [--seconds S | --frames N] [--check] [--only METHOD|default]
 //                      [--config 'text-format TrackerConfig fields'] [--coast-report S]
 //                      [--dump DIR] [--detections]
 // --detections also scores the foreground detector alone (each blob a
@@ -13,7 +13,8 @@
 // --dump writes DIR/<camera>.gt.txt and DIR/<camera>.<method>.txt, the
 // MOTChallenge files it scored (panoptes_moteval reads them).
 // --check exits 1 unless the default settings reach mean MOTA >= 0.80 and
-// mean IDF1 >= 0.75 (the targets).
+// mean IDF1 >= 0.75 (the targets); `--only default --check` is what
+// ctest runs (TrackerBench.DefaultMeetsTargets).
 
 #include <chrono>
 #include <filesystem>
@@ -131,7 +132,7 @@ int main(int argc, char** argv) {
     }
   }
   if (!only.empty()) {
-    std::erase_if(all, [&](const Variant& v) { return v.name.rfind(only, 0) != 0; });
+    std::erase_if(all, [&](const Variant& v) { return only == "default" ? !v.is_default : v.name.rfind(only, 0) != 0; });
     if (all.empty()) return usage();
   }
   std::printf("bench_tracker_eval: standard scenario, %zu cameras, %d frames each (%.1f s at %.0f fps), one core\n",

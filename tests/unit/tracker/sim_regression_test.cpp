@@ -36,13 +36,15 @@ TEST(TrackerSimRegression, StandardScenarioCam1First20Seconds) {
   }
   const MotMetrics m = evaluateMot(gt, results);
   std::printf("sim regression cam1 20 s: %s\n", summary(m).c_str());
-  // Measured: MOTA 0.81, IDF1 0.73 (5 walkers, two of them side by side;
-  // without geometry 0.60 / 0.72). Thresholds about 0.08 below: they catch a broken stage
-  // (detection offset, lost identities), not tuning noise. The issue's
-  // targets (0.80 / 0.75 mean over four cameras) are checked by
-  // bench_tracker_eval --check, not here.
-  EXPECT_GE(m.mota, 0.70);
-  EXPECT_GE(m.idf1, 0.65);
+  // Measured: MOTA 0.85, IDF1 0.92, 1 ID switch (5 walkers, two of them
+  // side by side; CCOEFF_NORMED, detection boxes reported, re-anchoring).
+  // Thresholds about 0.08 below (IDF1 0.12: one swap of a long track
+  // costs 0.1): they catch a broken stage (detection offset, lost
+  // identities), not tuning noise. The targets (0.80 / 0.75 mean
+  // over four cameras) are checked by bench_tracker_eval --only default
+  // --check (TrackerBench.DefaultMeetsTargets).
+  EXPECT_GE(m.mota, 0.77);
+  EXPECT_GE(m.idf1, 0.80);
 }
 
 }  // namespace
