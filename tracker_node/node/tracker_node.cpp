@@ -1,5 +1,6 @@
 #include "tracker_node.hpp"
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
@@ -50,12 +51,26 @@ std::size_t queueSize(const Flags& flags) {
   return static_cast<std::size_t>(*n);
 }
 
+// OpenCV's worker threads for this process: --threads N, 0 = one per core.
+int threadCount(const Flags& flags) {
+  std::ostringstream err;
+  auto n = flags.getInt("threads", err);
+  if (!n || *n < 0 || *n > 64) throw std::runtime_error("--threads must be a whole number within 0..64");
+  return static_cast<int>(*n);
+}
+
 }  // namespace
 
+// --queue 8 (533 ms at 15 fps): the core's first frame sets up its models
+// and took 200-310 ms in bench_e2e (4 trackers and 4 cameras starting their
+// first frames at once on 2 cores; 40-50 ms alone); frames waited up to
+// 310 ms behind it, and a queue of 4 (267 ms) dropped 3-9 per tracker.
 void addFlags(Flags& flags) {
   flags.option("annotate", "FILE", "write an annotated video (boxes, ids, paths) of this camera to FILE (.avi, MJPG)")
       .option("mot", "FILE", "write this camera's tracks as a MOTChallenge result file")
-      .option("queue", "N", "frames waiting to be processed; when full the oldest is dropped and counted", "4");
+      .option("queue", "N", "frames waiting to be processed; when full the oldest is dropped and counted", "8")
+      .option("threads", "N", "OpenCV worker threads (0: one per core); a tracker per camera already keeps the cores busy",
+              "1");
 }
 
 TrackerNode::TrackerNode(NodeContext& ctx)
@@ -68,6 +83,14 @@ TrackerNode::TrackerNode(NodeContext& ctx)
       frames_(ctx.participant, bus::Topic::Frames, {}, queueSize(ctx.flags), bus::Channels::one(camera_id_)),
       tracks_pub_(ctx.participant, bus::Topic::Tracks2D) {
   frames_.setKeyFilter(camera_id_);
+  // One thread by default: with a tracker per camera on a host, each one's
+  // OpenCV pool competes with the others' for the same cores (bench_e2e:
+  // 4 trackers and 4 cameras on 2 cores; with a pool each, 80-83 % of a
+  // core in all, with one thread 69-74 %, and a frame still takes 1-10 ms).
+  // (setNumThreads(0) is "no threads" in OpenCV, so --threads 0 asks for
+  // its default instead.)
+  const int threads = threadCount(ctx.flags);
+  cv::setNumThreads(threads == 0 ? -1 : threads);
   if (const std::string mot = ctx.flags.get("mot"); !mot.empty()) {
     mot_.open(mot);
     if (!mot_) throw std::runtime_error("--mot: cannot write '" + mot + "'");

@@ -18,7 +18,8 @@
 namespace panoptes::tracker_node {
 
 // Node-specific flags: --annotate FILE (the report's resultant window, as a
-// video), --mot FILE (MOTChallenge results of this camera), --queue N.
+// video), --mot FILE (MOTChallenge results of this camera), --queue N
+// (frames waiting, default 8), --threads N (OpenCV threads, default 1).
 void addFlags(Flags& flags);
 
 class TrackerNode final : public Node {
