@@ -39,6 +39,13 @@ namespace {
 
 constexpr std::uint32_t kDomain = 78;  // this bench's own DDS domain
 constexpr double kTargetP50Ms = 40, kTargetP99Ms = 100;
+// The scenario starts this long after the site is written. The ten nodes
+// need it: with 5 s the cameras came up 0.7-1.5 s late (the world is built
+// first) and skipped to the frame due then, and their next 13 frames or so
+// went out before discovery had matched their tracker: 1-2 s of every
+// camera that its tracker never saw (2-3 % of the frames expected), which
+// no tracker or bus counter could count.
+constexpr double kStartInS = 8;
 
 double percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0;
@@ -162,11 +169,11 @@ int main(int argc, char** argv) {
   const double hop50 = percentile(hop, 50), hop99 = percentile(hop, 99);
   const double period_ms = 1000.0 / 15;
 
-  // The site: the standard scenario's, starting 5 s from now, plus a zone
+  // The site: the standard scenario's, starting kStartInS from now, plus a zone
   // over the whole area whose intrusion rule fires for every target.
   const std::string site = (dir / "site.pbtxt").string();
   {
-    testing::Process p({bin + "/panoptes_site", "--standard", "--out", site, "--start-in", "5", "--no-log-sink"}, {},
+    testing::Process p({bin + "/panoptes_site", "--standard", "--out", site, "--start-in", std::to_string(kStartInS), "--no-log-sink"}, {},
                        (dir / "site.log").string());
     if (p.wait(std::chrono::seconds(30)) != 0) {
       std::cerr << "bench_e2e: panoptes_site failed:\n" << slurp(dir / "site.log");
@@ -179,7 +186,7 @@ int main(int argc, char** argv) {
            "rules { id: \"r_bench_all\" kind: RULE_ZONE_INTRUSION zone: \"bench_all\" }\n";
   }
   const std::string run_dir = (dir / "run").string();
-  const double run_s = 5 + *seconds + 1;  // start delay, scenario, the last steps
+  const double run_s = kStartInS + *seconds + 1;  // start delay, scenario, the last steps
   testing::Process run({"/bin/bash", std::string(SOURCE_DIR) + "/deploy/run-local.sh", "--build-dir", BUILD_DIR, "--out",
                         run_dir, "--config", site, "--seconds", std::to_string(run_s), "--no-videos"},
                        {"PANOPTES_DOMAIN=" + std::to_string(kDomain)}, (dir / "run.log").string());
