@@ -1,5 +1,7 @@
 #include "tracker_node.hpp"
 
+#include <malloc.h>
+
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -59,12 +61,25 @@ int threadCount(const Flags& flags) {
   return static_cast<int>(*n);
 }
 
+// Large blocks (the core's models, 921,600-byte images and their float
+// copies) stay in the heap once freed instead of going back to the system:
+// glibc maps each new block of more than 128 kB afresh and unmaps it on
+// free, and touching fresh pages is what made a tracker's first frame slow
+// (first update 200-340 ms in bench_e2e, 75-120 ms with this; alone 78 ms
+// and 27 ms). 32 MB is glibc's largest mmap threshold; memory the tracker
+// once needed is kept (trim threshold 512 MB).
+void keepFreedMemory() {
+  if (mallopt(M_MMAP_THRESHOLD, 32 << 20) != 1 || mallopt(M_TRIM_THRESHOLD, 512 << 20) != 1)
+    spdlog::warn("mallopt refused the mmap/trim thresholds; the first frames may be slow");
+}
+
 }  // namespace
 
 // --queue 8 (533 ms at 15 fps): the core's first frame sets up its models
-// and took 200-310 ms in bench_e2e (4 trackers and 4 cameras starting their
-// first frames at once on 2 cores; 40-50 ms alone); frames waited up to
-// 310 ms behind it, and a queue of 4 (267 ms) dropped 3-9 per tracker.
+// and took 200-340 ms in bench_e2e (4 trackers and 4 cameras starting their
+// first frames at once on 2 shared cores), 75-120 ms with keepFreedMemory;
+// frames waited up to 400 ms behind it, and a queue of 4 (267 ms) dropped
+// 3-9 per tracker.
 void addFlags(Flags& flags) {
   flags.option("annotate", "FILE", "write an annotated video (boxes, ids, paths) of this camera to FILE (.avi, MJPG)")
       .option("mot", "FILE", "write this camera's tracks as a MOTChallenge result file")
@@ -91,6 +106,7 @@ TrackerNode::TrackerNode(NodeContext& ctx)
   // its default instead.)
   const int threads = threadCount(ctx.flags);
   cv::setNumThreads(threads == 0 ? -1 : threads);
+  keepFreedMemory();
   if (const std::string mot = ctx.flags.get("mot"); !mot.empty()) {
     mot_.open(mot);
     if (!mot_) throw std::runtime_error("--mot: cannot write '" + mot + "'");
