@@ -13,5 +13,10 @@ panoptes_warnings(bench_fusion_eval)
 if(BUILD_TESTING)
   add_test(NAME bench_fusion_speed COMMAND bench_fusion_speed --brief)
   add_test(NAME bench_fusion_eval COMMAND bench_fusion_eval --seconds 20 --check)
-  set_tests_properties(bench_fusion_speed bench_fusion_eval PROPERTIES LABELS bench)
+  # Fusion of the real 2-D tracker's output over the whole standard
+  # scenario (RMSE <= 0.20 m, MODA >= 0.90): a tracker change that makes
+  # second boxes on one person shows here as false 3-D targets.
+  add_test(NAME bench_fusion_eval_tracker COMMAND bench_fusion_eval --tracker --check)
+  set_tests_properties(bench_fusion_speed bench_fusion_eval bench_fusion_eval_tracker PROPERTIES LABELS bench)
+  set_tests_properties(bench_fusion_eval_tracker PROPERTIES TIMEOUT 900)
 endif()

@@ -50,10 +50,11 @@ namespace {
 constexpr double kForbidden = 1e6;
 constexpr double kMinVisible = 0.25;       // share of a box inside the image to search for it
 constexpr double kDuplicateIou = 0.5;      // two tracks matched onto one place
-constexpr double kDuplicateInside = 0.7;
-constexpr double kGhostIou = 0.25;         // a track without a detection on top of one with: a ghost   // or one mostly inside the other: the younger yields
+constexpr double kDuplicateInside = 0.7;   // or one mostly inside the other: the younger yields
+constexpr double kGhostIou = 0.25;         // a track without a detection on top of one with: a ghost
 constexpr double kPartRatio = 0.5;         // area ratio below which the smaller box is a part of the larger
 constexpr int kDuplicateFrames = 8;        // frames on top of an older track before a track ends
+constexpr double kHiddenIou = 0.1;         // a match without detection on a track with one: hidden, coasts
 constexpr double kBirthMargin = 0.15;      // tracks' boxes grown by this share when checking births
 constexpr double kBirthOverlap = 0.3;      // share of a detection covered by a track: no birth
 constexpr double kCleanIou = 0.05;         // a detection touching another track is not "clean"
@@ -109,7 +110,7 @@ struct TrackData {
   int detection = -1;
   int overlap_frames = 0;  // consecutive frames on top of an older track
   // The box reported this frame when it differs from the filter's: the
-  // detection of a target no other track touches.
+  // clean detection of the target.
   std::optional<cv::Rect2d> detected_box;
   int clean_unmatched = 0;  // consecutive frames held by a clean detection while its template found nothing
   cv::Mat small_templ;     // the template at kAppearanceSize
@@ -372,6 +373,15 @@ struct Tracker::Impl {
     return alone(t, d);
   }
 
+  // `box` lies on another track that has a detection this frame.
+  bool onDetectedTrack(const TrackData& t, const cv::Rect2d& box) const {
+    for (const auto& o : tracks) {
+      if (o.get() == &t || o->detection < 0 || o->out.state == TrackState::kTentative) continue;
+      if (iou(reference(*o), box) > kHiddenIou) return true;
+    }
+    return false;
+  }
+
   // A detection no other track overlaps: it is this target's alone.
   bool alone(const TrackData& t, const Blob& d) const {
     for (const auto& o : tracks) {
@@ -481,6 +491,17 @@ struct Tracker::Impl {
       t.detected_box.reset();
       const Blob* d = t.detection >= 0 ? &detections[static_cast<std::size_t>(t.detection)] : nullptr;
       if (d) used[static_cast<std::size_t>(t.detection)] = 1;
+      // A match without a detection of its own that lies on a track with
+      // one is the template of a hidden target finding its occluder (or a
+      // ghost beside a target): not evidence. The track coasts on its
+      // prediction, neither reported nor a measurement for fusion, until
+      // its target shows again or max_coast_s ends it. Taken as a match, it
+      // made a second box on one person (a false 3-D target) and, at a
+      // crossing, carried the identity onto the wrong person.
+      if (!d && t.match && t.out.state != TrackState::kTentative && onDetectedTrack(t, t.match->box)) {
+        t.match.reset();
+        t.match_method = MatchMethod::kPrediction;
+      }
       const bool d_clean = d && clean(t, *d);
       const bool d_alone = d && (d_clean || alone(t, *d));
       std::optional<cv::Rect2d> z;
@@ -523,11 +544,12 @@ struct Tracker::Impl {
         continue;
       }
       t.kf.correct(measurementOf(*z));
-      // The detection of a target alone fits its pixels; the filter's
-      // estimate lags behind by its noise model (a box off by IoU 0.2-0.5
-      // is a false positive and a miss at once). The filter still gets the
-      // blended measurement, so the motion stays smooth.
-      if (d && d_alone) t.detected_box = d->box;
+      // The clean detection of a target (no other track touches it, about
+      // the track's size: not a part left visible by an occluder) fits its
+      // pixels; the filter's estimate lags behind by its noise model (a box
+      // off by IoU 0.2-0.5 is a false positive and a miss at once). The
+      // filter still gets the blended measurement, so motion stays smooth.
+      if (d && d_clean) t.detected_box = d->box;
       t.last_measured_ns = t_ns;
       t.out.coast_s = 0;
       t.out.score = std::clamp(score, 0.0, 1.0);

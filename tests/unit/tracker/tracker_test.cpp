@@ -169,9 +169,9 @@ TEST(TrackerLifecycle, GrowingTargetBoxFollowsItsSize) {
 }
 
 TEST(TrackerLifecycle, LoneTargetIsReportedAtItsDetection) {
-  // A target no other track touches is reported where its detection is
-  // (the detection fits its pixels; the filter's box lags behind by its
-  // noise model). The same detector beside the tracker, on the same
+  // A target no other track touches, whose detection has about its size,
+  // is reported where that detection is (it fits the target's pixels; the
+  // filter's box lags behind by its noise model). The same detector beside the tracker, on the same
   // frames, gives the blob to compare with.
   SyntheticScene scene;
   scene.add({{120, 40}, {1.5, 0.5}, {16, 40}, {180, 60, 160}, 1.02, kEnter});
@@ -199,6 +199,46 @@ TEST(TrackerLifecycle, LoneTargetIsReportedAtItsDetection) {
     ++compared;
   }
   EXPECT_GE(compared, 20);
+}
+
+TEST(TrackerLifecycle, TargetPassingBehindAnotherCoastsAndKeepsItsId) {
+  // Walker 1 (drawn last, in front) stands almost still; walker 0 passes
+  // behind it. While hidden, walker 0's template finds walker 1: that is
+  // not evidence, so its track coasts (not confirmed, no second box on
+  // walker 1) and takes its target back with the same id.
+  SyntheticScene scene;
+  scene.add({{40, 90}, {3, 0}, {24, 60}, {40, 60, 200}, 1.0, kEnter});
+  scene.add({{150, 92}, {0.2, 0}, {26, 62}, {200, 160, 30}, 1.0, kEnter});
+  Tracker tracker = make();
+  const int frames = kEnter + 80;
+  const Recording r = record(tracker, scene, frames);
+  std::map<int, std::uint64_t> before, after;
+  int overlapped = 0, doubled = 0;
+  for (int f = kEnter + 8; f < frames; ++f) {
+    ASSERT_EQ(r.truth[f].size(), 2u);
+    const cv::Rect2d rear = r.truth[f][0].box, front = r.truth[f][1].box;
+    const double overlap = (rear & front).area() / rear.area();
+    if (overlap > 0.5) {
+      ++overlapped;
+      int on_front = 0;
+      for (const auto& t : r.frames[f])
+        if (t.state == TrackState::kConfirmed && iou(t.box, front) > 0.3) ++on_front;
+      if (on_front > 1) ++doubled;
+    }
+    for (int w = 0; w < 2; ++w) {
+      const Track* t = bestTrack(r.frames[f], r.truth[f][static_cast<std::size_t>(w)].box, 0.5);
+      if (!t || t->state != TrackState::kConfirmed) continue;
+      const double x = r.truth[f][0].box.x;
+      if (x < 100) before[w] = t->id;
+      if (x > 210 && !after.count(w)) after[w] = t->id;
+    }
+  }
+  EXPECT_GE(overlapped, 8) << "walker 0 must have been behind walker 1 for a while";
+  EXPECT_LE(doubled, 1) << "frames with two confirmed boxes on the front walker";
+  ASSERT_EQ(before.size(), 2u);
+  ASSERT_EQ(after.size(), 2u);
+  EXPECT_EQ(before[0], after[0]) << "the walker that passed behind";
+  EXPECT_EQ(before[1], after[1]) << "the walker in front";
 }
 
 TEST(TrackerTemplate, TargetThatChangedItsLookGetsANewTemplate) {
