@@ -36,8 +36,9 @@ TEST(TrackerSimRegression, StandardScenarioCam1First20Seconds) {
   }
   const MotMetrics m = evaluateMot(gt, results);
   std::printf("sim regression cam1 20 s: %s\n", summary(m).c_str());
-  // Measured: MOTA 0.85, IDF1 0.92, 1 ID switch (5 walkers, two of them
-  // side by side; CCOEFF_NORMED, detection boxes reported, re-anchoring).
+  // Measured: MOTA 0.875, IDF1 0.93, 1 ID switch (5 walkers, two of them
+  // side by side; CCOEFF_NORMED, clean detection boxes reported,
+  // re-anchoring, hidden targets coasting).
   // Thresholds about 0.08 below (IDF1 0.12: one swap of a long track
   // costs 0.1): they catch a broken stage (detection offset, lost
   // identities), not tuning noise. The targets (0.80 / 0.75 mean
