@@ -171,8 +171,8 @@ TEST(TrackerLifecycle, GrowingTargetBoxFollowsItsSize) {
 TEST(TrackerLifecycle, LoneTargetIsReportedAtItsDetection) {
   // A target no other track touches, whose detection has about its size,
   // is reported where that detection is (it fits the target's pixels; the
-  // filter's box lags behind by its noise model). The same detector beside the tracker, on the same
-  // frames, gives the blob to compare with.
+  // filter's box lags behind by its noise model). The same detector beside
+  // the tracker, on the same frames, gives the blob to compare with.
   SyntheticScene scene;
   scene.add({{120, 40}, {1.5, 0.5}, {16, 40}, {180, 60, 160}, 1.02, kEnter});
   config::TrackerConfig c;
