@@ -281,6 +281,31 @@ TEST_P(BusPair, SequenceGapsAreCountedAsDrops) {
   EXPECT_EQ(sub.stats().restarts, 1u);  // 6 -> 1
 }
 
+// Sequences are per writer: a second writer under the same key with its
+// own numbers (an injector, a restarted node while its old writer is still
+// known) is neither a gap nor a restart; a gap within one writer still is.
+TEST_P(BusPair, SequencesAreCountedPerWriter) {
+  auto a = pub_->createWriter(bus::Topic::Tracks2D);
+  auto b = pub_->createWriter(bus::Topic::Tracks2D);
+  bus::Subscriber<msg::Tracks2D> sub(*sub_, bus::Topic::Tracks2D);
+  ASSERT_TRUE(waitUntil([&] { return a->matchedReaders() > 0 && b->matchedReaders() > 0 && sub.matchedWriters() >= 2; }));
+  msg::Tracks2D t;
+  t.set_camera_id("cam1");
+  const std::string bytes = t.SerializeAsString();
+  const auto payload = std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size());
+  // Reliable and paced: each arrives before the next goes out.
+  const std::pair<bus::RawWriter*, std::uint64_t> order[] = {
+      {a.get(), 1}, {b.get(), 1u << 30}, {a.get(), 2}, {b.get(), (1u << 30) + 1}, {a.get(), 3}, {a.get(), 5}};
+  std::uint64_t sent = 0;
+  for (const auto& [w, seq] : order) {
+    ASSERT_TRUE(w->write("cam1", seq, 0, 0, payload));
+    ++sent;
+    ASSERT_TRUE(waitUntil([&] { return sub.stats().received >= sent; }, 5s)) << "sample " << sent << " not delivered";
+  }
+  EXPECT_EQ(sub.stats().drops, 1u) << "only writer a's 4";
+  EXPECT_EQ(sub.stats().restarts, 0u);
+}
+
 INSTANTIATE_TEST_SUITE_P(AllVendorPairs, BusPair, ::testing::ValuesIn(testing::kAllPairs), testing::pairName);
 
 }  // namespace

@@ -150,6 +150,7 @@ class CycloneReader final : public RawReader {
         s.stamp_ns = e->stamp_ns;
         s.sent_ns = e->sent_ns;
         s.receive_ns = now;
+        s.writer = infos[i].publication_handle;
         s.payload = std::span<const std::uint8_t>(e->payload._buffer, e->payload._length);
         cb_(s);
       }

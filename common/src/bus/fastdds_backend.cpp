@@ -140,6 +140,9 @@ class FastReader final : public RawReader, private dds::DataReaderListener {
       s.stamp_ns = env_.stamp_ns();
       s.sent_ns = env_.sent_ns();
       s.receive_ns = panoptes::wallNs();
+      std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the writer's 16-byte handle
+      for (std::size_t i = 0; i < 16; ++i) h = (h ^ info.publication_handle.value[i]) * 1099511628211ull;
+      s.writer = h;
       s.payload = std::span<const std::uint8_t>(env_.payload().data(), env_.payload().size());
       cb_(s);
     }

@@ -98,13 +98,10 @@ void reportMalformed(std::string_view topic, std::string_view key, std::uint64_t
 
 std::int64_t wallNs() { return panoptes::wallNs(); }
 
-std::uint64_t SequenceTracker::observe(std::string_view key, std::uint64_t seq, bool* restarted) {
+std::uint64_t SequenceTracker::observe(std::string_view key, std::uint64_t writer, std::uint64_t seq, bool* restarted) {
   if (restarted) *restarted = false;
-  auto it = last_.find(std::string(key));
-  if (it == last_.end()) {
-    last_.emplace(std::string(key), seq);
-    return 0;  // the first sample seen of a key: what came before is not ours to count
-  }
+  auto [it, first] = last_.try_emplace({std::string(key), writer}, seq);
+  if (first) return 0;  // the first sample seen of a key from this writer: what came before is not ours to count
   std::uint64_t gap = 0;
   if (seq > it->second) {
     gap = seq - it->second - 1;
@@ -115,6 +112,9 @@ std::uint64_t SequenceTracker::observe(std::string_view key, std::uint64_t seq, 
   return gap;
 }
 
-void SequenceTracker::forget(std::string_view key) { last_.erase(std::string(key)); }
+void SequenceTracker::forget(std::string_view key) {
+  auto it = last_.lower_bound({std::string(key), 0});
+  while (it != last_.end() && it->first.first == key) it = last_.erase(it);
+}
 
 }  // namespace panoptes::bus

@@ -47,6 +47,10 @@ struct RawSample {
   std::int64_t stamp_ns = 0;     // capture time
   std::int64_t sent_ns = 0;      // publisher's send time
   std::int64_t receive_ns = 0;   // our wall clock at delivery
+  // The writer that sent it (a number stable per writer): sequences are
+  // per writer, so two writers under one key (an injector, a restarted
+  // node beside its old writer) are not taken for gaps.
+  std::uint64_t writer = 0;
   std::span<const std::uint8_t> payload;
 };
 using RawCallback = std::function<void(const RawSample&)>;

@@ -18,6 +18,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
+#include <map>
 #include <mutex>
 #include <string>
 #include <unordered_map>
@@ -61,23 +62,25 @@ struct Sample {
 
 struct SubscriberStats {
   std::uint64_t received = 0;    // samples delivered to the application
-  std::uint64_t drops = 0;       // gaps in a key's sequence
+  std::uint64_t drops = 0;       // gaps in a key's sequence (per writer)
   std::uint64_t malformed = 0;   // payloads that did not parse or failed checks
   std::uint64_t overflow = 0;    // samples pushed out of a full wait queue (oldest first)
   std::uint64_t restarts = 0;    // a key's sequence went back (publisher restarted)
 };
 
-// Counts sequence gaps per key. Not thread-safe; used under the
+// Counts sequence gaps per key and writer (RawSample::writer): what came
+// before a writer's first sample seen here is not counted (it went out
+// before discovery matched us). Not thread-safe; used under the
 // subscriber's lock.
 class SequenceTracker {
  public:
   // Returns how many samples were skipped before `seq` (0 when in order).
   // A sequence that goes back is a restart of the publisher, not a drop.
-  std::uint64_t observe(std::string_view key, std::uint64_t seq, bool* restarted = nullptr);
-  void forget(std::string_view key);
+  std::uint64_t observe(std::string_view key, std::uint64_t writer, std::uint64_t seq, bool* restarted = nullptr);
+  void forget(std::string_view key);  // every writer of the key
 
  private:
-  std::unordered_map<std::string, std::uint64_t> last_;
+  std::map<std::pair<std::string, std::uint64_t>, std::uint64_t> last_;
 };
 
 template <class Msg>
@@ -191,7 +194,7 @@ class Subscriber {
         return;
       }
       bool restarted = false;
-      stats_.drops += seq_.observe(raw.key, raw.seq, &restarted);
+      stats_.drops += seq_.observe(raw.key, raw.writer, raw.seq, &restarted);
       if (restarted) ++stats_.restarts;
       ++stats_.received;
       s.info = SampleInfo{std::string(raw.key), raw.seq, raw.stamp_ns, raw.sent_ns, raw.receive_ns};
