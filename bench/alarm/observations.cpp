@@ -54,14 +54,9 @@ fusion::Observations ObservationSource::observe(int f) {
     frame.camera_id = cameras_[c].id();
     frame.capture_time_ns = gt.time_ns;
     frame.frame_seq = static_cast<std::uint64_t>(f);
-    const cv::Size size = cameras_[c].imageSize();
-    const auto atBorder = [&](double x, double y, double w, double h) {
-      return y + h >= size.height - 1.5 || x <= 0.5 || x + w >= size.width - 1.5;
-    };
     if (input_ == FusionInput::Tracker) {
       world_->render(c, f, bgr_);
       for (const tracker::Track& t : trackers_[c].update(bgr_, gt.time_ns)) {
-        if (atBorder(t.box.x, t.box.y, t.box.width, t.box.height)) continue;
         fusion::Track2D x;
         x.id = t.id;
         x.box = t.box;
@@ -74,7 +69,6 @@ fusion::Observations ObservationSource::observe(int f) {
     } else {
       for (const auto& box : gt.boxes[c]) {
         if (box.visibility < options_.min_visibility) continue;
-        if (atBorder(box.x, box.y, box.w, box.h)) continue;
         fusion::Track2D t;
         t.id = 1000 * (c + 1) + box.walker_id;
         const double x0 = box.x + noise_(rng_), x1 = box.x + box.w + noise_(rng_);

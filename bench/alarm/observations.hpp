@@ -9,8 +9,9 @@
 //   Tracker           the 2-D tracker core (the site's tracker settings per
 //                     camera, its calibration for person sizes) run live on
 //                     the rendered frames.
-// In both, boxes touching the image border are dropped (their bottom is not
-// the foot) and a camera in its outage contributes nothing.
+// In both, a camera in its outage contributes nothing. Boxes cut by the
+// image's edge go in as the node would send them: the fusion core leaves
+// them out (their bottom is not the foot).
 #include <cstdint>
 #include <map>
 #include <memory>

@@ -195,6 +195,17 @@ void Fusion::State::buffer(const Observations& arrived) {
   }
 }
 
+namespace {
+
+constexpr double kEdgePx = 1.5;  // a box this close to the bottom or a side of the image is cut by it
+
+bool cutByImageEdge(const cv::Rect2d& box, cv::Size image) {
+  return box.y + box.height >= image.height - kEdgePx || box.x <= kEdgePx - 1.0 ||
+         box.x + box.width >= image.width - kEdgePx;
+}
+
+}  // namespace
+
 void Fusion::State::align(Nanos step_ns, Targets* out) {
   const Nanos window = nsFromSeconds(config.sync_window_s());
   const Nanos timeout = nsFromSeconds(config.camera_timeout_s());
@@ -221,6 +232,11 @@ void Fusion::State::align(Nanos step_ns, Targets* out) {
         // a passing blob (shadow, noise) its tracker has not confirmed.
         if (track.state == TrackState::kCoasting) continue;
         if (track.state == TrackState::kTentative && !config.use_tentative_tracks()) continue;
+        // A box cut by the bottom or a side of the image does not end at
+        // the person's feet: its bottom centre is no ground point (a
+        // person walking out of view made a false target nearer the
+        // camera). Its memory entry is kept.
+        if (cutByImageEdge(track.box, cameras[c].imageSize())) continue;
         const Track2D moved = predictTrack(track, dt);
         Observation o;
         o.camera = static_cast<int>(c);

@@ -120,6 +120,36 @@ TEST(FusionTracking, StandingTargetIsExactAndConfirmed) {
   EXPECT_EQ(all.back().step, all.size());
 }
 
+TEST(FusionTracking, BoxCutByTheImageEdgeIsNoGroundPoint) {
+  // One camera sees the walker whole; a second sees only its upper part
+  // (its box reaches the bottom of the image; the feet are out of view).
+  // That box's bottom centre is no foot: were it taken, the walker would
+  // be placed nearer that camera or get a second target there.
+  auto rig = ringRig(2);
+  Fusion fusion = makeFusion(rig);
+  const cv::Point2d at(1.5, -2);
+  const cv::Size image = rig[1].imageSize();
+  for (int k = 0; k < 15; ++k) {
+    const double s = k / 15.0;
+    Observations obs;
+    auto whole = observe(rig[0], at, 1);
+    ASSERT_TRUE(whole);
+    obs.push_back({rig[0].id(), 0, atSeconds(s), {*whole}});
+    auto seen = observe(rig[1], at, 2);
+    ASSERT_TRUE(seen);
+    Track2D cut = *seen;
+    cut.box.height = image.height - cut.box.y;  // reaches the bottom row
+    cut.foot.y = image.height;
+    obs.push_back({rig[1].id(), 0, atSeconds(s), {cut}});
+    const Targets out = fusion.fuse(obs, atSeconds(s));
+    if (k < 3) continue;
+    ASSERT_EQ(live(out), 1u) << "step " << k;
+    const Target* t = nearest(out, at, 0.05);
+    ASSERT_NE(t, nullptr) << "step " << k;
+    EXPECT_EQ(t->cameras, std::vector<std::string>{rig[0].id()}) << "only the camera that sees the feet";
+  }
+}
+
 TEST(FusionTracking, BodyModelRemovesTheFootPointBias) {
   // Box bottom centres of a 0.25 m body are not the ground point's
   // projection: taken as is they put the target 10-20 cm off towards each
