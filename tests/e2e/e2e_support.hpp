@@ -24,6 +24,7 @@
 #include "panoptes/status.pb.h"
 #include "panoptes/targets3d.pb.h"
 #include "panoptes/tracks2d.pb.h"
+#include "run_eval/run_eval.hpp"
 #include "support/bus_fixture.hpp"
 #include "support/process.hpp"
 
@@ -281,32 +282,30 @@ inline std::map<std::uint32_t, int> matchWalkers(const msg::Targets3D& m, const 
 }
 
 // 3-D accuracy of the steps whose time falls in [from_s, to_s) of the
-// scenario: confirmed/coasting targets matched one-to-one to the walkers
-// present within 0.5 m (the multi-view pedestrian benchmarks' threshold).
+// scenario, scored as the demo's summary scores it (eval::scoreTargets:
+// confirmed/coasting targets matched one-to-one to the walkers in the area
+// within 0.5 m, the multi-view pedestrian benchmarks' threshold).
 struct Accuracy {
   long steps = 0, matched = 0, truth = 0, false_positives = 0;
   double rmse = 0, recall = 0, moda = 0;
 };
 inline Accuracy accuracy(const std::vector<Observed::TargetsAt>& targets, const sim::World& world, Nanos start,
                          double from_s, double to_s) {
+  std::vector<msg::Targets3D> steps;
+  steps.reserve(targets.size());
+  for (const auto& [m, receive_ns] : targets) steps.push_back(m);
+  eval::AccuracyOptions options;
+  options.warmup_s = from_s;
+  options.until_s = to_s;
+  const eval::Accuracy e = eval::scoreTargets(world, start, steps, options);
   Accuracy a;
-  double se = 0;
-  for (const auto& [m, receive_ns] : targets) {
-    const double t = scenarioSeconds(m.time_ns(), start);
-    const int frame = static_cast<int>(std::lround(t * world.fps()));
-    if (t < from_s || t >= to_s || frame >= world.frameCount()) continue;
-    ++a.steps;
-    const auto truth = walkersAt(world, t);
-    const auto match = matchWalkers(m, truth, 0.5, &se);
-    long confirmed = 0;
-    for (const auto& x : m.targets()) confirmed += confirmedOrCoasting(x) ? 1 : 0;
-    a.truth += static_cast<long>(truth.size());
-    a.matched += static_cast<long>(match.size());
-    a.false_positives += confirmed - static_cast<long>(match.size());
-  }
-  a.rmse = a.matched ? std::sqrt(se / static_cast<double>(a.matched)) : 1e9;
-  a.recall = a.truth ? static_cast<double>(a.matched) / static_cast<double>(a.truth) : 0;
-  a.moda = a.truth ? 1.0 - static_cast<double>((a.truth - a.matched) + a.false_positives) / static_cast<double>(a.truth) : 0;
+  a.steps = e.steps;
+  a.matched = e.matched;
+  a.truth = e.truth;
+  a.false_positives = e.false_positives;
+  a.rmse = e.matched ? e.rmse_m : 1e9;
+  a.recall = e.recall;
+  a.moda = e.moda;
   return a;
 }
 

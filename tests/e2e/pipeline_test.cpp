@@ -57,13 +57,15 @@ TEST(Pipeline, StandardScenarioTracksWalkersIn3DAndRaisesTheExpectedAlarms) {
   const e2e::Accuracy acc = e2e::accuracy(run.targets, *world, start, from_s, kScenarioSeconds + 1);
   ASSERT_GT(acc.steps, static_cast<long>((kScenarioSeconds - from_s) * 10)) << "Targets3D steps received: fusion below 10 Hz";
   e2e::print("e2e 3-D", acc);
-  // Thresholds from measured runs of this test on a loaded 2-core machine
-  // (RMSE 0.20-0.21 m, recall 0.95, MODA 0.02 with the tracker's many false
-  // tracks): they catch a broken stage (no targets, wrong calibration,
-  // vendors not talking, a flood of false targets) without flaking.
-  EXPECT_LT(acc.rmse, 0.30);
-  EXPECT_GT(acc.recall, 0.75);
-  EXPECT_GT(acc.moda, -0.40);
+  // Measured on a loaded 2-core machine (CI and a run beside a build):
+  // RMSE 0.14 m, recall 0.99, MODA 0.91 (before the tracker's hidden
+  // targets coasted and before targets outside the area were left out of
+  // the false positives: RMSE 0.20 m, MODA 0.02-0.68). The thresholds leave
+  // room for load; they catch a broken stage (no targets, wrong
+  // calibration, vendors not talking, a flood of false targets).
+  EXPECT_LT(acc.rmse, 0.25);
+  EXPECT_GT(acc.recall, 0.85);
+  EXPECT_GT(acc.moda, 0.60);
 
   // Alarms: each expected event of the window that names a rule raises an
   // alarm of that rule within its debounce plus a margin.

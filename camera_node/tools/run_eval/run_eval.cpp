@@ -10,6 +10,10 @@ namespace panoptes::eval {
 
 namespace {
 
+bool inArea(const config::Site& site, double x, double y) {
+  return x >= site.area_min_x() && x <= site.area_max_x() && y >= site.area_min_y() && y <= site.area_max_y();
+}
+
 bool scored(const msg::Target3D& t) {
   return t.state() == msg::TARGET_CONFIRMED || t.state() == msg::TARGET_COASTING;
 }
@@ -19,13 +23,14 @@ bool scored(const msg::Target3D& t) {
 Accuracy scoreTargets(const sim::World& world, std::int64_t start_ns, const std::vector<msg::Targets3D>& steps,
                       const AccuracyOptions& options) {
   Accuracy a;
+  const config::Site& site = world.site();
   double se = 0;
   std::map<std::uint32_t, std::uint64_t> last_match;  // walker -> target it was last matched to
   std::set<std::uint32_t> seen, present;
   for (const auto& m : steps) {
     const double t = static_cast<double>(m.time_ns() - start_ns) * 1e-9;
     const int frame = static_cast<int>(std::lround(t * world.fps()));
-    if (t < options.warmup_s || frame < 0 || frame >= world.frameCount()) continue;
+    if (t < options.warmup_s || t >= options.until_s || frame < 0 || frame >= world.frameCount()) continue;
     ++a.steps;
     std::vector<sim::WalkerState> truth;
     for (const auto& w : world.walkers(frame))
@@ -59,7 +64,12 @@ Accuracy scoreTargets(const sim::World& world, std::int64_t start_ns, const std:
     for (const auto& w : truth) present.insert(w.id);
     a.truth += static_cast<long>(truth.size());
     a.matched += matched;
-    a.false_positives += static_cast<long>(targets.size()) - matched;
+    // The ground truth covers the site's area only (a walker outside it,
+    // coming in or gone out, is not "present"), so a target outside it
+    // that matched nobody is no false positive: it may be that walker,
+    // still in a camera's view. bench_fusion_eval counts the same way.
+    for (std::size_t i = 0; i < targets.size(); ++i)
+      if (!t_used[i] && inArea(site, targets[i]->position().x(), targets[i]->position().y())) ++a.false_positives;
   }
   a.rmse_m = a.matched ? std::sqrt(se / static_cast<double>(a.matched)) : 0;
   a.recall = a.truth ? static_cast<double>(a.matched) / static_cast<double>(a.truth) : 0;

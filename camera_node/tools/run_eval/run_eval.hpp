@@ -7,6 +7,7 @@
 // Shared by the demo's report (panoptes_report) and the end-to-end tests.
 
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -25,13 +26,16 @@ struct AccuracyOptions {
   // Steps before this many seconds of the scenario are left out: the
   // trackers' background models warm up.
   double warmup_s = 2.0;
+  // Steps from this many seconds of the scenario on are left out too (a
+  // test scores a window of the run).
+  double until_s = std::numeric_limits<double>::infinity();
 };
 
 struct Accuracy {
   long steps = 0;          // fusion steps scored
   long truth = 0;          // walker-steps inside the area
   long matched = 0;        // target-walker pairs within match_m
-  long false_positives = 0;  // confirmed targets matched to no walker
+  long false_positives = 0;  // targets inside the area matched to no walker
   long id_switches = 0;    // a walker matched to a different target than before
   double rmse_m = 0;       // over the matched pairs, metres
   double recall = 0;       // matched / truth
