@@ -42,8 +42,9 @@
 //      merge_distance_m are merged into the older one.
 //
 // 2-D tracks: confirmed ones are measurements (tentative ones only with
-// use_tentative_tracks), coasting ones are not, deleted ones end their
-// memory entry.
+// use_tentative_tracks), coasting ones are not, nor is a box cut by the
+// bottom or a side of the image (its bottom is not the feet); deleted ones
+// end their memory entry.
 
 #include <cstdint>
 #include <memory>

@@ -3,8 +3,13 @@
 // give births and corrections, template matching (or dominant colour) in a
 // window around each track's Kalman prediction keeps the tracks through
 // occlusions and merges, the Hungarian algorithm associates detections to
-// tracks. One step function: a frame and its capture time in, tracks out.
-// No clock is read and nothing is logged here.
+// tracks. A target's clean detection (no other track touches it, about
+// its size) is its reported box; a template match with no detection of its
+// own on a track that has one is a hidden target finding its occluder, so
+// that track coasts; a track held by clean detections while its template
+// finds nothing starts a new template and anchor. One step function: a
+// frame and its capture time in, tracks out. No clock is read and nothing
+// is logged here.
 
 #include <cstdint>
 #include <memory>
