@@ -21,26 +21,13 @@ using namespace std::chrono_literals;
 using testing::VendorPair;
 using testing::waitUntil;
 
-class BusPair : public ::testing::TestWithParam<VendorPair> {
+class BusPair : public testing::ParticipantPairTest {
  protected:
-  void SetUp() override {
-    partition_ = testing::uniquePartition();
-    pub_ = testing::openParticipant(GetParam().pub, partition_);
-    sub_ = testing::openParticipant(GetParam().sub, partition_);
-  }
-  void TearDown() override {
-    sub_.reset();
-    pub_.reset();
-  }
-
   template <class Msg>
   void connect(bus::Publisher<Msg>& p, bus::Subscriber<Msg>& s) {
     ASSERT_TRUE(waitUntil([&] { return p.matchedReaders() > 0 && s.matchedWriters() > 0; }))
         << "no discovery within 10 s";
   }
-
-  std::string partition_;
-  std::unique_ptr<bus::Participant> pub_, sub_;
 };
 
 msg::Frame makeFrame(const std::string& cam, std::uint64_t seq, std::uint32_t w, std::uint32_t h) {

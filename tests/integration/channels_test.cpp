@@ -65,20 +65,7 @@ class Counting {
   bus::Subscriber<msg::Frame> sub_;
 };
 
-class Channels : public ::testing::TestWithParam<VendorPair> {
- protected:
-  void SetUp() override {
-    partition_ = testing::uniquePartition();
-    pub_ = testing::openParticipant(GetParam().pub, partition_);
-    sub_ = testing::openParticipant(GetParam().sub, partition_);
-  }
-  void TearDown() override {
-    sub_.reset();
-    pub_.reset();
-  }
-  std::string partition_;
-  std::unique_ptr<bus::Participant> pub_, sub_;
-};
+class Channels : public testing::ParticipantPairTest {};
 
 constexpr int kRounds = 30;         // frames per writer, 20 ms apart
 constexpr std::uint64_t kHere = 1;  // source_index of this deployment's frames

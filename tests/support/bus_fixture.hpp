@@ -2,6 +2,7 @@
 // Shared by the DDS integration tests: vendor pairs, a partition per test so
 // parallel tests never see each other's samples, and waiting for discovery.
 #include <chrono>
+#include <memory>
 #include <string>
 #include <thread>
 #include <unistd.h>
@@ -62,5 +63,22 @@ bool waitUntil(Pred pred, std::chrono::milliseconds timeout = std::chrono::secon
   }
   return pred();
 }
+
+// A publishing and a subscribing participant of the vendor pair under
+// test, in a partition of their own; the subscriber goes first.
+class ParticipantPairTest : public ::testing::TestWithParam<VendorPair> {
+ protected:
+  void SetUp() override {
+    partition_ = uniquePartition();
+    pub_ = openParticipant(GetParam().pub, partition_);
+    sub_ = openParticipant(GetParam().sub, partition_);
+  }
+  void TearDown() override {
+    sub_.reset();
+    pub_.reset();
+  }
+  std::string partition_;
+  std::unique_ptr<bus::Participant> pub_, sub_;
+};
 
 }  // namespace panoptes::testing
