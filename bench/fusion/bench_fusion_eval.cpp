@@ -261,8 +261,7 @@ int main(int argc, char** argv) {
     for (int k = 0; k < cols; ++k) {
       if (std::find(assignment.begin(), assignment.end(), k) != assignment.end()) continue;
       const cv::Point3d& p = hyps[static_cast<std::size_t>(k)]->position;
-      if (p.x < site.area_min_x() || p.x > site.area_max_x() || p.y < site.area_min_y() || p.y > site.area_max_y())
-        continue;
+      if (!sim::insideArea(site, p.x, p.y)) continue;
       ++unexplained;
       if (opt.verbose)
           std::printf("t=%.2f false target %lu at (%.2f, %.2f) cameras %zu\n", f / world->fps(),

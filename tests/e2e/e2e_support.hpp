@@ -253,7 +253,7 @@ inline bool confirmedOrCoasting(const msg::Target3D& x) {
 // Greedy one-to-one match of confirmed/coasting targets to the walkers
 // present, nearest first within `gate_m`: walker id -> target index.
 inline std::map<std::uint32_t, int> matchWalkers(const msg::Targets3D& m, const std::vector<sim::WalkerState>& truth,
-                                                 double gate_m, double* squared_error = nullptr) {
+                                                 double gate_m) {
   struct Pair {
     double d;
     std::size_t w;
@@ -276,7 +276,6 @@ inline std::map<std::uint32_t, int> matchWalkers(const msg::Targets3D& m, const 
     if (out.count(id) || target_used[static_cast<std::size_t>(p.t)]) continue;
     out[id] = p.t;
     target_used[static_cast<std::size_t>(p.t)] = true;
-    if (squared_error) *squared_error += p.d * p.d;
   }
   return out;
 }

@@ -373,23 +373,18 @@ struct Tracker::Impl {
     return alone(t, d);
   }
 
-  // `box` lies on another track that has a detection this frame.
-  bool onDetectedTrack(const TrackData& t, const cv::Rect2d& box) const {
+  // `box` overlaps (IoU > min_iou) another track that is not tentative
+  // (and, with `with_detection`, has a detection this frame).
+  bool onOtherTrack(const TrackData& t, const cv::Rect2d& box, double min_iou, bool with_detection) const {
     for (const auto& o : tracks) {
-      if (o.get() == &t || o->detection < 0 || o->out.state == TrackState::kTentative) continue;
-      if (iou(reference(*o), box) > kHiddenIou) return true;
+      if (o.get() == &t || o->out.state == TrackState::kTentative || (with_detection && o->detection < 0)) continue;
+      if (iou(reference(*o), box) > min_iou) return true;
     }
     return false;
   }
 
   // A detection no other track overlaps: it is this target's alone.
-  bool alone(const TrackData& t, const Blob& d) const {
-    for (const auto& o : tracks) {
-      if (o.get() == &t || o->out.state == TrackState::kTentative) continue;
-      if (iou(reference(*o), d.box) > kCleanIou) return false;
-    }
-    return true;
-  }
+  bool alone(const TrackData& t, const Blob& d) const { return !onOtherTrack(t, d.box, kCleanIou, false); }
 
   std::unique_ptr<TrackData> newTrack(const cv::Rect2d& box, const cv::Mat& templ, std::int64_t t_ns) {
     auto t = std::make_unique<TrackData>();
@@ -498,7 +493,7 @@ struct Tracker::Impl {
       // its target shows again or max_coast_s ends it. Taken as a match, it
       // made a second box on one person (a false 3-D target) and, at a
       // crossing, carried the identity onto the wrong person.
-      if (!d && t.match && t.out.state != TrackState::kTentative && onDetectedTrack(t, t.match->box)) {
+      if (!d && t.match && t.out.state != TrackState::kTentative && onOtherTrack(t, t.match->box, kHiddenIou, true)) {
         t.match.reset();
         t.match_method = MatchMethod::kPrediction;
       }
@@ -549,7 +544,7 @@ struct Tracker::Impl {
       // pixels; the filter's estimate lags behind by its noise model (a box
       // off by IoU 0.2-0.5 is a false positive and a miss at once). The
       // filter still gets the blended measurement, so motion stays smooth.
-      if (d && d_clean) t.detected_box = d->box;
+      if (d_clean) t.detected_box = d->box;
       t.last_measured_ns = t_ns;
       t.out.coast_s = 0;
       t.out.score = std::clamp(score, 0.0, 1.0);

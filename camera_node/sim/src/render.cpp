@@ -29,8 +29,7 @@ float shade(float nx, float ny, float nz) {
 cv::Vec3f groundColor(const config::Scenario& s, double x, double y) {
   const auto& site = s.site();
   const std::uint64_t seed = s.seed();
-  const bool in_area = x >= site.area_min_x() && x <= site.area_max_x() && y >= site.area_min_y() &&
-                       y <= site.area_max_y();
+  const bool in_area = insideArea(site, x, y);
   // 4 cm grain shared by both surfaces.
   const auto gx = static_cast<std::int64_t>(std::floor(x / 0.04));
   const auto gy = static_cast<std::int64_t>(std::floor(y / 0.04));

@@ -263,8 +263,7 @@ std::vector<WalkerState> World::walkers(int frame) const {
       w.position = {tr.position[f].x, tr.position[f].y, 0};
       w.velocity = {tr.velocity[f].x, tr.velocity[f].y, 0};
       w.active = tr.active[f] != 0;
-      w.present = w.active && w.position.x >= site.area_min_x() && w.position.x <= site.area_max_x() &&
-                  w.position.y >= site.area_min_y() && w.position.y <= site.area_max_y();
+      w.present = w.active && insideArea(site, w.position.x, w.position.y);
     }
     out.push_back(w);
   }

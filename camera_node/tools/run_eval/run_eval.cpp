@@ -10,10 +10,6 @@ namespace panoptes::eval {
 
 namespace {
 
-bool inArea(const config::Site& site, double x, double y) {
-  return x >= site.area_min_x() && x <= site.area_max_x() && y >= site.area_min_y() && y <= site.area_max_y();
-}
-
 bool scored(const msg::Target3D& t) {
   return t.state() == msg::TARGET_CONFIRMED || t.state() == msg::TARGET_COASTING;
 }
@@ -69,7 +65,7 @@ Accuracy scoreTargets(const sim::World& world, std::int64_t start_ns, const std:
     // that matched nobody is no false positive: it may be that walker,
     // still in a camera's view. bench_fusion_eval counts the same way.
     for (std::size_t i = 0; i < targets.size(); ++i)
-      if (!t_used[i] && inArea(site, targets[i]->position().x(), targets[i]->position().y())) ++a.false_positives;
+      if (!t_used[i] && sim::insideArea(site, targets[i]->position().x(), targets[i]->position().y())) ++a.false_positives;
   }
   a.rmse_m = a.matched ? std::sqrt(se / static_cast<double>(a.matched)) : 0;
   a.recall = a.truth ? static_cast<double>(a.matched) / static_cast<double>(a.truth) : 0;

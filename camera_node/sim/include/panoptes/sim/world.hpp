@@ -137,6 +137,12 @@ class World {
   std::unique_ptr<Impl> impl_;
 };
 
+// Whether ground point (x, y) lies in the site's area: where walkers are
+// "present" in the ground truth.
+inline bool insideArea(const config::Site& site, double x, double y) {
+  return x >= site.area_min_x() && x <= site.area_max_x() && y >= site.area_min_y() && y <= site.area_max_y();
+}
+
 // The built-in standard scenario (deploy/scenarios/standard.pbtxt, embedded
 // at build time so no file is needed at run time).
 config::Scenario standardScenario();
