@@ -33,12 +33,18 @@ if(BUILD_TESTING)
 endif()
 find_package(benchmark QUIET)
 
+# Data flows down this list: schemas, shared libraries (bus, config,
+# geometry), the synthetic world and the evaluation, the four nodes, the
+# tools that drive and score them, the benchmarks.
 add_subdirectory(idl)
 add_subdirectory(common)
+add_subdirectory(sim)
+add_subdirectory(eval)
 add_subdirectory(camera_node)
 add_subdirectory(tracker_node)
 add_subdirectory(fusion_node)
 add_subdirectory(alarm_node)
+add_subdirectory(tools)
 add_subdirectory(bench)
 
 # `cmake --install build --prefix /usr/local` puts the nodes and tools on a

@@ -12,15 +12,15 @@ add_library(panoptes_alarm STATIC
   src/geometry.cpp
   src/schedule.cpp)
 target_include_directories(panoptes_alarm PUBLIC include)
-target_link_libraries(panoptes_alarm PUBLIC panoptes_proto)
+target_link_libraries(panoptes_alarm PUBLIC panoptes_proto panoptes_util)
 target_compile_features(panoptes_alarm PUBLIC cxx_std_20)
 panoptes_warnings(panoptes_alarm)
 
-# Snapshots: the target cut from a camera's latest frame (fusion's camera model, OpenCV).
+# Snapshots: the target cut from a camera's latest frame (the camera model, OpenCV).
 add_library(panoptes_alarm_snapshot STATIC src/snapshot.cpp)
 target_include_directories(panoptes_alarm_snapshot PUBLIC include)
 target_link_libraries(panoptes_alarm_snapshot
-  PUBLIC panoptes_proto panoptes_fusion opencv_core
+  PUBLIC panoptes_proto panoptes_geometry opencv_core
   PRIVATE panoptes_frame_codec opencv_imgcodecs)
 panoptes_warnings(panoptes_alarm_snapshot)
 

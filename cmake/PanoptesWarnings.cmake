@@ -1,4 +1,4 @@
-# Warnings are set per target, never globally (STYLE.md, Build).
+# Warnings are set per target, never globally (docs/architecture.md, Conventions).
 # panoptes_warnings(<target>) turns on the project's warning set; generated
 # code (protoc, fastddsgen, idlc output) is built without it.
 function(panoptes_warnings target)

@@ -1,15 +1,25 @@
 # common/: libraries every node shares.
-#   panoptes_util    time helpers (no DDS, no logging; cores may use it)
+#   panoptes_util    time, percentiles, the assignment solver, Expected/Error
+#                    (no DDS, no logging; cores may use it)
+#   panoptes_geometry the camera model (intrinsics, distortion, pose, project,
+#                    unproject, rays, ground hits) and chessboard calibration
 #   panoptes_config  site/scenario loading and checks (no DDS; cores may use it)
 #   panoptes_logging the one spdlog format
 #   panoptes_bus     the bus API with the Fast DDS and Cyclone DDS backends
 #   panoptes_node    flags, status, shutdown, runNode (what every main uses)
-#   panoptes         the operator tool (topic list/echo/hz, config check)
 
-add_library(panoptes_util STATIC src/time.cpp)
+add_library(panoptes_util STATIC src/time.cpp src/assignment.cpp)
 target_include_directories(panoptes_util PUBLIC include)
 target_compile_features(panoptes_util PUBLIC cxx_std_20)
 panoptes_warnings(panoptes_util)
+
+add_library(panoptes_geometry STATIC src/geometry/camera_model.cpp src/geometry/chessboard.cpp)
+target_include_directories(panoptes_geometry PUBLIC include)
+target_link_libraries(panoptes_geometry
+  PUBLIC panoptes_proto panoptes_util opencv_core
+  PRIVATE opencv_calib3d opencv_imgproc opencv_imgcodecs)
+target_compile_features(panoptes_geometry PUBLIC cxx_std_20)
+panoptes_warnings(panoptes_geometry)
 
 add_library(panoptes_config STATIC src/config.cpp src/config_checks.cpp)
 target_include_directories(panoptes_config PUBLIC include)
@@ -65,10 +75,6 @@ target_include_directories(panoptes_node PUBLIC include)
 target_link_libraries(panoptes_node PUBLIC panoptes_bus panoptes_config panoptes_logging Threads::Threads)
 target_compile_definitions(panoptes_node PRIVATE PANOPTES_VERSION="${PROJECT_VERSION}")
 panoptes_warnings(panoptes_node)
-
-add_executable(panoptes cli/panoptes_cli.cpp)
-target_link_libraries(panoptes PRIVATE panoptes_node)
-panoptes_warnings(panoptes)
 
 # Frames between cv::Mat and msg::Frame (raw or JPEG); no DDS.
 add_library(panoptes_frame_codec STATIC src/frame_codec.cpp)

@@ -38,7 +38,7 @@ set(_fastdds_src
   ${_fastdds_out}/envelopePubSubTypes.cxx
   ${_fastdds_out}/envelopePubSubTypes.h)
 # fastddsgen -d fails when the folder does not exist; no -typeobject (with it
-# no data flows between vendors, DDS-NOTES.md).
+# no data flows between vendors, docs/dds.md).
 add_custom_command(
   OUTPUT ${_fastdds_src}
   COMMAND ${CMAKE_COMMAND} -E make_directory ${_fastdds_out}

@@ -1,30 +1,23 @@
 # tracker_node
 #   panoptes_tracker   the 2-D detection and tracking core (no DDS, no logging)
-#   panoptes_moteval   scores a MOTChallenge result file against gt.txt
 #   tracker_node       the node (main.cpp, node/)
 
 add_library(panoptes_tracker STATIC
-  src/assignment.cpp
   src/color_model.cpp
   src/config_check.cpp
   src/detection.cpp
   src/geometry.cpp
-  src/mot_metrics.cpp
   src/template_match.cpp
   src/tracker.cpp)
 target_include_directories(panoptes_tracker PUBLIC include PRIVATE src)
 target_compile_features(panoptes_tracker PUBLIC cxx_std_20)
 target_link_libraries(panoptes_tracker
-  PUBLIC panoptes_proto panoptes_fusion opencv_core
+  PUBLIC panoptes_proto panoptes_geometry panoptes_util opencv_core
   PRIVATE opencv_imgproc opencv_video)
 panoptes_warnings(panoptes_tracker)
 add_library(panoptes::tracker ALIAS panoptes_tracker)
 
-add_executable(panoptes_moteval tools/moteval.cpp)
-target_link_libraries(panoptes_moteval PRIVATE panoptes_tracker)
-panoptes_warnings(panoptes_moteval)
-
 add_executable(tracker_node main.cpp node/tracker_node.cpp)
 target_include_directories(tracker_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(tracker_node PRIVATE panoptes_node panoptes_tracker panoptes_frame_codec opencv_videoio opencv_imgcodecs opencv_imgproc)
+target_link_libraries(tracker_node PRIVATE panoptes_node panoptes_tracker panoptes_eval panoptes_frame_codec opencv_videoio opencv_imgcodecs opencv_imgproc)
 panoptes_warnings(tracker_node)

@@ -11,6 +11,7 @@
 
 #include "panoptes/alarm/geometry.hpp"
 #include "panoptes/alarm/schedule.hpp"
+#include "panoptes/common/time.hpp"
 
 namespace panoptes::alarm {
 namespace {
@@ -18,8 +19,6 @@ namespace {
 using Nanos = std::int64_t;
 constexpr Nanos kNever = std::numeric_limits<Nanos>::min();
 
-Nanos toNs(double s) { return static_cast<Nanos>(std::llround(s * 1e9)); }
-double toS(Nanos ns) { return static_cast<double>(ns) * 1e-9; }
 
 std::string number(double v) {
   char buf[32];
@@ -193,7 +192,7 @@ struct Engine::Impl {
   // May the target at slot i raise an alarm of rule r now (EngineOptions)?
   bool targetMayRaise(const RuleRuntime& r, std::size_t i, Nanos t) const {
     const Slot& s = slots[i];
-    if (!s.measured || t - s.first_seen < toNs(options.min_target_age_s)) return false;
+    if (!s.measured || t - s.first_seen < fromSeconds(options.min_target_age_s)) return false;
     const double radius = options.duplicate_radius_m;
     const auto kind = r.config.kind();
     if (radius <= 0 || !(kind == config::RULE_ZONE_INTRUSION || kind == config::RULE_LOITERING ||
@@ -258,7 +257,7 @@ struct Engine::Impl {
       }
       return;
     }
-    if (evidence_changed || t - c.last_update_ns >= toNs(options.update_period_s)) {
+    if (evidence_changed || t - c.last_update_ns >= fromSeconds(options.update_period_s)) {
       msg::Alarm& a = *c.alarm;
       a.set_state(msg::UPDATED);
       a.set_time_ns(t);
@@ -330,7 +329,7 @@ struct Engine::Impl {
     if (!cond && st.cause.idle()) return;
     advance(r, st.cause, {s.id, nullptr}, cond, false, t, "left the zone", [&](msg::Alarm& a) {
       fillTarget(a, s);
-      const double dwell = toS(t - st.zone.since);
+      const double dwell = toSeconds(t - st.zone.since);
       a.mutable_evidence()->set_value(dwell);
       a.mutable_evidence()->set_threshold(r.config.dwell_s());
       a.set_message("target " + std::to_string(s.id) + " loitering in zone '" + r.place_id +
@@ -455,9 +454,9 @@ struct Engine::Impl {
       advance(r, c, {0, &cam}, cond, false, t, "camera seen again", [&](msg::Alarm& a) {
         a.mutable_evidence()->clear_cameras();
         a.mutable_evidence()->add_cameras(cam);
-        a.mutable_evidence()->set_value(toS(silence));
+        a.mutable_evidence()->set_value(toSeconds(silence));
         a.mutable_evidence()->set_threshold(r.config.timeout_s());
-        a.set_message("camera " + cam + " silent for " + number(toS(silence)) + " s (limit " +
+        a.set_message("camera " + cam + " silent for " + number(toSeconds(silence)) + " s (limit " +
                       number(r.config.timeout_s()) + " s)");
       });
     };
@@ -478,7 +477,7 @@ struct Engine::Impl {
         s.last_seen - st.zone.since >= r.debounce) {
       fire(r, st.cause, {s.id, nullptr}, t, [&](msg::Alarm& a) {
         fillTarget(a, s);
-        a.mutable_evidence()->set_value(toS(s.last_seen - st.zone.since));
+        a.mutable_evidence()->set_value(toSeconds(s.last_seen - st.zone.since));
         a.set_message("target " + std::to_string(s.id) + " lost in zone '" + r.place_id + "'");
       });
     }
@@ -539,7 +538,7 @@ struct Engine::Impl {
       present.erase(std::remove(present.begin(), present.end(), i), present.end());
     }
     s.epoch = epoch;
-    if (s.last_path_ns == kNever || t - s.last_path_ns >= toNs(options.path_spacing_s)) {
+    if (s.last_path_ns == kNever || t - s.last_path_ns >= fromSeconds(options.path_spacing_s)) {
       s.path.push_back(target.position);
       while (static_cast<int>(s.path.size()) > options.path_length) s.path.pop_front();
       s.last_path_ns = t;
@@ -672,10 +671,10 @@ EngineOrErrors Engine::create(const config::Site& site, EngineOptions options) {
     } else {
       r.schedule = std::move(*schedule);
     }
-    r.debounce = toNs(rule.debounce_s());
-    r.cooldown = toNs(rule.cooldown_s());
-    r.dwell = toNs(rule.dwell_s());
-    r.timeout = toNs(rule.timeout_s());
+    r.debounce = fromSeconds(rule.debounce_s());
+    r.cooldown = fromSeconds(rule.cooldown_s());
+    r.dwell = fromSeconds(rule.dwell_s());
+    r.timeout = fromSeconds(rule.timeout_s());
     r.hysteresis = rule.hysteresis();
     impl->rules.push_back(std::move(r));
   }
@@ -723,7 +722,7 @@ std::vector<msg::Alarm> Engine::Impl::run(const Targets* targets, std::int64_t t
     for (const Target& target : *targets) {
       if (target.state != TargetState::Tentative) m.bind(target, t);
     }
-    const Nanos grace = toNs(m.options.absent_grace_s);
+    const Nanos grace = fromSeconds(m.options.absent_grace_s);
     for (std::size_t i = 0; i < m.slots.size(); ++i) {
       Slot& s = m.slots[i];
       if (s.used && !s.gone && s.epoch != m.epoch && t - s.last_seen > grace) {

@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "panoptes/common/frame_codec.hpp"
+#include "panoptes/common/time.hpp"
 
 namespace panoptes::alarm {
 
@@ -28,9 +29,9 @@ SnapshotCutter SnapshotCutter::create(const config::Site& site, SnapshotOptions 
   c.options_ = options;
   for (const config::Camera& cam : site.cameras()) {
     if (!cam.has_calibration() || !cam.calibration().has_extrinsics()) continue;
-    auto model = fusion::CameraModel::fromCalibration(cam.id(), cam.calibration());
+    auto model = geometry::CameraModel::fromCalibration(cam.id(), cam.calibration());
     if (!model) {
-      errors->push_back("camera " + cam.id() + ": " + model.error());
+      errors->push_back("camera " + cam.id() + ": " + model.error().str());
       continue;
     }
     c.models_.emplace(cam.id(), std::move(*model));
@@ -48,7 +49,7 @@ std::optional<cv::Rect> SnapshotCutter::boxIn(const std::string& camera, const S
                                               int height) const {
   const auto found = models_.find(camera);
   if (found == models_.end() || width <= 0 || height <= 0) return std::nullopt;
-  const fusion::CameraModel& m = found->second;
+  const geometry::CameraModel& m = found->second;
   // The calibration's image size, or the frame's when the calibration has none.
   const cv::Size calib = m.imageSize().area() > 0 ? m.imageSize() : cv::Size(width, height);
   const double sx = static_cast<double>(width) / calib.width, sy = static_cast<double>(height) / calib.height;
@@ -78,7 +79,7 @@ std::optional<SnapshotCut> SnapshotCutter::cut(const SnapshotTarget& target, con
   std::shared_ptr<const msg::Frame> best_frame;
   cv::Rect best_box;
   std::string best_camera;
-  const auto max_age_ns = static_cast<std::int64_t>(options_.max_age_s * 1e9);
+  const auto max_age_ns = fromSeconds(options_.max_age_s);
   for (const std::string& cam : target.cameras) {
     auto frame = frames.latest(cam);
     if (!frame || std::llabs(frame->capture_time_ns() - target.time_ns) > max_age_ns) continue;

@@ -14,7 +14,7 @@ endif()
 # the tracker on rendered frames), for any bench that runs the fusion core.
 add_library(panoptes_bench_observations STATIC observations.cpp)
 target_include_directories(panoptes_bench_observations PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(panoptes_bench_observations PUBLIC panoptes_fusion panoptes_sim panoptes_tracker
+target_link_libraries(panoptes_bench_observations PUBLIC panoptes_fusion panoptes_sim panoptes_tracker panoptes_eval
   PRIVATE panoptes_config)
 panoptes_warnings(panoptes_bench_observations)
 

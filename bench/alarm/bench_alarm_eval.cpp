@@ -50,7 +50,7 @@
 
 #include "observations.hpp"
 #include "panoptes/alarm/engine.hpp"
-#include "panoptes/fusion/assignment.hpp"
+#include "panoptes/common/assignment.hpp"
 #include "panoptes/fusion/fusion.hpp"
 #include "panoptes/sim/world.hpp"
 
@@ -176,7 +176,7 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
     }
     auto f = fusion::Fusion::create(site.fusion(), source->cameras());
     if (!f) {
-      std::fprintf(stderr, "fusion: %s\n", f.error().c_str());
+      std::fprintf(stderr, "fusion: %s\n", f.error().str().c_str());
       return std::nullopt;
     }
     fusion.emplace(std::move(*f));
@@ -202,7 +202,7 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
   const auto& cams = world.cameras();
   std::vector<double> outage_start(cams.size(), -1);
   std::map<std::uint64_t, std::uint64_t> walker_of;  // global id -> walker last matched to it
-  fusion::HungarianScratch scratch;
+  AssignmentScratch scratch;
   std::vector<double> costs;
   std::vector<int> assignment;
   for (int f = 0; f < world.frameCount(); ++f) {
@@ -227,14 +227,14 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
       for (const auto& w : walkers)
         if (w.active) truth.push_back(&w);
       const int rows = static_cast<int>(truth.size()), cols = static_cast<int>(targets.size());
-      costs.assign(static_cast<std::size_t>(rows * cols), fusion::kInfeasible);
+      costs.assign(static_cast<std::size_t>(rows * cols), kInfeasible);
       for (int r = 0; r < rows; ++r)
         for (int k = 0; k < cols; ++k) {
           const auto& p = targets[static_cast<std::size_t>(k)].position;
           const double d = std::hypot(truth[r]->position.x - p.x, truth[r]->position.y - p.y);
           if (d <= 0.5) costs[static_cast<std::size_t>(r * cols + k)] = d;
         }
-      fusion::solveAssignment(costs, rows, cols, &scratch, &assignment);
+      solveAssignment(costs, rows, cols, &scratch, &assignment);
       for (const alarm::Target& g : targets) {
         if (trace.count(g.id) == 0) continue;
         double nearest = 1e9;
@@ -255,14 +255,14 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
     alarm::StepContext ctx;
     for (std::size_t c = 0; c < cams.size(); ++c) {
       if (!world.inOutage(c, f)) {
-        ctx.cameras.push_back({cams[c].id, t});
+        ctx.cameras.push_back({cams[c].id(), t});
         if (outage_start[c] >= 0) {
           // The outage ended; it is expected as an alarm if it outlasted the timeout.
           const double last_seen = outage_start[c] - step_s;
           if ((f / fps) - last_seen > kHealthTimeout) {
             Event e;
             e.time_s = last_seen + kHealthTimeout;
-            e.camera = cams[c].id;
+            e.camera = cams[c].id();
             channel("bench_camera_health", "camera_health").events.push_back(e);
           }
           outage_start[c] = -1;

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "panoptes/alarm/engine.hpp"
+#include "panoptes/common/time.hpp"
 #include "panoptes/alarm/geometry.hpp"
 
 namespace {
@@ -123,12 +124,6 @@ double mean(const std::vector<double>& v) {
   double sum = 0;
   for (const double x : v) sum += x;
   return v.empty() ? 0 : sum / static_cast<double>(v.size());
-}
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(p / 100.0 * static_cast<double>(v.size() - 1))];
 }
 
 }  // namespace

@@ -5,12 +5,12 @@
 
 namespace panoptes::bench {
 
-std::optional<std::vector<fusion::CameraModel>> cameraModels(const config::Site& site, std::string* error) {
-  std::vector<fusion::CameraModel> out;
+std::optional<std::vector<geometry::CameraModel>> cameraModels(const config::Site& site, std::string* error) {
+  std::vector<geometry::CameraModel> out;
   for (const auto& cam : site.cameras()) {
-    auto model = fusion::CameraModel::fromCalibration(cam.id(), cam.calibration());
+    auto model = geometry::CameraModel::fromCalibration(cam.id(), cam.calibration());
     if (!model) {
-      *error = model.error();
+      *error = model.error().str();
       return std::nullopt;
     }
     out.push_back(*model);

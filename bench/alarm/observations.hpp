@@ -22,7 +22,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "panoptes/fusion/camera_model.hpp"
+#include "panoptes/geometry/camera_model.hpp"
 #include "panoptes/fusion/types.hpp"
 #include "panoptes/sim/world.hpp"
 #include "panoptes/tracker/tracker.hpp"
@@ -38,7 +38,7 @@ struct ObservationOptions {
 };
 
 // The fusion camera models of a site's cameras; nullopt and `error` set when one is bad.
-std::optional<std::vector<fusion::CameraModel>> cameraModels(const config::Site& site, std::string* error);
+std::optional<std::vector<geometry::CameraModel>> cameraModels(const config::Site& site, std::string* error);
 
 class ObservationSource {
  public:
@@ -47,7 +47,7 @@ class ObservationSource {
                                                  ObservationOptions options, std::string* error);
   // Every camera's tracks of frame `frame` (frames in order, from 0).
   fusion::Observations observe(int frame);
-  const std::vector<fusion::CameraModel>& cameras() const { return cameras_; }
+  const std::vector<geometry::CameraModel>& cameras() const { return cameras_; }
 
  private:
   ObservationSource(const sim::World& world, FusionInput input, ObservationOptions options)
@@ -55,7 +55,7 @@ class ObservationSource {
   const sim::World* world_;
   FusionInput input_;
   ObservationOptions options_;
-  std::vector<fusion::CameraModel> cameras_;
+  std::vector<geometry::CameraModel> cameras_;
   std::vector<tracker::Tracker> trackers_;
   std::mt19937 rng_;
   std::normal_distribution<double> noise_;

@@ -376,12 +376,6 @@ struct Flood {
   std::string note;
 };
 
-double percentile(std::vector<double>& v, double p) {
-  const auto k = static_cast<std::size_t>(std::llround(p / 100.0 * static_cast<double>(v.size() - 1)));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
-}
-
 // One ping in flight: the pong callback records round trip / 2 and sends the
 // next ping; the measuring thread only resends after a lost ping and stops
 // the loop at the deadline.

@@ -47,15 +47,6 @@ constexpr double kTargetP50Ms = 40, kTargetP99Ms = 100;
 // no tracker or bus counter could count.
 constexpr double kStartInS = 8;
 
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const double r = p / 100.0 * static_cast<double>(v.size() - 1);
-  const auto lo = static_cast<std::size_t>(r);
-  const auto hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (v[hi] - v[lo]) * (r - static_cast<double>(lo));
-}
-
 // One hop of a 640x480 BGR frame, Cyclone DDS publisher -> Fast DDS
 // subscriber, paced at 15 Hz: one-way latency samples in ms.
 std::vector<double> frameHop(int frames) {

@@ -36,7 +36,7 @@
 #include <opencv2/core.hpp>
 
 #include "panoptes/common/config.hpp"
-#include "panoptes/fusion/assignment.hpp"
+#include "panoptes/common/assignment.hpp"
 #include "panoptes/fusion/fusion.hpp"
 #include "observations.hpp"
 #include "panoptes/sim/world.hpp"
@@ -151,7 +151,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", models_error.c_str());
     return 2;
   }
-  const std::vector<CameraModel> cameras = std::move(*models);
+  const std::vector<geometry::CameraModel> cameras = std::move(*models);
   config::FusionConfig fusion_config = site.fusion();
   if (opt.confirm_min_cameras > 0) fusion_config.set_confirm_min_cameras(opt.confirm_min_cameras);
   if (!google::protobuf::TextFormat::MergeFromString(opt.fusion_overrides, &fusion_config)) {
@@ -160,7 +160,7 @@ int main(int argc, char** argv) {
   }
   auto fusion = Fusion::create(fusion_config, cameras);
   if (!fusion) {
-    std::fprintf(stderr, "%s\n", fusion.error().c_str());
+    std::fprintf(stderr, "%s\n", fusion.error().str().c_str());
     return 2;
   }
   // Ground-truth boxes with noise or the live tracker (shared with
@@ -185,7 +185,7 @@ int main(int argc, char** argv) {
   std::map<std::uint32_t, WalkerStats> walkers;
   double sq_sum = 0, modp_sum = 0;
   long gt_total = 0, tp = 0, fp = 0, fn = 0;
-  HungarianScratch scratch;
+  AssignmentScratch scratch;
   std::vector<double> costs;
   std::vector<int> assignment;
   for (int f = 0; f < frames; ++f) {

@@ -26,18 +26,19 @@
 #include "panoptes/fusion/triangulation.hpp"
 
 using namespace panoptes::fusion;
+namespace geometry = panoptes::geometry;
 
 namespace {
 
 constexpr double kFps = 15;
 constexpr Nanos kStart = 1'700'000'000'000'000'000;
 
-std::vector<CameraModel> ring(int n) {
-  std::vector<CameraModel> rig;
+std::vector<geometry::CameraModel> ring(int n) {
+  std::vector<geometry::CameraModel> rig;
   const cv::Matx33d K(800, 0, 640, 0, 800, 360, 0, 0, 1);
   for (int i = 0; i < n; ++i) {
     const double a = 2 * CV_PI * i / n + 0.3;
-    rig.push_back(*cameraLookingAt("cam" + std::to_string(i + 1), K, {-0.1, 0.01, 0, 0, 0},
+    rig.push_back(*geometry::cameraLookingAt("cam" + std::to_string(i + 1), K, {-0.1, 0.01, 0, 0, 0},
                                    {14 * std::cos(a), 14 * std::sin(a), 6}, {0, 0, 0}, {1280, 720}));
   }
   return rig;
@@ -51,7 +52,7 @@ cv::Point2d targetAt(int k, int m, double s) {
   return {cx + 0.25 * std::cos(0.8 * s + phase), cy + 0.25 * std::sin(0.8 * s + phase)};
 }
 
-std::vector<Observations> generate(const std::vector<CameraModel>& rig, int m, int steps, std::mt19937& rng) {
+std::vector<Observations> generate(const std::vector<geometry::CameraModel>& rig, int m, int steps, std::mt19937& rng) {
   std::normal_distribution<double> noise(0, 0.5);
   const panoptes::config::FusionConfig defaults;
   const BodyModel body{defaults.body_radius_m(), defaults.foot_radius_m()};
@@ -101,7 +102,7 @@ Result timeFusion(int n, int m, int warmup, int timed, std::mt19937& rng) {
   const auto frames = generate(rig, m, warmup + timed, rng);
   auto fusion = Fusion::create({}, rig);
   if (!fusion) {
-    std::fprintf(stderr, "%s\n", fusion.error().c_str());
+    std::fprintf(stderr, "%s\n", fusion.error().str().c_str());
     std::exit(2);
   }
   Result r;
@@ -129,7 +130,7 @@ double timeOpenCvTriangulation(int m, int repeats) {
     p1.push_back(*rig[0].project({g.x, g.y, 0}));
     p2.push_back(*rig[1].project({g.x, g.y, 0}));
   }
-  auto projection = [](const CameraModel& c) {
+  auto projection = [](const geometry::CameraModel& c) {
     cv::Matx34d P;
     for (int r = 0; r < 3; ++r) {
       for (int k = 0; k < 3; ++k) P(r, k) = c.R()(r, k);

@@ -3,7 +3,7 @@
 #   bench_tracker_speed  per-frame pipeline at 640x480 with 8 targets; windowed vs full-frame search
 if(TARGET panoptes_sim)
   add_executable(bench_tracker_eval bench_tracker_eval.cpp)
-  target_link_libraries(bench_tracker_eval PRIVATE panoptes_tracker panoptes_sim)
+  target_link_libraries(bench_tracker_eval PRIVATE panoptes_tracker panoptes_sim panoptes_eval)
   panoptes_warnings(bench_tracker_eval)
   if(BUILD_TESTING)
     add_test(NAME TrackerBench.EvalBrief COMMAND bench_tracker_eval --seconds 8)

@@ -1,6 +1,6 @@
 // bench_tracker_eval: the tracker over the standard scenario's cameras,
 // rendered live by panoptes_sim (no files), scored against the simulator's
-// ground truth as MOTChallenge would (panoptes/tracker/mot_metrics.hpp).
+// ground truth as MOTChallenge would (panoptes/eval/mot.hpp).
 // One table row per matching method and for the colour mode: MOTA, IDF1
 // and ID switches per camera and their mean, and frames per second of the
 // tracker alone (rendering excluded), one core.
@@ -33,13 +33,14 @@
 #include "panoptes/sim/world.hpp"
 #include "panoptes/tracker/detection.hpp"
 #include "panoptes/tracker/geometry.hpp"
-#include "panoptes/tracker/mot_metrics.hpp"
+#include "panoptes/eval/mot.hpp"
 #include "panoptes/tracker/tracker.hpp"
 
 namespace {
 
 using panoptes::config::TrackerConfig;
 namespace tr = panoptes::tracker;
+namespace eval = panoptes::eval;
 
 struct Variant {
   std::string name;
@@ -139,7 +140,7 @@ int main(int argc, char** argv) {
               cameras.size(), frames, frames / world->fps(), world->fps());
 
   struct Cell {
-    tr::MotMetrics m;
+    eval::MotMetrics m;
     double fps = 0;
   };
   std::vector<std::vector<Cell>> cells(all.size(), std::vector<Cell>(cameras.size()));
@@ -147,13 +148,7 @@ int main(int argc, char** argv) {
   for (std::size_t c = 0; c < cameras.size(); ++c) {
     std::vector<tr::Tracker> trackers;
     for (const auto& v : all) {
-      tr::PersonSize person;
-      if (auto model = panoptes::fusion::CameraModel::fromCalibration(cameras[c].id, world->site().cameras(static_cast<int>(c)).calibration())) {
-        person = tr::personSizeFrom(*model, v.config.person_height_m(), v.config.person_width_m());
-      } else {
-        std::fprintf(stderr, "%s: %s\n", cameras[c].id.c_str(), model.error().c_str());
-        return 2;
-      }
+      const tr::PersonSize person = tr::personSizeFrom(cameras[c], v.config.person_height_m(), v.config.person_width_m());
       auto created = tr::Tracker::create(v.config, {}, person);
       if (!created.ok()) {
         std::fprintf(stderr, "%s: %s\n", v.name.c_str(), created.error().str().c_str());
@@ -161,15 +156,13 @@ int main(int argc, char** argv) {
       }
       trackers.push_back(std::move(created.value()));
     }
-    std::vector<tr::MotEntry> gt;
-    std::vector<std::vector<tr::MotEntry>> results(all.size());
+    std::vector<eval::MotEntry> gt;
+    std::vector<std::vector<eval::MotEntry>> results(all.size());
     std::optional<tr::ForegroundDetector> detector;
     if (detections_too) {
-      auto model = panoptes::fusion::CameraModel::fromCalibration(cameras[c].id, world->site().cameras(static_cast<int>(c)).calibration());
-      if (!model) return 2;
-      detector.emplace(all.front().config, tr::personSizeFrom(*model, all.front().config.person_height_m(), all.front().config.person_width_m()));
+      detector.emplace(all.front().config, tr::personSizeFrom(cameras[c], all.front().config.person_height_m(), all.front().config.person_width_m()));
     }
-    std::vector<tr::MotEntry> blobs;
+    std::vector<eval::MotEntry> blobs;
     std::vector<double> busy_s(all.size(), 0.0);
     int processed = 0;
     for (int f = 0; f < frames; ++f) {
@@ -199,37 +192,37 @@ int main(int argc, char** argv) {
     }
     if (!dump.empty()) {
       std::filesystem::create_directories(dump);
-      std::ofstream g(dump + "/" + cameras[c].id + ".gt.txt");
+      std::ofstream g(dump + "/" + cameras[c].id() + ".gt.txt");
       for (const auto& e : gt)
         g << e.frame << ',' << e.id << ',' << e.box.x << ',' << e.box.y << ',' << e.box.width << ',' << e.box.height
           << ",1,1," << e.visibility << '\n';
       if (detector) {
-        std::ofstream r(dump + "/" + cameras[c].id + ".DETECTIONS.txt");
+        std::ofstream r(dump + "/" + cameras[c].id() + ".DETECTIONS.txt");
         for (const auto& e : blobs)
           r << e.frame << ',' << e.id << ',' << e.box.x << ',' << e.box.y << ',' << e.box.width << ',' << e.box.height
             << ",1,-1,-1,-1\n";
       }
       for (std::size_t v = 0; v < all.size(); ++v) {
         std::string name = all[v].name.substr(0, all[v].name.find(' '));
-        std::ofstream r(dump + "/" + cameras[c].id + "." + name + ".txt");
+        std::ofstream r(dump + "/" + cameras[c].id() + "." + name + ".txt");
         for (const auto& e : results[v])
           r << e.frame << ',' << e.id << ',' << e.box.x << ',' << e.box.y << ',' << e.box.width << ',' << e.box.height
             << ',' << e.conf << ",-1,-1,-1\n";
       }
     }
     if (detector) {
-      const auto m = tr::evaluateMot(gt, blobs);
+      const auto m = eval::evaluateMot(gt, blobs);
       std::printf("  detector alone %s: precision %.3f  recall %.3f  MOTP %.3f  TP %ld  FP %ld  FN %ld\n",
-                  cameras[c].id.c_str(), m.precision, m.recall, m.motp, m.tp, m.fp, m.fn);
+                  cameras[c].id().c_str(), m.precision, m.recall, m.motp, m.tp, m.fp, m.fn);
     }
     for (std::size_t v = 0; v < all.size(); ++v) {
-      cells[v][c].m = tr::evaluateMot(gt, results[v]);
+      cells[v][c].m = eval::evaluateMot(gt, results[v]);
       cells[v][c].fps = busy_s[v] > 0 ? processed / busy_s[v] : 0;
     }
   }
 
   std::printf("\n%-15s", "method");
-  for (const auto& cam : cameras) std::printf(" | %-6s MOTA  IDF1 IDSW", cam.id.c_str());
+  for (const auto& cam : cameras) std::printf(" | %-6s MOTA  IDF1 IDSW", cam.id().c_str());
   std::printf(" | mean MOTA  IDF1 IDSW    fps\n");
   bool ok = true;
   for (std::size_t v = 0; v < all.size(); ++v) {
@@ -252,7 +245,7 @@ int main(int argc, char** argv) {
   for (std::size_t v = 0; v < all.size(); ++v) {
     if (!all[v].is_default) continue;
     for (std::size_t c = 0; c < cameras.size(); ++c) {
-      std::printf("  %s %s: %s\n", all[v].name.c_str(), cameras[c].id.c_str(), tr::summary(cells[v][c].m).c_str());
+      std::printf("  %s %s: %s\n", all[v].name.c_str(), cameras[c].id().c_str(), eval::summary(cells[v][c].m).c_str());
     }
   }
   if (check && !ok) {

@@ -4,7 +4,7 @@
   Bound to the loopback interface, no multicast, discovery by unicast to
   127.0.0.1 (participant indices 0..40, probed on their well-known ports).
   Socket buffers and message size stay at Cyclone's defaults: raising them
-  made 1 MB latency worse here (DDS-NOTES.md).
+  made 1 MB latency worse here (docs/dds.md).
 -->
 <CycloneDDS xmlns="https://cdds.io/config">
   <Domain id="any">

@@ -19,7 +19,7 @@
   7410 + 250 * D + 2 * index on domain id D; data on the next port up).
   Raise it if a host runs more nodes.
   Socket buffers and message size stay at Cyclone's defaults: raising them
-  made 1 MB latency worse (/work/shared/DDS-NOTES.md); a reader of 921,600
+  made 1 MB latency worse (docs/dds.md); a reader of 921,600
   byte frames may still want a larger receive buffer (Internal/
   SocketReceiveBufferSize) and net.core.rmem_max to allow it.
   Cyclone DDS nodes cannot use the Fast DDS discovery server: with

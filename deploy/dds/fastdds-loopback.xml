@@ -2,7 +2,7 @@
 <!--
   Fast DDS default profile of Panoptes: all traffic stays on this host.
   UDP only on 127.0.0.1 (4 MB socket buffers: untuned Fast DDS lost 7-69% of
-  1 MB best-effort samples, DDS-NOTES.md) plus shared memory (8 MB segment,
+  1 MB best-effort samples, docs/dds.md) plus shared memory (8 MB segment,
   room for 640x480x3 frames), discovery by unicast to 127.0.0.1 only.
   maxInitialPeersRange 40: the participants of one host get ids 0..39 and
   each is probed (the default 4 would miss the 6th node of the demo).

@@ -10,15 +10,15 @@ namespace {
 
 fusion::Fusion makeFusion(const NodeContext& ctx, const config::FusionConfig& cfg) {
   if (!ctx.site) throw std::runtime_error("--config is required");
-  std::vector<fusion::CameraModel> cameras;
+  std::vector<geometry::CameraModel> cameras;
   for (const auto& cam : ctx.site->site.cameras()) {
     if (!cam.enabled()) continue;
-    auto model = fusion::CameraModel::fromCalibration(cam.id(), cam.calibration(), ctx.site->dir);
-    if (!model) throw std::runtime_error("camera '" + cam.id() + "' calibration: " + model.error());
+    auto model = geometry::CameraModel::fromCalibration(cam.id(), cam.calibration(), ctx.site->dir);
+    if (!model) throw std::runtime_error("camera '" + cam.id() + "' calibration: " + model.error().str());
     cameras.push_back(std::move(*model));
   }
   auto made = fusion::Fusion::create(cfg, std::move(cameras));
-  if (!made) throw std::runtime_error("fusion settings: " + made.error());
+  if (!made) throw std::runtime_error("fusion settings: " + made.error().str());
   return std::move(made).value();
 }
 

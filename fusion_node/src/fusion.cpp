@@ -9,9 +9,10 @@
 #include <unordered_set>
 
 #include "ground_kalman.hpp"
-#include "panoptes/fusion/assignment.hpp"
+#include "panoptes/common/assignment.hpp"
 #include "panoptes/fusion/time_alignment.hpp"
 #include "panoptes/fusion/triangulation.hpp"
+#include "panoptes/common/time.hpp"
 
 namespace panoptes::fusion {
 namespace {
@@ -32,7 +33,7 @@ struct Observation {
   std::uint64_t track_id = 0;
   cv::Point2d foot_px, head_px;  // distorted pixels
   cv::Point2d foot_n, head_n;    // normalized undistorted
-  GroundHit ground;
+  geometry::GroundHit ground;
   int target = -1;  // index into targets_ once assigned
   double cost = 0;  // association cost with that target
   double reprojection_px = 0;
@@ -65,7 +66,6 @@ struct Memory {
   Nanos last_seen_ns = 0;
 };
 
-Nanos nsFromSeconds(double s) { return static_cast<Nanos>(std::llround(s * 1e9)); }
 
 double distance(const cv::Point2d& a, const cv::Point2d& b) { return std::hypot(a.x - b.x, a.y - b.y); }
 
@@ -95,7 +95,7 @@ Expected<bool> checkConfig(const config::FusionConfig& c) {
 
 struct Fusion::State {
   config::FusionConfig config;
-  std::vector<CameraModel> cameras;
+  std::vector<geometry::CameraModel> cameras;
   std::vector<CameraBuffer> buffers;
   std::unordered_map<std::string, int> camera_index;
   std::vector<std::unordered_map<std::uint64_t, Memory>> memory;  // per camera: 2-D track id -> target
@@ -112,7 +112,7 @@ struct Fusion::State {
   std::vector<int> unassigned;
   std::vector<double> costs;
   std::vector<int> assignment;
-  HungarianScratch hungarian;
+  AssignmentScratch hungarian;
   std::unordered_map<std::uint64_t, int> target_of_id;
   std::vector<PointView> views;
   BodyModel body;
@@ -132,12 +132,12 @@ struct Fusion::State {
   void report(Targets* out);
 };
 
-Expected<Fusion> Fusion::create(const config::FusionConfig& config, std::vector<CameraModel> cameras) {
+Expected<Fusion> Fusion::create(const config::FusionConfig& config, std::vector<geometry::CameraModel> cameras) {
   if (cameras.empty()) return Error{"fusion: no calibrated cameras"};
   if (cameras.size() > kMaxCameras)
     return Error{"fusion: at most " + std::to_string(kMaxCameras) + " cameras, got " + std::to_string(cameras.size())};
   auto ok = checkConfig(config);
-  if (!ok) return Error{ok.error()};
+  if (!ok) return Error{ok.error().str()};
   auto state = std::make_unique<State>();
   state->config = config;
   state->body = {config.body_radius_m(), config.foot_radius_m()};
@@ -179,7 +179,7 @@ Targets Fusion::State::fuse(const Observations& arrived, Nanos step_ns) {
 }
 
 void Fusion::State::buffer(const Observations& arrived) {
-  const Nanos window = nsFromSeconds(config.sync_window_s());
+  const Nanos window = fromSeconds(config.sync_window_s());
   for (const auto& frame : arrived) {
     const auto it = camera_index.find(frame.camera_id);
     if (it == camera_index.end()) {
@@ -207,8 +207,8 @@ bool cutByImageEdge(const cv::Rect2d& box, cv::Size image) {
 }  // namespace
 
 void Fusion::State::align(Nanos step_ns, Targets* out) {
-  const Nanos window = nsFromSeconds(config.sync_window_s());
-  const Nanos timeout = nsFromSeconds(config.camera_timeout_s());
+  const Nanos window = fromSeconds(config.sync_window_s());
+  const Nanos timeout = fromSeconds(config.camera_timeout_s());
   observations.clear();
   out->cameras.resize(cameras.size());
   for (std::size_t c = 0; c < cameras.size(); ++c) {
@@ -219,7 +219,7 @@ void Fusion::State::align(Nanos step_ns, Targets* out) {
     if (frame != nullptr) {
       if (out->oldest_capture_ns == 0 || frame->capture_time_ns < out->oldest_capture_ns)
         out->oldest_capture_ns = frame->capture_time_ns;
-      const double dt = static_cast<double>(step_ns - frame->capture_time_ns) * 1e-9;
+      const double dt = toSeconds(step_ns - frame->capture_time_ns);
       const std::size_t first = observations.size();
       pixels.clear();
       for (const Track2D& track : frame->tracks) {
@@ -269,7 +269,7 @@ void Fusion::State::predict(Nanos step_ns) {
   target_of_id.clear();
   for (std::size_t i = 0; i < targets.size(); ++i) {
     Track3D& t = targets[i];
-    t.filter.predict(static_cast<double>(step_ns - t.time_ns) * 1e-9, config.process_noise());
+    t.filter.predict(toSeconds(step_ns - t.time_ns), config.process_noise());
     t.time_ns = step_ns;
     const cv::Vec2d p = t.filter.position();
     t.predicted = {p[0], p[1]};
@@ -557,7 +557,7 @@ void Fusion::State::updateTargets(Nanos step_ns) {
     t.cameras = 0;
     t.observations.clear();
     t.residual_px = 0;
-    const double unseen_s = static_cast<double>(step_ns - t.last_seen_ns) * 1e-9;
+    const double unseen_s = toSeconds(step_ns - t.last_seen_ns);
     if (t.hits == 0 || (t.state == TargetState::kTentative && unseen_s > config.tentative_max_coast_s()) ||
         (t.state != TargetState::kTentative && unseen_s > config.max_coast_s()))
       t.state = TargetState::kDeleted;
@@ -603,7 +603,7 @@ void Fusion::State::rememberAndPrune(Nanos step_ns) {
     memory[static_cast<std::size_t>(o.camera)][o.track_id] = {t.id, step_ns};
   }
   // A 2-D track not seen for as long as a target coasts is gone.
-  const Nanos forget_before = step_ns - nsFromSeconds(config.max_coast_s() + config.sync_window_s());
+  const Nanos forget_before = step_ns - fromSeconds(config.max_coast_s() + config.sync_window_s());
   std::unordered_set<std::uint64_t> deleted;
   for (const Track3D& t : targets)
     if (t.state == TargetState::kDeleted) deleted.insert(t.id);

@@ -178,7 +178,7 @@ bool forBodyPoints(const cv::Point2d& g, double h, const BodyModel& body, Visit 
 
 }  // namespace
 
-cv::Point2d footOffsetNormalized(const CameraModel& camera, const cv::Point2d& ground, double height_m,
+cv::Point2d footOffsetNormalized(const geometry::CameraModel& camera, const cv::Point2d& ground, double height_m,
                                  const BodyModel& body) {
   if (body.empty()) return {0, 0};
   // Camera coordinates of a body point g + d: R g + t + R d, with R d from
@@ -201,7 +201,7 @@ cv::Point2d footOffsetNormalized(const CameraModel& camera, const cv::Point2d& g
   return {(min_x + max_x) / 2 - c0[0] / c0[2], max_y - c0[1] / c0[2]};
 }
 
-std::optional<cv::Rect2d> bodyBox(const CameraModel& camera, const cv::Point2d& ground, double height_m,
+std::optional<cv::Rect2d> bodyBox(const geometry::CameraModel& camera, const cv::Point2d& ground, double height_m,
                                   const BodyModel& body) {
   double min_x = 1e300, max_x = -1e300, min_y = 1e300, max_y = -1e300;
   const bool ok = forBodyPoints(ground, height_m, body, [&](const cv::Point3d& X) {

@@ -3,7 +3,7 @@
 # truth. Run alone (RUN_SERIAL): ten processes share two cores.
 add_executable(pipeline_test pipeline_test.cpp e2e_support.hpp)
 target_include_directories(pipeline_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(pipeline_test PRIVATE panoptes_bus panoptes_sim panoptes_run_eval GTest::gtest_main)
+target_link_libraries(pipeline_test PRIVATE panoptes_bus panoptes_sim panoptes_eval GTest::gtest_main)
 target_compile_definitions(pipeline_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(pipeline_test camera_node tracker_node fusion_node alarm_node panoptes_site)
 panoptes_warnings(pipeline_test)
@@ -23,7 +23,7 @@ gtest_discover_tests(camera_delivery_test PROPERTIES LABELS e2e TIMEOUT 90 DISCO
 # pipeline_test.
 add_executable(fault_test fault_test.cpp e2e_support.hpp)
 target_include_directories(fault_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(fault_test PRIVATE panoptes_bus panoptes_sim panoptes_run_eval GTest::gtest_main)
+target_link_libraries(fault_test PRIVATE panoptes_bus panoptes_sim panoptes_eval GTest::gtest_main)
 target_compile_definitions(fault_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(fault_test camera_node tracker_node fusion_node alarm_node panoptes_site)
 panoptes_warnings(fault_test)

@@ -24,7 +24,7 @@
 #include "panoptes/status.pb.h"
 #include "panoptes/targets3d.pb.h"
 #include "panoptes/tracks2d.pb.h"
-#include "run_eval/run_eval.hpp"
+#include "panoptes/eval/scoring.hpp"
 #include "support/bus_fixture.hpp"
 #include "support/process.hpp"
 

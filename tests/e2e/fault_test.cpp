@@ -319,7 +319,7 @@ std::set<std::uint32_t> seenByOthers(const sim::World& world, double t_s, const 
   const auto gt = world.groundTruth(frame);
   std::set<std::uint32_t> out;
   for (std::size_t c = 0; c < world.cameras().size(); ++c) {
-    if (world.cameras()[c].id == except) continue;
+    if (world.cameras()[c].id() == except) continue;
     for (const auto& b : gt.boxes[c])
       if (b.visibility >= 0.3) out.insert(b.walker_id);
   }

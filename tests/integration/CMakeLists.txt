@@ -36,7 +36,7 @@ set_tests_properties(NetworkRule.NothingLeavesLoopback PROPERTIES
 # snapshot) and its clear; the node on one vendor, the rest on the other.
 add_executable(alarm_node_test alarm_node_test.cpp)
 target_include_directories(alarm_node_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(alarm_node_test PRIVATE panoptes_bus panoptes_fusion opencv_imgcodecs opencv_calib3d
+target_link_libraries(alarm_node_test PRIVATE panoptes_bus panoptes_geometry opencv_imgcodecs opencv_calib3d
   GTest::gtest_main)
 target_compile_definitions(alarm_node_test PRIVATE ALARM_NODE="$<TARGET_FILE:alarm_node>")
 add_dependencies(alarm_node_test alarm_node)

@@ -17,7 +17,7 @@
 #include "panoptes/bus/typed.hpp"
 #include "panoptes/common/time.hpp"
 #include "panoptes/frame.pb.h"
-#include "panoptes/fusion/camera_model.hpp"
+#include "panoptes/geometry/camera_model.hpp"
 #include "panoptes/status.pb.h"
 #include "panoptes/targets3d.pb.h"
 #include "support/bus_fixture.hpp"
@@ -57,13 +57,13 @@ TEST_P(AlarmNodeProcess, LateJoinerGetsTheActiveAlarmWithItsSnapshotAndThenItsCl
   const std::string dir = ::testing::TempDir();
 
   // A 2 m square zone around the ground point under pixel (320, 360) of cam1.
-  auto model = fusion::CameraModel::create(
+  auto model = geometry::CameraModel::create(
       "cam1", cv::Matx33d(395.16709009121649, 0, 319.5, 0, 395.16709009121649, 239.5, 0, 0, 1),
       {-0.06, 0.012, 0, 0}, cv::Matx33d::eye(), {0, 0, 0}, {640, 480});
   ASSERT_TRUE(model);
   cv::Matx33d R;
   cv::Rodrigues(cv::Vec3d(1.9705208277526582, -0.993887807464237, 0.53295303048019549), R);
-  model = fusion::CameraModel::create("cam1", model->K(), model->distortion(), R,
+  model = geometry::CameraModel::create("cam1", model->K(), model->distortion(), R,
                                       {-0.16782806430601532, 2.5461028079068129, 3.0346654234693378}, {640, 480});
   ASSERT_TRUE(model);
   const auto hit = model->groundHit({320, 360});

@@ -1,5 +1,6 @@
 add_subdirectory(common)
 add_subdirectory(sim)
+add_subdirectory(eval)
 add_subdirectory(tracker)
 add_subdirectory(fusion)
 add_subdirectory(alarm)

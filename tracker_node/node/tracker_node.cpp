@@ -9,7 +9,7 @@
 
 #include "panoptes/common/frame_codec.hpp"
 #include "panoptes/tracker/geometry.hpp"
-#include "panoptes/tracker/mot_metrics.hpp"
+#include "panoptes/eval/mot.hpp"
 
 namespace panoptes::tracker_node {
 
@@ -30,8 +30,8 @@ tracker::Tracker makeTracker(const NodeContext& ctx, const config::TrackerConfig
   tracker::PersonSize person;
   const config::Camera& camera = *config::findCamera(ctx.site->site, ctx.camera_id);
   if (cfg.use_geometry() && camera.calibration().has_extrinsics()) {
-    auto model = fusion::CameraModel::fromCalibration(ctx.camera_id, camera.calibration(), ctx.site->dir);
-    if (!model) throw std::runtime_error(model.error());
+    auto model = geometry::CameraModel::fromCalibration(ctx.camera_id, camera.calibration(), ctx.site->dir);
+    if (!model) throw std::runtime_error(model.error().str());
     person = tracker::personSizeFrom(*model, cfg.person_height_m(), cfg.person_width_m());
   } else if (cfg.use_geometry()) {
     spdlog::info("camera '{}' has no extrinsics: blobs are split by tracker.person_aspect", ctx.camera_id);
@@ -204,7 +204,7 @@ void TrackerNode::process(const bus::Sample<msg::Frame>& s) {
   if (mot_.is_open())
     for (const auto& t : tracks)
       if (t.state == tracker::TrackState::kConfirmed || t.state == tracker::TrackState::kCoasting)
-        mot_ << tracker::motResultLine(static_cast<int>(s.msg.seq()), t) << '\n';
+        mot_ << eval::motResultLine(static_cast<int>(s.msg.seq()), t.id, t.box, t.score) << '\n';
   if (!annotate_path_.empty()) annotate(image, tracks);
 
   std::lock_guard lock(mutex_);

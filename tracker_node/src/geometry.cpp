@@ -5,7 +5,7 @@
 
 namespace panoptes::tracker {
 
-PersonSize personSizeFrom(const fusion::CameraModel& camera, double height_m, double width_m) {
+PersonSize personSizeFrom(const geometry::CameraModel& camera, double height_m, double width_m) {
   return [camera, height_m, width_m](const cv::Point2d& foot) -> std::optional<cv::Size2d> {
     const auto hit = camera.groundHit(foot);
     if (!hit) return std::nullopt;

@@ -8,9 +8,10 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "color_model.hpp"
-#include "panoptes/tracker/assignment.hpp"
+#include "panoptes/common/assignment.hpp"
 #include "panoptes/tracker/detection.hpp"
 #include "panoptes/tracker/template_match.hpp"
+#include "panoptes/common/time.hpp"
 
 namespace panoptes::tracker {
 
@@ -37,12 +38,6 @@ const char* name(TrackState state) {
     case TrackState::kDeleted: return "DELETED";
   }
   return "?";
-}
-
-double iou(const cv::Rect2d& a, const cv::Rect2d& b) {
-  const double inter = (a & b).area();
-  const double uni = a.area() + b.area() - inter;
-  return uni > 0 ? inter / uni : 0.0;
 }
 
 namespace {
@@ -343,7 +338,7 @@ struct Tracker::Impl {
         cost[static_cast<std::size_t>(i) * nd + j] = (1 - w) * (1 - overlap) + w * (1 - appearance);
       }
     }
-    const auto assigned = minCostAssignment(cost, nt, nd);
+    const auto assigned = solveAssignment(cost, nt, nd);
     for (int i = 0; i < nt; ++i) {
       if (assigned[i] >= 0 && cost[static_cast<std::size_t>(i) * nd + assigned[i]] < kForbidden / 2) {
         tracks[i]->detection = assigned[i];
@@ -465,7 +460,7 @@ struct Tracker::Impl {
   Tracks step(const cv::Mat& frame, std::int64_t t_ns) {
     if (frame.empty() || (frame.type() != CV_8UC3 && frame.type() != CV_8UC1)) return {};
     if (frame.size() != size) restart(frame.size());
-    const double dt = frames == 0 ? 0.0 : std::max(0.0, static_cast<double>(t_ns - last_ns) * 1e-9);
+    const double dt = frames == 0 ? 0.0 : std::max(0.0, toSeconds(t_ns - last_ns));
     last_ns = t_ns;
     ++frames;
     preprocess(frame);
@@ -527,7 +522,7 @@ struct Tracker::Impl {
       if (!z) {
         t.kf.statePost = t.kf.statePre.clone();
         t.kf.errorCovPost = t.kf.errorCovPre.clone();
-        t.out.coast_s = static_cast<double>(t_ns - t.last_measured_ns) * 1e-9;
+        t.out.coast_s = toSeconds(t_ns - t.last_measured_ns);
         t.out.method = MatchMethod::kPrediction;
         t.out.score = 0;
         if (t.out.state == TrackState::kTentative || t.out.coast_s > config.max_coast_s() ||
@@ -644,7 +639,7 @@ struct Tracker::Impl {
   }
 };
 
-Result<Tracker> Tracker::create(const config::TrackerConfig& config, std::vector<cv::Mat> templates,
+Expected<Tracker> Tracker::create(const config::TrackerConfig& config, std::vector<cv::Mat> templates,
                                 PersonSize person_size) {
   if (auto e = checkConfig(config)) return *e;
   if (config.mode() == config::MODE_TEMPLATE_ONLY) {

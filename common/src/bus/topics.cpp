@@ -6,9 +6,9 @@ namespace panoptes::bus {
 
 namespace {
 
-// The QoS table of DESIGN.md. Writers are KEEP_LAST everywhere: Fast DDS
+// The QoS table of docs/architecture.md. Writers are KEEP_LAST everywhere: Fast DDS
 // 2.9.1 stops delivering on keyed topics with a KEEP_ALL writer once
-// max_samples_per_instance is reached (DDS-NOTES.md).
+// max_samples_per_instance is reached (docs/dds.md).
 constexpr std::array<TopicSpec, 5> kTopics = {{
     // Frames: newest wins; a late frame is worth nothing.
     {Topic::Frames, "panoptes/frames", "panoptes.msg.Frame", true, Reliability::BestEffort,

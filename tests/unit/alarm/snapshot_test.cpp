@@ -34,7 +34,7 @@ std::shared_ptr<const msg::Frame> frameOf(const sim::World& world, std::size_t c
   auto out = std::make_shared<msg::Frame>();
   std::string error;
   EXPECT_TRUE(encodeFrame(bgr, enc, 90, out.get(), &error)) << error;
-  out->set_camera_id(world.cameras()[camera].id);
+  out->set_camera_id(world.cameras()[camera].id());
   out->set_capture_time_ns(world.groundTruth(f).time_ns);
   return out;
 }
@@ -69,7 +69,7 @@ TEST(AlarmSnapshot, TheCropOfARenderedFrameHoldsTheWalker) {
   Scene s = scene();
   const Sight sight = findSight(s.world);
   ASSERT_GE(sight.frame, 0) << "no fully visible walker in the standard scenario";
-  const std::string cam = s.world.cameras()[sight.camera].id;
+  const std::string cam = s.world.cameras()[sight.camera].id();
   for (const msg::Encoding enc : {msg::BGR8, msg::JPEG}) {
     FrameStore frames(s.cutter.cameras());
     frames.put(frameOf(s.world, sight.camera, sight.frame, enc));
@@ -103,7 +103,7 @@ TEST(AlarmSnapshot, AResizedFrameIsCutAtItsOwnScale) {
   cv::resize(bgr, half, {bgr.cols / 2, bgr.rows / 2});
   auto f = std::make_shared<msg::Frame>();
   ASSERT_TRUE(encodeFrame(half, msg::BGR8, 90, f.get()));
-  f->set_camera_id(s.world.cameras()[sight.camera].id);
+  f->set_camera_id(s.world.cameras()[sight.camera].id());
   f->set_capture_time_ns(s.world.groundTruth(sight.frame).time_ns);
   FrameStore frames(s.cutter.cameras());
   frames.put(f);
@@ -119,7 +119,7 @@ TEST(AlarmSnapshot, NoSnapshotFromAnOldFrameAnUnwantedCameraOrBehindTheCamera) {
   Scene s = scene();
   const Sight sight = findSight(s.world);
   ASSERT_GE(sight.frame, 0);
-  const std::string cam = s.world.cameras()[sight.camera].id;
+  const std::string cam = s.world.cameras()[sight.camera].id();
   FrameStore frames(s.cutter.cameras());
   frames.put(frameOf(s.world, sight.camera, sight.frame, msg::JPEG));
   SnapshotTarget t{sight.walker.position, sight.walker.height_m, {cam}, s.world.groundTruth(sight.frame).time_ns};
@@ -129,8 +129,9 @@ TEST(AlarmSnapshot, NoSnapshotFromAnOldFrameAnUnwantedCameraOrBehindTheCamera) {
   EXPECT_FALSE(s.cutter.cut(late, frames));
   // 2 m behind the camera: no box.
   const auto& model = s.world.cameras()[sight.camera];
-  const cv::Vec3d axis = model.R.t() * cv::Vec3d(0, 0, 1);
-  const cv::Point3d behind = model.centre() - 2.0 * cv::Point3d(axis[0], axis[1], axis[2]);
+  const cv::Vec3d axis = model.R().t() * cv::Vec3d(0, 0, 1);
+  const cv::Vec3d behind_v = model.center() - 2.0 * axis;
+  const cv::Point3d behind(behind_v[0], behind_v[1], behind_v[2]);
   EXPECT_FALSE(s.cutter.boxIn(cam, {behind, 0.1, {cam}, t.time_ns}, 640, 480));
   // A store only keeps the cameras it wants, and the newest frame of each.
   FrameStore only(std::set<std::string>{"camX"});

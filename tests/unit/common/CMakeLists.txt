@@ -1,5 +1,11 @@
-# common/ unit tests: config, flags, time (no DDS).
-add_executable(common_unit_tests config_test.cpp flags_test.cpp)
-target_link_libraries(common_unit_tests PRIVATE panoptes_config panoptes_node GTest::gtest_main)
+# common/ unit tests: config, flags, time, assignment, geometry (no DDS).
+add_executable(common_unit_tests
+  assignment_test.cpp
+  camera_model_test.cpp
+  chessboard_test.cpp
+  config_test.cpp
+  flags_test.cpp)
+target_link_libraries(common_unit_tests PRIVATE panoptes_config panoptes_node panoptes_geometry
+  opencv_calib3d opencv_imgproc opencv_imgcodecs GTest::gtest_main)
 panoptes_warnings(common_unit_tests)
 gtest_discover_tests(common_unit_tests PROPERTIES LABELS unit)

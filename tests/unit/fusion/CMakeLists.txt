@@ -1,7 +1,5 @@
 # fusion tests: the fusion core in memory (suites Fusion*, Calib*)
 add_executable(fusion_unit_tests
-  camera_model_test.cpp
-  chessboard_test.cpp
   fusion_test.cpp
   triangulation_test.cpp)
 target_link_libraries(fusion_unit_tests PRIVATE panoptes_fusion opencv_calib3d opencv_imgproc opencv_imgcodecs

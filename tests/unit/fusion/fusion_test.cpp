@@ -28,7 +28,7 @@ std::uint64_t alwaysSeen(std::size_t camera, std::size_t walker, double) {
   return 100 * (camera + 1) + walker + 1;
 }
 
-CameraTracks frameOf(const std::vector<CameraModel>& rig, std::size_t c, const std::vector<Walker>& walkers,
+CameraTracks frameOf(const std::vector<geometry::CameraModel>& rig, std::size_t c, const std::vector<Walker>& walkers,
                      double s, const Visibility& visible) {
   CameraTracks f;
   f.camera_id = rig[c].id();
@@ -41,9 +41,9 @@ CameraTracks frameOf(const std::vector<CameraModel>& rig, std::size_t c, const s
   return f;
 }
 
-Fusion makeFusion(std::vector<CameraModel> rig, config::FusionConfig cfg = {}) {
+Fusion makeFusion(std::vector<geometry::CameraModel> rig, config::FusionConfig cfg = {}) {
   auto f = Fusion::create(cfg, std::move(rig));
-  EXPECT_TRUE(f.ok()) << f.error();
+  EXPECT_TRUE(f.ok()) << f.error().str();
   return std::move(f).value();
 }
 
@@ -69,7 +69,7 @@ std::size_t live(const Targets& out) {
 
 // Runs `seconds` at `fps` with every camera in step; returns for each
 // walker the global ids it was given (after the first `settle_s`).
-std::vector<std::set<std::uint64_t>> run(Fusion& fusion, const std::vector<CameraModel>& rig,
+std::vector<std::set<std::uint64_t>> run(Fusion& fusion, const std::vector<geometry::CameraModel>& rig,
                                          const std::vector<Walker>& walkers, const Visibility& visible,
                                          double seconds, double fps = 15, double settle_s = 0.5,
                                          double match_m = 0.3, std::vector<Targets>* all = nullptr) {
@@ -452,13 +452,13 @@ TEST(FusionTimeAlignment, PredictTrackMovesBoxAndFoot) {
 }
 
 TEST(FusionCreate, ErrorsAreValues) {
-  EXPECT_NE(Fusion::create({}, {}).error().find("no calibrated cameras"), std::string::npos);
+  EXPECT_NE(Fusion::create({}, {}).error().str().find("no calibrated cameras"), std::string::npos);
   auto rig = ringRig(2);
-  std::vector<CameraModel> twice = {rig[0], rig[0]};
-  EXPECT_NE(Fusion::create({}, twice).error().find("duplicate camera id 'cam1'"), std::string::npos);
+  std::vector<geometry::CameraModel> twice = {rig[0], rig[0]};
+  EXPECT_NE(Fusion::create({}, twice).error().str().find("duplicate camera id 'cam1'"), std::string::npos);
   config::FusionConfig bad;
   bad.set_gate_ground_m(-1);
-  EXPECT_NE(Fusion::create(bad, rig).error().find("gate_ground_m"), std::string::npos);
+  EXPECT_NE(Fusion::create(bad, rig).error().str().find("gate_ground_m"), std::string::npos);
   config::FusionConfig zero_hits;
   zero_hits.set_confirm_hits(0);
   EXPECT_FALSE(Fusion::create(zero_hits, rig).ok());

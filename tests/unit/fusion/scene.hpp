@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "panoptes/config/fusion.pb.h"
-#include "panoptes/fusion/camera_model.hpp"
+#include "panoptes/geometry/camera_model.hpp"
 #include "panoptes/fusion/triangulation.hpp"
 #include "panoptes/fusion/types.hpp"
 
@@ -17,13 +17,13 @@ inline cv::Matx33d defaultK() { return {800, 0, 640, 0, 800, 360, 0, 0, 1}; }
 
 // n cameras on a circle of radius 12 m around (0, 0), 5 m high, looking at
 // the origin; 1280x720, optional distortion.
-inline std::vector<CameraModel> ringRig(int n, std::vector<double> distortion = {}) {
-  std::vector<CameraModel> rig;
+inline std::vector<geometry::CameraModel> ringRig(int n, std::vector<double> distortion = {}) {
+  std::vector<geometry::CameraModel> rig;
   for (int i = 0; i < n; ++i) {
     const double a = 2 * CV_PI * i / n + 0.3;
-    auto cam = cameraLookingAt("cam" + std::to_string(i + 1), defaultK(), distortion,
+    auto cam = geometry::cameraLookingAt("cam" + std::to_string(i + 1), defaultK(), distortion,
                                {12 * std::cos(a), 12 * std::sin(a), 5}, {0, 0, 0}, {1280, 720});
-    EXPECT_TRUE(cam.ok()) << cam.error();
+    EXPECT_TRUE(cam.ok()) << cam.error().str();
     rig.push_back(*cam);
   }
   return rig;
@@ -40,7 +40,7 @@ inline BodyModel defaultBody() {
 // A walker of `height_m` standing at `ground` seen by `camera`: the box of
 // the body model, foot at its bottom centre, image velocity of the foot.
 // nullopt when the box leaves the image.
-inline std::optional<Track2D> observe(const CameraModel& camera, const cv::Point2d& ground, std::uint64_t id,
+inline std::optional<Track2D> observe(const geometry::CameraModel& camera, const cv::Point2d& ground, std::uint64_t id,
                                       const cv::Point2d& velocity_m_s = {0, 0}, double height_m = 1.7,
                                       const BodyModel& body = defaultBody()) {
   const auto box = bodyBox(camera, ground, height_m, body);

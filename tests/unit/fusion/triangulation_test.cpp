@@ -15,7 +15,7 @@ using testing::ringRig;
 // the SVD and Gauss-Newton over ~10 m distances, far below 1e-6 m (1 um).
 constexpr double kExactM = 1e-6;
 
-std::vector<PointView> viewsOf(const std::vector<CameraModel>& rig, const cv::Point3d& X, bool through_pixels) {
+std::vector<PointView> viewsOf(const std::vector<geometry::CameraModel>& rig, const cv::Point3d& X, bool through_pixels) {
   std::vector<PointView> views;
   for (const auto& cam : rig) {
     auto n = cam.projectNormalized(X);
@@ -121,7 +121,7 @@ TEST(FusionTriangulation, HeightAboveGroundPoint) {
   const auto rig = ringRig(3);
   const cv::Point3d head(1, 1, 1.8);
   for (std::size_t n = 1; n <= 3; ++n) {
-    std::vector<CameraModel> some(rig.begin(), rig.begin() + static_cast<std::ptrdiff_t>(n));
+    std::vector<geometry::CameraModel> some(rig.begin(), rig.begin() + static_cast<std::ptrdiff_t>(n));
     const auto h = heightAbove({1, 1}, viewsOf(some, head, false));
     ASSERT_TRUE(h.has_value());
     EXPECT_NEAR(*h, 1.8, kExactM);
@@ -133,7 +133,7 @@ TEST(FusionTriangulation, DegenerateInputs) {
   std::vector<PointView> none;
   EXPECT_FALSE(triangulatePoint(none).has_value());
   EXPECT_FALSE(triangulateOnGround(none).has_value());
-  const std::vector<CameraModel> first{rig[0]};
+  const std::vector<geometry::CameraModel> first{rig[0]};
   const auto one = viewsOf(first, {0, 0, 1}, false);
   EXPECT_FALSE(triangulatePoint(one).has_value());  // needs two views
 }

@@ -116,8 +116,7 @@ TEST(SimWorld, StandardScenarioBuildsWithEveryBehaviour) {
   EXPECT_EQ(w.frameCount(), 900);
   EXPECT_DOUBLE_EQ(w.fps(), 15.0);
   for (const auto& c : w.cameras()) {
-    EXPECT_EQ(c.width, 640);
-    EXPECT_EQ(c.height, 480);
+    EXPECT_EQ(c.imageSize(), cv::Size(640, 480));
   }
   std::set<std::string> kinds, rules;
   for (const auto& e : w.expectedEvents()) {
@@ -159,7 +158,7 @@ TEST(SimWorld, CalibrationInTheSiteReproducesTheCameras) {
   ASSERT_EQ(w2.cameras().size(), w.cameras().size());
   for (std::size_t c = 0; c < w.cameras().size(); ++c) {
     for (const cv::Point3d p : {cv::Point3d(1, 1, 0), cv::Point3d(6, 4, 1.7), cv::Point3d(11, 7, 0.5)}) {
-      const cv::Point2d a = w.cameras()[c].project(p), b = w2.cameras()[c].project(p);
+      const cv::Point2d a = *w.cameras()[c].project(p), b = *w2.cameras()[c].project(p);
       EXPECT_NEAR(a.x, b.x, 1e-6);  // the text round trip keeps doubles exactly; 1e-6 px is far below any use
       EXPECT_NEAR(a.y, b.y, 1e-6);
     }

@@ -113,7 +113,7 @@ TEST(TrackerBlobs, HiddenFeetAreExtendedToThePersonsHeight) {
 // of the person at the same place.
 TEST(TrackerGeometry, PersonSizeMatchesTheProjectedPerson) {
   const cv::Matx33d K(500, 0, 320, 0, 500, 240, 0, 0, 1);
-  auto cam = fusion::cameraLookingAt("cam", K, {}, {0, -8, 4}, {0, 0, 0}, {640, 480});
+  auto cam = geometry::cameraLookingAt("cam", K, {}, {0, -8, 4}, {0, 0, 0}, {640, 480});
   ASSERT_TRUE(cam);
   const PersonSize size = personSizeFrom(*cam, 1.8, 0.5);
   const auto foot = cam->project({1, 0, 0});
@@ -132,7 +132,7 @@ TEST(TrackerGeometry, PersonSizeMatchesTheProjectedPerson) {
   const auto far = size(*cam->project({1, 10, 0}));
   ASSERT_TRUE(far);
   EXPECT_LT(far->height, 0.7 * got->height);
-  auto level = fusion::cameraLookingAt("level", K, {}, {0, -8, 4}, {0, 0, 3}, {640, 480});
+  auto level = geometry::cameraLookingAt("level", K, {}, {0, -8, 4}, {0, 0, 3}, {640, 480});
   ASSERT_TRUE(level);
   EXPECT_FALSE(personSizeFrom(*level, 1.8, 0.5)({320, 10}));
 }

@@ -4,7 +4,7 @@
 
 #include "panoptes/sim/world.hpp"
 #include "panoptes/tracker/geometry.hpp"
-#include "panoptes/tracker/mot_metrics.hpp"
+#include "panoptes/eval/mot.hpp"
 #include "panoptes/tracker/tracker.hpp"
 
 namespace panoptes::tracker {
@@ -17,12 +17,12 @@ TEST(TrackerSimRegression, StandardScenarioCam1First20Seconds) {
   // As tracker_node runs it: with the camera's calibration for the size of
   // a person at each place.
   const config::TrackerConfig settings;
-  auto camera = fusion::CameraModel::fromCalibration("cam1", world->site().cameras(0).calibration());
-  ASSERT_TRUE(camera) << camera.error();
+  auto camera = geometry::CameraModel::fromCalibration("cam1", world->site().cameras(0).calibration());
+  ASSERT_TRUE(camera) << camera.error().str();
   auto tracker = Tracker::create(settings, {}, personSizeFrom(*camera, settings.person_height_m(), settings.person_width_m()));
   ASSERT_TRUE(tracker.ok());
   const int frames = std::min(world->frameCount(), static_cast<int>(20 * world->fps()));
-  std::vector<MotEntry> gt, results;
+  std::vector<eval::MotEntry> gt, results;
   cv::Mat bgr;
   for (int f = 0; f < frames; ++f) {
     if (world->inOutage(0, f)) continue;
@@ -34,8 +34,8 @@ TEST(TrackerSimRegression, StandardScenarioCam1First20Seconds) {
       if (t.state == TrackState::kConfirmed) results.push_back({f + 1, static_cast<long>(t.id), t.box, t.score, 1, 1});
     }
   }
-  const MotMetrics m = evaluateMot(gt, results);
-  std::printf("sim regression cam1 20 s: %s\n", summary(m).c_str());
+  const eval::MotMetrics m = eval::evaluateMot(gt, results);
+  std::printf("sim regression cam1 20 s: %s\n", eval::summary(m).c_str());
   // Measured: MOTA 0.875, IDF1 0.93, 1 ID switch (5 walkers, two of them
   // side by side; CCOEFF_NORMED, clean detection boxes reported,
   // re-anchoring, hidden targets coasting).

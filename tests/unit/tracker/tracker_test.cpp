@@ -6,7 +6,7 @@
 #include <set>
 
 #include "panoptes/tracker/detection.hpp"
-#include "panoptes/tracker/mot_metrics.hpp"
+#include "panoptes/eval/mot.hpp"
 #include "panoptes/tracker/template_match.hpp"
 #include "panoptes/tracker/tracker.hpp"
 #include "synthetic_scene.hpp"
@@ -344,7 +344,7 @@ TEST(TrackerRegression, SyntheticSequenceMotaAndIdf1) {
   scene.add({{300, 20}, {-1.0, 1.2}, {20, 52}, {170, 60, 170}, 1.004, kEnter + 20});
   scene.addOccluder(cv::Rect(230, 40, 30, 130));
   Tracker tracker = make();
-  std::vector<MotEntry> gt, results;
+  std::vector<eval::MotEntry> gt, results;
   cv::Mat image;
   for (int f = 0; f < kEnter + 110; ++f) {
     std::vector<TruthBox> truth;
@@ -356,10 +356,10 @@ TEST(TrackerRegression, SyntheticSequenceMotaAndIdf1) {
       }
     }
   }
-  const MotMetrics m = evaluateMot(gt, results);
+  const eval::MotMetrics m = eval::evaluateMot(gt, results);
   RecordProperty("mota", std::to_string(m.mota));
   RecordProperty("idf1", std::to_string(m.idf1));
-  std::printf("synthetic regression: %s\n", summary(m).c_str());
+  std::printf("synthetic regression: %s\n", eval::summary(m).c_str());
   // Measured when written: MOTA 0.81, IDF1 0.79 (4 walkers, 2 crossings,
   // one pillar). The thresholds sit about 0.1 below, so that a change
   // that breaks occlusion handling or identity keeping fails here while

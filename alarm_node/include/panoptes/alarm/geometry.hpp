@@ -1,6 +1,6 @@
 #pragma once
 // Ground-plane geometry for the rules: world metres, x and y on the ground,
-// z up (DESIGN.md, Geometry), so "left of a->b" is the counter-clockwise side.
+// z up (docs/architecture.md, Geometry), so "left of a->b" is the counter-clockwise side.
 
 #include <vector>
 

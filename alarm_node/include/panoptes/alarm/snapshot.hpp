@@ -21,7 +21,7 @@
 
 #include "panoptes/config/site.pb.h"
 #include "panoptes/frame.pb.h"
-#include "panoptes/fusion/camera_model.hpp"
+#include "panoptes/geometry/camera_model.hpp"
 
 namespace panoptes::alarm {
 
@@ -85,7 +85,7 @@ class SnapshotCutter {
 
  private:
   SnapshotOptions options_;
-  std::map<std::string, fusion::CameraModel> models_;
+  std::map<std::string, geometry::CameraModel> models_;
 };
 
 }  // namespace panoptes::alarm

@@ -1,5 +1,5 @@
 #pragma once
-// The topics of Panoptes and their QoS: one table, in code (DESIGN.md, Data
+// The topics of Panoptes and their QoS: one table, in code (docs/architecture.md, Data
 // flow). Backends translate a TopicSpec into vendor QoS; nothing else does.
 
 #include <cstdint>
@@ -21,7 +21,7 @@ struct TopicSpec {
   bool keyed;                   // Envelope.key identifies an instance
   Reliability reliability;
   Durability durability;
-  std::int32_t depth;           // KEEP_LAST depth (per instance); never KEEP_ALL (DDS-NOTES.md)
+  std::int32_t depth;           // KEEP_LAST depth (per instance); never KEEP_ALL (docs/dds.md)
   double liveliness_lease_s;    // 0: infinite (automatic liveliness otherwise)
   double max_blocking_s;        // reliable writers block at most this long
 };

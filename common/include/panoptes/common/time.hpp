@@ -3,6 +3,7 @@
 // host's (or simulator's) clock; durations are measured on the steady clock.
 
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <deque>
 #include <string>
@@ -16,9 +17,16 @@ constexpr Nanos kNsPerMs = 1'000'000;
 
 Nanos wallNs();     // system clock, ns since the Unix epoch
 Nanos steadyNs();   // steady clock, ns since an arbitrary start
+// The one conversion between seconds (double) and ns: to the nearest ns,
+// so that a value written in seconds comes back as the ns it came from.
 inline double toSeconds(Nanos ns) { return static_cast<double>(ns) * 1e-9; }
 inline double toMs(Nanos ns) { return static_cast<double>(ns) * 1e-6; }
-inline Nanos fromSeconds(double s) { return static_cast<Nanos>(s * 1e9); }
+inline Nanos fromSeconds(double s) { return static_cast<Nanos>(std::llround(s * 1e9)); }
+// Capture time of frame k of a stream that started at `start` (ns) at `fps`:
+// every camera of a scenario gives frame k the same time.
+inline Nanos frameTimeNs(Nanos start, std::int64_t k, double fps) {
+  return start + static_cast<Nanos>(std::llround(static_cast<double>(k) * 1e9 / fps));
+}
 // "2026-12-13T09:46:25.123Z"
 std::string formatIso(Nanos wall_ns);
 
@@ -35,6 +43,10 @@ class RateMeter {
   std::deque<std::pair<Nanos, std::uint64_t>> events_;
   std::uint64_t total_ = 0;
 };
+
+// Percentile p in [0, 100] of `values`, linear between ranks (the method
+// numpy calls "linear"); 0 when empty. The one percentile of the project.
+double percentile(std::vector<double> values, double p);
 
 // Percentiles of the values added since the last reset (bounded reservoir).
 class Percentiles {

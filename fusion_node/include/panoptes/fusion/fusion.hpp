@@ -51,8 +51,8 @@
 #include <vector>
 
 #include "panoptes/config/fusion.pb.h"
-#include "panoptes/fusion/camera_model.hpp"
-#include "panoptes/fusion/expected.hpp"
+#include "panoptes/geometry/camera_model.hpp"
+#include "panoptes/common/expected.hpp"
 #include "panoptes/fusion/types.hpp"
 
 namespace panoptes::fusion {
@@ -60,7 +60,7 @@ namespace panoptes::fusion {
 class Fusion {
  public:
   // Errors: no cameras, duplicate camera ids, bad config values.
-  static Expected<Fusion> create(const config::FusionConfig& config, std::vector<CameraModel> cameras);
+  static Expected<Fusion> create(const config::FusionConfig& config, std::vector<geometry::CameraModel> cameras);
 
   Fusion(Fusion&&) noexcept;
   Fusion& operator=(Fusion&&) noexcept;

@@ -1,5 +1,5 @@
 #pragma once
-// Time alignment (DESIGN.md, Time): each camera's frames of 2-D tracks are
+// Time alignment (docs/architecture.md, Time): each camera's frames of 2-D tracks are
 // buffered by capture time; a fusion step at time T takes, per camera, the
 // frame nearest to T within the sync window and moves its tracks to T with
 // their image velocity.

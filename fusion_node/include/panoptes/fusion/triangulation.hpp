@@ -6,14 +6,14 @@
 
 #include <opencv2/core.hpp>
 
-#include "panoptes/fusion/camera_model.hpp"
+#include "panoptes/geometry/camera_model.hpp"
 
 namespace panoptes::fusion {
 
 // One camera's view of a point: the camera and the point in normalized
-// undistorted coordinates (CameraModel::undistort).
+// undistorted coordinates (geometry::CameraModel::undistort).
 struct PointView {
-  const CameraModel* camera = nullptr;
+  const geometry::CameraModel* camera = nullptr;
   cv::Point2d normalized;
 };
 
@@ -52,12 +52,12 @@ struct BodyModel {
 // projection of `ground`, in normalized coordinates (12 points per ring;
 // the box corners fall within ~1% of the radius of the exact silhouette).
 // Zero when part of the body is behind the camera.
-cv::Point2d footOffsetNormalized(const CameraModel& camera, const cv::Point2d& ground, double height_m,
+cv::Point2d footOffsetNormalized(const geometry::CameraModel& camera, const cv::Point2d& ground, double height_m,
                                  const BodyModel& body);
 
 // The box of that body in pixels (distortion applied to the sampled points):
 // what a perfect 2-D tracker reports. For tests and simulations.
-std::optional<cv::Rect2d> bodyBox(const CameraModel& camera, const cv::Point2d& ground, double height_m,
+std::optional<cv::Rect2d> bodyBox(const geometry::CameraModel& camera, const cv::Point2d& ground, double height_m,
                                   const BodyModel& body);
 
 }  // namespace panoptes::fusion

@@ -12,6 +12,8 @@
 
 #include <opencv2/core/types.hpp>
 
+#include "panoptes/common/expected.hpp"
+
 namespace panoptes::tracker {
 
 enum class TrackState : std::uint8_t {
@@ -51,31 +53,5 @@ struct Track {
   std::vector<cv::Point2d> path;    // foot points, oldest first, at most max_path
 };
 using Tracks = std::vector<Track>;
-
-// A setting the caller must fix: the field named as in tracker.proto.
-struct Error {
-  std::string field;
-  std::string message;
-  std::string str() const { return field.empty() ? message : field + ": " + message; }
-};
-
-// A value or the Error that prevented it (std::expected is C++23).
-template <class T>
-class Result {
- public:
-  Result(T value) : value_(std::move(value)) {}  // NOLINT: implicit on purpose
-  Result(Error error) : error_(std::move(error)) {}  // NOLINT
-  bool ok() const { return value_.has_value(); }
-  explicit operator bool() const { return ok(); }
-  T& value() { return *value_; }
-  const T& value() const { return *value_; }
-  T& operator*() { return *value_; }
-  T* operator->() { return &*value_; }
-  const Error& error() const { return error_; }
-
- private:
-  std::optional<T> value_;
-  Error error_;
-};
 
 }  // namespace panoptes::tracker

@@ -19,6 +19,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "panoptes/config/tracker.pb.h"
+#include "panoptes/geometry/box.hpp"
 #include "panoptes/tracker/detection.hpp"
 #include "panoptes/tracker/track.hpp"
 
@@ -34,7 +35,7 @@ class Tracker {
   // cropped from the first frame) are required; they are ignored otherwise.
   // With `person_size` (from the camera's calibration, see geometry.hpp)
   // blobs of people side by side are split by the expected width of one.
-  static Result<Tracker> create(const config::TrackerConfig& config,
+  static Expected<Tracker> create(const config::TrackerConfig& config,
                                 std::vector<cv::Mat> templates = {}, PersonSize person_size = {});
 
   Tracker(Tracker&&) noexcept;
@@ -61,6 +62,6 @@ class Tracker {
 
 // The bottom centre of a box: where the target stands.
 inline cv::Point2d footPoint(const cv::Rect2d& box) { return {box.x + box.width / 2, box.y + box.height}; }
-double iou(const cv::Rect2d& a, const cv::Rect2d& b);
+using geometry::iou;  // the one definition, panoptes/geometry/box.hpp
 
 }  // namespace panoptes::tracker
