@@ -51,6 +51,9 @@
 #include "observations.hpp"
 #include "panoptes/alarm/engine.hpp"
 #include "panoptes/common/assignment.hpp"
+#include "panoptes/common/time.hpp"
+#include "panoptes/eval/events.hpp"
+#include "panoptes/eval/targets.hpp"
 #include "panoptes/fusion/fusion.hpp"
 #include "panoptes/sim/world.hpp"
 
@@ -69,48 +72,21 @@ const char* inputName(Input in) {
   return "";
 }
 
-struct Event {
-  double time_s = 0;
-  std::uint64_t target = 0;  // walker id; 0: a camera event
-  std::string camera;
-  std::string direction;
-  bool matched = false;
-};
-
-struct Answer {
-  double time_s = 0;
-  std::uint64_t target = 0;  // walker id (0: none)
+// What an alarm says beyond what the matching needs (for the printout).
+struct AlarmInfo {
   std::uint64_t global_id = 0;
-  std::string camera;
-  std::string direction;
-  std::string cameras;       // cameras that saw the target
-  double age_s = -1;         // target age at the alarm (fusion input), seconds
-  bool matched = false;
+  std::string cameras;  // cameras that saw the target
+  double age_s = -1;    // target age at the alarm (fusion input), seconds
 };
 
-// One rule and one kind of its alarm (RAISED, or CLEARED for zone exits).
+// One rule and one kind of event (zone_enter, zone_exit, tripwire, ...).
 struct Channel {
   std::string rule_id;
-  std::string what;          // "zone_enter", "zone_exit", "tripwire", ...
-  double budget_s = 0;       // debounce + one step
-  std::vector<Event> events;
-  std::vector<Answer> answers;
+  std::string what;
+  double budget_s = 0;        // debounce + one step
+  std::vector<int> events;    // into the events
+  std::vector<int> answers;   // into the alarms
 };
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(std::lround(p / 100.0 * static_cast<double>(v.size() - 1)))];
-}
-
-std::string channelOf(const std::string& rule_kind, msg::AlarmState state) {
-  if (rule_kind == "zone_intrusion") {
-    return state == msg::RAISED ? "zone_enter" : state == msg::CLEARED ? "zone_exit" : "";
-  }
-  if (state != msg::RAISED) return "";
-  if (rule_kind == "speed") return "running";
-  return rule_kind;  // tripwire, loitering, camera_health, ...
-}
 
 alarm::Targets alarmTargets(const fusion::Targets& fused) {
   alarm::Targets out;
@@ -192,10 +168,11 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
     }
     return c;
   };
-  for (const auto& e : world.expectedEvents()) {
-    if (e.rule_id.empty()) continue;
-    channel(e.rule_id, e.kind).events.push_back({e.time_s, e.walker_id, "", e.direction, false});
-  }
+  std::vector<eval::ExpectedAlarm> events = eval::expectedAlarms(world, true);
+  for (std::size_t i = 0; i < events.size(); ++i)
+    channel(events[i].rule_id, events[i].kind).events.push_back(static_cast<int>(i));
+  std::vector<eval::ReportedAlarm> alarms;
+  std::vector<AlarmInfo> info;
 
   // Feed every frame; every camera not in its outage is seen at this frame.
   const std::int64_t t0 = world.startTimeNs();
@@ -203,8 +180,6 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
   std::vector<double> outage_start(cams.size(), -1);
   std::map<std::uint64_t, std::uint64_t> walker_of;  // global id -> walker last matched to it
   AssignmentScratch scratch;
-  std::vector<double> costs;
-  std::vector<int> assignment;
   for (int f = 0; f < world.frameCount(); ++f) {
     const std::int64_t t = t0 + static_cast<std::int64_t>(std::llround(f * 1e9 / fps));
     const std::vector<sim::WalkerState> walkers = world.walkers(f);
@@ -222,19 +197,14 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
       }
     } else {
       targets = alarmTargets(fusion->fuse(source->observe(f), t));
-      // Global ids to walkers: this step's matching on the ground.
+      // Global ids to walkers: this step's matching on the ground (every
+      // target, tentative ones too: an alarm may name any).
       std::vector<const sim::WalkerState*> truth;
       for (const auto& w : walkers)
         if (w.active) truth.push_back(&w);
-      const int rows = static_cast<int>(truth.size()), cols = static_cast<int>(targets.size());
-      costs.assign(static_cast<std::size_t>(rows * cols), kInfeasible);
-      for (int r = 0; r < rows; ++r)
-        for (int k = 0; k < cols; ++k) {
-          const auto& p = targets[static_cast<std::size_t>(k)].position;
-          const double d = std::hypot(truth[r]->position.x - p.x, truth[r]->position.y - p.y);
-          if (d <= 0.5) costs[static_cast<std::size_t>(r * cols + k)] = d;
-        }
-      solveAssignment(costs, rows, cols, &scratch, &assignment);
+      std::vector<eval::GroundTarget> ground;
+      for (const alarm::Target& g : targets) ground.push_back({g.id, g.position.x, g.position.y});
+      const std::vector<int> assignment = eval::matchToWalkers(truth, ground, 0.5, &scratch);
       for (const alarm::Target& g : targets) {
         if (trace.count(g.id) == 0) continue;
         double nearest = 1e9;
@@ -247,8 +217,8 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
                     f / fps, static_cast<unsigned long long>(g.id), static_cast<int>(g.state), g.position.x,
                     g.position.y, g.velocity.x, g.velocity.y, g.cameras.size(), who, nearest);
       }
-      for (int r = 0; r < rows; ++r) {
-        const int k = assignment[static_cast<std::size_t>(r)];
+      for (std::size_t r = 0; r < truth.size(); ++r) {
+        const int k = assignment[r];
         if (k >= 0) walker_of[targets[static_cast<std::size_t>(k)].id] = truth[r]->id;
       }
     }
@@ -260,10 +230,13 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
           // The outage ended; it is expected as an alarm if it outlasted the timeout.
           const double last_seen = outage_start[c] - step_s;
           if ((f / fps) - last_seen > kHealthTimeout) {
-            Event e;
+            eval::ExpectedAlarm e;
             e.time_s = last_seen + kHealthTimeout;
+            e.rule_id = "bench_camera_health";
+            e.kind = "camera_health";
             e.camera = cams[c].id();
-            channel("bench_camera_health", "camera_health").events.push_back(e);
+            channel(e.rule_id, e.kind).events.push_back(static_cast<int>(events.size()));
+            events.push_back(e);
           }
           outage_start[c] = -1;
         }
@@ -272,34 +245,41 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
       }
     }
     for (const msg::Alarm& a : engine.step(targets, t, ctx)) {
-      const std::string what = channelOf(a.rule_kind(), a.state());
       if (verbose) {
-        std::printf("    t=%.3f %s %s: %s\n", static_cast<double>(a.time_ns() - t0) * 1e-9,
-                    msg::AlarmState_Name(a.state()).c_str(), a.rule_id().c_str(), a.message().c_str());
+        std::printf("    t=%.3f %s %s: %s\n", toSeconds(a.time_ns() - t0), msg::AlarmState_Name(a.state()).c_str(),
+                    a.rule_id().c_str(), a.message().c_str());
       }
-      if (what.empty()) continue;
-      Answer ans;
-      ans.time_s = static_cast<double>(a.time_ns() - t0) * 1e-9;
+      eval::ReportedAlarm r = eval::reportedAlarm(a, t0);
+      if (r.kind.empty()) continue;
+      AlarmInfo x;
       if (a.target_ids_size() > 0) {
-        ans.global_id = a.target_ids(0);
-        const auto w = walker_of.find(ans.global_id);
-        ans.target = w != walker_of.end() ? w->second : 0;
+        x.global_id = a.target_ids(0);
+        const auto w = walker_of.find(x.global_id);
+        r.walker_id = w != walker_of.end() ? static_cast<std::uint32_t>(w->second) : 0;
       }
-      ans.camera = a.rule_kind() == "camera_health" ? a.evidence().cameras(0) : "";
-      for (const auto& cam : a.evidence().cameras()) ans.cameras += (ans.cameras.empty() ? "" : ",") + cam;
-      for (const alarm::Target& g : targets) {
-        if (g.id == ans.global_id && g.first_seen_ns > 0) ans.age_s = static_cast<double>(t - g.first_seen_ns) * 1e-9;
-      }
-      ans.direction = a.evidence().direction();
-      channel(a.rule_id(), what).answers.push_back(ans);
+      for (const auto& cam : a.evidence().cameras()) x.cameras += (x.cameras.empty() ? "" : ",") + cam;
+      for (const alarm::Target& g : targets)
+        if (g.id == x.global_id && g.first_seen_ns > 0) x.age_s = toSeconds(t - g.first_seen_ns);
+      channel(r.rule_id, r.kind).answers.push_back(static_cast<int>(alarms.size()));
+      alarms.push_back(std::move(r));
+      info.push_back(x);
     }
   }
 
-  // Match each event to the first unmatched alarm of its channel for the
+  // Each event matched to the first alarm of its rule and kind for the
   // same walker (or camera) and direction, from the event time to 2 s after
   // it (a window much wider than the budget, so a late alarm shows as a
-  // delay over the budget rather than as a miss).
+  // delay over the budget rather than as a miss): eval::matchEvents.
   constexpr double kWindowS = 2.0;
+  const eval::EventReport report =
+      eval::matchEvents(events, alarms, &world, {.early_s = 1e-9, .late_s = kWindowS});
+  std::vector<int> answer_of(events.size(), -1);  // event -> alarm
+  std::vector<char> answered(alarms.size(), 0);
+  for (const auto& r : report.expected) {
+    if (r.alarm < 0) continue;
+    answer_of[static_cast<std::size_t>(r.index)] = r.alarm;
+    answered[static_cast<std::size_t>(r.alarm)] = 1;
+  }
   const bool fused = input != Input::GroundTruth;
   std::printf("\n  input: %s (%d frames at %.0f fps), engine options %s\n", inputName(input), world.frameCount(),
               fps, tracked ? "kTrackedInput" : "default");
@@ -307,16 +287,10 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
               "precision", "recall", "delay_p50", "delay_max", "budget");
   for (auto& [key, c] : result.channels) {
     std::vector<double> delays;
-    for (Event& e : c.events) {
-      for (Answer& a : c.answers) {
-        if (a.matched || a.target != e.target || a.camera != e.camera) continue;
-        if (!e.direction.empty() && a.direction != e.direction) continue;
-        if (a.time_s < e.time_s - 1e-9 || a.time_s > e.time_s + kWindowS) continue;
-        a.matched = e.matched = true;
-        delays.push_back(a.time_s - e.time_s);
-        break;
-      }
-    }
+    for (int e : c.events)
+      if (answer_of[static_cast<std::size_t>(e)] >= 0)
+        delays.push_back(alarms[static_cast<std::size_t>(answer_of[static_cast<std::size_t>(e)])].time_s -
+                         events[static_cast<std::size_t>(e)].time_s);
     const auto tp = static_cast<double>(delays.size());
     const double precision = c.answers.empty() ? 1.0 : tp / static_cast<double>(c.answers.size());
     const double recall = c.events.empty() ? 1.0 : tp / static_cast<double>(c.events.size());
@@ -333,19 +307,18 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
     std::printf("  %-20s %-13s %6zu %6zu %9.3f %6.3f %8.3fs %8.3fs %8.3fs %s\n", c.rule_id.c_str(),
                 c.what.c_str(), c.events.size(), c.answers.size(), precision, recall,
                 percentile(delays, 50), dmax, fused ? 0.0 : c.budget_s, verdict);
-    for (const Event& e : c.events) {
-      if (!e.matched) {
-        std::printf("    missed: t=%.3f walker %llu %s %s\n", e.time_s,
-                    static_cast<unsigned long long>(e.target), e.camera.c_str(), e.direction.c_str());
-      }
+    for (int i : c.events) {
+      const auto& e = events[static_cast<std::size_t>(i)];
+      if (answer_of[static_cast<std::size_t>(i)] < 0)
+        std::printf("    missed: t=%.3f walker %u %s %s\n", e.time_s, e.walker_id, e.camera.c_str(), e.direction.c_str());
     }
-    for (const Answer& a : c.answers) {
-      if (!a.matched) {
-        std::printf("    false alarm: t=%.3f walker %llu (target %llu, age %.2f s, cameras %s) %s %s\n",
-                    a.time_s, static_cast<unsigned long long>(a.target),
-                    static_cast<unsigned long long>(a.global_id), a.age_s, a.cameras.c_str(), a.camera.c_str(),
-                    a.direction.c_str());
-      }
+    for (int i : c.answers) {
+      if (answered[static_cast<std::size_t>(i)]) continue;
+      const auto& a = alarms[static_cast<std::size_t>(i)];
+      const auto& x = info[static_cast<std::size_t>(i)];
+      std::printf("    false alarm: t=%.3f walker %u (target %llu, age %.2f s, cameras %s) %s %s\n", a.time_s,
+                  a.walker_id, static_cast<unsigned long long>(x.global_id), x.age_s, x.cameras.c_str(),
+                  a.camera.c_str(), a.direction.c_str());
     }
   }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

@@ -36,7 +36,7 @@
 #include <opencv2/core.hpp>
 
 #include "panoptes/common/config.hpp"
-#include "panoptes/common/assignment.hpp"
+#include "panoptes/eval/targets.hpp"
 #include "panoptes/fusion/fusion.hpp"
 #include "observations.hpp"
 #include "panoptes/sim/world.hpp"
@@ -126,14 +126,6 @@ std::map<int, std::vector<Track2D>> readMot(const std::string& file, double min_
   return rows;
 }
 
-struct WalkerStats {
-  int gt_frames = 0;
-  int matched = 0;
-  std::map<std::uint64_t, int> ids;  // global id -> frames
-  std::uint64_t last_id = 0;
-  int switches = 0;
-};
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -182,12 +174,7 @@ int main(int argc, char** argv) {
 
   const int frames = opt.seconds > 0 ? std::min(world->frameCount(), static_cast<int>(opt.seconds * world->fps()))
                                      : world->frameCount();
-  std::map<std::uint32_t, WalkerStats> walkers;
-  double sq_sum = 0, modp_sum = 0;
-  long gt_total = 0, tp = 0, fp = 0, fn = 0;
-  AssignmentScratch scratch;
-  std::vector<double> costs;
-  std::vector<int> assignment;
+  eval::TargetScorer scorer(*world, {.match_m = kMatchM});
   for (int f = 0; f < frames; ++f) {
     const sim::GroundTruthFrame gt = world->groundTruth(f);
     Observations obs;
@@ -209,76 +196,22 @@ int main(int argc, char** argv) {
       }
     }
     const Targets out = fusion->fuse(obs, gt.time_ns);
-
-    // Frame matching on the ground plane.
-    // Walkers in the scene but outside the area are matched too but do not
-    // count (neither miss nor hit); a target outside the area counts as a
-    // false one only when no walker explains it.
-    std::vector<const sim::WalkerState*> truth;
-    for (const auto& w : gt.walkers)
-      if (w.active) truth.push_back(&w);
-    std::vector<const Target*> hyps;
+    // Matched on the ground as every 3-D output is scored (eval/targets.hpp).
+    std::vector<eval::GroundTarget> reported;
     for (const auto& t : out.targets)
       if (t.state == TargetState::kConfirmed || (opt.count_coasting && t.state == TargetState::kCoasting))
-        hyps.push_back(&t);
-    const int rows = static_cast<int>(truth.size()), cols = static_cast<int>(hyps.size());
-    costs.assign(static_cast<std::size_t>(rows * cols), kInfeasible);
-    for (int r = 0; r < rows; ++r)
-      for (int k = 0; k < cols; ++k) {
-        const double d = std::hypot(truth[r]->position.x - hyps[k]->position.x,
-                                    truth[r]->position.y - hyps[k]->position.y);
-        if (d <= kMatchM) costs[static_cast<std::size_t>(r * cols + k)] = d;
-      }
-    solveAssignment(costs, rows, cols, &scratch, &assignment);
-    int matched = 0, present = 0, unexplained = 0;
-    for (int r = 0; r < rows; ++r) {
-      if (!truth[r]->present) continue;
-      ++present;
-      WalkerStats& ws = walkers[truth[r]->id];
-      ++ws.gt_frames;
-      const int k = assignment[static_cast<std::size_t>(r)];
-      if (k < 0) {
-        if (opt.verbose)
-          std::printf("t=%.2f miss walker %u at (%.2f, %.2f)\n", f / world->fps(), truth[r]->id,
-                      truth[r]->position.x, truth[r]->position.y);
-        continue;
-      }
-      ++matched;
-      const double d = costs[static_cast<std::size_t>(r * cols + k)];
-      // 3-D error: the foot point is on the ground for both.
-      sq_sum += d * d;
-      modp_sum += 1 - d / kMatchM;
-      ++ws.matched;
-      const std::uint64_t id = hyps[static_cast<std::size_t>(k)]->global_id;
-      ++ws.ids[id];
-      if (ws.last_id != 0 && ws.last_id != id) {
-        ++ws.switches;
-        if (opt.verbose) std::printf("t=%.2f walker %u: id %lu -> %lu\n", f / world->fps(), truth[r]->id,
-                                     static_cast<unsigned long>(ws.last_id), static_cast<unsigned long>(id));
-      }
-      ws.last_id = id;
-    }
-    for (int k = 0; k < cols; ++k) {
-      if (std::find(assignment.begin(), assignment.end(), k) != assignment.end()) continue;
-      const cv::Point3d& p = hyps[static_cast<std::size_t>(k)]->position;
-      if (!sim::insideArea(site, p.x, p.y)) continue;
-      ++unexplained;
-      if (opt.verbose)
-          std::printf("t=%.2f false target %lu at (%.2f, %.2f) cameras %zu\n", f / world->fps(),
-                      static_cast<unsigned long>(hyps[static_cast<std::size_t>(k)]->global_id),
-                      hyps[static_cast<std::size_t>(k)]->position.x, hyps[static_cast<std::size_t>(k)]->position.y,
-                      hyps[static_cast<std::size_t>(k)]->cameras.size());
-    }
-    gt_total += present;
-    tp += matched;
-    fn += present - matched;
-    fp += unexplained;
+        reported.push_back({t.global_id, t.position.x, t.position.y});
+    std::vector<std::uint32_t> misses;
+    std::vector<eval::GroundTarget> false_targets;
+    scorer.add(f, reported, opt.verbose ? &misses : nullptr, opt.verbose ? &false_targets : nullptr);
+    for (std::uint32_t w : misses) std::printf("t=%.2f miss walker %u\n", f / world->fps(), w);
+    for (const auto& g : false_targets)
+      std::printf("t=%.2f false target %lu at (%.2f, %.2f)\n", f / world->fps(), static_cast<unsigned long>(g.global_id),
+                  g.x, g.y);
   }
 
-  const double rmse = tp > 0 ? std::sqrt(sq_sum / static_cast<double>(tp)) : 0;
-  const double moda = gt_total > 0 ? 1.0 - static_cast<double>(fn + fp) / static_cast<double>(gt_total) : 0;
-  const double modp = tp > 0 ? modp_sum / static_cast<double>(tp) : 0;
-  int switches = 0;
+  const eval::Accuracy acc = scorer.result();
+  const double rmse = acc.rmse_m, moda = acc.moda;
   std::printf("bench_fusion_eval: standard scenario, %d frames (%.1f s), %zu cameras, input %s\n", frames,
               frames / world->fps(), cameras.size(),
               opt.tracker ? "2-D tracker on rendered frames"
@@ -287,26 +220,15 @@ int main(int argc, char** argv) {
     std::printf("  box noise %.2f px per edge, boxes with visibility < %.2f dropped\n", opt.noise_px,
                 opt.min_visibility);
   std::printf("\n  walker  gt-frames  matched  global-ids  kept-one-id  switches\n");
-  double kept_sum = 0;
-  int kept_n = 0;
-  for (const auto& [id, ws] : walkers) {
-    int most = 0;
-    for (const auto& [gid, n] : ws.ids) most = std::max(most, n);
-    const double kept = ws.matched > 0 ? static_cast<double>(most) / ws.matched : 0;
-    std::printf("  %6u  %9d  %7d  %10zu  %10.1f%%  %8d\n", id, ws.gt_frames, ws.matched, ws.ids.size(), 100 * kept,
-                ws.switches);
-    switches += ws.switches;
-    if (ws.matched > 0) {
-      kept_sum += kept;
-      ++kept_n;
-    }
-  }
+  for (const auto& [id, ws] : acc.walkers)
+    std::printf("  %6u  %9d  %7d  %10zu  %10.1f%%  %8d\n", id, ws.truth_steps, ws.matched, ws.ids.size(),
+                100 * ws.keptOneId(), ws.id_switches);
   std::printf("\n  3-D RMSE (matched)   %.4f m\n", rmse);
-  std::printf("  MODA                 %.4f   (gt %ld, tp %ld, fn %ld, fp %ld)\n", moda, gt_total, tp, fn, fp);
-  std::printf("  MODP                 %.4f   (1 - d / %.1f m, mean over matches)\n", modp, kMatchM);
-  std::printf("  ID switches          %d\n", switches);
-  std::printf("  kept one global id   %.1f%% of matched frames (mean over walkers)\n",
-              kept_n > 0 ? 100 * kept_sum / kept_n : 0.0);
+  std::printf("  MODA                 %.4f   (gt %ld, tp %ld, fn %ld, fp %ld)\n", moda, acc.truth, acc.matched,
+              acc.truth - acc.matched, acc.false_positives);
+  std::printf("  MODP                 %.4f   (1 - d / %.1f m, mean over matches)\n", acc.modp, kMatchM);
+  std::printf("  ID switches          %ld\n", acc.id_switches);
+  std::printf("  kept one global id   %.1f%% of matched frames (mean over walkers)\n", 100 * acc.kept_one_id);
   const bool tracker_input = !opt.mot_dir.empty() || opt.tracker;
   const double rmse_target = tracker_input ? 0.20 : 0.05, moda_target = tracker_input ? 0.90 : 0.97;
   const bool pass = rmse <= rmse_target && moda >= moda_target;

@@ -24,7 +24,8 @@
 #include "panoptes/status.pb.h"
 #include "panoptes/targets3d.pb.h"
 #include "panoptes/tracks2d.pb.h"
-#include "panoptes/eval/scoring.hpp"
+#include "panoptes/eval/events.hpp"
+#include "panoptes/eval/targets.hpp"
 #include "support/bus_fixture.hpp"
 #include "support/process.hpp"
 
@@ -246,165 +247,84 @@ inline std::vector<sim::WalkerState> walkersAt(const sim::World& world, double t
   return out;
 }
 
-inline bool confirmedOrCoasting(const msg::Target3D& x) {
-  return x.state() == msg::TARGET_CONFIRMED || x.state() == msg::TARGET_COASTING;
-}
-
-// Greedy one-to-one match of confirmed/coasting targets to the walkers
-// present, nearest first within `gate_m`: walker id -> target index.
+// The reported targets of a step matched to the walkers present (the
+// project's one 3-D matching, eval::matchToWalkers): walker id -> index of
+// its target in `m.targets()`.
 inline std::map<std::uint32_t, int> matchWalkers(const msg::Targets3D& m, const std::vector<sim::WalkerState>& truth,
                                                  double gate_m) {
-  struct Pair {
-    double d;
-    std::size_t w;
-    int t;
-  };
-  std::vector<Pair> pairs;
+  std::vector<eval::GroundTarget> targets;
+  std::vector<int> index;  // into m.targets()
   for (int i = 0; i < m.targets_size(); ++i) {
     const auto& x = m.targets(i);
-    if (!confirmedOrCoasting(x)) continue;
-    for (std::size_t w = 0; w < truth.size(); ++w) {
-      const double d = std::hypot(truth[w].position.x - x.position().x(), truth[w].position.y - x.position().y());
-      if (d < gate_m) pairs.push_back({d, w, i});
-    }
+    if (!eval::isReported(x)) continue;
+    targets.push_back({x.global_id(), x.position().x(), x.position().y()});
+    index.push_back(i);
   }
-  std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) { return a.d < b.d; });
+  std::vector<const sim::WalkerState*> walkers;
+  for (const auto& w : truth) walkers.push_back(&w);
+  const std::vector<int> match = eval::matchToWalkers(walkers, targets, gate_m);
   std::map<std::uint32_t, int> out;
-  std::vector<bool> target_used(static_cast<std::size_t>(m.targets_size()), false);
-  for (const auto& p : pairs) {
-    const std::uint32_t id = truth[p.w].id;
-    if (out.count(id) || target_used[static_cast<std::size_t>(p.t)]) continue;
-    out[id] = p.t;
-    target_used[static_cast<std::size_t>(p.t)] = true;
-  }
+  for (std::size_t r = 0; r < truth.size(); ++r)
+    if (match[r] >= 0) out[truth[r].id] = index[static_cast<std::size_t>(match[r])];
   return out;
 }
 
 // 3-D accuracy of the steps whose time falls in [from_s, to_s) of the
-// scenario, scored as the demo's summary scores it (eval::scoreTargets:
-// confirmed/coasting targets matched one-to-one to the walkers in the area
-// within 0.5 m, the multi-view pedestrian benchmarks' threshold).
-struct Accuracy {
-  long steps = 0, matched = 0, truth = 0, false_positives = 0;
-  double rmse = 0, recall = 0, moda = 0;
-};
-inline Accuracy accuracy(const std::vector<Observed::TargetsAt>& targets, const sim::World& world, Nanos start,
-                         double from_s, double to_s) {
+// scenario, scored as the demo's summary scores it (eval::scoreTargets).
+inline eval::Accuracy accuracy(const std::vector<Observed::TargetsAt>& targets, const sim::World& world, Nanos start,
+                               double from_s, double to_s) {
   std::vector<msg::Targets3D> steps;
   steps.reserve(targets.size());
   for (const auto& [m, receive_ns] : targets) steps.push_back(m);
   eval::AccuracyOptions options;
   options.warmup_s = from_s;
   options.until_s = to_s;
-  const eval::Accuracy e = eval::scoreTargets(world, start, steps, options);
-  Accuracy a;
-  a.steps = e.steps;
-  a.matched = e.matched;
-  a.truth = e.truth;
-  a.false_positives = e.false_positives;
-  a.rmse = e.matched ? e.rmse_m : 1e9;
-  a.recall = e.recall;
-  a.moda = e.moda;
-  return a;
+  return eval::scoreTargets(world, start, steps, options);
 }
 
-// The expected events of the scenario in [from_s, window_s - 3) that must
-// raise an alarm, matched
-// one-to-one to RAISED alarms of their rule raised within [-1 s, +3 s] of
-// the event (debounce plus a margin) and nearest in place. An alarm of such
-// a rule that matches no event is a duplicate when it names a walker (the
-// one nearest its place) whose event of that rule was already reported,
-// else a false alarm.
+// The expected events of the scenario in [from_s, window_s - 3 s] that must
+// raise an alarm, matched to the RAISED alarms of their rule within
+// [-1 s, +3 s] (eval::matchEvents: debounce plus a margin, nearest in place),
+// with a line per event and per duplicate for the test's output.
 struct AlarmMatch {
-  int expected = 0, found = 0, duplicates = 0, false_alarms = 0;
+  eval::EventReport report;
+  int expected = 0, found = 0;
   std::vector<std::string> missed, duplicated, matched;
   std::vector<double> duplicate_times;  // scenario seconds of each duplicate
 };
 inline AlarmMatch matchAlarms(const sim::World& world, const std::vector<Observed::AlarmAt>& alarms, Nanos start,
                               double window_s, double from_s = 0) {
+  std::vector<eval::ReportedAlarm> reported;
+  for (const auto& a : alarms) reported.push_back(eval::reportedAlarm(a.msg, start));
+  eval::EventOptions options;
+  options.from_s = from_s;
+  options.until_s = window_s;
   AlarmMatch r;
-  std::vector<const msg::Alarm*> raised;
-  std::set<std::string> rules;
-  for (const auto& e : world.expectedEvents())
-    if (!e.rule_id.empty()) rules.insert(e.rule_id);
-  for (const auto& a : alarms)
-    if (a.msg.state() == msg::RAISED && rules.count(a.msg.rule_id())) raised.push_back(&a.msg);
-  std::vector<bool> used(raised.size(), false);
-  std::map<std::pair<std::string, std::uint32_t>, double> reported;  // (rule, walker) -> event time
-  for (const auto& e : world.expectedEvents()) {
-    if (e.rule_id.empty() || e.kind == "zone_exit") continue;
-    // Events outside the window still take their alarm (so it is not
-    // mistaken for a duplicate); only those inside are counted.
-    const bool counted = e.time_s + 3.0 <= window_s && e.time_s >= from_s;
-    if (counted) ++r.expected;
-    const Nanos at = start + fromSeconds(e.time_s);
-    int best = -1;
-    double best_d = 1e9;
-    for (std::size_t i = 0; i < raised.size(); ++i) {
-      const auto& a = *raised[i];
-      if (used[i] || a.rule_id() != e.rule_id || a.time_ns() <= at - kNsPerSecond || a.time_ns() >= at + 3 * kNsPerSecond)
-        continue;
-      const double d = std::hypot(a.where().x() - e.position.x, a.where().y() - e.position.y);
-      if (d < best_d) {
-        best_d = d;
-        best = static_cast<int>(i);
-      }
-    }
+  r.report = eval::matchEvents(eval::expectedAlarms(world, false), reported, &world, options);
+  r.expected = static_cast<int>(r.report.expected.size());
+  r.found = r.report.matched;
+  for (const auto& e : r.report.expected) {
     char line[160];
-    std::snprintf(line, sizeof line, "%s %s walker %u at %.2f s", e.kind.c_str(), e.rule_id.c_str(), e.walker_id, e.time_s);
-    if (best < 0) {
-      if (counted) r.missed.push_back(line);
-      continue;
-    }
-    used[static_cast<std::size_t>(best)] = true;
-    reported[{e.rule_id, e.walker_id}] = e.time_s;
-    if (!counted) continue;
-    r.matched.push_back(line);
-    ++r.found;
+    std::snprintf(line, sizeof line, "%s %s walker %u at %.2f s", e.event.kind.c_str(), e.event.rule_id.c_str(),
+                  e.event.walker_id, e.event.time_s);
+    (e.alarm >= 0 ? r.matched : r.missed).push_back(line);
   }
-  for (std::size_t i = 0; i < raised.size(); ++i) {
-    if (used[i]) continue;
-    const auto& a = *raised[i];
-    const double t = scenarioSeconds(a.time_ns(), start);
-    if (t + 3.0 > window_s || t < from_s) continue;  // its event may lie outside the window
-    // The walkers it may be about: within 1 m of its place (two walking side
-    // by side are both candidates). A duplicate when each already had its
-    // event of this rule reported.
-    std::uint32_t walker = 0;
-    bool all_reported = false;
-    std::map<std::pair<std::string, std::uint32_t>, double>::const_iterator it = reported.end();
-    for (const auto& w : walkersAt(world, t)) {
-      if (std::hypot(a.where().x() - w.position.x, a.where().y() - w.position.y) >= 1.0) continue;
-      const auto rep = reported.find({a.rule_id(), w.id});
-      const bool before = rep != reported.end() && rep->second < t;
-      all_reported = (walker == 0 || all_reported) && before;
-      if (walker == 0 || before) {
-        walker = w.id;
-        it = rep;
-      }
-    }
-    if (walker != 0 && all_reported) {
-      ++r.duplicates;
-      r.duplicate_times.push_back(t);
-      char line[200];
-      std::snprintf(line, sizeof line, "%s again for walker %u at %.2f s (alarm %s, event at %.2f s)", a.rule_id().c_str(),
-                    walker, t, a.alarm_id().c_str(), it->second);
-      r.duplicated.push_back(line);
-    } else {
-      ++r.false_alarms;
-    }
+  for (int i : r.report.duplicates) {
+    const auto& a = reported[static_cast<std::size_t>(i)];
+    r.duplicate_times.push_back(a.time_s);
+    r.duplicated.push_back(a.rule_id + " again at " + std::to_string(a.time_s) + " s (alarm " + a.alarm_id + ")");
   }
   return r;
 }
 
-inline void print(const char* what, const Accuracy& a) {
-  std::printf("%s: %ld steps, RMSE %.3f m, recall %.3f, MODA %.3f, false positives %ld\n", what, a.steps, a.rmse,
-              a.recall, a.moda, a.false_positives);
+inline void print(const char* what, const eval::Accuracy& a) {
+  std::printf("%s: %ld steps, RMSE %.3f m, recall %.3f, MODA %.3f, false positives %ld, id switches %ld\n", what,
+              a.steps, a.rmse_m, a.recall, a.moda, a.false_positives, a.id_switches);
 }
 
 inline void print(const char* what, const AlarmMatch& m) {
-  std::printf("%s: %d of %d expected events raised their alarm; %d duplicate(s), %d other alarm(s)\n", what, m.found,
-              m.expected, m.duplicates, m.false_alarms);
+  std::printf("%s: %d of %d expected events raised their alarm; %zu duplicate(s), %zu other alarm(s)\n", what, m.found,
+              m.expected, m.report.duplicates.size(), m.report.false_alarms.size());
   for (const auto& s : m.matched) std::printf("  raised: %s\n", s.c_str());
   for (const auto& s : m.missed) std::printf("  missed: %s\n", s.c_str());
   for (const auto& s : m.duplicated) std::printf("  duplicate: %s\n", s.c_str());

@@ -555,7 +555,7 @@ TEST(Faults, CorruptedMessagesThenTrackerRestart) {
   std::printf("restart: %d of %d targets seen by other cameras kept across the outage\n", kept.kept, kept.eligible);
   ASSERT_GT(kept.eligible, 0);
   EXPECT_GE(kept.kept, kept.eligible - 1) << "at most one identity may be lost (two walkers crossing)";
-  const e2e::Accuracy outage_acc =
+  const eval::Accuracy outage_acc =
       e2e::accuracy(run.targets, *world, r.start, e2e::scenarioSeconds(kill_ns, r.start) + 0.5,
                     e2e::scenarioSeconds(back_from, r.start));
   e2e::print("restart: 3-D during the outage", outage_acc);
@@ -575,7 +575,7 @@ TEST(Faults, CorruptedMessagesThenTrackerRestart) {
     for (const auto& c : s.msg.cameras())
       if (!first_used && c.camera_id() == kCam && c.used()) first_used = s.receive_ns;
     for (const auto& x : s.msg.targets())
-      if (!first_target && e2e::confirmedOrCoasting(x) &&
+      if (!first_target && eval::isReported(x) &&
           std::find(x.cameras().begin(), x.cameras().end(), kCam) != x.cameras().end())
         first_target = s.receive_ns;
   }
@@ -616,9 +616,9 @@ TEST(Faults, CorruptedMessagesThenTrackerRestart) {
   // ---- the whole window: 3-D accuracy and the alarms, each exactly once.
   // From 2 s after the pipeline was up (background models warm up).
   const double from_s = std::max(2.0, ready_s + 2.0);
-  const e2e::Accuracy acc = e2e::accuracy(run.targets, *world, r.start, from_s, window_s + 1);
+  const eval::Accuracy acc = e2e::accuracy(run.targets, *world, r.start, from_s, window_s + 1);
   e2e::print("faults 3-D (whole run)", acc);
-  EXPECT_LT(acc.rmse, 0.30);   // the pipeline test's thresholds: the faults must not
+  EXPECT_LT(acc.rmse_m, 0.30);   // the pipeline test's thresholds: the faults must not
   EXPECT_GT(acc.recall, 0.75); // cost the run its accuracy
   const e2e::AlarmMatch alarms = e2e::matchAlarms(*world, run.alarms, r.start, window_s, from_s);
   e2e::print("faults alarms", alarms);
@@ -730,7 +730,7 @@ TEST(Faults, CameraStops) {
   std::printf("camera stop: %d of %d targets seen by other cameras kept 4 s after the stop\n", kept.kept, kept.eligible);
   ASSERT_GT(kept.eligible, 0);
   EXPECT_GE(kept.kept, kept.eligible - 1) << "at most one identity may be lost (two walkers crossing)";
-  const e2e::Accuracy acc = e2e::accuracy(run.targets, *world, r.start, e2e::scenarioSeconds(stop_ns, r.start) + 0.5,
+  const eval::Accuracy acc = e2e::accuracy(run.targets, *world, r.start, e2e::scenarioSeconds(stop_ns, r.start) + 0.5,
                                           e2e::scenarioSeconds(end_ns, r.start));
   e2e::print("camera stop: 3-D after the stop", acc);
   EXPECT_GT(acc.recall, 0.6);

@@ -54,7 +54,7 @@ TEST(Pipeline, StandardScenarioTracksWalkersIn3DAndRaisesTheExpectedAlarms) {
   ASSERT_TRUE(world) << error;
   const e2e::Observed run = observer.snapshot();
 
-  const e2e::Accuracy acc = e2e::accuracy(run.targets, *world, start, from_s, kScenarioSeconds + 1);
+  const eval::Accuracy acc = e2e::accuracy(run.targets, *world, start, from_s, kScenarioSeconds + 1);
   ASSERT_GT(acc.steps, static_cast<long>((kScenarioSeconds - from_s) * 10)) << "Targets3D steps received: fusion below 10 Hz";
   e2e::print("e2e 3-D", acc);
   // Measured on a loaded 2-core machine (CI and a run beside a build):
@@ -63,7 +63,7 @@ TEST(Pipeline, StandardScenarioTracksWalkersIn3DAndRaisesTheExpectedAlarms) {
   // the false positives: RMSE 0.20 m, MODA 0.02-0.68). The thresholds leave
   // room for load; they catch a broken stage (no targets, wrong
   // calibration, vendors not talking, a flood of false targets).
-  EXPECT_LT(acc.rmse, 0.25);
+  EXPECT_LT(acc.rmse_m, 0.25);
   EXPECT_GT(acc.recall, 0.85);
   EXPECT_GT(acc.moda, 0.60);
 

@@ -14,7 +14,8 @@
 
 #include "panoptes/common/time.hpp"
 #include "report.hpp"
-#include "panoptes/eval/scoring.hpp"
+#include "panoptes/eval/events.hpp"
+#include "panoptes/eval/targets.hpp"
 
 namespace panoptes::report {
 
@@ -186,16 +187,20 @@ std::string writeSummary(Run& run, const std::optional<VideoInfo>& mosaic, const
     set(s, "list", list(std::move(items)));
     if (run.world) {
       const double run_s = run.steps.empty() ? 0 : rel(run.steps.back().time_ns());
-      const eval::EventReport er = eval::matchEvents(run.world->expectedEvents(), run.alarms, run.start_ns, run_s);
+      std::vector<eval::ReportedAlarm> reported;
+      for (const auto& a : run.alarms) reported.push_back(eval::reportedAlarm(a, run.start_ns));
+      eval::EventOptions eo;
+      eo.until_s = run_s;
+      const eval::EventReport er =
+          eval::matchEvents(eval::expectedAlarms(*run.world, false), reported, &*run.world, eo);
       t << "Expected events of scenario '" << run.world->scenario().name() << "' within the run (" << fixed(run_s, 1)
-        << " s): " << er.expected.size() << "; " << er.matched << " matched, " << er.missed << " missed, " << er.extra.size()
-        << " extra alarm(s)\n";
+        << " s): " << er.expected.size() << "; " << er.matched << " matched, " << er.missed << " missed, "
+        << er.duplicates.size() << " duplicate and " << er.false_alarms.size() << " other alarm(s)\n";
       std::vector<Value> ev;
       for (const auto& r : er.expected) {
         const auto& e = r.event;
         t << "  " << (r.alarm >= 0 ? "matched " : "MISSED  ") << fixed(e.time_s, 1, 6) + " s" << "  " << e.kind << " "
-          << e.rule_id << " walker " << e.walker_id << (e.where.empty() ? "" : " " + e.where)
-          << (e.direction.empty() ? "" : " " + e.direction);
+          << e.rule_id << " walker " << e.walker_id << (e.direction.empty() ? "" : " " + e.direction);
         if (r.alarm >= 0) t << "  -> alarm " << targetsOf(run.alarms[static_cast<std::size_t>(r.alarm)]) << " " << fixed(r.delay_s, 1, 0, true) + " s";
         t << "\n";
         Struct x;
@@ -207,16 +212,18 @@ std::string writeSummary(Run& run, const std::optional<VideoInfo>& mosaic, const
         set(x, "delay_s", r.alarm >= 0 ? num(r.delay_s) : null());
         ev.push_back(object(std::move(x)));
       }
-      for (int i : er.extra) {
-        const auto& a = run.alarms[static_cast<std::size_t>(i)];
-        t << "  extra   " << fixed(rel(a.time_ns()), 1, 6) + " s" << "  " << a.rule_kind() << " " << a.rule_id() << " "
-          << targetsOf(a) << "\n";
-      }
+      for (const auto* list : {&er.duplicates, &er.false_alarms})
+        for (int i : *list) {
+          const auto& a = run.alarms[static_cast<std::size_t>(i)];
+          t << (list == &er.duplicates ? "  again   " : "  extra   ") << fixed(rel(a.time_ns()), 1, 6) + " s" << "  "
+            << a.rule_kind() << " " << a.rule_id() << " " << targetsOf(a) << "\n";
+        }
       Struct x;
       set(x, "events", num(static_cast<double>(er.expected.size())));
       set(x, "matched", num(er.matched));
       set(x, "missed", num(er.missed));
-      set(x, "extra", num(static_cast<double>(er.extra.size())));
+      set(x, "duplicates", num(static_cast<double>(er.duplicates.size())));
+      set(x, "extra", num(static_cast<double>(er.false_alarms.size())));
       set(x, "list", list(std::move(ev)));
       set(s, "expected", object(std::move(x)));
     }

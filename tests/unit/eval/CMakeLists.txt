@@ -1,5 +1,5 @@
 # eval tests: the scorers on small known inputs (suites Eval*)
-add_executable(eval_unit_tests mot_metrics_test.cpp)
+add_executable(eval_unit_tests events_test.cpp mot_metrics_test.cpp targets_test.cpp)
 target_link_libraries(eval_unit_tests PRIVATE panoptes_eval GTest::gtest_main)
 panoptes_warnings(eval_unit_tests)
 gtest_discover_tests(eval_unit_tests PROPERTIES LABELS unit)
