@@ -45,6 +45,112 @@ std::vector<std::pair<int, int>> matchFrame(const std::vector<const MotEntry*>& 
   return pairs;
 }
 
+// HOTA over the frames' considered ground truth and results (TrackEval's
+// hota.py, step for step).
+void addHota(const std::vector<std::pair<std::vector<const MotEntry*>, std::vector<const MotEntry*>>>& frames,
+             MotMetrics& m) {
+  std::map<long, int> gi, ti;
+  for (const auto& [g, r] : frames) {
+    for (const MotEntry* e : g) gi.emplace(e->id, static_cast<int>(gi.size()));
+    for (const MotEntry* e : r) ti.emplace(e->id, static_cast<int>(ti.size()));
+  }
+  const int ng = static_cast<int>(gi.size()), nt = static_cast<int>(ti.size());
+  if (ng == 0 || nt == 0) {
+    m.loca = 1;
+    return;
+  }
+  auto at = [nt](int g, int t) { return static_cast<std::size_t>(g) * static_cast<std::size_t>(nt) + static_cast<std::size_t>(t); };
+  std::vector<double> potential(static_cast<std::size_t>(ng) * static_cast<std::size_t>(nt), 0.0);
+  std::vector<double> gt_count(static_cast<std::size_t>(ng), 0.0), tr_count(static_cast<std::size_t>(nt), 0.0);
+  constexpr double kEps = 2.220446049250313e-16;  // numpy's float eps, as TrackEval
+  std::vector<std::vector<double>> similarity(frames.size());
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const auto& [g, r] = frames[f];
+    auto& s = similarity[f];
+    s.assign(g.size() * r.size(), 0.0);
+    std::vector<double> rows(g.size(), 0.0), cols(r.size(), 0.0);
+    for (std::size_t i = 0; i < g.size(); ++i)
+      for (std::size_t j = 0; j < r.size(); ++j) {
+        s[i * r.size() + j] = iou(g[i]->box, r[j]->box);
+        rows[i] += s[i * r.size() + j];
+        cols[j] += s[i * r.size() + j];
+      }
+    for (std::size_t i = 0; i < g.size(); ++i)
+      for (std::size_t j = 0; j < r.size(); ++j) {
+        const double denom = rows[i] + cols[j] - s[i * r.size() + j];
+        if (denom > kEps) potential[at(gi[g[i]->id], ti[r[j]->id])] += s[i * r.size() + j] / denom;
+      }
+    for (const MotEntry* e : g) gt_count[static_cast<std::size_t>(gi[e->id])] += 1;
+    for (const MotEntry* e : r) tr_count[static_cast<std::size_t>(ti[e->id])] += 1;
+  }
+  std::vector<double> global(potential.size(), 0.0);
+  for (int a = 0; a < ng; ++a)
+    for (int b = 0; b < nt; ++b) {
+      const double d = gt_count[static_cast<std::size_t>(a)] + tr_count[static_cast<std::size_t>(b)] - potential[at(a, b)];
+      global[at(a, b)] = d > 0 ? potential[at(a, b)] / d : 0.0;
+    }
+  constexpr int kAlphas = 19;
+  std::vector<double> tp(kAlphas, 0), fn(kAlphas, 0), fp(kAlphas, 0), loc(kAlphas, 0);
+  std::vector<std::vector<double>> matches(kAlphas, std::vector<double>(potential.size(), 0.0));
+  AssignmentScratch scratch;
+  std::vector<int> assignment;
+  std::vector<double> cost;
+  for (std::size_t f = 0; f < frames.size(); ++f) {
+    const auto& [g, r] = frames[f];
+    if (g.empty() || r.empty()) {
+      for (int k = 0; k < kAlphas; ++k) {
+        fp[static_cast<std::size_t>(k)] += static_cast<double>(r.size());
+        fn[static_cast<std::size_t>(k)] += static_cast<double>(g.size());
+      }
+      continue;
+    }
+    const auto& s = similarity[f];
+    cost.assign(s.size(), 0.0);
+    for (std::size_t i = 0; i < g.size(); ++i)
+      for (std::size_t j = 0; j < r.size(); ++j)
+        cost[i * r.size() + j] = -global[at(gi[g[i]->id], ti[r[j]->id])] * s[i * r.size() + j];
+    solveAssignment(cost, static_cast<int>(g.size()), static_cast<int>(r.size()), &scratch, &assignment);
+    for (int k = 0; k < kAlphas; ++k) {
+      const double alpha = 0.05 * (k + 1);
+      double n = 0;
+      for (std::size_t i = 0; i < g.size(); ++i) {
+        const int j = assignment[i];
+        if (j < 0) continue;
+        const double sim = s[i * r.size() + static_cast<std::size_t>(j)];
+        if (sim < alpha - kEps) continue;
+        n += 1;
+        loc[static_cast<std::size_t>(k)] += sim;
+        matches[static_cast<std::size_t>(k)][at(gi[g[i]->id], ti[r[static_cast<std::size_t>(j)]->id])] += 1;
+      }
+      tp[static_cast<std::size_t>(k)] += n;
+      fn[static_cast<std::size_t>(k)] += static_cast<double>(g.size()) - n;
+      fp[static_cast<std::size_t>(k)] += static_cast<double>(r.size()) - n;
+    }
+  }
+  double hota = 0, deta = 0, assa = 0, loca = 0;
+  for (int k = 0; k < kAlphas; ++k) {
+    const auto& mc = matches[static_cast<std::size_t>(k)];
+    double ass = 0;
+    for (int a = 0; a < ng; ++a)
+      for (int b = 0; b < nt; ++b) {
+        const double c = mc[at(a, b)];
+        if (c == 0) continue;
+        ass += c * c / std::max(1.0, gt_count[static_cast<std::size_t>(a)] + tr_count[static_cast<std::size_t>(b)] - c);
+      }
+    const double t = tp[static_cast<std::size_t>(k)];
+    const double ass_a = ass / std::max(1.0, t);
+    const double det_a = t / std::max(1.0, t + fn[static_cast<std::size_t>(k)] + fp[static_cast<std::size_t>(k)]);
+    hota += std::sqrt(det_a * ass_a);
+    deta += det_a;
+    assa += ass_a;
+    loca += std::max(1e-10, loc[static_cast<std::size_t>(k)]) / std::max(1e-10, t);
+  }
+  m.hota = hota / kAlphas;
+  m.deta = deta / kAlphas;
+  m.assa = assa / kAlphas;
+  m.loca = loca / kAlphas;
+}
+
 }  // namespace
 
 Expected<std::vector<MotEntry>> readMot(std::istream& in, bool gt) {
@@ -99,6 +205,7 @@ MotMetrics evaluateMot(const std::vector<MotEntry>& gt, const std::vector<MotEnt
   std::map<std::pair<long, long>, long> pair_frames;  // (gt id, result id) -> frames matched
   std::map<long, long> result_boxes;     // result id -> boxes considered
   double iou_sum = 0;
+  std::vector<std::pair<std::vector<const MotEntry*>, std::vector<const MotEntry*>>> considered;  // for HOTA
 
   for (auto& [number, f] : frames) {
     // Results on ignored ground truth are dropped first.
@@ -127,8 +234,12 @@ MotMetrics evaluateMot(const std::vector<MotEntry>& gt, const std::vector<MotEnt
       this_frame[g.id] = r.id;
       iou_sum += iou(g.box, r.box);
       ++gt_tracked[g.id];
-      ++pair_frames[{g.id, r.id}];
     }
+    // Identity counts every pair that overlaps enough in a frame, not only
+    // the frame's CLEAR matches (TrackEval's Identity metric does so).
+    for (const MotEntry* g : f.gt)
+      for (const MotEntry* r : results_kept)
+        if (iou(g->box, r->box) >= options.iou_threshold - 1e-12) ++pair_frames[{g->id, r->id}];
     for (const MotEntry* g : f.gt) {
       ++gt_frames[g->id];
       const bool tracked = this_frame.count(g->id) != 0;
@@ -137,6 +248,7 @@ MotMetrics evaluateMot(const std::vector<MotEntry>& gt, const std::vector<MotEnt
       was_tracked[g->id] = tracked;
     }
     for (const MotEntry* r : results_kept) ++result_boxes[r->id];
+    considered.emplace_back(f.gt, results_kept);
     previous_frame = std::move(this_frame);
     m.gt += static_cast<long>(f.gt.size());
     m.results += static_cast<long>(results_kept.size());
@@ -155,7 +267,8 @@ MotMetrics evaluateMot(const std::vector<MotEntry>& gt, const std::vector<MotEnt
   m.precision = m.results > 0 ? static_cast<double>(m.tp) / m.results : 0.0;
   m.recall = m.gt > 0 ? static_cast<double>(m.tp) / m.gt : 0.0;
 
-  // Identity: one-to-one gt id <-> result id maximising frames matched.
+  // Identity: one-to-one gt id <-> result id maximising the frames in which
+  // they overlap (IoU >= threshold).
   std::vector<long> gt_ids, result_ids;
   for (auto [id, count] : gt_frames) gt_ids.push_back(id);
   for (auto [id, count] : result_boxes) result_ids.push_back(id);
@@ -178,16 +291,17 @@ MotMetrics evaluateMot(const std::vector<MotEntry>& gt, const std::vector<MotEnt
   m.idf1 = denominator > 0 ? 2.0 * m.idtp / denominator : 0.0;
   m.idp = m.results > 0 ? static_cast<double>(m.idtp) / m.results : 0.0;
   m.idr = m.gt > 0 ? static_cast<double>(m.idtp) / m.gt : 0.0;
+  addHota(considered, m);
   return m;
 }
 
 std::string summary(const MotMetrics& m) {
   char text[400];
   std::snprintf(text, sizeof text,
-                "MOTA %.3f  MOTP %.3f  IDF1 %.3f  IDP %.3f  IDR %.3f  prec %.3f  rec %.3f  "
-                "TP %ld  FP %ld  FN %ld  IDSW %ld  Frag %ld  MT %d  ML %d  GT ids %d",
-                m.mota, m.motp, m.idf1, m.idp, m.idr, m.precision, m.recall, m.tp, m.fp, m.fn,
-                m.id_switches, m.fragmentations, m.mostly_tracked, m.mostly_lost, m.gt_ids);
+                "MOTA %.3f  MOTP %.3f  IDF1 %.3f  HOTA %.3f (DetA %.3f AssA %.3f)  IDP %.3f  IDR %.3f  prec %.3f  "
+                "rec %.3f  TP %ld  FP %ld  FN %ld  IDSW %ld  Frag %ld  MT %d  ML %d  GT ids %d",
+                m.mota, m.motp, m.idf1, m.hota, m.deta, m.assa, m.idp, m.idr, m.precision, m.recall, m.tp, m.fp,
+                m.fn, m.id_switches, m.fragmentations, m.mostly_tracked, m.mostly_lost, m.gt_ids);
   return text;
 }
 

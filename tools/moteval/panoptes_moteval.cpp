@@ -67,10 +67,11 @@ int main(int argc, char** argv) {
   auto result = read(result_path, false);
   if (!result.ok()) return usage(result.error().str().c_str());
   const auto m = panoptes::eval::evaluateMot(*gt, *result, options);
-  std::printf("MOTA       %.4f\nMOTP       %.4f\nIDF1       %.4f\nIDP        %.4f\nIDR        %.4f\n"
+  std::printf("MOTA       %.4f\nMOTP       %.4f\nIDF1       %.4f\nHOTA       %.4f\nDetA       %.4f\nAssA       %.4f\n"
+              "LocA       %.4f\nIDP        %.4f\nIDR        %.4f\n"
               "precision  %.4f\nrecall     %.4f\nTP         %ld\nFP         %ld\nFN         %ld\n"
               "IDSW       %ld\nFrag       %ld\nGT boxes   %ld\nGT ids     %d\nMT         %d\nML         %d\n",
-              m.mota, m.motp, m.idf1, m.idp, m.idr, m.precision, m.recall, m.tp, m.fp, m.fn, m.id_switches,
-              m.fragmentations, m.gt, m.gt_ids, m.mostly_tracked, m.mostly_lost);
+              m.mota, m.motp, m.idf1, m.hota, m.deta, m.assa, m.loca, m.idp, m.idr, m.precision, m.recall, m.tp,
+              m.fp, m.fn, m.id_switches, m.fragmentations, m.gt, m.gt_ids, m.mostly_tracked, m.mostly_lost);
   return 0;
 }

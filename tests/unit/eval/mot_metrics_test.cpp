@@ -51,12 +51,34 @@ TEST(EvalMot, KnownValuesOnTinyFiles) {
   EXPECT_EQ(m.mostly_tracked, 1);  // gt 1: 4/4; gt 2: 3/4 < 0.8
 }
 
+// HOTA, DetA, AssA and LocA of the files above as TrackEval 1.0 (its
+// HOTA metric class on the same data) computes them.
+TEST(EvalMot, HotaAsTrackEvalComputesIt) {
+  const auto m = evaluateMot(parse(kGt, true), parse(kResult, false));
+  EXPECT_NEAR(m.hota, 0.730369, 1e-6);
+  EXPECT_NEAR(m.deta, 0.749708, 1e-6);
+  EXPECT_NEAR(m.assa, 0.711842, 1e-6);
+  EXPECT_NEAR(m.loca, 0.978127, 1e-6);
+}
+
+// IDF1 counts every overlapping pair of a frame, not only its CLEAR match:
+// result 5 lies on gt 1 in both frames but loses frame 2's CLEAR match to
+// result 6, which continues it (IoU 1 > 0.68); identity still pairs 1<->5
+// over 2 frames (TrackEval: IDTP 2 of 2 gt and 3 result boxes, IDF1 0.8).
+TEST(EvalMot, IdentityCountsEveryOverlap) {
+  const auto m = evaluateMot(parse("1,1,0,0,10,10,1,1,1\n2,1,0,0,10,10,1,1,1\n", true),
+                             parse("1,5,0,0,10,10,1\n2,5,0,1,10,9,1\n2,6,0,0,10,10,1\n", false));
+  EXPECT_EQ(m.idtp, 2);
+  EXPECT_NEAR(m.idf1, 0.8, 1e-12);
+}
+
 TEST(EvalMot, PerfectResultScoresOne) {
   const auto gt = parse(kGt, true);
   const auto m = evaluateMot(gt, gt);
   EXPECT_DOUBLE_EQ(m.mota, 1.0);
   EXPECT_DOUBLE_EQ(m.idf1, 1.0);
   EXPECT_DOUBLE_EQ(m.motp, 1.0);
+  EXPECT_DOUBLE_EQ(m.hota, 1.0);
   EXPECT_EQ(m.id_switches, 0);
 }
 

@@ -7,7 +7,10 @@
 // identity switch is a ground-truth object matched to another result id
 // than the last one it was matched to. IDF1 uses the global one-to-one
 // matching of ground-truth ids to result ids that maximises the number of
-// frames they are matched in (Ristani et al. 2016).
+// frames in which they overlap with IoU >= iou_threshold (Ristani et al.
+// 2016, as TrackEval's Identity metric counts it).
+//
+// HOTA is computed as TrackEval's HOTA metric does (see MotMetrics::hota).
 //
 // Ignored ground truth: entries with conf (the "consider" flag) 0 or with
 // visibility below min_visibility. They count neither as misses nor as
@@ -65,6 +68,11 @@ struct MotMetrics {
   double motp = 0;       // mean IoU of the matches (1 = perfect)
   double idf1 = 0, idp = 0, idr = 0;
   double precision = 0, recall = 0;
+  // HOTA (Luiten et al. 2021), as TrackEval computes it: the mean over the
+  // IoU thresholds alpha = 0.05, 0.10, ..., 0.95 of sqrt(DetA * AssA), each
+  // alpha with its own per-frame matching that maximises the global
+  // alignment score times IoU. Same ignored ground truth as above.
+  double hota = 0, deta = 0, assa = 0, loca = 0;
 };
 
 MotMetrics evaluateMot(const std::vector<MotEntry>& gt, const std::vector<MotEntry>& results,
