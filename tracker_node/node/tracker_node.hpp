@@ -1,6 +1,9 @@
 #pragma once
 // tracker_node's adapter: frames of one camera in, Tracks2D out. It owns a
-// tracker::Tracker (the core) and does no image processing of its own.
+// tracker::Tracker (the core), which does all detection and tracking; the
+// adapter decodes each frame for it, publishes its tracks, writes them to
+// the --mot file and, with --annotate, draws them (boxes, ids, methods,
+// paths) on a copy of the frame for the annotated video.
 #include <atomic>
 #include <fstream>
 #include <memory>
@@ -61,7 +64,6 @@ class TrackerNode final : public Node {
   std::ofstream mot_;
   std::string annotate_path_;
   std::unique_ptr<cv::VideoWriter> video_;
-  std::map<std::uint64_t, std::vector<cv::Point2d>> paths_;
 };
 
 }  // namespace panoptes::tracker_node
