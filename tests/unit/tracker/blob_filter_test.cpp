@@ -129,7 +129,9 @@ TEST(TrackerGeometry, PersonSizeMatchesTheProjectedPerson) {
   EXPECT_GE(got->width, right->x - left->x);
   EXPECT_LE(got->width, 1.3 * (right->x - left->x));
   // Farther away, smaller; above the horizon, unknown.
-  const auto far = size(*cam->project({1, 10, 0}));
+  const auto far_foot = cam->project({1, 10, 0});
+  ASSERT_TRUE(far_foot);
+  const auto far = size(*far_foot);
   ASSERT_TRUE(far);
   EXPECT_LT(far->height, 0.7 * got->height);
   auto level = geometry::cameraLookingAt("level", K, {}, {0, -8, 4}, {0, 0, 3}, {640, 480});

@@ -17,10 +17,11 @@ TEST(TrackerSimRegression, StandardScenarioCam1First20Seconds) {
   // As tracker_node runs it: with the camera's calibration for the size of
   // a person at each place.
   const config::TrackerConfig settings;
+  ASSERT_GT(world->site().cameras_size(), 0);
   auto camera = geometry::CameraModel::fromCalibration("cam1", world->site().cameras(0).calibration());
   ASSERT_TRUE(camera) << camera.error().str();
   auto tracker = Tracker::create(settings, {}, personSizeFrom(*camera, settings.person_height_m(), settings.person_width_m()));
-  ASSERT_TRUE(tracker.ok());
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
   const int frames = std::min(world->frameCount(), static_cast<int>(20 * world->fps()));
   std::vector<eval::MotEntry> gt, results;
   cv::Mat bgr;

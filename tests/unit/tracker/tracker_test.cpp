@@ -21,10 +21,11 @@ using testing::Walker;
 constexpr std::int64_t kFrameNs = 66'666'667;  // 15 frames/s, as the standard scenario
 constexpr int kEnter = 15;                      // walkers appear after the 10 warm-up frames
 
-Tracker make(const config::TrackerConfig& c = {}, std::vector<cv::Mat> templates = {}) {
-  auto created = Tracker::create(c, std::move(templates));
-  if (!created.ok()) ADD_FAILURE() << created.error().str();
-  return std::move(created.value());
+// The tests check what they got with ASSERT_TRUE(tracker.ok()), so that
+// refused settings fail the test with the error instead of crashing on an
+// empty value.
+Expected<Tracker> make(const config::TrackerConfig& c = {}, std::vector<cv::Mat> templates = {}) {
+  return Tracker::create(c, std::move(templates));
 }
 
 // The live (not tentative, not deleted) track whose box overlaps `box` most.
@@ -62,8 +63,9 @@ Recording record(Tracker& tracker, const SyntheticScene& scene, int frames) {
 TEST(TrackerLifecycle, SingleWalkerConfirmedAndFollowed) {
   SyntheticScene scene;
   scene.add({{20, 90}, {3, 0.5}, {24, 60}, {40, 60, 200}, 1.0, kEnter});
-  Tracker tracker = make();
-  const Recording r = record(tracker, scene, 70);
+  auto tracker = make();
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
+  const Recording r = record(*tracker, scene, 70);
   std::set<std::uint64_t> ids;
   for (int f = kEnter + 4; f < 70; ++f) {
     ASSERT_EQ(r.truth[f].size(), 1u);
@@ -88,8 +90,9 @@ TEST(TrackerLifecycle, HiddenForASecondPickedUpWithSameId) {
   SyntheticScene scene;
   scene.add({{20, 90}, {3, 0}, {24, 60}, {200, 80, 40}, 1.0, kEnter});
   scene.addOccluder(cv::Rect(140, 60, 70, 120));
-  Tracker tracker = make();
-  const Recording r = record(tracker, scene, kEnter + 85);
+  auto tracker = make();
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
+  const Recording r = record(*tracker, scene, kEnter + 85);
   std::uint64_t before = 0, after = 0;
   int coasting_frames = 0;
   for (int f = kEnter; f < kEnter + 85; ++f) {
@@ -111,9 +114,10 @@ TEST(TrackerLifecycle, TwoCrossingWalkersKeepTheirIds) {
   SyntheticScene scene;
   scene.add({{20, 80}, {4, 0.3}, {24, 60}, {40, 40, 210}, 1.0, kEnter});
   scene.add({{276, 95}, {-4, -0.3}, {24, 60}, {200, 160, 30}, 1.0, kEnter});
-  Tracker tracker = make();
+  auto tracker = make();
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
   const int frames = kEnter + 62;
-  const Recording r = record(tracker, scene, frames);
+  const Recording r = record(*tracker, scene, frames);
   std::map<int, std::uint64_t> early, late;
   for (int f = kEnter + 6; f < frames; ++f) {
     for (const auto& truth : r.truth[f]) {
@@ -138,8 +142,9 @@ TEST(TrackerLifecycle, LeavingTargetIsDeletedOnce) {
   scene.add({{220, 90}, {5, 0}, {24, 60}, {40, 200, 40}, 1.0, kEnter});
   config::TrackerConfig c;
   c.set_max_coast_s(0.5);
-  Tracker tracker = make(c);
-  const Recording r = record(tracker, scene, kEnter + 40);
+  auto tracker = make(c);
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
+  const Recording r = record(*tracker, scene, kEnter + 40);
   int deleted = 0;
   std::uint64_t deleted_id = 0;
   for (const auto& tracks : r.frames)
@@ -158,8 +163,9 @@ TEST(TrackerLifecycle, GrowingTargetBoxFollowsItsSize) {
   scene.add({{100, 40}, {0.5, 0.2}, {20, 50}, {180, 60, 160}, 1.015, kEnter});
   config::TrackerConfig c;
   c.set_max_area(100000);
-  Tracker tracker = make(c);
-  const Recording r = record(tracker, scene, kEnter + 60);
+  auto tracker = make(c);
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
+  const Recording r = record(*tracker, scene, kEnter + 60);
   const auto& truth = r.truth.back();
   ASSERT_EQ(truth.size(), 1u);
   const Track* t = bestTrack(r.frames.back(), truth[0].box, 0.5);
@@ -177,14 +183,15 @@ TEST(TrackerLifecycle, LoneTargetIsReportedAtItsDetection) {
   scene.add({{120, 40}, {1.5, 0.5}, {16, 40}, {180, 60, 160}, 1.02, kEnter});
   config::TrackerConfig c;
   c.set_max_area(100000);
-  Tracker tracker = make(c);
+  auto tracker = make(c);
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
   ForegroundDetector detector(c);
   cv::Mat image;
   int compared = 0;
   for (int f = 0; f < kEnter + 30; ++f) {
     std::vector<TruthBox> truth;
     scene.render(f, image, &truth);
-    const Tracks tracks = tracker.update(image, f * kFrameNs);
+    const Tracks tracks = tracker->update(image, f * kFrameNs);
     const std::vector<Blob> blobs = detector.detect(image);
     if (f < kEnter + 6 || truth.empty()) continue;
     const Track* t = bestTrack(tracks, truth[0].box, 0.3);
@@ -209,9 +216,10 @@ TEST(TrackerLifecycle, TargetPassingBehindAnotherCoastsAndKeepsItsId) {
   SyntheticScene scene;
   scene.add({{40, 90}, {3, 0}, {24, 60}, {40, 60, 200}, 1.0, kEnter});
   scene.add({{150, 92}, {0.2, 0}, {26, 62}, {200, 160, 30}, 1.0, kEnter});
-  Tracker tracker = make();
+  auto tracker = make();
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
   const int frames = kEnter + 80;
-  const Recording r = record(tracker, scene, frames);
+  const Recording r = record(*tracker, scene, frames);
   std::map<int, std::uint64_t> before, after;
   int overlapped = 0, doubled = 0;
   for (int f = kEnter + 8; f < frames; ++f) {
@@ -248,7 +256,8 @@ TEST(TrackerTemplate, TargetThatChangedItsLookGetsANewTemplate) {
   // and anchor from it and is matched by template again, same id.
   SyntheticScene scene;
   scene.add({{40, 90}, {2, 0}, {24, 60}, {40, 60, 200}, 1.0, kEnter});
-  Tracker tracker = make();
+  auto tracker = make();
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
   const int turn = kEnter + 20, frames = kEnter + 45;
   cv::Mat image;
   std::uint64_t id_before = 0;
@@ -262,7 +271,7 @@ TEST(TrackerTemplate, TargetThatChangedItsLookGetsANewTemplate) {
       cv::Mat roi = image(cv::Rect(truth[0].box) & cv::Rect(0, 0, image.cols, image.rows));
       cv::bitwise_not(roi, roi);
     }
-    const Tracks tracks = tracker.update(image, f * kFrameNs);
+    const Tracks tracks = tracker->update(image, f * kFrameNs);
     if (truth.empty()) continue;
     const Track* t = bestTrack(tracks, truth[0].box, 0.5);
     if (f == turn - 1) {
@@ -286,10 +295,12 @@ TEST(TrackerColor, ColourModeFollowsColouredBlob) {
   scene.add({{20, 70}, {3, 1}, {24, 60}, {30, 30, 220}, 1.0, kEnter});
   config::TrackerConfig c;
   c.set_mode(config::MODE_COLOR);
-  Tracker tracker = make(c);
-  const Recording r = record(tracker, scene, kEnter + 60);
+  auto tracker = make(c);
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
+  const Recording r = record(*tracker, scene, kEnter + 60);
   int followed = 0, by_colour = 0;
   for (int f = kEnter + 5; f < kEnter + 60; ++f) {
+    ASSERT_EQ(r.truth[f].size(), 1u) << "frame " << f;
     const Track* t = bestTrack(r.frames[f], r.truth[f][0].box, 0.5);
     if (!t) continue;
     ++followed;
@@ -307,28 +318,33 @@ TEST(TrackerTemplateOnly, FindsGivenTemplateInFirstFrameAndFollowsIt) {
   cv::Mat first;
   std::vector<TruthBox> truth;
   scene.render(0, first, &truth);
+  ASSERT_EQ(truth.size(), 2u);
   const cv::Mat templ = first(cv::Rect(truth[0].box)).clone();  // the first walker, as a user would crop it
   config::TrackerConfig c;
   c.set_mode(config::MODE_TEMPLATE_ONLY);
-  Tracker tracker = make(c, {templ});
-  const Recording r = record(tracker, scene, 60);
+  auto tracker = make(c, {templ});
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
+  const Recording r = record(*tracker, scene, 60);
   ASSERT_FALSE(r.frames[0].empty()) << "not found in the first frame";
+  ASSERT_FALSE(r.truth[0].empty());
   EXPECT_EQ(r.frames[0].size(), 1u) << "only the given template is tracked";
   EXPECT_GT(iou(r.frames[0][0].box, r.truth[0][0].box), 0.8);
   const std::uint64_t id = r.frames[0][0].id;
   for (int f = 1; f < 60; ++f) {
+    ASSERT_FALSE(r.truth[f].empty()) << "frame " << f;
     ASSERT_EQ(r.frames[f].size(), 1u) << "frame " << f;
     EXPECT_EQ(r.frames[f][0].id, id);
     EXPECT_GT(iou(r.frames[f][0].box, r.truth[f][0].box), 0.6) << "frame " << f;
     EXPECT_TRUE(isTemplateMethod(r.frames[f][0].method)) << name(r.frames[f][0].method);
   }
-  EXPECT_TRUE(tracker.foreground().empty()) << "no background model in this mode";
+  EXPECT_TRUE(tracker->foreground().empty()) << "no background model in this mode";
 }
 
 TEST(TrackerLifecycle, NoTracksOnStaticNoisyScene) {
   SyntheticScene scene;
-  Tracker tracker = make();
-  const Recording r = record(tracker, scene, 60);
+  auto tracker = make();
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
+  const Recording r = record(*tracker, scene, 60);
   for (int f = 0; f < 60; ++f)
     for (const auto& t : r.frames[f]) EXPECT_NE(t.state, TrackState::kConfirmed) << "frame " << f;
 }
@@ -343,14 +359,15 @@ TEST(TrackerRegression, SyntheticSequenceMotaAndIdf1) {
   scene.add({{200, 220}, {1.5, -1.0}, {22, 58}, {60, 190, 60}, 1.0, kEnter + 10});
   scene.add({{300, 20}, {-1.0, 1.2}, {20, 52}, {170, 60, 170}, 1.004, kEnter + 20});
   scene.addOccluder(cv::Rect(230, 40, 30, 130));
-  Tracker tracker = make();
+  auto tracker = make();
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
   std::vector<eval::MotEntry> gt, results;
   cv::Mat image;
   for (int f = 0; f < kEnter + 110; ++f) {
     std::vector<TruthBox> truth;
     scene.render(f, image, &truth);
     for (const auto& t : truth) gt.push_back({f + 1, t.walker + 1, t.box, 1, 1, t.visibility});
-    for (const auto& t : tracker.update(image, f * kFrameNs)) {
+    for (const auto& t : tracker->update(image, f * kFrameNs)) {
       if (t.state == TrackState::kConfirmed) {  // as bench_tracker_eval reports
         results.push_back({f + 1, static_cast<long>(t.id), t.box, t.score, 1, 1});
       }
