@@ -102,7 +102,8 @@ struct TrackData {
   double sigma_x = 0, sigma_y = 0;
   std::optional<Match> match;
   MatchMethod match_method = MatchMethod::kPrediction;
-  int detection = -1;
+  int detection = -1;          // index of its detection, -1: none
+  double detection_score = 0;  // 1 - association cost of that detection
   int overlap_frames = 0;  // consecutive frames on top of an older track
   // The box reported this frame when it differs from the filter's: the
   // clean detection of the target.
@@ -150,7 +151,7 @@ struct Tracker::Impl {
                       z.at<double>(3), 0, 0);
   }
 
-  void predict(TrackData& t, double dt) const {
+  void predictTrack(TrackData& t, double dt) const {
     cv::Mat& f = t.kf.transitionMatrix;
     f.at<double>(0, 4) = dt;
     f.at<double>(1, 5) = dt;
@@ -192,7 +193,7 @@ struct Tracker::Impl {
                               static_cast<int>(std::ceil(p.y + p.height + my))));
   }
 
-  void search(TrackData& t) {
+  void searchTrack(TrackData& t) {
     t.match.reset();
     t.match_method = MatchMethod::kPrediction;
     if (visibleShare(t.predicted, size) < kMinVisible) return;
@@ -319,7 +320,7 @@ struct Tracker::Impl {
 
   cv::Rect2d reference(const TrackData& t) const { return t.match ? t.match->box : t.predicted; }
 
-  std::vector<double> associate(const std::vector<Blob>& detections) {
+  void associate(const std::vector<Blob>& detections) {
     const int nt = static_cast<int>(tracks.size()), nd = static_cast<int>(detections.size());
     std::vector<double> cost(static_cast<std::size_t>(nt) * nd, kForbidden);
     const double w = config.appearance_weight();
@@ -342,9 +343,9 @@ struct Tracker::Impl {
     for (int i = 0; i < nt; ++i) {
       if (assigned[i] >= 0 && cost[static_cast<std::size_t>(i) * nd + assigned[i]] < kForbidden / 2) {
         tracks[i]->detection = assigned[i];
+        tracks[i]->detection_score = 1 - cost[static_cast<std::size_t>(i) * nd + assigned[i]];
       }
     }
-    return cost;
   }
 
   // NCC of the track's template and a detection's patch, both shrunk to
@@ -457,6 +458,8 @@ struct Tracker::Impl {
     for (int i = 0; i < static_cast<int>(given_templates.size()); ++i) pending_templates.push_back(i);
   }
 
+  // One frame: the stages in order. Each reads what the ones before it left
+  // in the tracks (this frame's fields of TrackData).
   Tracks step(const cv::Mat& frame, std::int64_t t_ns) {
     if (frame.empty() || (frame.type() != CV_8UC3 && frame.type() != CV_8UC1)) return {};
     if (frame.size() != size) restart(frame.size());
@@ -464,155 +467,232 @@ struct Tracker::Impl {
     last_ns = t_ns;
     ++frames;
     preprocess(frame);
-    std::vector<Blob> detections;
-    if (detector) detections = detector->detect(config.detect_in_color() && frame.channels() == 3 ? frame : gray);
-
-    for (auto& t : tracks) {
-      predict(*t, dt);
-      search(*t);
-    }
+    const std::vector<Blob> detections = detect(frame);
+    predict(dt);
+    search();
     resolveDuplicates();
-    const auto cost = associate(detections);
-    const int nd = static_cast<int>(detections.size());
-    std::vector<char> used(detections.size(), 0);
-
-    for (std::size_t i = 0; i < tracks.size(); ++i) {
-      TrackData& t = *tracks[i];
-      t.detected_box.reset();
-      const Blob* d = t.detection >= 0 ? &detections[static_cast<std::size_t>(t.detection)] : nullptr;
-      if (d) used[static_cast<std::size_t>(t.detection)] = 1;
-      // A match without a detection of its own that lies on a track with
-      // one is the template of a hidden target finding its occluder (or a
-      // ghost beside a target): not evidence. The track coasts on its
-      // prediction, neither reported nor a measurement for fusion, until
-      // its target shows again or max_coast_s ends it. Taken as a match, it
-      // made a second box on one person (a false 3-D target) and, at a
-      // crossing, carried the identity onto the wrong person.
-      if (!d && t.match && t.out.state != TrackState::kTentative && onOtherTrack(t, t.match->box, kHiddenIou, true)) {
-        t.match.reset();
-        t.match_method = MatchMethod::kPrediction;
-      }
-      const bool d_clean = d && clean(t, *d);
-      const bool d_alone = d && (d_clean || alone(t, *d));
-      std::optional<cv::Rect2d> z;
-      double score = 0;
-      MatchMethod how = MatchMethod::kPrediction;
-      if (t.out.state == TrackState::kTentative) {
-        // A tentative track lives on detections only, so that a patch of
-        // background cannot confirm itself by matching its own template.
-        if (d) {
-          z = d->box;
-          how = MatchMethod::kDetection;
-          score = 1 - cost[i * static_cast<std::size_t>(nd) + static_cast<std::size_t>(t.detection)];
-        }
-      } else if (t.match && d) {
-        z = d_alone ? blend(t.match->box, d->box, kDetectionWeight) : t.match->box;
-        how = t.match_method;
-        score = t.match->score;
-      } else if (t.match) {
-        z = t.match->box;
-        how = t.match_method;
-        score = t.match->score;
-      } else if (d) {
-        z = d->box;
-        how = MatchMethod::kDetection;
-        score = 1 - cost[i * static_cast<std::size_t>(nd) + static_cast<std::size_t>(t.detection)];
-      }
-      ++t.out.age;
-      if (!z) {
-        t.kf.statePost = t.kf.statePre.clone();
-        t.kf.errorCovPost = t.kf.errorCovPre.clone();
-        t.out.coast_s = toSeconds(t_ns - t.last_measured_ns);
-        t.out.method = MatchMethod::kPrediction;
-        t.out.score = 0;
-        if (t.out.state == TrackState::kTentative || t.out.coast_s > config.max_coast_s() ||
-            visibleShare(t.predicted, size) < kMinVisible) {
-          t.out.state = TrackState::kDeleted;
-        } else {
-          t.out.state = TrackState::kCoasting;
-        }
-        continue;
-      }
-      t.kf.correct(measurementOf(*z));
-      // The clean detection of a target (no other track touches it, about
-      // the track's size: not a part left visible by an occluder) fits its
-      // pixels; the filter's estimate lags behind by its noise model (a box
-      // off by IoU 0.2-0.5 is a false positive and a miss at once). The
-      // filter still gets the blended measurement, so motion stays smooth.
-      if (d_clean) t.detected_box = d->box;
-      t.last_measured_ns = t_ns;
-      t.out.coast_s = 0;
-      t.out.score = std::clamp(score, 0.0, 1.0);
-      t.out.method = how;
-      ++t.out.hits;
-      if (t.out.state == TrackState::kTentative) {
-        t.templ.reset(cut(*match_image, *z));
-        if (bgr->channels() == 3) t.color.learn(*bgr, *z, config.hue_bins(), config.min_saturation(), 1.0);
-        if (static_cast<int>(t.out.hits) >= config.confirm_hits()) {
-          t.out.state = TrackState::kConfirmed;
-          t.templ.anchorHere();
-        }
-        continue;
-      }
-      t.out.state = TrackState::kConfirmed;
-      const bool confident = t.match && t.match->score >= config.update_threshold();
-      if (confident || (!t.match && d_clean)) {
-        t.templ.update(cut(*match_image, *z), config.max_drift(), config.update_blend());
-      }
-      // A target held by clean detections while its template finds nothing
-      // for a few frames looks otherwise now (it turned, it stood still in
-      // another light) and the drift guard refuses every update: template
-      // and anchor start again from the detection. Left stale, the track
-      // lives on detections alone and loses its target at the next
-      // crossing, where the detection is shared.
-      t.clean_unmatched = !t.match && d_clean ? t.clean_unmatched + 1 : 0;
-      if (t.clean_unmatched >= kReanchorFrames) {
-        const cv::Mat patch = cut(*match_image, d->box);
-        if (!patch.empty()) {
-          t.templ.reset(patch);
-          t.templ.anchorHere();
-        }
-        t.clean_unmatched = 0;
-      }
-      if ((confident || d_clean) && bgr->channels() == 3 && (colorMode() || config.color_fallback()) &&
-          t.out.hits % kColorLearnEvery == 0) {
-        t.color.learn(*bgr, *z, config.hue_bins(), config.min_saturation(), kColorBlend);
-      }
-    }
-
-    // Births from detections no track took or covers.
-    if (!templateOnly()) {
-      for (std::size_t j = 0; j < detections.size(); ++j) {
-        if (used[j]) continue;
-        const cv::Rect2d& box = detections[j].box;
-        bool covered = false;
-        for (const auto& t : tracks) {
-          if (t->out.state == TrackState::kDeleted) continue;
-          cv::Rect2d ref = reference(*t);
-          ref.x -= ref.width * kBirthMargin / 2;
-          ref.y -= ref.height * kBirthMargin / 2;
-          ref.width *= 1 + kBirthMargin;
-          ref.height *= 1 + kBirthMargin;
-          if ((ref & box).area() > kBirthOverlap * box.area()) covered = true;
-        }
-        if (covered) continue;
-        const cv::Mat patch = cut(*match_image, box);
-        if (patch.empty()) continue;
-        auto t = newTrack(box, patch, t_ns);
-        t->out.hits = 1;
-        t->out.age = 1;
-        t->out.score = 1;
-        t->out.method = MatchMethod::kDetection;
-        t->out.state = config.confirm_hits() <= 1 ? TrackState::kConfirmed : TrackState::kTentative;
-        if (t->out.state == TrackState::kConfirmed) t->templ.anchorHere();
-        tracks.push_back(std::move(t));
-      }
-    } else {
-      acquireTemplates(t_ns);
-    }
-
+    associate(detections);
+    update(detections, t_ns);
+    spawn(detections, t_ns);
     mergeDuplicates();
+    Tracks out = report();
+    forgetDeleted();
+    return out;
+  }
 
+  std::vector<Blob> detect(const cv::Mat& frame) {
+    if (!detector) return {};
+    return detector->detect(config.detect_in_color() && frame.channels() == 3 ? frame : gray);
+  }
+
+  // Every track's Kalman prediction to this frame.
+  void predict(double dt) {
+    for (auto& t : tracks) predictTrack(*t, dt);
+  }
+
+  // Every track's template (or colour) searched around its prediction.
+  void search() {
+    for (auto& t : tracks) searchTrack(*t);
+  }
+
+  // Measure, coast or delete, learn appearance: one track after the other,
+  // since a track's dropped match and new state are seen by the checks of
+  // the tracks after it (onOtherTrack: hidden, clean, alone).
+  void update(const std::vector<Blob>& detections, std::int64_t t_ns) {
+    for (auto& t : tracks) updateTrack(*t, detections, t_ns);
+  }
+
+  void updateTrack(TrackData& t, const std::vector<Blob>& detections, std::int64_t t_ns) {
+    const Measurement z = measure(t, detections);
+    ++t.out.age;
+    if (!z.box) {
+      coastOrDelete(t, t_ns);
+      return;
+    }
+    correct(t, z, t_ns);
+    if (t.out.state == TrackState::kTentative) {
+      learnFirstLook(t, *z.box);
+      if (static_cast<int>(t.out.hits) >= config.confirm_hits()) confirm(t);
+      return;
+    }
+    t.out.state = TrackState::kConfirmed;
+    learnAppearance(t, z);
+  }
+
+  // What measures a track this frame: its match, its detection, both
+  // (blended when the detection is its alone), or nothing.
+  struct Measurement {
+    std::optional<cv::Rect2d> box;
+    double score = 0;
+    MatchMethod method = MatchMethod::kPrediction;
+    const Blob* detection = nullptr;  // the track's own detection
+    bool clean = false;               // and it is clean (see clean())
+  };
+
+  Measurement measure(TrackData& t, const std::vector<Blob>& detections) {
+    Measurement z;
+    const Blob* d = t.detection >= 0 ? &detections[static_cast<std::size_t>(t.detection)] : nullptr;
+    z.detection = d;
+    dropHiddenMatch(t, d);
+    z.clean = d && clean(t, *d);
+    const bool d_alone = d && (z.clean || alone(t, *d));
+    if (t.out.state == TrackState::kTentative) {
+      // A tentative track lives on detections only, so that a patch of
+      // background cannot confirm itself by matching its own template.
+      if (d) {
+        z.box = d->box;
+        z.method = MatchMethod::kDetection;
+        z.score = t.detection_score;
+      }
+    } else if (t.match && d) {
+      z.box = d_alone ? blend(t.match->box, d->box, kDetectionWeight) : t.match->box;
+      z.method = t.match_method;
+      z.score = t.match->score;
+    } else if (t.match) {
+      z.box = t.match->box;
+      z.method = t.match_method;
+      z.score = t.match->score;
+    } else if (d) {
+      z.box = d->box;
+      z.method = MatchMethod::kDetection;
+      z.score = t.detection_score;
+    }
+    return z;
+  }
+
+  // A match without a detection of its own that lies on a track with one
+  // is the template of a hidden target finding its occluder (or a ghost
+  // beside a target): not evidence. The track coasts on its prediction,
+  // neither reported nor a measurement for fusion, until its target shows
+  // again or max_coast_s ends it. Taken as a match, it made a second box on
+  // one person (a false 3-D target) and, at a crossing, carried the
+  // identity onto the wrong person.
+  void dropHiddenMatch(TrackData& t, const Blob* d) const {
+    if (!d && t.match && t.out.state != TrackState::kTentative && onOtherTrack(t, t.match->box, kHiddenIou, true)) {
+      t.match.reset();
+      t.match_method = MatchMethod::kPrediction;
+    }
+  }
+
+  // No measurement: the track coasts on its prediction, or ends (a
+  // tentative track, one lost for max_coast_s, one that left the image).
+  void coastOrDelete(TrackData& t, std::int64_t t_ns) const {
+    t.detected_box.reset();
+    t.kf.statePost = t.kf.statePre.clone();
+    t.kf.errorCovPost = t.kf.errorCovPre.clone();
+    t.out.coast_s = toSeconds(t_ns - t.last_measured_ns);
+    t.out.method = MatchMethod::kPrediction;
+    t.out.score = 0;
+    if (t.out.state == TrackState::kTentative || t.out.coast_s > config.max_coast_s() ||
+        visibleShare(t.predicted, size) < kMinVisible) {
+      t.out.state = TrackState::kDeleted;
+    } else {
+      t.out.state = TrackState::kCoasting;
+    }
+  }
+
+  void correct(TrackData& t, const Measurement& z, std::int64_t t_ns) const {
+    t.kf.correct(measurementOf(*z.box));
+    // The clean detection of a target (no other track touches it, about
+    // the track's size: not a part left visible by an occluder) fits its
+    // pixels; the filter's estimate lags behind by its noise model (a box
+    // off by IoU 0.2-0.5 is a false positive and a miss at once). The
+    // filter still gets the blended measurement, so motion stays smooth.
+    if (z.clean) {
+      t.detected_box = z.detection->box;
+    } else {
+      t.detected_box.reset();
+    }
+    t.last_measured_ns = t_ns;
+    t.out.coast_s = 0;
+    t.out.score = std::clamp(z.score, 0.0, 1.0);
+    t.out.method = z.method;
+    ++t.out.hits;
+  }
+
+  void confirm(TrackData& t) const {
+    t.out.state = TrackState::kConfirmed;
+    t.templ.anchorHere();
+  }
+
+  // A tentative track takes its look afresh from each detection.
+  void learnFirstLook(TrackData& t, const cv::Rect2d& box) {
+    t.templ.reset(cut(*match_image, box));
+    if (bgr->channels() == 3) t.color.learn(*bgr, box, config.hue_bins(), config.min_saturation(), 1.0);
+  }
+
+  // A confirmed track's template follows confident matches and clean
+  // detections; its hue histogram is blended in every few hits.
+  void learnAppearance(TrackData& t, const Measurement& z) {
+    const bool confident = t.match && t.match->score >= config.update_threshold();
+    if (confident || (!t.match && z.clean)) {
+      t.templ.update(cut(*match_image, *z.box), config.max_drift(), config.update_blend());
+    }
+    // A target held by clean detections while its template finds nothing
+    // for a few frames looks otherwise now (it turned, it stood still in
+    // another light) and the drift guard refuses every update: template
+    // and anchor start again from the detection. Left stale, the track
+    // lives on detections alone and loses its target at the next
+    // crossing, where the detection is shared.
+    t.clean_unmatched = !t.match && z.clean ? t.clean_unmatched + 1 : 0;
+    if (t.clean_unmatched >= kReanchorFrames) {
+      const cv::Mat patch = cut(*match_image, z.detection->box);
+      if (!patch.empty()) {
+        t.templ.reset(patch);
+        t.templ.anchorHere();
+      }
+      t.clean_unmatched = 0;
+    }
+    if ((confident || z.clean) && bgr->channels() == 3 && (colorMode() || config.color_fallback()) &&
+        t.out.hits % kColorLearnEvery == 0) {
+      t.color.learn(*bgr, *z.box, config.hue_bins(), config.min_saturation(), kColorBlend);
+    }
+  }
+
+  // New tracks: from detections no track took or covers, or (template
+  // only) from the given templates not being tracked.
+  void spawn(const std::vector<Blob>& detections, std::int64_t t_ns) {
+    if (templateOnly()) {
+      acquireTemplates(t_ns);
+      return;
+    }
+    std::vector<char> taken(detections.size(), 0);
+    for (const auto& t : tracks) {
+      if (t->detection >= 0) taken[static_cast<std::size_t>(t->detection)] = 1;
+    }
+    for (std::size_t j = 0; j < detections.size(); ++j) {
+      if (taken[j] || covered(detections[j].box)) continue;
+      const cv::Rect2d& box = detections[j].box;
+      const cv::Mat patch = cut(*match_image, box);
+      if (patch.empty()) continue;
+      auto t = newTrack(box, patch, t_ns);
+      t->out.hits = 1;
+      t->out.age = 1;
+      t->out.score = 1;
+      t->out.method = MatchMethod::kDetection;
+      t->out.state = TrackState::kTentative;
+      if (config.confirm_hits() <= 1) confirm(*t);
+      tracks.push_back(std::move(t));
+    }
+  }
+
+  // A live track's box, grown by kBirthMargin, covers enough of `box`.
+  bool covered(const cv::Rect2d& box) const {
+    for (const auto& t : tracks) {
+      if (t->out.state == TrackState::kDeleted) continue;
+      cv::Rect2d ref = reference(*t);
+      ref.x -= ref.width * kBirthMargin / 2;
+      ref.y -= ref.height * kBirthMargin / 2;
+      ref.width *= 1 + kBirthMargin;
+      ref.height *= 1 + kBirthMargin;
+      if ((ref & box).area() > kBirthOverlap * box.area()) return true;
+    }
+    return false;
+  }
+
+  // Every track as reported this frame: a clean detection's box if it had
+  // one, else the filter's (the prediction's once deleted).
+  Tracks report() {
     Tracks out;
     out.reserve(tracks.size());
     for (auto& t : tracks) {
@@ -628,6 +708,14 @@ struct Tracker::Impl {
       }
       t->out.path.assign(t->path.begin(), t->path.end());
       out.push_back(t->out);
+    }
+    return out;
+  }
+
+  // Ended tracks go; a given template whose track ended is searched for
+  // again.
+  void forgetDeleted() {
+    for (const auto& t : tracks) {
       if (t->out.state == TrackState::kDeleted && t->template_index >= 0) {
         pending_templates.push_back(t->template_index);
       }
@@ -635,9 +723,9 @@ struct Tracker::Impl {
     tracks.erase(std::remove_if(tracks.begin(), tracks.end(),
                                 [](const auto& t) { return t->out.state == TrackState::kDeleted; }),
                  tracks.end());
-    return out;
   }
 };
+
 
 Expected<Tracker> Tracker::create(const config::TrackerConfig& config, std::vector<cv::Mat> templates,
                                 PersonSize person_size) {
