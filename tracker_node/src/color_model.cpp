@@ -8,22 +8,23 @@
 namespace panoptes::tracker {
 namespace {
 
-constexpr int kMinValue = 32;            // darker pixels have no reliable hue
-constexpr double kMinColouredShare = 0.15;  // of the box, to have a dominant colour
-
 cv::Rect inside(const cv::Rect2d& box, const cv::Mat& image) {
   return cv::Rect(box) & cv::Rect(0, 0, image.cols, image.rows);
 }
 
 }  // namespace
 
+ColorSettings ColorSettings::from(const config::TrackerConfig& config) {
+  return {config.hue_bins(), config.min_saturation(), config.min_value(), config.min_color_share()};
+}
+
 bool ColorModel::histogram(const cv::Mat& bgr_roi, cv::Mat& hist) {
   cv::cvtColor(bgr_roi, hsv_, cv::COLOR_BGR2HSV);
-  cv::inRange(hsv_, cv::Scalar(0, min_saturation_, kMinValue), cv::Scalar(180, 256, 256), mask_);
+  cv::inRange(hsv_, cv::Scalar(0, settings_.min_saturation, settings_.min_value), cv::Scalar(180, 256, 256), mask_);
   const int coloured = cv::countNonZero(mask_);
-  if (coloured < kMinColouredShare * static_cast<double>(bgr_roi.total())) return false;
+  if (coloured < settings_.min_share * static_cast<double>(bgr_roi.total())) return false;
   const int channels[] = {0};
-  const int sizes[] = {bins_};
+  const int sizes[] = {settings_.bins};
   const float range[] = {0, 180};
   const float* ranges[] = {range};
   cv::calcHist(&hsv_, 1, channels, mask_, hist, 1, sizes, ranges);
@@ -31,12 +32,11 @@ bool ColorModel::histogram(const cv::Mat& bgr_roi, cv::Mat& hist) {
   return true;
 }
 
-bool ColorModel::learn(const cv::Mat& bgr, const cv::Rect2d& box, int bins, int min_saturation, double blend) {
+bool ColorModel::learn(const cv::Mat& bgr, const cv::Rect2d& box, const ColorSettings& settings, double blend) {
   if (bgr.channels() != 3) return false;
   const cv::Rect r = inside(box, bgr);
   if (r.width < 2 || r.height < 2) return valid_;
-  bins_ = bins;
-  min_saturation_ = min_saturation;
+  settings_ = settings;
   if (!histogram(bgr(r), scratch_hist_)) return valid_;
   if (!valid_ || blend >= 1.0 || hist_.empty()) {
     scratch_hist_.copyTo(hist_);
@@ -57,7 +57,7 @@ std::optional<Match> ColorModel::search(const cv::Mat& bgr, const cv::Rect2d& pr
   const float range[] = {0, 180};
   const float* ranges[] = {range};
   cv::calcBackProject(&hsv_, 1, channels, hist_, backprojection_, ranges);
-  cv::inRange(hsv_, cv::Scalar(0, min_saturation_, kMinValue), cv::Scalar(180, 256, 256), mask_);
+  cv::inRange(hsv_, cv::Scalar(0, settings_.min_saturation, settings_.min_value), cv::Scalar(180, 256, 256), mask_);
   backprojection_ &= mask_;
   cv::Rect start = cv::Rect(predicted - cv::Point2d(window.tl())) & cv::Rect(0, 0, window.width, window.height);
   if (start.width < 2 || start.height < 2) return std::nullopt;

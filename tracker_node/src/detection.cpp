@@ -9,15 +9,11 @@
 namespace panoptes::tracker {
 namespace {
 
-constexpr double kSplitShare = 0.6;  // of person_aspect, below which a blob is several people
-constexpr double kSplitWidth = 1.5;  // expected person widths a blob must span to be split
-constexpr double kOccludedShare = 0.7;  // of a person's expected height, below which the feet are hidden
-constexpr double kSplitSlack = 0.3;  // share of a part's width a cut may move to find a valley
-
 // Splits component `label` (box `b` in mask pixels) into `parts` columns,
-// each cut moved to the thinnest column of the mask near its even place;
-// each part's box is then fitted to its own pixels.
-void splitAtValleys(const cv::Mat& labels, int label, const cv::Rect& b, int parts, double to_image,
+// each cut moved to the thinnest column of the mask near its even place
+// (within `slack` of a part's width); each part's box is then fitted to
+// its own pixels.
+void splitAtValleys(const cv::Mat& labels, int label, const cv::Rect& b, int parts, double slack, double to_image,
                     std::vector<Blob>& out) {
   std::vector<int> column(static_cast<std::size_t>(b.width), 0);
   for (int y = b.y; y < b.y + b.height; ++y) {
@@ -28,7 +24,7 @@ void splitAtValleys(const cv::Mat& labels, int label, const cv::Rect& b, int par
   const double part = static_cast<double>(b.width) / parts;
   for (int k = 1; k < parts; ++k) {
     const int centre = static_cast<int>(std::lround(k * part));
-    const int reach = std::max(1, static_cast<int>(kSplitSlack * part));
+    const int reach = std::max(1, static_cast<int>(slack * part));
     int best = centre;
     for (int x = std::max(cuts.back() + 1, centre - reach); x <= std::min(b.width - 1, centre + reach); ++x) {
       if (column[static_cast<std::size_t>(x)] < column[static_cast<std::size_t>(best)]) best = x;
@@ -54,16 +50,16 @@ void splitAtValleys(const cv::Mat& labels, int label, const cv::Rect& b, int par
   }
 }
 
-// A blob much shorter than a person standing where its bottom is shows a
-// person whose lower part is hidden (behind a wall, a bench, another
-// person): its box is grown down to where a person whose head is at the
-// blob's top would stand, so that the foot point is on the ground.
-void extendHiddenFeet(Blob& b, const PersonSize& person_size, double image_height) {
+// A blob shorter than `share` of a person standing where its bottom is
+// shows a person whose lower part is hidden (behind a wall, a bench,
+// another person): its box is grown down to where a person whose head is
+// at the blob's top would stand, so that the foot point is on the ground.
+void extendHiddenFeet(Blob& b, const PersonSize& person_size, double share, double image_height) {
   const double top = b.box.y;
   double foot = b.box.y + b.box.height;
   const double cx = b.box.x + b.box.width / 2;
   const auto here = person_size({cx, foot});
-  if (!here || b.box.height >= kOccludedShare * here->height) return;
+  if (!here || b.box.height >= share * here->height) return;
   for (int k = 0; k < 4; ++k) {  // foot = top + height(foot), converges in a few steps
     const auto s = person_size({cx, foot});
     if (!s) return;
@@ -75,8 +71,17 @@ void extendHiddenFeet(Blob& b, const PersonSize& person_size, double image_heigh
 }  // namespace
 
 BlobLimits BlobLimits::from(const config::TrackerConfig& config, PersonSize person_size) {
-  return {config.min_area(), config.max_area(), config.min_aspect(), config.max_aspect(), config.min_fill(),
-          config.person_aspect(), config.use_geometry() ? std::move(person_size) : PersonSize()};
+  return {config.min_area(),
+          config.max_area(),
+          config.min_aspect(),
+          config.max_aspect(),
+          config.min_fill(),
+          config.person_aspect(),
+          config.use_geometry() ? std::move(person_size) : PersonSize(),
+          config.split_aspect_share(),
+          config.split_person_widths(),
+          config.split_slack(),
+          config.hidden_feet_share()};
 }
 
 std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, double scale, cv::Mat& labels,
@@ -101,16 +106,16 @@ std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, doubl
     int parts = 1;
     if (limits.person_size) {
       const auto person = at_border ? std::nullopt : limits.person_size({box.x + box.width / 2, box.y + box.height});
-      if (person && person->width > 0 && box.width >= kSplitWidth * person->width) {
+      if (person && person->width > 0 && box.width >= limits.split_person_widths * person->width) {
         parts = std::max(1, static_cast<int>(std::lround(box.width / person->width)));
         while (parts > 1 && area / parts < limits.min_area) --parts;
       }
       if (parts > 1) {
         splitAtValleys(labels, i, cv::Rect(s[cv::CC_STAT_LEFT], s[cv::CC_STAT_TOP], s[cv::CC_STAT_WIDTH], s[cv::CC_STAT_HEIGHT]),
-                       parts, to_image, blobs);
+                       parts, limits.split_slack, to_image, blobs);
         continue;
       }
-    } else if (limits.person_aspect > 0 && aspect < kSplitShare * limits.person_aspect && !at_border) {
+    } else if (limits.person_aspect > 0 && aspect < limits.split_aspect_share * limits.person_aspect && !at_border) {
       parts = std::max(1, static_cast<int>(std::lround(w * limits.person_aspect / h)));
       while (parts > 1 && area / parts < limits.min_area) --parts;
     }
@@ -119,7 +124,7 @@ std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, doubl
     }
   }
   if (limits.person_size) {
-    for (auto& b : blobs) extendHiddenFeet(b, limits.person_size, mask.rows * to_image);
+    for (auto& b : blobs) extendHiddenFeet(b, limits.person_size, limits.hidden_feet_share, mask.rows * to_image);
   }
   return blobs;
 }

@@ -42,25 +42,9 @@ const char* name(TrackState state) {
 
 namespace {
 
+// An association cost no pair can have (the gate refused it). The
+// tuning thresholds are TrackerConfig's fields (tracker.proto).
 constexpr double kForbidden = 1e6;
-constexpr double kMinVisible = 0.25;       // share of a box inside the image to search for it
-constexpr double kDuplicateIou = 0.5;      // two tracks matched onto one place
-constexpr double kDuplicateInside = 0.7;   // or one mostly inside the other: the younger yields
-constexpr double kGhostIou = 0.25;         // a track without a detection on top of one with: a ghost
-constexpr double kPartRatio = 0.5;         // area ratio below which the smaller box is a part of the larger
-constexpr int kDuplicateFrames = 8;        // frames on top of an older track before a track ends
-constexpr double kHiddenIou = 0.1;         // a match without detection on a track with one: hidden, coasts
-constexpr double kBirthMargin = 0.15;      // tracks' boxes grown by this share when checking births
-constexpr double kBirthOverlap = 0.3;      // share of a detection covered by a track: no birth
-constexpr double kCleanIou = 0.05;         // a detection touching another track is not "clean"
-constexpr double kCleanSize = 0.75;        // nor one whose size differs more than this ratio
-constexpr double kDetectionWeight = 0.7;   // of a detection no other track touches, against the match
-constexpr int kReanchorFrames = 4;         // frames on clean detections without a template match: new template
-constexpr double kInitialSpeedSigma = 150; // px/s, velocity uncertainty of a new track
-constexpr double kColorBlend = 0.1;        // weight of a new hue histogram
-const cv::Size kAppearanceSize(12, 24);    // patches compared for association
-constexpr int kColorLearnEvery = 4;        // frames between hue histogram updates of a tracked target
-constexpr double kAnchorSlack = 3;         // px each side of the running match where the anchor is sought
 
 MatchMethod fromConfig(config::MatchMethodConfig m) { return static_cast<MatchMethod>(static_cast<int>(m)); }
 
@@ -109,7 +93,7 @@ struct TrackData {
   // clean detection of the target.
   std::optional<cv::Rect2d> detected_box;
   int clean_unmatched = 0;  // consecutive frames held by a clean detection while its template found nothing
-  cv::Mat small_templ;     // the template at kAppearanceSize
+  cv::Mat small_templ;     // the template at appearance_size
   std::uint32_t small_templ_source = ~0u;
 };
 
@@ -120,6 +104,8 @@ struct Tracker::Impl {
   MatchMethod method;
   SearchSettings settings;
   SearchSettings anchor_settings;  // finer steps, around the running match
+  ColorSettings color_settings;
+  cv::Size appearance_size;  // appearance_width_px x appearance_height_px
   std::vector<cv::Mat> given_templates;
   std::vector<int> pending_templates;
   std::optional<ForegroundDetector> detector;
@@ -144,7 +130,7 @@ struct Tracker::Impl {
     for (int i = 0; i < 4; ++i) t.kf.measurementMatrix.at<double>(i, i) = 1;
     const double r = config.measurement_noise() * config.measurement_noise();
     t.kf.measurementNoiseCov = cv::Mat::diag((cv::Mat_<double>(4, 1) << r, r, 4 * r, 4 * r));
-    const double v = kInitialSpeedSigma * kInitialSpeedSigma;
+    const double v = config.initial_speed_sigma() * config.initial_speed_sigma();
     t.kf.errorCovPost = cv::Mat::diag((cv::Mat_<double>(6, 1) << r, r, 4 * r, 4 * r, v, v));
     const cv::Mat z = measurementOf(box);
     t.kf.statePost = (cv::Mat_<double>(6, 1) << z.at<double>(0), z.at<double>(1), z.at<double>(2),
@@ -196,7 +182,7 @@ struct Tracker::Impl {
   void searchTrack(TrackData& t) {
     t.match.reset();
     t.match_method = MatchMethod::kPrediction;
-    if (visibleShare(t.predicted, size) < kMinVisible) return;
+    if (visibleShare(t.predicted, size) < config.min_visible_share()) return;
     const cv::Rect window = searchWindow(t);
     const double threshold =
         t.out.state == TrackState::kCoasting ? config.reacquire_threshold() : config.match_threshold();
@@ -258,7 +244,8 @@ struct Tracker::Impl {
     const double base = t.predicted.height / a.rows;
     const cv::Size2d anchor_size(a.cols * base, a.rows * base);
     const double room = std::pow(anchor_settings.scale_step, anchor_settings.scale_levels);
-    const double hw = anchor_size.width * room / 2 + kAnchorSlack, hh = anchor_size.height * room / 2 + kAnchorSlack;
+    const double hw = anchor_size.width * room / 2 + config.anchor_slack_px(),
+                 hh = anchor_size.height * room / 2 + config.anchor_slack_px();
     const cv::Rect window(cv::Point(static_cast<int>(std::floor(centre.x - hw)), static_cast<int>(std::floor(centre.y - hh))),
                           cv::Point(static_cast<int>(std::ceil(centre.x + hw)), static_cast<int>(std::ceil(centre.y + hh))));
     const auto am = t.anchor_searcher.search(*match_image, a, anchor_size, window, anchor_settings);
@@ -279,7 +266,7 @@ struct Tracker::Impl {
         const cv::Rect2d& ra = a->match->box;
         const cv::Rect2d& rb = b->match->box;
         const double inside = (ra & rb).area() / std::min(ra.area(), rb.area());
-        if (iou(ra, rb) <= kDuplicateIou && inside <= kDuplicateInside) continue;
+        if (iou(ra, rb) <= config.duplicate_iou() && inside <= config.duplicate_inside()) continue;
         TrackData& weaker = a->out.hits < b->out.hits ? *a : (b->out.hits < a->out.hits ? *b : (a->match->score < b->match->score ? *a : *b));
         weaker.match.reset();
         weaker.match_method = MatchMethod::kPrediction;
@@ -302,19 +289,20 @@ struct Tracker::Impl {
         // A track that has no detection of its own while it overlaps one
         // that has is a ghost beside that target (a template that slid
         // onto part of it): it yields even at a looser overlap.
-        if (overlap > kGhostIou && a->detection < 0 && b->detection >= 0) {
+        if (overlap > config.ghost_iou() && a->detection < 0 && b->detection >= 0) {
           overlapped = true;
           continue;
         }
-        if (overlap <= kDuplicateIou && inside <= kDuplicateInside) continue;
+        if (overlap <= config.duplicate_iou() && inside <= config.duplicate_inside()) continue;
         // A box mostly inside a much larger one is a part of that target;
         // otherwise the younger of two alike boxes yields.
         const double ratio = ra.area() / rb.area();
-        const bool a_yields = ratio < kPartRatio ? true : (ratio > 1 / kPartRatio ? false : a->out.hits < b->out.hits);
+        const double part = config.part_area_ratio();
+        const bool a_yields = ratio < part ? true : (ratio > 1 / part ? false : a->out.hits < b->out.hits);
         if (a_yields) overlapped = true;
       }
       a->overlap_frames = overlapped ? a->overlap_frames + 1 : 0;
-      if (a->overlap_frames >= kDuplicateFrames) a->out.state = TrackState::kDeleted;
+      if (a->overlap_frames >= config.duplicate_frames()) a->out.state = TrackState::kDeleted;
     }
   }
 
@@ -352,10 +340,10 @@ struct Tracker::Impl {
   // a small fixed size (appearance for association, not localisation).
   double appearanceSimilarity(TrackData& t, const cv::Mat& patch) {
     if (t.small_templ.empty() || t.small_templ_source != t.out.age) {
-      cv::resize(t.templ.current(), t.small_templ, kAppearanceSize, 0, 0, cv::INTER_AREA);
+      cv::resize(t.templ.current(), t.small_templ, appearance_size, 0, 0, cv::INTER_AREA);
       t.small_templ_source = t.out.age;
     }
-    cv::resize(patch, small_patch, kAppearanceSize, 0, 0, cv::INTER_AREA);
+    cv::resize(patch, small_patch, appearance_size, 0, 0, cv::INTER_AREA);
     return normalizedCorrelation(t.small_templ, small_patch);
   }
 
@@ -365,7 +353,8 @@ struct Tracker::Impl {
   bool clean(const TrackData& t, const Blob& d) const {
     const cv::Rect2d ref = reference(t);
     const double rw = d.box.width / ref.width, rh = d.box.height / ref.height;
-    if (rw < kCleanSize || rw > 1 / kCleanSize || rh < kCleanSize || rh > 1 / kCleanSize) return false;
+    const double k = config.clean_size_ratio();
+    if (rw < k || rw > 1 / k || rh < k || rh > 1 / k) return false;
     return alone(t, d);
   }
 
@@ -380,14 +369,14 @@ struct Tracker::Impl {
   }
 
   // A detection no other track overlaps: it is this target's alone.
-  bool alone(const TrackData& t, const Blob& d) const { return !onOtherTrack(t, d.box, kCleanIou, false); }
+  bool alone(const TrackData& t, const Blob& d) const { return !onOtherTrack(t, d.box, config.clean_iou(), false); }
 
   std::unique_ptr<TrackData> newTrack(const cv::Rect2d& box, const cv::Mat& templ, std::int64_t t_ns) {
     auto t = std::make_unique<TrackData>();
     t->out.id = next_id++;
     initKalman(*t, box);
     t->templ.reset(templ);
-    if (bgr->channels() == 3) t->color.learn(*bgr, box, config.hue_bins(), config.min_saturation(), 1.0);
+    if (bgr->channels() == 3) t->color.learn(*bgr, box, color_settings, 1.0);
     t->last_measured_ns = t_ns;
     t->predicted = box;
     return t;
@@ -545,7 +534,7 @@ struct Tracker::Impl {
         z.score = t.detection_score;
       }
     } else if (t.match && d) {
-      z.box = d_alone ? blend(t.match->box, d->box, kDetectionWeight) : t.match->box;
+      z.box = d_alone ? blend(t.match->box, d->box, config.detection_weight()) : t.match->box;
       z.method = t.match_method;
       z.score = t.match->score;
     } else if (t.match) {
@@ -568,7 +557,7 @@ struct Tracker::Impl {
   // one person (a false 3-D target) and, at a crossing, carried the
   // identity onto the wrong person.
   void dropHiddenMatch(TrackData& t, const Blob* d) const {
-    if (!d && t.match && t.out.state != TrackState::kTentative && onOtherTrack(t, t.match->box, kHiddenIou, true)) {
+    if (!d && t.match && t.out.state != TrackState::kTentative && onOtherTrack(t, t.match->box, config.hidden_iou(), true)) {
       t.match.reset();
       t.match_method = MatchMethod::kPrediction;
     }
@@ -584,7 +573,7 @@ struct Tracker::Impl {
     t.out.method = MatchMethod::kPrediction;
     t.out.score = 0;
     if (t.out.state == TrackState::kTentative || t.out.coast_s > config.max_coast_s() ||
-        visibleShare(t.predicted, size) < kMinVisible) {
+        visibleShare(t.predicted, size) < config.min_visible_share()) {
       t.out.state = TrackState::kDeleted;
     } else {
       t.out.state = TrackState::kCoasting;
@@ -618,7 +607,7 @@ struct Tracker::Impl {
   // A tentative track takes its look afresh from each detection.
   void learnFirstLook(TrackData& t, const cv::Rect2d& box) {
     t.templ.reset(cut(*match_image, box));
-    if (bgr->channels() == 3) t.color.learn(*bgr, box, config.hue_bins(), config.min_saturation(), 1.0);
+    if (bgr->channels() == 3) t.color.learn(*bgr, box, color_settings, 1.0);
   }
 
   // A confirmed track's template follows confident matches and clean
@@ -635,7 +624,7 @@ struct Tracker::Impl {
     // lives on detections alone and loses its target at the next
     // crossing, where the detection is shared.
     t.clean_unmatched = !t.match && z.clean ? t.clean_unmatched + 1 : 0;
-    if (t.clean_unmatched >= kReanchorFrames) {
+    if (t.clean_unmatched >= config.reanchor_frames()) {
       const cv::Mat patch = cut(*match_image, z.detection->box);
       if (!patch.empty()) {
         t.templ.reset(patch);
@@ -644,8 +633,8 @@ struct Tracker::Impl {
       t.clean_unmatched = 0;
     }
     if ((confident || z.clean) && bgr->channels() == 3 && (colorMode() || config.color_fallback()) &&
-        t.out.hits % kColorLearnEvery == 0) {
-      t.color.learn(*bgr, *z.box, config.hue_bins(), config.min_saturation(), kColorBlend);
+        t.out.hits % static_cast<std::uint32_t>(config.color_learn_hits()) == 0) {
+      t.color.learn(*bgr, *z.box, color_settings, config.color_blend());
     }
   }
 
@@ -676,16 +665,18 @@ struct Tracker::Impl {
     }
   }
 
-  // A live track's box, grown by kBirthMargin, covers enough of `box`.
+  // A live track's box, grown by birth_margin, covers more than
+  // birth_overlap of `box`.
   bool covered(const cv::Rect2d& box) const {
+    const double margin = config.birth_margin();
     for (const auto& t : tracks) {
       if (t->out.state == TrackState::kDeleted) continue;
       cv::Rect2d ref = reference(*t);
-      ref.x -= ref.width * kBirthMargin / 2;
-      ref.y -= ref.height * kBirthMargin / 2;
-      ref.width *= 1 + kBirthMargin;
-      ref.height *= 1 + kBirthMargin;
-      if ((ref & box).area() > kBirthOverlap * box.area()) return true;
+      ref.x -= ref.width * margin / 2;
+      ref.y -= ref.height * margin / 2;
+      ref.width *= 1 + margin;
+      ref.height *= 1 + margin;
+      if ((ref & box).area() > config.birth_overlap() * box.area()) return true;
     }
     return false;
   }
@@ -752,6 +743,8 @@ Expected<Tracker> Tracker::create(const config::TrackerConfig& config, std::vect
   impl->anchor_settings.scale_levels = 1;
   impl->anchor_settings.scale_step = std::sqrt(config.scale_step());
   impl->anchor_settings.scale_margin = config.scale_margin();
+  impl->color_settings = ColorSettings::from(config);
+  impl->appearance_size = cv::Size(config.appearance_width_px(), config.appearance_height_px());
   if (config.mode() == config::MODE_TEMPLATE_ONLY) impl->given_templates = std::move(templates);
   return Tracker(std::move(impl));
 }

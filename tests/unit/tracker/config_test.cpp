@@ -28,6 +28,17 @@ TEST(TrackerConfigCheck, RefusesBadSettingsNamingTheField) {
       {"update_blend", [](config::TrackerConfig& c) { c.set_update_blend(0); }},
       {"detect_scale", [](config::TrackerConfig& c) { c.set_detect_scale(0); }},
       {"ignore[0]", [](config::TrackerConfig& c) { c.add_ignore()->set_w(0); }},
+      // Thresholds of the stages (a zero period or ratio would divide by zero).
+      {"min_visible_share", [](config::TrackerConfig& c) { c.set_min_visible_share(1.5); }},
+      {"appearance_width_px", [](config::TrackerConfig& c) { c.set_appearance_width_px(0); }},
+      {"clean_size_ratio", [](config::TrackerConfig& c) { c.set_clean_size_ratio(0); }},
+      {"part_area_ratio", [](config::TrackerConfig& c) { c.set_part_area_ratio(0); }},
+      {"duplicate_frames", [](config::TrackerConfig& c) { c.set_duplicate_frames(0); }},
+      {"reanchor_frames", [](config::TrackerConfig& c) { c.set_reanchor_frames(0); }},
+      {"color_learn_hits", [](config::TrackerConfig& c) { c.set_color_learn_hits(0); }},
+      {"detection_weight", [](config::TrackerConfig& c) { c.set_detection_weight(-0.1); }},
+      {"min_value", [](config::TrackerConfig& c) { c.set_min_value(256); }},
+      {"split_person_widths", [](config::TrackerConfig& c) { c.set_split_person_widths(0.5); }},
   };
   for (const auto& k : cases) {
     config::TrackerConfig c;

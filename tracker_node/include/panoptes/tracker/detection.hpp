@@ -31,13 +31,21 @@ struct BlobLimits {
   double min_aspect = 0;  // height / width of its box
   double max_aspect = 0;
   double min_fill = 0;    // component pixels / box area
-  // Height / width of one person. A blob less than 0.6 times as tall for
-  // its width is people side by side: it is split into equal columns, as
-  // many as persons of this shape fit its width (0: never split).
+  // Height / width of one person. A blob less than split_aspect_share
+  // times as tall for its width is people side by side: it is split into
+  // equal columns, as many as persons of this shape fit its width (0:
+  // never split).
   double person_aspect = 0;
-  // With it, a blob is split by the expected width of a person at its foot
-  // (and where its mask is thinnest) instead of by person_aspect.
+  // With it, a blob at least split_person_widths expected widths of a
+  // person at its foot wide is split by that width (each cut where the
+  // mask is thinnest within split_slack of a part's width) instead of by
+  // person_aspect; a blob shorter than hidden_feet_share of the expected
+  // height is grown down to the ground.
   PersonSize person_size;
+  double split_aspect_share = 0;   // ratio
+  double split_person_widths = 0;  // person widths
+  double split_slack = 0;          // share of a part's width
+  double hidden_feet_share = 0;    // ratio
   static BlobLimits from(const config::TrackerConfig& config, PersonSize person_size = {});
 };
 
