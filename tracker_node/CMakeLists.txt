@@ -3,10 +3,14 @@
 #   tracker_node       the node (main.cpp, node/)
 
 add_library(panoptes_tracker STATIC
+  src/appearance.cpp
+  src/association.cpp
   src/color_model.cpp
   src/config_check.cpp
   src/detection.cpp
   src/geometry.cpp
+  src/lifecycle.cpp
+  src/search.cpp
   src/template_match.cpp
   src/tracker.cpp)
 target_include_directories(panoptes_tracker PUBLIC include PRIVATE src)
