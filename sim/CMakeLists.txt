@@ -18,7 +18,7 @@ add_library(panoptes_sim STATIC
   src/standard_scenario.cpp
   ${_standard_cpp})
 target_include_directories(panoptes_sim PUBLIC include PRIVATE src)
-target_link_libraries(panoptes_sim PUBLIC panoptes_proto panoptes_geometry opencv_core PRIVATE opencv_imgproc opencv_calib3d)
+target_link_libraries(panoptes_sim PUBLIC panoptes_proto panoptes_geometry opencv_core PRIVATE panoptes_config opencv_imgproc opencv_calib3d)
 target_compile_features(panoptes_sim PUBLIC cxx_std_20)
 panoptes_warnings(panoptes_sim)
 

@@ -47,6 +47,8 @@ using namespace panoptes::fusion;
 namespace {
 
 constexpr double kMatchM = 0.5;  // metres, as the multi-view pedestrian benchmarks
+// Targets on the tracker's output (issue 5): RMSE and MODA.
+constexpr double kTrackerRmseM = 0.20, kTrackerModa = 0.90;
 
 struct Options {
   double seconds = 0;  // 0: whole scenario
@@ -59,6 +61,7 @@ struct Options {
   bool count_coasting = true;
   bool verbose = false;
   std::string fusion_overrides;  // text-format FusionConfig fields over the site's
+  std::vector<std::string> scenarios;  // "standard" or files; default the standard one
 };
 
 Options parse(int argc, char** argv) {
@@ -82,13 +85,19 @@ Options parse(int argc, char** argv) {
     else if (a == "--confirmed-only") o.count_coasting = false;
     else if (a == "--verbose") o.verbose = true;
     else if (a == "--fusion") o.fusion_overrides = next();
+    else if (a == "--scenario") o.scenarios.push_back(next());
     else {
       std::fprintf(stderr,
-                   "usage: bench_fusion_eval [--seconds S] [--noise-px P] [--min-visibility V] [--mot PATTERN]\n"
-                   "                         [--tracker] [--confirm-min-cameras N] [--confirmed-only] [--check]\n"
-                   "                         [--verbose] [--fusion 'FusionConfig fields']\n");
+                   "usage: bench_fusion_eval [--scenario standard|FILE]... [--seconds S] [--noise-px P]\n"
+                   "                         [--min-visibility V] [--mot PATTERN] [--tracker] [--confirm-min-cameras N]\n"
+                   "                         [--confirmed-only] [--check] [--verbose] [--fusion 'FusionConfig fields']\n");
       std::exit(2);
     }
+  }
+  if (o.scenarios.empty()) o.scenarios.push_back("standard");
+  if (!o.mot_dir.empty() && o.scenarios.size() > 1) {
+    std::fprintf(stderr, "--mot: one scenario at a time\n");
+    std::exit(2);
   }
   return o;
 }
@@ -126,34 +135,39 @@ std::map<int, std::vector<Track2D>> readMot(const std::string& file, double min_
   return rows;
 }
 
-}  // namespace
+struct Result {
+  std::string scenario;
+  eval::Accuracy accuracy;
+  bool pass = false;
+};
 
-int main(int argc, char** argv) {
-  const Options opt = parse(argc, argv);
+// One scenario: fusion of its input, scored on the ground; nullopt when it
+// cannot run (a bad scenario or calibration, said on stderr).
+std::optional<Result> evaluate(const config::Scenario& scenario, const Options& opt) {
   std::string error;
-  auto world = sim::World::create(sim::standardScenario(), &error);
+  auto world = sim::World::create(scenario, &error);
   if (!world) {
-    std::fprintf(stderr, "simulator: %s\n", error.c_str());
-    return 2;
+    std::fprintf(stderr, "scenario '%s': %s\n", scenario.name().c_str(), error.c_str());
+    return std::nullopt;
   }
   const config::Site& site = world->site();
   std::string models_error;
   auto models = bench::cameraModels(site, &models_error);
   if (!models) {
     std::fprintf(stderr, "%s\n", models_error.c_str());
-    return 2;
+    return std::nullopt;
   }
   const std::vector<geometry::CameraModel> cameras = std::move(*models);
   config::FusionConfig fusion_config = site.fusion();
   if (opt.confirm_min_cameras > 0) fusion_config.set_confirm_min_cameras(opt.confirm_min_cameras);
   if (!google::protobuf::TextFormat::MergeFromString(opt.fusion_overrides, &fusion_config)) {
     std::fprintf(stderr, "--fusion: cannot parse '%s'\n", opt.fusion_overrides.c_str());
-    return 2;
+    return std::nullopt;
   }
   auto fusion = Fusion::create(fusion_config, cameras);
   if (!fusion) {
     std::fprintf(stderr, "%s\n", fusion.error().str().c_str());
-    return 2;
+    return std::nullopt;
   }
   // Ground-truth boxes with noise or the live tracker (shared with
   // bench_alarm_eval); MOT files are read here.
@@ -165,7 +179,7 @@ int main(int argc, char** argv) {
         {opt.noise_px, opt.min_visibility, 12345}, &source_error);
     if (!source) {
       std::fprintf(stderr, "%s\n", source_error.c_str());
-      return 2;
+      return std::nullopt;
     }
   }
   std::vector<std::map<int, std::vector<Track2D>>> mot;
@@ -201,19 +215,21 @@ int main(int argc, char** argv) {
     for (const auto& t : out.targets)
       if (t.state == TargetState::kConfirmed || (opt.count_coasting && t.state == TargetState::kCoasting))
         reported.push_back({t.global_id, t.position.x, t.position.y});
-    std::vector<std::uint32_t> misses;
-    std::vector<eval::GroundTarget> false_targets;
-    scorer.add(f, reported, opt.verbose ? &misses : nullptr, opt.verbose ? &false_targets : nullptr);
-    for (std::uint32_t w : misses) std::printf("t=%.2f miss walker %u\n", f / world->fps(), w);
-    for (const auto& g : false_targets)
+    eval::TargetScorer::Trace trace;
+    scorer.add(f, reported, opt.verbose ? &trace : nullptr);
+    for (std::uint32_t w : trace.misses) std::printf("t=%.2f miss walker %u\n", f / world->fps(), w);
+    for (const auto& g : trace.false_targets)
       std::printf("t=%.2f false target %lu at (%.2f, %.2f)\n", f / world->fps(), static_cast<unsigned long>(g.global_id),
                   g.x, g.y);
+    for (const auto& [w, before, now] : trace.switches)
+      std::printf("t=%.2f walker %u: id %lu -> %lu\n", f / world->fps(), w, static_cast<unsigned long>(before),
+                  static_cast<unsigned long>(now));
   }
 
   const eval::Accuracy acc = scorer.result();
   const double rmse = acc.rmse_m, moda = acc.moda;
-  std::printf("bench_fusion_eval: standard scenario, %d frames (%.1f s), %zu cameras, input %s\n", frames,
-              frames / world->fps(), cameras.size(),
+  std::printf("bench_fusion_eval: scenario '%s', %d frames (%.1f s), %zu cameras, input %s\n",
+              scenario.name().c_str(), frames, frames / world->fps(), cameras.size(),
               opt.tracker ? "2-D tracker on rendered frames"
               : opt.mot_dir.empty() ? "ground-truth boxes + noise" : ("MOT files " + opt.mot_dir).c_str());
   if (opt.mot_dir.empty() && !opt.tracker)
@@ -230,8 +246,37 @@ int main(int argc, char** argv) {
   std::printf("  ID switches          %ld\n", acc.id_switches);
   std::printf("  kept one global id   %.1f%% of matched frames (mean over walkers)\n", 100 * acc.kept_one_id);
   const bool tracker_input = !opt.mot_dir.empty() || opt.tracker;
-  const double rmse_target = tracker_input ? 0.20 : 0.05, moda_target = tracker_input ? 0.90 : 0.97;
+  const double rmse_target = tracker_input ? kTrackerRmseM : 0.05, moda_target = tracker_input ? kTrackerModa : 0.97;
   const bool pass = rmse <= rmse_target && moda >= moda_target;
-  std::printf("  targets: RMSE <= %.2f m, MODA >= %.2f: %s\n", rmse_target, moda_target, pass ? "met" : "NOT met");
-  return opt.check && !pass ? 1 : 0;
+  std::printf("  targets: RMSE <= %.2f m, MODA >= %.2f: %s\n\n", rmse_target, moda_target, pass ? "met" : "NOT met");
+  return Result{scenario.name(), acc, pass};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Options opt = parse(argc, argv);
+  std::vector<Result> results;
+  for (const auto& name : opt.scenarios) {
+    std::string error;
+    const auto scenario = sim::scenarioFrom(name, &error);
+    if (!scenario) {
+      std::fprintf(stderr, "%s", error.c_str());
+      return 2;
+    }
+    auto r = evaluate(*scenario, opt);
+    if (!r) return 2;
+    results.push_back(std::move(*r));
+  }
+  std::printf("scenario        RMSE m   MODA   recall  precision  id switches  walkers  switches/walker  targets\n");
+  bool all = true;
+  for (const auto& r : results) {
+    const auto& a = r.accuracy;
+    std::printf("%-14s  %6.3f  %6.3f  %6.3f  %9.3f  %11ld  %7d  %15.2f  %s\n", r.scenario.c_str(), a.rmse_m, a.moda,
+                a.recall, a.precision, a.id_switches, a.walkers_present,
+                a.walkers_present ? static_cast<double>(a.id_switches) / a.walkers_present : 0.0,
+                r.pass ? "met" : "NOT met");
+    all = all && r.pass;
+  }
+  return opt.check && !all ? 1 : 0;
 }

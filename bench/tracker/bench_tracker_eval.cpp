@@ -1,20 +1,23 @@
-// bench_tracker_eval: the tracker over the standard scenario's cameras,
-// rendered live by panoptes_sim (no files), scored against the simulator's
-// ground truth as MOTChallenge would (panoptes/eval/mot.hpp).
-// One table row per matching method and for the colour mode: MOTA, IDF1
-// and ID switches per camera and their mean, and frames per second of the
-// tracker alone (rendering excluded), one core.
+// bench_tracker_eval: the tracker over a scenario's cameras, rendered live
+// by panoptes_sim (no files), scored against the simulator's ground truth as
+// MOTChallenge would (panoptes/eval/mot.hpp).
+// Per scenario, one table row per matching method and for the colour mode:
+// MOTA, IDF1 and ID switches per camera and their mean with HOTA, and frames
+// per second of the tracker alone (rendering excluded), one core; then one
+// line per scenario for the default settings.
 //
-//   bench_tracker_eval [--seconds S | --frames N] [--check] [--only METHOD|default]
+//   bench_tracker_eval [--scenario standard|FILE]... [--seconds S | --frames N] [--check]
+//                      [--min-mota M] [--min-idf1 I] [--min-camera-mota C] [--only METHOD|default]
 //                      [--config 'text-format TrackerConfig fields'] [--coast-report S]
 //                      [--dump DIR] [--detections]
 // --detections also scores the foreground detector alone (each blob a
 // result): precision, recall and MOTP bound what tracking can reach.
 // --dump writes DIR/<camera>.gt.txt and DIR/<camera>.<method>.txt, the
 // MOTChallenge files it scored (panoptes_moteval reads them).
-// --check exits 1 unless the default settings reach mean MOTA >= 0.80 and
-// mean IDF1 >= 0.75 (the targets); `--only default --check` is what
-// ctest runs (TrackerBench.DefaultMeetsTargets).
+// --check exits 1 unless the default settings reach, on every scenario,
+// mean MOTA >= --min-mota (default 0.80), mean IDF1 >= --min-idf1 (0.75)
+// and MOTA >= --min-camera-mota (0) on each camera; `--only default --check`
+// is what ctest runs (TrackerBench.*).
 
 #include <chrono>
 #include <filesystem>
@@ -30,6 +33,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "panoptes/common/time.hpp"
 #include "panoptes/sim/world.hpp"
 #include "panoptes/tracker/detection.hpp"
 #include "panoptes/tracker/geometry.hpp"
@@ -76,68 +80,68 @@ bool reported(const tr::Track& t, double max_coast_report_s) {
 
 int usage() {
   std::fprintf(stderr,
-               "usage: bench_tracker_eval [--seconds S | --frames N] [--check] [--only NAME] [--config TEXT] "
-               "[--coast-report S] [--dump DIR] [--detections]\n");
+               "usage: bench_tracker_eval [--scenario standard|FILE]... [--seconds S | --frames N] [--check]\n"
+               "                          [--min-mota M] [--min-idf1 I] [--min-camera-mota C] [--only NAME]\n"
+               "                          [--config TEXT] [--coast-report S] [--dump DIR] [--detections]\n");
   return 2;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+struct Options {
   double seconds = 0;
-  int frames_flag = 0;
+  int frames = 0;
   bool check = false;
+  double min_mota = 0.80, min_idf1 = 0.75, min_camera_mota = 0;
   std::string only;
   std::string overrides;  // text-format TrackerConfig fields applied to every variant
   std::string dump;
   bool detections_too = false;
   double coast_report_s = 0;  // measured: reporting coasting boxes costs more FP than it gains
-  for (int i = 1; i < argc; ++i) {
-    const std::string_view a = argv[i];
-    if (a == "--check") {
-      check = true;
-    } else if (a == "--seconds" && i + 1 < argc) {
-      seconds = std::atof(argv[++i]);
-    } else if (a == "--frames" && i + 1 < argc) {
-      frames_flag = std::atoi(argv[++i]);
-    } else if (a == "--only" && i + 1 < argc) {
-      only = argv[++i];
-    } else if (a == "--config" && i + 1 < argc) {
-      overrides = argv[++i];
-    } else if (a == "--detections") {
-      detections_too = true;
-    } else if (a == "--dump" && i + 1 < argc) {
-      dump = argv[++i];
-    } else if (a == "--coast-report" && i + 1 < argc) {
-      coast_report_s = std::atof(argv[++i]);
-    } else {
-      return usage();
-    }
-  }
-  cv::setNumThreads(1);
+  std::vector<std::string> scenarios;
+};
+
+// The default settings' figures on one scenario.
+struct Summary {
+  std::string scenario;
+  std::size_t cameras = 0;
+  double mota = 0, idf1 = 0, hota = 0, min_camera_mota = 0;
+  long idsw = 0;
+  std::string worst_camera;
+  bool met = false;
+};
+
+// One scenario: every variant on every camera; nullopt when it cannot run.
+std::optional<Summary> runScenario(const panoptes::config::Scenario& scenario, const Options& o) {
   std::string error;
-  auto world = panoptes::sim::World::create(panoptes::sim::standardScenario(), &error);
+  auto world = panoptes::sim::World::create(scenario, &error);
   if (!world) {
-    std::fprintf(stderr, "standard scenario: %s\n", error.c_str());
-    return 2;
+    std::fprintf(stderr, "scenario '%s': %s\n", scenario.name().c_str(), error.c_str());
+    return std::nullopt;
   }
+  const double seconds = o.seconds;
+  const int frames_flag = o.frames;
+  const bool detections_too = o.detections_too;
+  const double coast_report_s = o.coast_report_s;
+  const std::string& dump = o.dump;
   int frames = world->frameCount();
   if (seconds > 0) frames = std::min(frames, static_cast<int>(seconds * world->fps()));
   if (frames_flag > 0) frames = std::min(frames, frames_flag);
   const auto& cameras = world->cameras();
   auto all = variants();
   for (auto& v : all) {
-    if (!google::protobuf::TextFormat::MergeFromString(overrides, &v.config)) {
-      std::fprintf(stderr, "--config: cannot parse '%s'\n", overrides.c_str());
-      return 2;
+    if (!google::protobuf::TextFormat::MergeFromString(o.overrides, &v.config)) {
+      std::fprintf(stderr, "--config: cannot parse '%s'\n", o.overrides.c_str());
+      return std::nullopt;
     }
   }
-  if (!only.empty()) {
-    std::erase_if(all, [&](const Variant& v) { return only == "default" ? !v.is_default : v.name.rfind(only, 0) != 0; });
-    if (all.empty()) return usage();
+  if (!o.only.empty()) {
+    std::erase_if(all, [&](const Variant& v) { return o.only == "default" ? !v.is_default : v.name.rfind(o.only, 0) != 0; });
+    if (all.empty()) {
+      std::fprintf(stderr, "--only %s: no such method\n", o.only.c_str());
+      return std::nullopt;
+    }
   }
-  std::printf("bench_tracker_eval: standard scenario, %zu cameras, %d frames each (%.1f s at %.0f fps), one core\n",
-              cameras.size(), frames, frames / world->fps(), world->fps());
+  std::printf("bench_tracker_eval: scenario '%s', %zu cameras, %d frames each (%.1f s at %.0f fps), one core\n",
+              scenario.name().c_str(), cameras.size(), frames, frames / world->fps(), world->fps());
 
   struct Cell {
     eval::MotMetrics m;
@@ -152,7 +156,7 @@ int main(int argc, char** argv) {
       auto created = tr::Tracker::create(v.config, {}, person);
       if (!created.ok()) {
         std::fprintf(stderr, "%s: %s\n", v.name.c_str(), created.error().str().c_str());
-        return 2;
+        return std::nullopt;
       }
       trackers.push_back(std::move(created.value()));
     }
@@ -169,7 +173,7 @@ int main(int argc, char** argv) {
       if (world->inOutage(c, f)) continue;
       std::vector<panoptes::sim::GroundTruthBox> boxes;
       world->render(c, f, bgr, &boxes);
-      const std::int64_t t_ns = world->startTimeNs() + static_cast<std::int64_t>(f * 1e9 / world->fps());
+      const std::int64_t t_ns = panoptes::frameTimeNs(world->startTimeNs(), f, world->fps());
       for (const auto& b : boxes) {
         gt.push_back({f + 1, static_cast<long>(b.walker_id), cv::Rect2d(b.x, b.y, b.w, b.h), 1, 1, b.visibility});
       }
@@ -192,19 +196,20 @@ int main(int argc, char** argv) {
     }
     if (!dump.empty()) {
       std::filesystem::create_directories(dump);
-      std::ofstream g(dump + "/" + cameras[c].id() + ".gt.txt");
+      const std::string prefix = dump + "/" + scenario.name() + "." + cameras[c].id();
+      std::ofstream g(prefix + ".gt.txt");
       for (const auto& e : gt)
         g << e.frame << ',' << e.id << ',' << e.box.x << ',' << e.box.y << ',' << e.box.width << ',' << e.box.height
           << ",1,1," << e.visibility << '\n';
       if (detector) {
-        std::ofstream r(dump + "/" + cameras[c].id() + ".DETECTIONS.txt");
+        std::ofstream r(prefix + ".DETECTIONS.txt");
         for (const auto& e : blobs)
           r << e.frame << ',' << e.id << ',' << e.box.x << ',' << e.box.y << ',' << e.box.width << ',' << e.box.height
             << ",1,-1,-1,-1\n";
       }
       for (std::size_t v = 0; v < all.size(); ++v) {
         std::string name = all[v].name.substr(0, all[v].name.find(' '));
-        std::ofstream r(dump + "/" + cameras[c].id() + "." + name + ".txt");
+        std::ofstream r(prefix + "." + name + ".txt");
         for (const auto& e : results[v])
           r << e.frame << ',' << e.id << ',' << e.box.x << ',' << e.box.y << ',' << e.box.width << ',' << e.box.height
             << ',' << e.conf << ",-1,-1,-1\n";
@@ -223,32 +228,108 @@ int main(int argc, char** argv) {
 
   std::printf("\n%-15s", "method");
   for (const auto& cam : cameras) std::printf(" | %-6s MOTA  IDF1 IDSW", cam.id().c_str());
-  std::printf(" | mean MOTA  IDF1 IDSW    fps\n");
-  bool ok = true;
+  std::printf(" | mean MOTA  IDF1  HOTA IDSW    fps\n");
+  Summary summary;
+  summary.scenario = scenario.name();
+  summary.cameras = cameras.size();
   for (std::size_t v = 0; v < all.size(); ++v) {
-    double mota = 0, idf1 = 0, fps = 0;
+    double mota = 0, idf1 = 0, hota = 0, fps = 0, worst = 1;
     long idsw = 0;
+    std::string worst_camera;
     std::printf("%-15s", all[v].name.c_str());
     for (std::size_t c = 0; c < cameras.size(); ++c) {
       const auto& cell = cells[v][c];
       std::printf(" |      %5.3f %5.3f %4ld", cell.m.mota, cell.m.idf1, cell.m.id_switches);
       mota += cell.m.mota;
       idf1 += cell.m.idf1;
+      hota += cell.m.hota;
       idsw += cell.m.id_switches;
       fps += cell.fps;
+      if (cell.m.mota < worst) worst = cell.m.mota, worst_camera = cameras[c].id();
     }
     const double n = static_cast<double>(cameras.size());
-    std::printf(" |     %5.3f %5.3f %4ld %6.0f%s\n", mota / n, idf1 / n, idsw, fps / n, all[v].is_default ? "  (default)" : "");
-    if (all[v].is_default && (mota / n < 0.80 || idf1 / n < 0.75)) ok = false;
+    std::printf(" |     %5.3f %5.3f %5.3f %4ld %6.0f%s\n", mota / n, idf1 / n, hota / n, idsw, fps / n,
+                all[v].is_default ? "  (default)" : "");
+    if (all[v].is_default) {
+      summary.mota = mota / n;
+      summary.idf1 = idf1 / n;
+      summary.hota = hota / n;
+      summary.idsw = idsw;
+      summary.min_camera_mota = worst;
+      summary.worst_camera = worst_camera;
+      summary.met = summary.mota >= o.min_mota && summary.idf1 >= o.min_idf1 && worst >= o.min_camera_mota;
+    }
   }
-  std::printf("\ntargets (default settings): mean MOTA >= 0.80, mean IDF1 >= 0.75\n");
   for (std::size_t v = 0; v < all.size(); ++v) {
     if (!all[v].is_default) continue;
     for (std::size_t c = 0; c < cameras.size(); ++c) {
       std::printf("  %s %s: %s\n", all[v].name.c_str(), cameras[c].id().c_str(), eval::summary(cells[v][c].m).c_str());
     }
   }
-  if (check && !ok) {
+  std::printf("\n");
+  return summary;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string_view a = argv[i];
+    auto number = [&](double* out) {
+      if (i + 1 >= argc) return false;
+      char* end = nullptr;
+      *out = std::strtod(argv[++i], &end);
+      return end != argv[i] && *end == '\0';
+    };
+    double x = 0;
+    if (a == "--check") {
+      o.check = true;
+    } else if (a == "--seconds" && number(&o.seconds)) {
+    } else if (a == "--frames" && number(&x)) {
+      o.frames = static_cast<int>(x);
+    } else if (a == "--min-mota" && number(&o.min_mota)) {
+    } else if (a == "--min-idf1" && number(&o.min_idf1)) {
+    } else if (a == "--min-camera-mota" && number(&o.min_camera_mota)) {
+    } else if (a == "--only" && i + 1 < argc) {
+      o.only = argv[++i];
+    } else if (a == "--config" && i + 1 < argc) {
+      o.overrides = argv[++i];
+    } else if (a == "--detections") {
+      o.detections_too = true;
+    } else if (a == "--dump" && i + 1 < argc) {
+      o.dump = argv[++i];
+    } else if (a == "--coast-report" && number(&o.coast_report_s)) {
+    } else if (a == "--scenario" && i + 1 < argc) {
+      o.scenarios.push_back(argv[++i]);
+    } else {
+      return usage();
+    }
+  }
+  if (o.scenarios.empty()) o.scenarios.push_back("standard");
+  cv::setNumThreads(1);
+  std::vector<Summary> all;
+  for (const auto& name : o.scenarios) {
+    std::string error;
+    const auto scenario = panoptes::sim::scenarioFrom(name, &error);
+    if (!scenario) {
+      std::fprintf(stderr, "%s", error.c_str());
+      return 2;
+    }
+    auto s = runScenario(*scenario, o);
+    if (!s) return 2;
+    all.push_back(*s);
+  }
+  std::printf("default settings: scenario  cameras  mean MOTA  IDF1   HOTA  IDSW  worst camera MOTA\n");
+  bool ok = true;
+  for (const auto& s : all) {
+    std::printf("  %-24s %7zu  %9.3f  %5.3f  %5.3f  %4ld  %s %.3f  %s\n", s.scenario.c_str(), s.cameras, s.mota,
+                s.idf1, s.hota, s.idsw, s.worst_camera.c_str(), s.min_camera_mota, s.met ? "met" : "NOT met");
+    ok = ok && s.met;
+  }
+  std::printf("targets: mean MOTA >= %.2f, mean IDF1 >= %.2f, every camera MOTA >= %.2f\n", o.min_mota, o.min_idf1,
+              o.min_camera_mota);
+  if (o.check && !ok) {
     std::printf("FAILED: the default settings miss the targets\n");
     return 1;
   }

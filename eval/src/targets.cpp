@@ -33,8 +33,7 @@ std::vector<int> matchToWalkers(const std::vector<const sim::WalkerState*>& walk
 
 TargetScorer::TargetScorer(const sim::World& world, AccuracyOptions options) : world_(&world), options_(options) {}
 
-void TargetScorer::add(int frame, const std::vector<GroundTarget>& targets, std::vector<std::uint32_t>* misses,
-                       std::vector<GroundTarget>* false_targets) {
+void TargetScorer::add(int frame, const std::vector<GroundTarget>& targets, Trace* trace) {
   const double t = frame / world_->fps();
   if (frame < 0 || frame >= world_->frameCount() || t < options_.warmup_s || t >= options_.until_s) return;
   ++acc_.steps;
@@ -53,7 +52,7 @@ void TargetScorer::add(int frame, const std::vector<GroundTarget>& targets, std:
     WalkerAccuracy& wa = acc_.walkers[w.id];
     ++wa.truth_steps;
     if (k < 0) {
-      if (misses) misses->push_back(w.id);
+      if (trace) trace->misses.push_back(w.id);
       continue;
     }
     const GroundTarget& g = targets[static_cast<std::size_t>(k)];
@@ -64,14 +63,17 @@ void TargetScorer::add(int frame, const std::vector<GroundTarget>& targets, std:
     modp_sum_ += 1 - d / options_.match_m;
     ++wa.ids[g.global_id];
     auto last = last_id_.find(w.id);
-    if (last != last_id_.end() && last->second != g.global_id) ++wa.id_switches;
+    if (last != last_id_.end() && last->second != g.global_id) {
+      ++wa.id_switches;
+      if (trace) trace->switches.emplace_back(w.id, last->second, g.global_id);
+    }
     last_id_[w.id] = g.global_id;
   }
   const config::Site& site = world_->site();
   for (std::size_t k = 0; k < targets.size(); ++k) {
     if (used[k] || !sim::insideArea(site, targets[k].x, targets[k].y)) continue;
     ++acc_.false_positives;
-    if (false_targets) false_targets->push_back(targets[k]);
+    if (trace) trace->false_targets.push_back(targets[k]);
   }
 }
 

@@ -48,7 +48,10 @@ fusion::CameraTracks toCore(const msg::Tracks2D& m) {
     x.velocity = cv::Point2d(t.velocity().x(), t.velocity().y());
     x.state = static_cast<fusion::TrackState>(t.state());
     x.score = t.score();
-    c.tracks.push_back(x);
+    x.appearance.upper.assign(t.appearance().upper().begin(), t.appearance().upper().end());
+    x.appearance.lower.assign(t.appearance().lower().begin(), t.appearance().lower().end());
+    x.appearance.weight = t.appearance().weight();
+    c.tracks.push_back(std::move(x));
   }
   return c;
 }

@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <limits>
 #include <map>
+#include <tuple>
 #include <vector>
 
 #include "panoptes/common/assignment.hpp"
@@ -78,11 +79,15 @@ class TargetScorer {
   TargetScorer(const sim::World& world, AccuracyOptions options = {});
   // The scored targets of the step at scenario frame `frame` (confirmed and
   // coasting ones: what the system reports). Steps outside
-  // [warmup_s, until_s) or the scenario are left out. `misses` and
-  // `false_targets`, when given, receive this step's unmatched walkers and
-  // targets (for a verbose trace).
-  void add(int frame, const std::vector<GroundTarget>& targets,
-           std::vector<std::uint32_t>* misses = nullptr, std::vector<GroundTarget>* false_targets = nullptr);
+  // [warmup_s, until_s) or the scenario are left out. The trace, when
+  // given, receives this step's unmatched walkers and targets and the id
+  // switches (walker, id before, id now).
+  struct Trace {
+    std::vector<std::uint32_t> misses;
+    std::vector<GroundTarget> false_targets;
+    std::vector<std::tuple<std::uint32_t, std::uint64_t, std::uint64_t>> switches;
+  };
+  void add(int frame, const std::vector<GroundTarget>& targets, Trace* trace = nullptr);
   Accuracy result() const;
 
  private:

@@ -18,6 +18,14 @@ using Nanos = std::int64_t;  // ns since the epoch on the capture-time clock
 // panoptes.msg.TrackState (same numbers).
 enum class TrackState : int { kUnspecified = 0, kTentative = 1, kConfirmed = 2, kCoasting = 3, kDeleted = 4 };
 
+// panoptes.msg.Appearance: hue-saturation histograms of the upper and lower
+// body (each empty or summing to 1) and how much of the body they saw.
+struct Appearance {
+  std::vector<float> upper, lower;
+  float weight = 0;
+  bool known() const { return weight > 0 && !upper.empty() && upper.size() == lower.size(); }
+};
+
 // panoptes.msg.Track2D.
 struct Track2D {
   std::uint64_t id = 0;        // unique per camera for the tracker's lifetime
@@ -26,6 +34,7 @@ struct Track2D {
   cv::Point2d velocity;        // pixels per second
   TrackState state = TrackState::kConfirmed;
   double score = 1;
+  Appearance appearance;
 };
 
 // panoptes.msg.Tracks2D: one camera's tracks in one processed frame (empty

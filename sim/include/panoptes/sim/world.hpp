@@ -130,5 +130,9 @@ inline bool insideArea(const config::Site& site, double x, double y) {
 // The built-in standard scenario (deploy/scenarios/standard.pbtxt, embedded
 // at build time so no file is needed at run time).
 config::Scenario standardScenario();
+// "standard" (the built-in one) or a scenario file (text format); nullopt
+// and the file's diagnostics (file:line:column: field: message) when it
+// cannot be read or parsed.
+std::optional<config::Scenario> scenarioFrom(const std::string& name_or_file, std::string* error);
 
 }  // namespace panoptes::sim
