@@ -14,7 +14,7 @@ namespace {
 
 constexpr std::int64_t kSecond = 1'000'000'000;
 constexpr std::int64_t kStep = kSecond / 10;       // 10 Hz
-constexpr std::int64_t kT0 = 1'765'000'000 * kSecond;  // a Sunday? see AlarmSchedule
+constexpr std::int64_t kT0 = 1'765'000'000 * kSecond;  // Saturday 2025-12-06 05:46:40 UTC
 
 // A 10 m square zone "lobby" from (0,0) to (10,10) and a tripwire "door"
 // from (20,0) to (20,10): moving +x crosses it from left to right = A_TO_B.
@@ -30,6 +30,8 @@ config::Site site(const std::string& rules) {
   return s;
 }
 
+// Every error of a refused site is a test failure; the caller must then
+// ASSERT_TRUE on the (null) engine before using it.
 std::unique_ptr<Engine> engine(const std::string& rules, EngineOptions options = {}) {
   auto made = Engine::create(site(rules), options);
   for (const ConfigError& e : made.errors) ADD_FAILURE() << e.str();
@@ -81,13 +83,14 @@ TEST(AlarmEngine, CreateReportsEveryConfigError) {
   const std::vector<std::string> expected = {"zones[1].points", "rules[0].zone", "rules[1].tripwire",
                                              "rules[2].id", "rules[2].severity",
                                              "rules[3].schedule[0]", "rules[4].zone"};
-  EXPECT_EQ(fields, expected);
+  ASSERT_EQ(fields, expected);
   EXPECT_NE(made.errors[1].message.find("unknown zone 'nowhere'"), std::string::npos);
 }
 
 TEST(AlarmZone, EnterAndLeaveRaisesAfterDebounceAndClears) {
   auto e = engine(R"(rules { id: "intrusion" kind: RULE_ZONE_INTRUSION zone: "lobby"
                             debounce_s: 0.5 cooldown_s: 5 hysteresis: 0.15 })");
+  ASSERT_TRUE(e);
   // Walks along y = 5 at 1 m/s from x = -2 to x = 14: inside from x = 0
   // (step 20, t = 2.0 s) until more than 0.15 m beyond x = 10 (x = 10.2, step 122).
   auto all = run(*e, 0, 160, [](int k) { return Targets{at(7, -2 + 0.1 * k, 5, 1, 0)}; });
@@ -102,6 +105,7 @@ TEST(AlarmZone, EnterAndLeaveRaisesAfterDebounceAndClears) {
   EXPECT_EQ(raised[0].severity(), msg::WARNING);
   ASSERT_EQ(raised[0].target_ids_size(), 1);
   EXPECT_EQ(raised[0].target_ids(0), 7u);
+  ASSERT_EQ(raised[0].evidence().cameras_size(), 1);
   EXPECT_EQ(raised[0].evidence().cameras(0), "cam1");
   EXPECT_NEAR(raised[0].where().x(), 0.5, 1e-9);
   // Stable id across the updates and the clear.
@@ -112,6 +116,7 @@ TEST(AlarmZone, EnterAndLeaveRaisesAfterDebounceAndClears) {
 
 TEST(AlarmZone, UpdatesAreRateLimitedAndCounted) {
   auto e = engine(R"(rules { id: "intrusion" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0 })");
+  ASSERT_TRUE(e);
   // Standing inside for 5 s at 10 Hz: one RAISED then one UPDATED per second.
   auto all = run(*e, 0, 51, [](int) { return Targets{at(1, 5, 5)}; });
   auto updated = withState(all, msg::UPDATED);
@@ -127,6 +132,7 @@ TEST(AlarmZone, UpdatesAreRateLimitedAndCounted) {
 TEST(AlarmZone, FlickerShorterThanDebounceRaisesNothing) {
   auto e = engine(R"(rules { id: "intrusion" kind: RULE_ZONE_INTRUSION zone: "lobby"
                             debounce_s: 0.5 hysteresis: 0 })");
+  ASSERT_TRUE(e);
   // Inside for 0.4 s (steps 10..13), then well outside.
   auto all = run(*e, 0, 40, [](int k) {
     return Targets{k >= 10 && k < 14 ? at(1, 5, 5) : at(1, -5, 5)};
@@ -139,18 +145,21 @@ TEST(AlarmZone, HysteresisAtTheEdgeKeepsOneAlarm) {
   auto wobble = [](int k) { return Targets{at(1, k % 2 == 0 ? 0.05 : -0.05, 5)}; };
   auto steady = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby"
                                  debounce_s: 0 cooldown_s: 0 hysteresis: 0.1 })");
+  ASSERT_TRUE(steady);
   auto all = run(*steady, 0, 40, wobble);
   EXPECT_EQ(withState(all, msg::RAISED).size(), 1u);
   EXPECT_TRUE(withState(all, msg::CLEARED).empty());
   // Without hysteresis the same wobble raises and clears at every step.
   auto jumpy = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby"
                                 debounce_s: 0 cooldown_s: 0 hysteresis: 0 })");
+  ASSERT_TRUE(jumpy);
   EXPECT_EQ(withState(run(*jumpy, 0, 40, wobble), msg::RAISED).size(), 20u);
 }
 
 TEST(AlarmZone, CooldownSuppressesAQuickReentry) {
   auto e = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby"
                             debounce_s: 0 cooldown_s: 3 hysteresis: 0 })");
+  ASSERT_TRUE(e);
   // In for 1 s, out for 1 s (cleared at 1.0 s), back in from 2.0 s and stays.
   auto all = run(*e, 0, 60, [](int k) {
     return Targets{k < 10 || k >= 20 ? at(1, 5, 5) : at(1, -5, 5)};
@@ -169,6 +178,7 @@ TEST(AlarmTripwire, CrossingsInEachDirection) {
     rules { id: "in" kind: RULE_TRIPWIRE tripwire: "door" direction: A_TO_B debounce_s: 0.3 cooldown_s: 0 }
     rules { id: "out" kind: RULE_TRIPWIRE tripwire: "door" direction: B_TO_A debounce_s: 0.3 cooldown_s: 0 }
     rules { id: "any" kind: RULE_TRIPWIRE tripwire: "door" debounce_s: 0.3 cooldown_s: 0 })");
+  ASSERT_TRUE(e);
   // door: a = (20,10), b = (20,0), looking from a to b is looking -y, so its
   // left is +x... the target walks -x to +x: from the right to the left.
   // It walks x = 18 -> 22 (crossing at step 20), then back (crossing at step 60).
@@ -213,6 +223,7 @@ TEST(AlarmTripwire, DirectionIsLeftToRightOfAToB) {
 TEST(AlarmTripwire, PassingBesideTheSegmentOrTurningBackIsNoCrossing) {
   auto e = engine(R"(rules { id: "any" kind: RULE_TRIPWIRE tripwire: "door" debounce_s: 0.5
                               hysteresis: 0.2 })");
+  ASSERT_TRUE(e);
   // Target 1 crosses the line x = 20 at y = 12, beyond the segment's end.
   // Target 2 steps 5 cm over the line and back within the debounce.
   // Target 3 wobbles 5 cm either side of the line (inside the band).
@@ -226,6 +237,7 @@ TEST(AlarmTripwire, PassingBesideTheSegmentOrTurningBackIsNoCrossing) {
 TEST(AlarmLoitering, StayingTooLongRaisesWithDwell) {
   auto e = engine(R"(rules { id: "loiter" kind: RULE_LOITERING zone: "lobby" dwell_s: 10
                             debounce_s: 0.5 })");
+  ASSERT_TRUE(e);
   // Enters at step 0 and stays 15 s, then leaves.
   auto all = run(*e, 0, 200, [](int k) { return Targets{at(4, k < 150 ? 5 : -5, 5)}; });
   auto raised = withState(all, msg::RAISED);
@@ -238,12 +250,14 @@ TEST(AlarmLoitering, StayingTooLongRaisesWithDwell) {
   EXPECT_NEAR(seconds(cleared[0].time_ns()), 15.0, 1e-9);
   // A stay shorter than dwell_s raises nothing.
   auto short_stay = engine(R"(rules { id: "loiter" kind: RULE_LOITERING zone: "lobby" dwell_s: 10 })");
+  ASSERT_TRUE(short_stay);
   EXPECT_TRUE(run(*short_stay, 0, 200, [](int k) { return Targets{at(4, k < 95 ? 5 : -5, 5)}; }).empty());
 }
 
 TEST(AlarmSpeed, RunningRaisesAndSlowingBelowHysteresisClears) {
   auto e = engine(R"(rules { id: "run" kind: RULE_SPEED speed_mps: 2.5 hysteresis: 0.3
                             debounce_s: 0.5 cooldown_s: 0 })");
+  ASSERT_TRUE(e);
   // 1.4 m/s, then 3.5 m/s from step 10, then 2.4 m/s (above 2.5 - 0.3) from
   // step 40, then 2.0 m/s from step 60.
   auto all = run(*e, 0, 80, [](int k) {
@@ -263,6 +277,7 @@ TEST(AlarmSpeed, RunningRaisesAndSlowingBelowHysteresisClears) {
 TEST(AlarmCrowding, ACrowdFormsAndDisperses) {
   auto e = engine(R"(rules { id: "crowd" kind: RULE_CROWDING zone: "lobby" max_count: 3
                             hysteresis: 0.4 debounce_s: 0.5 cooldown_s: 0 })");
+  ASSERT_TRUE(e);
   // Targets 1..5 step into the lobby one per second (target n at n s), stay,
   // then leave one per second from 10 s.
   auto all = run(*e, 0, 160, [](int k) {
@@ -294,6 +309,7 @@ TEST(AlarmCrowding, ACrowdFormsAndDisperses) {
 TEST(AlarmTargetLost, DeletedOrVanishedInsideAZone) {
   auto e = engine(R"(rules { id: "lost" kind: RULE_TARGET_LOST zone: "lobby" debounce_s: 0.5 })",
                   EngineOptions{.absent_grace_s = 0.5});
+  ASSERT_TRUE(e);
   // Target 1: inside, DELETED at step 20. Target 2: inside, absent from
   // step 20 on (gone 0.5 s later). Target 3: outside, deleted. Target 4:
   // inside for 0.3 s only (shorter than the debounce), deleted.
@@ -319,8 +335,10 @@ TEST(AlarmTargetLost, DeletedOrVanishedInsideAZone) {
   });
   auto raised = withState(all, msg::RAISED);
   ASSERT_EQ(raised.size(), 2u);
+  ASSERT_EQ(raised[0].target_ids_size(), 1);
   EXPECT_EQ(raised[0].target_ids(0), 1u);
   EXPECT_NEAR(seconds(raised[0].time_ns()), 2.0, 1e-9);
+  ASSERT_EQ(raised[1].target_ids_size(), 1);
   EXPECT_EQ(raised[1].target_ids(0), 2u);
   // Last seen at 1.9 s, gone once absent for more than 0.5 s: at 2.5 s.
   EXPECT_NEAR(seconds(raised[1].time_ns()), 2.5, 1e-9);
@@ -348,6 +366,7 @@ TEST(AlarmCameraHealth, ACameraGoesSilentAndComesBack) {
   auto cleared = withState(all, msg::CLEARED);
   ASSERT_EQ(raised.size(), 1u);
   ASSERT_EQ(cleared.size(), 1u);
+  ASSERT_EQ(raised[0].evidence().cameras_size(), 1);
   EXPECT_EQ(raised[0].evidence().cameras(0), "cam2");
   // Last seen at 1.9 s; silent for timeout_s = 3 s at 4.9 s.
   EXPECT_NEAR(seconds(raised[0].raised_time_ns()), 4.9, 1e-9);
@@ -381,7 +400,7 @@ TEST(AlarmCameraHealth, TickReportsASilentCameraWithoutLosingTheTargets) {
 }
 
 TEST(AlarmSchedule, LocalTimeAndWindows) {
-  // 2026-12-13 (a Sunday) 09:30 UTC.
+  // Sunday 2026-12-06 09:30 UTC.
   const std::int64_t t = std::int64_t{1'796'549'400} * kSecond;
   const LocalTime utc = localTime(t, 0);
   EXPECT_EQ(utc.weekday, 0);
@@ -414,6 +433,7 @@ TEST(AlarmSchedule, ARuleRaisesOnlyInsideItsWindowAndClearsWhenItCloses) {
   // offset so that local time is 09:59:58 at step 0.
   auto e = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0
                             schedule { start: "09:00" end: "10:00" } })");
+  ASSERT_TRUE(e);
   const LocalTime base = localTime(kT0, 0);
   const int base_s = base.minute_of_day * 60 + static_cast<int>((kT0 / kSecond) % 60);
   StepContext ctx;
@@ -427,12 +447,14 @@ TEST(AlarmSchedule, ARuleRaisesOnlyInsideItsWindowAndClearsWhenItCloses) {
   // Outside the window a target standing in the zone raises nothing.
   auto later = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0
                                 schedule { start: "09:00" end: "10:00" } })");
+  ASSERT_TRUE(later);
   EXPECT_TRUE(run(*later, 30, 40, [](int) { return Targets{at(1, 5, 5)}; }, ctx).empty());
 }
 
 TEST(AlarmEngine, EvidencePathHoldsRecentPositions) {
   auto e = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 2 })",
                   EngineOptions{.path_spacing_s = 0.5, .path_length = 3});
+  ASSERT_TRUE(e);
   auto raised = withState(run(*e, 0, 30, [](int k) { return Targets{at(1, 1 + 0.1 * k, 5)}; }),
                           msg::RAISED);
   ASSERT_EQ(raised.size(), 1u);
@@ -444,6 +466,7 @@ TEST(AlarmEngine, EvidencePathHoldsRecentPositions) {
 
 TEST(AlarmEngine, TentativeTargetsAreIgnoredAndADeletedTargetClearsItsAlarm) {
   auto e = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0 })");
+  ASSERT_TRUE(e);
   auto all = run(*e, 0, 30, [](int k) {
     Target t = at(1, 5, 5);
     t.state = k < 10 ? TargetState::Tentative : k < 20 ? TargetState::Confirmed
@@ -501,11 +524,13 @@ TEST(AlarmTracked, AYoungTargetRaisesOnlyOnceOldEnough) {
   // A target that appears in the zone at step 0: the debounce (0.5 s) is
   // over, but it raises at 1.5 s, when it is old enough.
   auto e = engine(rules, kTrackedInput);
+  ASSERT_TRUE(e);
   auto raised = withState(run(*e, 0, 30, [](int) { return Targets{at(3, 5, 5)}; }), msg::RAISED);
   ASSERT_EQ(raised.size(), 1u);
   EXPECT_NEAR(seconds(raised[0].time_ns()), 1.5, 1e-9);
   // Fusion says it has existed for 2 s already: the debounce alone decides.
   auto old = engine(rules, kTrackedInput);
+  ASSERT_TRUE(old);
   raised = withState(run(*old, 0, 30, [](int) { return Targets{with(at(3, 5, 5), TargetState::Confirmed, kT0 - 2 * kSecond)}; }),
                      msg::RAISED);
   ASSERT_EQ(raised.size(), 1u);
@@ -513,13 +538,16 @@ TEST(AlarmTracked, AYoungTargetRaisesOnlyOnceOldEnough) {
   // A ghost that lives 1.2 s raises nothing; the default options raise it.
   auto ghost = [](int k) { return k < 12 ? Targets{at(4, 5, 5)} : Targets{}; };
   auto tracked = engine(rules, kTrackedInput);
+  ASSERT_TRUE(tracked);
   EXPECT_TRUE(run(*tracked, 0, 30, ghost).empty());
   auto plain = engine(rules);
+  ASSERT_TRUE(plain);
   EXPECT_EQ(withState(run(*plain, 0, 30, ghost), msg::RAISED).size(), 1u);
 }
 
 TEST(AlarmTracked, ACoastingTargetRaisesNothingUntilMeasuredAgain) {
   auto e = engine(R"(rules { id: "run" kind: RULE_SPEED speed_mps: 2.5 debounce_s: 0.5 })", kTrackedInput);
+  ASSERT_TRUE(e);
   const std::int64_t born = kT0 - 10 * kSecond;
   // Measured at 3 m/s for 0.3 s, then coasting with that velocity (a
   // prediction) for 2 s: no alarm.
@@ -538,6 +566,7 @@ TEST(AlarmTracked, ACoastingTargetRaisesNothingUntilMeasuredAgain) {
 
 TEST(AlarmTracked, AYoungTargetsTripwireCrossingWaitsPendingInsteadOfBeingLost) {
   auto e = engine(R"(rules { id: "door" kind: RULE_TRIPWIRE tripwire: "door" debounce_s: 0.2 })", kTrackedInput);
+  ASSERT_TRUE(e);
   // Appears at x = 19.5 at step 0 and crosses x = 20 at step 5 (0.5 s old):
   // the crossing is confirmed when it is 1.5 s old.
   auto raised = withState(run(*e, 0, 30, [](int k) { return Targets{at(8, 19.5 + 0.1 * k, 5, 1, 0)}; }),
@@ -553,6 +582,7 @@ TEST(AlarmTracked, ASplitTargetRaisesOnceButTwoPeopleWhoCameApartRaiseTwice) {
   // Target 1 loiters from step 0 (raised at 2 s). At 1 s fusion splits it: a
   // second id, 0.2 m away, that stays beside it: no second alarm.
   auto e = engine(rules, kTrackedInput);
+  ASSERT_TRUE(e);
   auto split = [&](int k) {
     Targets ts{with(at(1, 5, 5), TargetState::Confirmed, born)};
     if (k >= 10) ts.push_back(with(at(2, 5.2, 5), TargetState::Confirmed, kT0 + k * kStep - 2 * kSecond));
@@ -560,9 +590,11 @@ TEST(AlarmTracked, ASplitTargetRaisesOnceButTwoPeopleWhoCameApartRaiseTwice) {
   };
   auto raised = withState(run(*e, 0, 60, split), msg::RAISED);
   ASSERT_EQ(raised.size(), 1u);
+  ASSERT_EQ(raised[0].target_ids_size(), 1);
   EXPECT_EQ(raised[0].target_ids(0), 1u);
   // Two people who were first seen 3 m apart and now stand 0.3 m apart in the zone: one alarm each.
   auto pair = engine(rules, kTrackedInput);
+  ASSERT_TRUE(pair);
   auto apart = [&](int k) {
     const double close = k < 5 ? 3.0 : 0.3;
     return Targets{with(at(1, 5, 5), TargetState::Confirmed, born),
