@@ -18,8 +18,10 @@ class Checker {
   Checker(const Locations& where, Diagnostics* out) : where_(where), out_(out) {}
   void error(const std::string& path, std::string message) { out_->add(where_.at(path, std::move(message))); }
 
-  void finite(const std::string& path, double v) {
-    if (!std::isfinite(v)) error(path, "must be a finite number");
+  bool finite(const std::string& path, double v) {
+    if (std::isfinite(v)) return true;
+    error(path, "must be a finite number");
+    return false;
   }
   void positive(const std::string& path, double v) {
     if (!(v > 0)) error(path, "must be greater than 0 (is " + fmt(v) + ")");
@@ -29,6 +31,12 @@ class Checker {
   }
   void unit(const std::string& path, double v) {
     if (!(v >= 0 && v <= 1)) error(path, "must be within [0, 1] (is " + fmt(v) + ")");
+  }
+  void finitePositive(const std::string& path, double v) {
+    if (finite(path, v)) positive(path, v);
+  }
+  void finiteNonNegative(const std::string& path, double v) {
+    if (finite(path, v)) nonNegative(path, v);
   }
   static std::string fmt(double v) {
     char buf[32];
@@ -210,25 +218,10 @@ const std::regex& hhmm() {
 
 }  // namespace
 
-void checkSite(const Site& site, const Locations& where, Diagnostics* errors) {
+void checkAlarmRules(const Site& site, const Locations& where, Diagnostics* errors) {
   Checker c(where, errors);
-  std::set<std::string> cam_ids, zone_ids, wire_ids, rule_ids, sink_ids;
-
-  if (site.has_area_min_x() || site.has_area_max_x()) {
-    if (!(site.area_max_x() > site.area_min_x())) c.error("area_max_x", "must be greater than area_min_x");
-    if (!(site.area_max_y() > site.area_min_y())) c.error("area_max_y", "must be greater than area_min_y");
-  }
-  if (site.cameras_size() == 0) c.error("cameras", "the site has no camera");
-  for (int i = 0; i < site.cameras_size(); ++i) {
-    const std::string p = idx("cameras", i);
-    checkId(c, p + ".id", site.cameras(i).id(), "camera", cam_ids);
-    checkCamera(c, p, site.cameras(i), site.require_calibration());
-  }
-
-  // Tracker and fusion settings are checked by their cores
-  // (tracker::checkConfig, fusion::Fusion::create), which own those rules;
-  // the nodes refuse a bad value at start naming the field.
-
+  std::set<std::string> cam_ids, zone_ids, wire_ids, rule_ids;
+  for (const auto& cam : site.cameras()) cam_ids.insert(cam.id());
   for (int i = 0; i < site.zones_size(); ++i) {
     const std::string p = idx("zones", i);
     checkId(c, p + ".id", site.zones(i).id(), "zone", zone_ids);
@@ -240,9 +233,13 @@ void checkSite(const Site& site, const Locations& where, Diagnostics* errors) {
     checkId(c, p + ".id", w.id(), "tripwire", wire_ids);
     if (!w.has_a() || !w.has_b()) {
       c.error(p, "tripwire '" + w.id() + "' needs both ends a and b");
-    } else if (std::hypot(w.a().x() - w.b().x(), w.a().y() - w.b().y()) < 1e-6) {
-      c.error(p + ".b", "tripwire '" + w.id() + "' has both ends at the same place");
+      continue;
     }
+    // Every end is checked, so each bad coordinate has its own message.
+    const bool finite = c.finite(p + ".a.x", w.a().x()) & c.finite(p + ".a.y", w.a().y()) &
+                        c.finite(p + ".b.x", w.b().x()) & c.finite(p + ".b.y", w.b().y());
+    if (finite && std::hypot(w.a().x() - w.b().x(), w.a().y() - w.b().y()) < 1e-6)
+      c.error(p + ".b", "tripwire '" + w.id() + "' has both ends at the same place");
   }
   for (int i = 0; i < site.rules_size(); ++i) {
     const std::string p = idx("rules", i);
@@ -266,12 +263,25 @@ void checkSite(const Site& site, const Locations& where, Diagnostics* errors) {
     }
     if (r.kind() == RULE_CAMERA_HEALTH && !r.camera().empty() && !cam_ids.count(r.camera()))
       c.error(p + ".camera", "unknown camera '" + r.camera() + "'");
-    c.positive(p + ".dwell_s", r.dwell_s());
-    c.positive(p + ".speed_mps", r.speed_mps());
-    c.positive(p + ".timeout_s", r.timeout_s());
-    c.nonNegative(p + ".debounce_s", r.debounce_s());
-    c.nonNegative(p + ".cooldown_s", r.cooldown_s());
-    c.nonNegative(p + ".hysteresis", r.hysteresis());
+    // A kind's own setting is checked on the rules of that kind, which use
+    // it (rules.proto); the others on every rule. Every number must be
+    // finite: the alarm core counts durations in ns, and an infinite speed or
+    // hysteresis is no threshold.
+    switch (r.kind()) {
+      case RULE_LOITERING: c.finitePositive(p + ".dwell_s", r.dwell_s()); break;
+      case RULE_SPEED: c.finitePositive(p + ".speed_mps", r.speed_mps()); break;
+      case RULE_CAMERA_HEALTH: c.finitePositive(p + ".timeout_s", r.timeout_s()); break;
+      default: break;
+    }
+    c.finiteNonNegative(p + ".debounce_s", r.debounce_s());
+    c.finiteNonNegative(p + ".cooldown_s", r.cooldown_s());
+    if (r.kind() != RULE_CROWDING) {
+      c.finiteNonNegative(p + ".hysteresis", r.hysteresis());
+    } else if (!(r.hysteresis() >= 0 && r.hysteresis() <= 1)) {
+      // The crowd ends at or below max_count * (1 - hysteresis): with more than 1 it never would.
+      c.error(p + ".hysteresis", "a crowding rule's hysteresis is a fraction of max_count, within [0, 1] (is " +
+                                     Checker::fmt(r.hysteresis()) + ")");
+    }
     if (r.severity() != "info" && r.severity() != "warning" && r.severity() != "critical")
       c.error(p + ".severity", "must be info, warning or critical (is '" + r.severity() + "')");
     for (int k = 0; k < r.schedule_size(); ++k) {
@@ -283,6 +293,32 @@ void checkSite(const Site& site, const Locations& where, Diagnostics* errors) {
         if (s.weekdays(d) > 6) c.error(idx(sp + ".weekdays", d), "weekday must be 0 (Sunday) .. 6");
     }
   }
+}
+
+void checkSite(const Site& site, const Locations& where, Diagnostics* errors) {
+  Checker c(where, errors);
+  std::set<std::string> cam_ids, sink_ids;
+
+  if (site.has_area_min_x() || site.has_area_max_x()) {
+    if (!(site.area_max_x() > site.area_min_x())) c.error("area_max_x", "must be greater than area_min_x");
+    if (!(site.area_max_y() > site.area_min_y())) c.error("area_max_y", "must be greater than area_min_y");
+  }
+  if (site.cameras_size() == 0) c.error("cameras", "the site has no camera");
+  for (int i = 0; i < site.cameras_size(); ++i) {
+    const std::string p = idx("cameras", i);
+    checkId(c, p + ".id", site.cameras(i).id(), "camera", cam_ids);
+    checkCamera(c, p, site.cameras(i), site.require_calibration());
+  }
+
+  // Tracker and fusion settings are checked by their cores
+  // (tracker::checkConfig, fusion::Fusion::create), which own those rules;
+  // the nodes refuse a bad value at start naming the field.
+
+  checkAlarmRules(site, where, errors);
+
+  std::set<std::string> rule_ids;
+  for (const auto& r : site.rules())
+    if (!r.id().empty()) rule_ids.insert(r.id());
   for (int i = 0; i < site.sinks_size(); ++i) {
     const std::string p = idx("sinks", i);
     const auto& s = site.sinks(i);

@@ -137,6 +137,35 @@ TEST(Config, RuleNamingUnknownZone) {
   expectError(replace(kGood, "zone: \"east\"", "zone: \"west\""), "rules[0].zone", 22, "unknown zone 'west'");
 }
 
+// The alarm rules are checked here only (alarm::Engine::create runs the
+// same checkAlarmRules), so each problem has its file and line.
+TEST(Config, CrowdingHysteresisIsAFractionOfMaxCount) {
+  const std::string crowd = "rules { id: \"r-east\" kind: RULE_CROWDING zone: \"east\" max_count: 4 hysteresis: ";
+  expectError(replace(kGood, "rules { id: \"r-east\" kind: RULE_ZONE_INTRUSION zone: \"east\" }", crowd + "1.5 }"),
+              "rules[0].hysteresis", 22, "fraction of max_count, within [0, 1] (is 1.5)");
+  // 1: the crowd ends when the zone is empty.
+  const LoadResult r = parse(replace(kGood, "rules { id: \"r-east\" kind: RULE_ZONE_INTRUSION zone: \"east\" }", crowd + "1 }"));
+  EXPECT_TRUE(r.ok()) << all(r);
+  // Metres elsewhere: a zone rule's hysteresis may be more than 1.
+  const LoadResult zone = parse(replace(kGood, "zone: \"east\" }", "zone: \"east\" hysteresis: 1.5 }"));
+  EXPECT_TRUE(zone.ok()) << all(zone);
+}
+
+TEST(Config, AKindsOwnSettingIsCheckedOnRulesOfThatKind) {
+  expectError(replace(kGood, "RULE_ZONE_INTRUSION zone: \"east\" }", "RULE_LOITERING zone: \"east\" dwell_s: 0 }"),
+              "rules[0].dwell_s", 22, "greater than 0");
+  // dwell_s means nothing to a zone intrusion, speed_mps nothing to a tripwire.
+  const LoadResult r = parse(replace(replace(kGood, "zone: \"east\" }", "zone: \"east\" dwell_s: 0 }"),
+                                     "direction: A_TO_B", "direction: A_TO_B speed_mps: -1"));
+  EXPECT_TRUE(r.ok()) << all(r);
+}
+
+TEST(Config, RuleNumbersAndTripwireEndsMustBeFinite) {
+  expectError(replace(kGood, "zone: \"east\" }", "zone: \"east\" debounce_s: inf }"), "rules[0].debounce_s", 22,
+              "finite");
+  expectError(replace(kGood, "a { x: 0 y: 4 }", "a { x: nan y: 4 }"), "tripwires[0].a.x", 21, "finite");
+}
+
 TEST(Config, SinkNamingUnknownRule) {
   expectError(replace(kGood, "rules: \"r-east\"", "rules: \"r-nope\""), "sinks[1].rules[0]", 25, "unknown rule");
 }

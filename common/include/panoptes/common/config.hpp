@@ -71,6 +71,11 @@ bool parseTextProto(std::string_view text, const std::string& file, google::prot
 // Semantic checks: unique camera ids, sane calibration, polygons with at
 // least 3 points, rules that name existing zones, ... Appends to `errors`.
 void checkSite(const Site& site, const Locations& where, Diagnostics* errors);
+// The part of checkSite about the alarm rules, the one place they are
+// checked: zones, tripwires and rules (ids, polygons, references to zones,
+// tripwires and cameras, each kind's settings). alarm::Engine::create runs
+// it on the site it is given.
+void checkAlarmRules(const Site& site, const Locations& where, Diagnostics* errors);
 
 // A site file as loaded: the message and the folder relative paths in it
 // are resolved against.
