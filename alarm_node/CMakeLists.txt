@@ -12,7 +12,7 @@ add_library(panoptes_alarm STATIC
   src/geometry.cpp
   src/schedule.cpp)
 target_include_directories(panoptes_alarm PUBLIC include)
-target_link_libraries(panoptes_alarm PUBLIC panoptes_proto panoptes_util)
+target_link_libraries(panoptes_alarm PUBLIC panoptes_proto panoptes_util PRIVATE panoptes_config)
 target_compile_features(panoptes_alarm PUBLIC cxx_std_20)
 panoptes_warnings(panoptes_alarm)
 

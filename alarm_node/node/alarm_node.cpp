@@ -22,12 +22,8 @@ void addFlags(Flags&) {}
 AlarmNode::AlarmNode(NodeContext& ctx) : ctx_(ctx), alarms_pub_(ctx.participant, bus::Topic::Alarms) {
   if (!ctx.site) throw std::runtime_error("--config is required");
   auto made = alarm::Engine::create(ctx.site->site, alarm::kTrackedInput);
-  if (!made.ok()) {
-    std::string all;
-    for (const auto& e : made.errors) all += "\n  " + e.str();
-    throw std::runtime_error("alarm rules:" + all);
-  }
-  engine_ = std::move(made.engine);
+  if (!made.ok()) throw std::runtime_error("alarm rules: " + made.error().str());
+  engine_ = std::make_unique<alarm::Engine>(std::move(*made));
   alarm::SinkEnvironment env;
   env.log = [](const msg::Alarm& a, const std::string& line) {
     if (a.state() == msg::CLEARED) spdlog::info("ALARM {}", line);

@@ -11,6 +11,7 @@
 
 #include "panoptes/alarm/geometry.hpp"
 #include "panoptes/alarm/schedule.hpp"
+#include "panoptes/common/config.hpp"
 #include "panoptes/common/time.hpp"
 
 namespace panoptes::alarm {
@@ -112,13 +113,20 @@ struct Slot {
   Nanos last_path_ns = kNever;
 };
 
-msg::Severity parseSeverity(const std::string& s, bool* ok) {
-  *ok = true;
+// One of the three severities checkAlarmRules allows.
+msg::Severity severityOf(const std::string& s) {
   if (s == "info") return msg::INFO;
-  if (s == "warning") return msg::WARNING;
   if (s == "critical") return msg::CRITICAL;
-  *ok = false;
-  return msg::SEVERITY_UNSPECIFIED;
+  return msg::WARNING;
+}
+
+// Every problem checkAlarmRules found, in one Error: the first one's field,
+// and each problem with its field in the message.
+Error siteError(const config::Diagnostics& problems) {
+  const auto& all = problems.items();
+  std::string message = all.front().message;
+  for (std::size_t i = 1; i < all.size(); ++i) message += "; " + all[i].field + ": " + all[i].message;
+  return Error{all.front().field, message};
 }
 
 bool needsZone(config::RuleKind k) {
@@ -562,115 +570,63 @@ struct Engine::Impl {
 };
 
 Engine::Engine(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Engine::Engine(Engine&&) noexcept = default;
+Engine& Engine::operator=(Engine&&) noexcept = default;
 Engine::~Engine() = default;
 
 std::size_t Engine::ruleCount() const { return impl_->rules.size(); }
 
-EngineOrErrors Engine::create(const config::Site& site, EngineOptions options) {
-  EngineOrErrors result;
+Expected<Engine> Engine::create(const config::Site& site, EngineOptions options) {
+  config::Diagnostics problems;
+  config::checkAlarmRules(site, config::Locations{}, &problems);
+  if (!problems.empty()) return siteError(problems);
+  if (options.update_period_s <= 0 || options.absent_grace_s < 0 || options.path_length < 0 ||
+      options.min_target_age_s < 0 || options.duplicate_radius_m < 0) {
+    return Error{"options", "update_period_s must be > 0; absent_grace_s, path_length, min_target_age_s and "
+                            "duplicate_radius_m >= 0"};
+  }
+  // From here on the site is as checkAlarmRules wants it: every id a rule
+  // names exists, every setting is in range.
   auto impl = std::make_unique<Impl>();
   impl->options = options;
-  auto error = [&](std::string field, std::string message) {
-    result.errors.push_back({std::move(field), std::move(message)});
-  };
-
   std::map<std::string, int> zone_index;
-  for (int i = 0; i < site.zones_size(); ++i) {
-    const config::Zone& z = site.zones(i);
-    const std::string field = "zones[" + std::to_string(i) + "]";
-    if (z.id().empty()) error(field + ".id", "zone without id");
-    if (z.points_size() < 3) error(field + ".points", "a zone needs at least 3 points");
-    if (!zone_index.emplace(z.id(), i).second) error(field + ".id", "duplicate zone id '" + z.id() + "'");
+  for (const config::Zone& z : site.zones()) {
+    zone_index.emplace(z.id(), static_cast<int>(impl->zones.size()));
     std::vector<Vec2> pts;
     for (const config::Point2D& p : z.points()) pts.push_back({p.x(), p.y()});
     impl->zones.emplace_back(std::move(pts));
   }
   std::map<std::string, Segment> tripwires;
-  for (int i = 0; i < site.tripwires_size(); ++i) {
-    const config::Tripwire& w = site.tripwires(i);
-    const std::string field = "tripwires[" + std::to_string(i) + "]";
-    const Segment seg{{w.a().x(), w.a().y()}, {w.b().x(), w.b().y()}};
-    if (w.id().empty()) error(field + ".id", "tripwire without id");
-    if (!w.has_a() || !w.has_b() || seg.length() <= 0) {
-      error(field, "a tripwire needs two distinct points a and b");
-    }
-    if (!tripwires.emplace(w.id(), seg).second) {
-      error(field + ".id", "duplicate tripwire id '" + w.id() + "'");
-    }
+  for (const config::Tripwire& w : site.tripwires()) {
+    tripwires.emplace(w.id(), Segment{{w.a().x(), w.a().y()}, {w.b().x(), w.b().y()}});
   }
-  std::set<std::string> cameras;
   for (const config::Camera& c : site.cameras()) {
-    cameras.insert(c.id());
     if (c.enabled()) impl->site_cameras.push_back(c.id());
   }
-
-  std::set<std::string> rule_ids;
   for (int i = 0; i < site.rules_size(); ++i) {
     const config::Rule& rule = site.rules(i);
-    const std::string field = "rules[" + std::to_string(i) + "]";
     RuleRuntime r;
     r.config = rule;
     r.id = rule.id();
-    if (rule.id().empty()) error(field + ".id", "rule without id");
-    if (!rule_ids.insert(rule.id()).second) error(field + ".id", "duplicate rule id '" + rule.id() + "'");
-    if (!rule.has_kind()) error(field + ".kind", "rule without kind");
     r.kind_name = ruleKindName(rule.kind());
     if (needsZone(rule.kind())) {
-      const auto z = zone_index.find(rule.zone());
-      if (rule.zone().empty()) {
-        error(field + ".zone", r.kind_name + " rule needs a zone");
-      } else if (z == zone_index.end()) {
-        error(field + ".zone", "unknown zone '" + rule.zone() + "'");
-      } else {
-        r.zone = z->second;
-        r.place_id = rule.zone();
-      }
+      r.zone = zone_index.at(rule.zone());
+      r.place_id = rule.zone();
     }
     if (rule.kind() == config::RULE_TRIPWIRE) {
-      const auto w = tripwires.find(rule.tripwire());
-      if (w == tripwires.end()) {
-        error(field + ".tripwire", rule.tripwire().empty()
-                                       ? std::string("tripwire rule needs a tripwire")
-                                       : "unknown tripwire '" + rule.tripwire() + "'");
-      } else {
-        r.tripwire = w->second;
-        r.tripwire_line = Line(w->second);
-        r.place_id = rule.tripwire();
-      }
+      r.tripwire = tripwires.at(rule.tripwire());
+      r.tripwire_line = Line(r.tripwire);
+      r.place_id = rule.tripwire();
     }
-    if (rule.kind() == config::RULE_CAMERA_HEALTH && !rule.camera().empty() && !cameras.empty() &&
-        cameras.count(rule.camera()) == 0) {
-      error(field + ".camera", "unknown camera '" + rule.camera() + "'");
-    }
-    bool severity_ok = false;
-    r.severity = parseSeverity(rule.severity(), &severity_ok);
-    if (!severity_ok) {
-      error(field + ".severity", "severity must be info, warning or critical, not '" +
-                                     rule.severity() + "'");
-    }
-    if (rule.debounce_s() < 0) error(field + ".debounce_s", "must be >= 0");
-    if (rule.cooldown_s() < 0) error(field + ".cooldown_s", "must be >= 0");
-    if (rule.hysteresis() < 0) error(field + ".hysteresis", "must be >= 0");
-    if (rule.kind() == config::RULE_CROWDING && rule.hysteresis() >= 1) {
-      error(field + ".hysteresis", "crowding hysteresis is a fraction below 1");
-    }
-    if (rule.kind() == config::RULE_LOITERING && rule.dwell_s() <= 0) {
-      error(field + ".dwell_s", "must be > 0");
-    }
-    if (rule.kind() == config::RULE_SPEED && rule.speed_mps() <= 0) {
-      error(field + ".speed_mps", "must be > 0");
-    }
-    if (rule.kind() == config::RULE_CAMERA_HEALTH && rule.timeout_s() <= 0) {
-      error(field + ".timeout_s", "must be > 0");
-    }
+    r.severity = severityOf(rule.severity());
     std::string schedule_error;
     auto schedule = DailySchedule::parse(rule.schedule(), &schedule_error);
-    if (!schedule) {
-      error(field + "." + schedule_error.substr(0, schedule_error.find(':')),
-            schedule_error.substr(schedule_error.find(':') + 2));
-    } else {
-      r.schedule = std::move(*schedule);
+    if (!schedule) {  // "schedule[k]: what": cannot be after checkAlarmRules, which wants the same HH:MM
+      const std::size_t colon = schedule_error.find(':');
+      return Error{"rules[" + std::to_string(i) + "]." + schedule_error.substr(0, colon),
+                   schedule_error.substr(colon + 2)};
     }
+    r.schedule = std::move(*schedule);
     r.debounce = fromSeconds(rule.debounce_s());
     r.cooldown = fromSeconds(rule.cooldown_s());
     r.dwell = fromSeconds(rule.dwell_s());
@@ -678,13 +634,7 @@ EngineOrErrors Engine::create(const config::Site& site, EngineOptions options) {
     r.hysteresis = rule.hysteresis();
     impl->rules.push_back(std::move(r));
   }
-  if (options.update_period_s <= 0 || options.absent_grace_s < 0 || options.path_length < 0 ||
-      options.min_target_age_s < 0 || options.duplicate_radius_m < 0) {
-    error("options", "update_period_s must be > 0; absent_grace_s, path_length, min_target_age_s and "
-                     "duplicate_radius_m >= 0");
-  }
-  if (result.errors.empty()) result.engine.reset(new Engine(std::move(impl)));
-  return result;
+  return Engine(std::move(impl));
 }
 
 std::vector<msg::Alarm> Engine::step(const Targets& targets, std::int64_t time_ns,

@@ -7,10 +7,11 @@ namespace panoptes::alarm {
 namespace {
 
 
-// "HH:MM" -> minutes since midnight, 0..1439; nullopt when malformed.
+// "HH:MM" (two digits each, as checkAlarmRules wants) -> minutes since
+// midnight, 0..1439; nullopt when malformed.
 std::optional<int> parseHhMm(const std::string& s) {
   const auto colon = s.find(':');
-  if (colon == std::string::npos || colon == 0 || s.size() - colon != 3) return std::nullopt;
+  if (colon != 2 || s.size() != 5) return std::nullopt;
   int h = -1;
   int m = -1;
   const char* begin = s.data();

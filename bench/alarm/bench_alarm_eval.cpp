@@ -158,10 +158,10 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
   const bool tracked = input != Input::GroundTruth && !raw;
   auto made = alarm::Engine::create(site, tracked ? alarm::kTrackedInput : alarm::EngineOptions{});
   if (!made.ok()) {
-    for (const auto& e : made.errors) std::fprintf(stderr, "site: %s\n", e.str().c_str());
+    std::fprintf(stderr, "site: %s\n", made.error().str().c_str());
     return std::nullopt;
   }
-  alarm::Engine& engine = *made.engine;
+  alarm::Engine& engine = *made;
 
   std::optional<bench::ObservationSource> source;
   std::optional<fusion::Fusion> fusion;

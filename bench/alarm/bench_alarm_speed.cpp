@@ -136,10 +136,10 @@ int main(int argc, char** argv) {
   options.path_length = args.path;
   auto made = alarm::Engine::create(site, options);
   if (!made.ok()) {
-    for (const auto& e : made.errors) std::fprintf(stderr, "%s\n", e.str().c_str());
+    std::fprintf(stderr, "%s\n", made.error().str().c_str());
     return 1;
   }
-  alarm::Engine& engine = *made.engine;
+  alarm::Engine& engine = *made;
 
   // Walkers bouncing in the area at 0.5..4 m/s (some above the 2.5 m/s
   // speed limit), 10 Hz steps.

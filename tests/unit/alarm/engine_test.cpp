@@ -30,12 +30,15 @@ config::Site site(const std::string& rules) {
   return s;
 }
 
-// Every error of a refused site is a test failure; the caller must then
-// ASSERT_TRUE on the (null) engine before using it.
-std::unique_ptr<Engine> engine(const std::string& rules, EngineOptions options = {}) {
-  auto made = Engine::create(site(rules), options);
-  for (const ConfigError& e : made.errors) ADD_FAILURE() << e.str();
-  return std::move(made.engine);
+Expected<Engine> engine(const std::string& rules, EngineOptions options = {}) {
+  return Engine::create(site(rules), options);
+}
+
+// ASSERT_TRUE(built(e)): the factory made an engine; else the test stops
+// here with what it refused.
+testing::AssertionResult built(const Expected<Engine>& made) {
+  if (made.ok()) return testing::AssertionSuccess();
+  return testing::AssertionFailure() << "Engine::create refused the site: " << made.error().str();
 }
 
 Target at(std::uint64_t id, double x, double y, double vx = 0, double vy = 0) {
@@ -68,7 +71,9 @@ std::vector<msg::Alarm> withState(const std::vector<msg::Alarm>& all, msg::Alarm
 
 double seconds(std::int64_t t) { return static_cast<double>(t - kT0) / kSecond; }
 
-TEST(AlarmEngine, CreateReportsEveryConfigError) {
+TEST(AlarmEngine, CreateRefusesWhatTheSiteChecksRefuse) {
+  // The site checks are config::checkAlarmRules' (tests/unit/common/config_test.cpp):
+  // the factory runs them, and names the first problem's field and every problem.
   auto made = Engine::create(site(R"(
     rules { id: "a" kind: RULE_ZONE_INTRUSION zone: "nowhere" }
     rules { id: "b" kind: RULE_TRIPWIRE tripwire: "gate" }
@@ -77,20 +82,24 @@ TEST(AlarmEngine, CreateReportsEveryConfigError) {
     rules { id: "d" kind: RULE_CROWDING }
     zones { id: "tiny" points { x: 0 y: 0 } points { x: 1 y: 0 } }
   )"));
-  EXPECT_FALSE(made.ok());
-  std::vector<std::string> fields;
-  for (const auto& e : made.errors) fields.push_back(e.field);
-  const std::vector<std::string> expected = {"zones[1].points", "rules[0].zone", "rules[1].tripwire",
-                                             "rules[2].id", "rules[2].severity",
-                                             "rules[3].schedule[0]", "rules[4].zone"};
-  ASSERT_EQ(fields, expected);
-  EXPECT_NE(made.errors[1].message.find("unknown zone 'nowhere'"), std::string::npos);
+  ASSERT_FALSE(made.ok());
+  EXPECT_EQ(made.error().field, "zones[1].points");
+  for (const char* problem : {"zone 'tiny' needs at least 3 points", "; rules[0].zone: unknown zone 'nowhere'",
+                              "; rules[1].tripwire: unknown tripwire 'gate'", "; rules[2].id: duplicate rule id 'b'",
+                              "; rules[2].severity: must be info, warning or critical",
+                              "; rules[3].schedule[0].start: must be HH:MM", "; rules[4].zone: rule 'd' needs a zone"}) {
+    EXPECT_NE(made.error().message.find(problem), std::string::npos) << problem << " in " << made.error().str();
+  }
+  auto options = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" })",
+                        EngineOptions{.update_period_s = 0});
+  ASSERT_FALSE(options.ok());
+  EXPECT_EQ(options.error().field, "options");
 }
 
 TEST(AlarmZone, EnterAndLeaveRaisesAfterDebounceAndClears) {
   auto e = engine(R"(rules { id: "intrusion" kind: RULE_ZONE_INTRUSION zone: "lobby"
                             debounce_s: 0.5 cooldown_s: 5 hysteresis: 0.15 })");
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   // Walks along y = 5 at 1 m/s from x = -2 to x = 14: inside from x = 0
   // (step 20, t = 2.0 s) until more than 0.15 m beyond x = 10 (x = 10.2, step 122).
   auto all = run(*e, 0, 160, [](int k) { return Targets{at(7, -2 + 0.1 * k, 5, 1, 0)}; });
@@ -116,7 +125,7 @@ TEST(AlarmZone, EnterAndLeaveRaisesAfterDebounceAndClears) {
 
 TEST(AlarmZone, UpdatesAreRateLimitedAndCounted) {
   auto e = engine(R"(rules { id: "intrusion" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0 })");
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   // Standing inside for 5 s at 10 Hz: one RAISED then one UPDATED per second.
   auto all = run(*e, 0, 51, [](int) { return Targets{at(1, 5, 5)}; });
   auto updated = withState(all, msg::UPDATED);
@@ -132,7 +141,7 @@ TEST(AlarmZone, UpdatesAreRateLimitedAndCounted) {
 TEST(AlarmZone, FlickerShorterThanDebounceRaisesNothing) {
   auto e = engine(R"(rules { id: "intrusion" kind: RULE_ZONE_INTRUSION zone: "lobby"
                             debounce_s: 0.5 hysteresis: 0 })");
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   // Inside for 0.4 s (steps 10..13), then well outside.
   auto all = run(*e, 0, 40, [](int k) {
     return Targets{k >= 10 && k < 14 ? at(1, 5, 5) : at(1, -5, 5)};
@@ -145,21 +154,21 @@ TEST(AlarmZone, HysteresisAtTheEdgeKeepsOneAlarm) {
   auto wobble = [](int k) { return Targets{at(1, k % 2 == 0 ? 0.05 : -0.05, 5)}; };
   auto steady = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby"
                                  debounce_s: 0 cooldown_s: 0 hysteresis: 0.1 })");
-  ASSERT_TRUE(steady);
+  ASSERT_TRUE(built(steady));
   auto all = run(*steady, 0, 40, wobble);
   EXPECT_EQ(withState(all, msg::RAISED).size(), 1u);
   EXPECT_TRUE(withState(all, msg::CLEARED).empty());
   // Without hysteresis the same wobble raises and clears at every step.
   auto jumpy = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby"
                                 debounce_s: 0 cooldown_s: 0 hysteresis: 0 })");
-  ASSERT_TRUE(jumpy);
+  ASSERT_TRUE(built(jumpy));
   EXPECT_EQ(withState(run(*jumpy, 0, 40, wobble), msg::RAISED).size(), 20u);
 }
 
 TEST(AlarmZone, CooldownSuppressesAQuickReentry) {
   auto e = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby"
                             debounce_s: 0 cooldown_s: 3 hysteresis: 0 })");
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   // In for 1 s, out for 1 s (cleared at 1.0 s), back in from 2.0 s and stays.
   auto all = run(*e, 0, 60, [](int k) {
     return Targets{k < 10 || k >= 20 ? at(1, 5, 5) : at(1, -5, 5)};
@@ -178,7 +187,7 @@ TEST(AlarmTripwire, CrossingsInEachDirection) {
     rules { id: "in" kind: RULE_TRIPWIRE tripwire: "door" direction: A_TO_B debounce_s: 0.3 cooldown_s: 0 }
     rules { id: "out" kind: RULE_TRIPWIRE tripwire: "door" direction: B_TO_A debounce_s: 0.3 cooldown_s: 0 }
     rules { id: "any" kind: RULE_TRIPWIRE tripwire: "door" debounce_s: 0.3 cooldown_s: 0 })");
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   // door: a = (20,10), b = (20,0), looking from a to b is looking -y, so its
   // left is +x... the target walks -x to +x: from the right to the left.
   // It walks x = 18 -> 22 (crossing at step 20), then back (crossing at step 60).
@@ -213,8 +222,8 @@ TEST(AlarmTripwire, DirectionIsLeftToRightOfAToB) {
   w->mutable_a()->set_y(0);
   w->mutable_b()->set_x(0);
   w->mutable_b()->set_y(1);
-  auto e = Engine::create(s).engine;
-  ASSERT_TRUE(e);
+  auto e = Engine::create(s);
+  ASSERT_TRUE(built(e));
   auto all = run(*e, 0, 10, [](int k) { return Targets{at(1, -0.45 + 0.1 * k, 0.5, 1, 0)}; });
   ASSERT_EQ(withState(all, msg::RAISED).size(), 1u);
   EXPECT_EQ(all[0].evidence().direction(), "a_to_b");
@@ -223,7 +232,7 @@ TEST(AlarmTripwire, DirectionIsLeftToRightOfAToB) {
 TEST(AlarmTripwire, PassingBesideTheSegmentOrTurningBackIsNoCrossing) {
   auto e = engine(R"(rules { id: "any" kind: RULE_TRIPWIRE tripwire: "door" debounce_s: 0.5
                               hysteresis: 0.2 })");
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   // Target 1 crosses the line x = 20 at y = 12, beyond the segment's end.
   // Target 2 steps 5 cm over the line and back within the debounce.
   // Target 3 wobbles 5 cm either side of the line (inside the band).
@@ -237,7 +246,7 @@ TEST(AlarmTripwire, PassingBesideTheSegmentOrTurningBackIsNoCrossing) {
 TEST(AlarmLoitering, StayingTooLongRaisesWithDwell) {
   auto e = engine(R"(rules { id: "loiter" kind: RULE_LOITERING zone: "lobby" dwell_s: 10
                             debounce_s: 0.5 })");
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   // Enters at step 0 and stays 15 s, then leaves.
   auto all = run(*e, 0, 200, [](int k) { return Targets{at(4, k < 150 ? 5 : -5, 5)}; });
   auto raised = withState(all, msg::RAISED);
@@ -250,14 +259,14 @@ TEST(AlarmLoitering, StayingTooLongRaisesWithDwell) {
   EXPECT_NEAR(seconds(cleared[0].time_ns()), 15.0, 1e-9);
   // A stay shorter than dwell_s raises nothing.
   auto short_stay = engine(R"(rules { id: "loiter" kind: RULE_LOITERING zone: "lobby" dwell_s: 10 })");
-  ASSERT_TRUE(short_stay);
+  ASSERT_TRUE(built(short_stay));
   EXPECT_TRUE(run(*short_stay, 0, 200, [](int k) { return Targets{at(4, k < 95 ? 5 : -5, 5)}; }).empty());
 }
 
 TEST(AlarmSpeed, RunningRaisesAndSlowingBelowHysteresisClears) {
   auto e = engine(R"(rules { id: "run" kind: RULE_SPEED speed_mps: 2.5 hysteresis: 0.3
                             debounce_s: 0.5 cooldown_s: 0 })");
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   // 1.4 m/s, then 3.5 m/s from step 10, then 2.4 m/s (above 2.5 - 0.3) from
   // step 40, then 2.0 m/s from step 60.
   auto all = run(*e, 0, 80, [](int k) {
@@ -277,7 +286,7 @@ TEST(AlarmSpeed, RunningRaisesAndSlowingBelowHysteresisClears) {
 TEST(AlarmCrowding, ACrowdFormsAndDisperses) {
   auto e = engine(R"(rules { id: "crowd" kind: RULE_CROWDING zone: "lobby" max_count: 3
                             hysteresis: 0.4 debounce_s: 0.5 cooldown_s: 0 })");
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   // Targets 1..5 step into the lobby one per second (target n at n s), stay,
   // then leave one per second from 10 s.
   auto all = run(*e, 0, 160, [](int k) {
@@ -309,7 +318,7 @@ TEST(AlarmCrowding, ACrowdFormsAndDisperses) {
 TEST(AlarmTargetLost, DeletedOrVanishedInsideAZone) {
   auto e = engine(R"(rules { id: "lost" kind: RULE_TARGET_LOST zone: "lobby" debounce_s: 0.5 })",
                   EngineOptions{.absent_grace_s = 0.5});
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   // Target 1: inside, DELETED at step 20. Target 2: inside, absent from
   // step 20 on (gone 0.5 s later). Target 3: outside, deleted. Target 4:
   // inside for 0.3 s only (shorter than the debounce), deleted.
@@ -351,8 +360,8 @@ TEST(AlarmCameraHealth, ACameraGoesSilentAndComesBack) {
                                     cooldown_s: 0 })");
   s.add_cameras()->set_id("cam1");
   s.add_cameras()->set_id("cam2");
-  auto e = Engine::create(s).engine;
-  ASSERT_TRUE(e);
+  auto e = Engine::create(s);
+  ASSERT_TRUE(built(e));
   std::vector<msg::Alarm> all;
   for (int k = 0; k < 150; ++k) {
     const std::int64_t t = kT0 + k * kStep;
@@ -381,8 +390,8 @@ TEST(AlarmCameraHealth, TickReportsASilentCameraWithoutLosingTheTargets) {
     rules { id: "lost" kind: RULE_TARGET_LOST zone: "lobby" debounce_s: 0 }
     rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0 })");
   s.add_cameras()->set_id("cam1");
-  auto e = Engine::create(s).engine;
-  ASSERT_TRUE(e);
+  auto e = Engine::create(s);
+  ASSERT_TRUE(built(e));
   StepContext ctx;
   ctx.cameras.push_back({"cam1", kT0});
   ASSERT_EQ(e->step({at(1, 5, 5)}, kT0, ctx).size(), 1u);  // z raised
@@ -426,6 +435,8 @@ TEST(AlarmSchedule, LocalTimeAndWindows) {
   EXPECT_FALSE(s->active({5, 12 * 60}));  // Friday noon
   night->set_start("7:5");
   EXPECT_FALSE(DailySchedule::parse(rule.schedule(), &error));
+  night->set_start("7:05");  // HH:MM is two digits each, as the site checks want
+  EXPECT_FALSE(DailySchedule::parse(rule.schedule(), &error));
 }
 
 TEST(AlarmSchedule, ARuleRaisesOnlyInsideItsWindowAndClearsWhenItCloses) {
@@ -433,7 +444,7 @@ TEST(AlarmSchedule, ARuleRaisesOnlyInsideItsWindowAndClearsWhenItCloses) {
   // offset so that local time is 09:59:58 at step 0.
   auto e = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0
                             schedule { start: "09:00" end: "10:00" } })");
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   const LocalTime base = localTime(kT0, 0);
   const int base_s = base.minute_of_day * 60 + static_cast<int>((kT0 / kSecond) % 60);
   StepContext ctx;
@@ -447,14 +458,14 @@ TEST(AlarmSchedule, ARuleRaisesOnlyInsideItsWindowAndClearsWhenItCloses) {
   // Outside the window a target standing in the zone raises nothing.
   auto later = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0
                                 schedule { start: "09:00" end: "10:00" } })");
-  ASSERT_TRUE(later);
+  ASSERT_TRUE(built(later));
   EXPECT_TRUE(run(*later, 30, 40, [](int) { return Targets{at(1, 5, 5)}; }, ctx).empty());
 }
 
 TEST(AlarmEngine, EvidencePathHoldsRecentPositions) {
   auto e = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 2 })",
                   EngineOptions{.path_spacing_s = 0.5, .path_length = 3});
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   auto raised = withState(run(*e, 0, 30, [](int k) { return Targets{at(1, 1 + 0.1 * k, 5)}; }),
                           msg::RAISED);
   ASSERT_EQ(raised.size(), 1u);
@@ -466,7 +477,7 @@ TEST(AlarmEngine, EvidencePathHoldsRecentPositions) {
 
 TEST(AlarmEngine, TentativeTargetsAreIgnoredAndADeletedTargetClearsItsAlarm) {
   auto e = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0 })");
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   auto all = run(*e, 0, 30, [](int k) {
     Target t = at(1, 5, 5);
     t.state = k < 10 ? TargetState::Tentative : k < 20 ? TargetState::Confirmed
@@ -524,13 +535,13 @@ TEST(AlarmTracked, AYoungTargetRaisesOnlyOnceOldEnough) {
   // A target that appears in the zone at step 0: the debounce (0.5 s) is
   // over, but it raises at 1.5 s, when it is old enough.
   auto e = engine(rules, kTrackedInput);
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   auto raised = withState(run(*e, 0, 30, [](int) { return Targets{at(3, 5, 5)}; }), msg::RAISED);
   ASSERT_EQ(raised.size(), 1u);
   EXPECT_NEAR(seconds(raised[0].time_ns()), 1.5, 1e-9);
   // Fusion says it has existed for 2 s already: the debounce alone decides.
   auto old = engine(rules, kTrackedInput);
-  ASSERT_TRUE(old);
+  ASSERT_TRUE(built(old));
   raised = withState(run(*old, 0, 30, [](int) { return Targets{with(at(3, 5, 5), TargetState::Confirmed, kT0 - 2 * kSecond)}; }),
                      msg::RAISED);
   ASSERT_EQ(raised.size(), 1u);
@@ -538,16 +549,16 @@ TEST(AlarmTracked, AYoungTargetRaisesOnlyOnceOldEnough) {
   // A ghost that lives 1.2 s raises nothing; the default options raise it.
   auto ghost = [](int k) { return k < 12 ? Targets{at(4, 5, 5)} : Targets{}; };
   auto tracked = engine(rules, kTrackedInput);
-  ASSERT_TRUE(tracked);
+  ASSERT_TRUE(built(tracked));
   EXPECT_TRUE(run(*tracked, 0, 30, ghost).empty());
   auto plain = engine(rules);
-  ASSERT_TRUE(plain);
+  ASSERT_TRUE(built(plain));
   EXPECT_EQ(withState(run(*plain, 0, 30, ghost), msg::RAISED).size(), 1u);
 }
 
 TEST(AlarmTracked, ACoastingTargetRaisesNothingUntilMeasuredAgain) {
   auto e = engine(R"(rules { id: "run" kind: RULE_SPEED speed_mps: 2.5 debounce_s: 0.5 })", kTrackedInput);
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   const std::int64_t born = kT0 - 10 * kSecond;
   // Measured at 3 m/s for 0.3 s, then coasting with that velocity (a
   // prediction) for 2 s: no alarm.
@@ -566,7 +577,7 @@ TEST(AlarmTracked, ACoastingTargetRaisesNothingUntilMeasuredAgain) {
 
 TEST(AlarmTracked, AYoungTargetsTripwireCrossingWaitsPendingInsteadOfBeingLost) {
   auto e = engine(R"(rules { id: "door" kind: RULE_TRIPWIRE tripwire: "door" debounce_s: 0.2 })", kTrackedInput);
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   // Appears at x = 19.5 at step 0 and crosses x = 20 at step 5 (0.5 s old):
   // the crossing is confirmed when it is 1.5 s old.
   auto raised = withState(run(*e, 0, 30, [](int k) { return Targets{at(8, 19.5 + 0.1 * k, 5, 1, 0)}; }),
@@ -582,7 +593,7 @@ TEST(AlarmTracked, ASplitTargetRaisesOnceButTwoPeopleWhoCameApartRaiseTwice) {
   // Target 1 loiters from step 0 (raised at 2 s). At 1 s fusion splits it: a
   // second id, 0.2 m away, that stays beside it: no second alarm.
   auto e = engine(rules, kTrackedInput);
-  ASSERT_TRUE(e);
+  ASSERT_TRUE(built(e));
   auto split = [&](int k) {
     Targets ts{with(at(1, 5, 5), TargetState::Confirmed, born)};
     if (k >= 10) ts.push_back(with(at(2, 5.2, 5), TargetState::Confirmed, kT0 + k * kStep - 2 * kSecond));
@@ -594,7 +605,7 @@ TEST(AlarmTracked, ASplitTargetRaisesOnceButTwoPeopleWhoCameApartRaiseTwice) {
   EXPECT_EQ(raised[0].target_ids(0), 1u);
   // Two people who were first seen 3 m apart and now stand 0.3 m apart in the zone: one alarm each.
   auto pair = engine(rules, kTrackedInput);
-  ASSERT_TRUE(pair);
+  ASSERT_TRUE(built(pair));
   auto apart = [&](int k) {
     const double close = k < 5 ? 3.0 : 0.3;
     return Targets{with(at(1, 5, 5), TargetState::Confirmed, born),

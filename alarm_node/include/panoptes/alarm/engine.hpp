@@ -4,8 +4,8 @@
 // clock: the node passes the targets, the time and the local-time offset.
 //
 //   auto made = alarm::Engine::create(site);
-//   if (!made.ok()) { for (auto& e : made.errors) ...; }
-//   alarm::Engine& engine = *made.engine;
+//   if (!made.ok()) ... made.error().str() ...;
+//   alarm::Engine& engine = *made;
 //   for each Targets3D:  for (msg::Alarm& a : engine.step(targets, t_ns, ctx)) sinks.publish(a);
 //
 // Rule semantics (world metres, seconds; rules.proto holds the settings):
@@ -55,6 +55,7 @@
 #include <vector>
 
 #include "panoptes/alarm.pb.h"
+#include "panoptes/common/expected.hpp"
 #include "panoptes/config/site.pb.h"
 #include "panoptes/targets3d.pb.h"
 
@@ -124,29 +125,18 @@ struct EngineOptions {
 // people side by side.
 inline constexpr EngineOptions kTrackedInput{.min_target_age_s = 1.5, .duplicate_radius_m = 0.5};
 
-struct ConfigError {
-  std::string field;     // "rules[2].zone"
-  std::string message;   // "unknown zone 'lobby'"
-  std::string str() const { return field + ": " + message; }
-};
-
-class Engine;
-struct EngineOrErrors {
-  std::unique_ptr<Engine> engine;
-  std::vector<ConfigError> errors;
-  bool ok() const { return engine != nullptr; }
-};
-
 // Not thread-safe: one thread calls step() (the node's subscriber callback
 // or its own loop); activeAlarms() from the same thread.
 class Engine {
  public:
-  // Zones, tripwires, rules and camera ids from the site. Every problem is
-  // reported (unknown zone or tripwire, bad polygon, schedule, severity...).
-  static EngineOrErrors create(const config::Site& site, EngineOptions options = {});
+  // Zones, tripwires, rules and camera ids from the site. The site is
+  // checked by config::checkAlarmRules (what loadSite runs too): a bad one
+  // is refused with the first problem's field, every problem in the
+  // message. Bad options are refused with field "options".
+  static Expected<Engine> create(const config::Site& site, EngineOptions options = {});
+  Engine(Engine&&) noexcept;
+  Engine& operator=(Engine&&) noexcept;
   ~Engine();
-  Engine(const Engine&) = delete;
-  Engine& operator=(const Engine&) = delete;
 
   // One evaluation at `time_ns` (capture-time clock, ns since epoch; must
   // not go backwards). Returns the state changes of this step in order.
