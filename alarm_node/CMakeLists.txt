@@ -2,6 +2,8 @@
 #   panoptes_alarm        the core: rules on 3-D targets, alarm lifecycle (no DDS, no clock)
 #   panoptes_alarm_snapshot  JPEG crops of a target from the latest frames (no DDS)
 #   panoptes_alarm_sinks  log, JSON lines, webhook (libcurl), MQTT (libmosquitto), command hook
+#   panoptes_alarm_messages  the node adapter's conversions: Targets3D to the core's targets,
+#                         the core's alarms to msg::Alarm (no DDS; unit-tested)
 #   alarm_node            the executable (node adapter over panoptes_node)
 find_package(PkgConfig REQUIRED)
 find_package(CURL REQUIRED)
@@ -35,7 +37,13 @@ target_link_libraries(panoptes_alarm_sinks
   PRIVATE CURL::libcurl PkgConfig::MOSQUITTO)
 panoptes_warnings(panoptes_alarm_sinks)
 
+add_library(panoptes_alarm_messages STATIC node/messages.cpp)
+target_include_directories(panoptes_alarm_messages PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(panoptes_alarm_messages PUBLIC panoptes_proto panoptes_alarm)
+panoptes_warnings(panoptes_alarm_messages)
+
 add_executable(alarm_node main.cpp node/alarm_node.cpp)
 target_include_directories(alarm_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(alarm_node PRIVATE panoptes_node panoptes_alarm panoptes_alarm_sinks panoptes_alarm_snapshot)
+target_link_libraries(alarm_node PRIVATE panoptes_node panoptes_alarm panoptes_alarm_messages panoptes_alarm_sinks
+  panoptes_alarm_snapshot)
 panoptes_warnings(alarm_node)

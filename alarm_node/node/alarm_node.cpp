@@ -200,7 +200,7 @@ void AlarmNode::runOutput() {
 void AlarmNode::onTargets(bus::Sample<msg::Targets3D>&& s) {
   const alarm::StepContext ctx = context(s.msg.time_ns());
   const Nanos t0 = steadyNs();
-  std::vector<msg::Alarm> alarms;
+  std::vector<alarm::Alarm> alarms;
   {
     std::lock_guard lock(engine_mutex_);
     std::string why = aheadOfClock(s.msg.time_ns(), "step time");
@@ -210,7 +210,7 @@ void AlarmNode::onTargets(bus::Sample<msg::Targets3D>&& s) {
       bus::reportMalformed(bus::spec(bus::Topic::Targets3D).name, s.info.key, ++refused_, why);
       return;
     }
-    alarms = engine_->step(alarm::targetsFrom(s.msg), s.msg.time_ns(), ctx);
+    alarms = engine_->step(targetsFrom(s.msg), s.msg.time_ns(), ctx);
     last_step_ns_ = s.msg.time_ns();
     last_step_wall_ns_ = wallNs();
   }
@@ -220,7 +220,7 @@ void AlarmNode::onTargets(bus::Sample<msg::Targets3D>&& s) {
     heights_.clear();
     for (const auto& t : s.msg.targets()) heights_[t.global_id()] = t.height_m();
   }
-  emit(std::move(alarms), s.msg.time_ns());
+  emit(toMessages(alarms), s.msg.time_ns());
   std::lock_guard lock(mutex_);
   step_ms_.add(toMs(t1 - t0));
   step_rate_.tick(t1);
@@ -231,7 +231,7 @@ void AlarmNode::onTargets(bus::Sample<msg::Targets3D>&& s) {
 // by the wall time since the last step.
 void AlarmNode::runTicker() {
   while (!ctx_.shutdown.waitFor(std::chrono::seconds(1)) && !stop_) {
-    std::vector<msg::Alarm> alarms;
+    std::vector<alarm::Alarm> alarms;
     std::int64_t t = 0;
     {
       std::lock_guard lock(engine_mutex_);
@@ -239,7 +239,7 @@ void AlarmNode::runTicker() {
       t = last_step_ns_ ? last_step_ns_ + (wallNs() - last_step_wall_ns_) : wallNs();
       alarms = engine_->tick(t, context(t));
     }
-    emit(std::move(alarms), t);
+    emit(toMessages(alarms), t);
   }
 }
 

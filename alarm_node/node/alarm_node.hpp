@@ -1,7 +1,8 @@
 #pragma once
 // alarm_node's adapter: Targets3D in, rules evaluated by the alarm core,
 // alarms out on the alarms topic and to every configured sink. Camera
-// health comes from the status topic (camera nodes' own reports).
+// health comes from the status topic (camera nodes' own reports). The
+// conversions between bus messages and the core's types: messages.hpp.
 //
 // The step (engine) runs on the Targets3D callback and hands each step's
 // alarms to one output thread, in order, which attaches snapshots (rules with
@@ -19,6 +20,7 @@
 #include <thread>
 #include <mutex>
 
+#include "node/messages.hpp"
 #include "panoptes/alarm/engine.hpp"
 #include "panoptes/alarm/sinks.hpp"
 #include "panoptes/alarm/snapshot.hpp"

@@ -45,7 +45,7 @@ struct Cause {
   Nanos condition_since = 0;     // since when, without a break
   Nanos cooldown_until = kNever; // no RAISED before this
   Nanos last_update_ns = 0;
-  std::unique_ptr<msg::Alarm> alarm;  // the active alarm, if any
+  std::unique_ptr<Alarm> alarm;  // the active alarm, if any
   bool idle() const { return !condition && !alarm; }
 };
 
@@ -76,7 +76,7 @@ struct RuleRuntime {
   config::Rule config;
   std::string id;
   std::string kind_name;
-  msg::Severity severity = msg::WARNING;
+  Severity severity = Severity::Warning;
   int zone = -1;                 // index into Impl::zones
   std::string place_id;          // zone or tripwire id
   Segment tripwire;
@@ -114,10 +114,10 @@ struct Slot {
 };
 
 // One of the three severities checkAlarmRules allows.
-msg::Severity severityOf(const std::string& s) {
-  if (s == "info") return msg::INFO;
-  if (s == "critical") return msg::CRITICAL;
-  return msg::WARNING;
+Severity severityOf(const std::string& s) {
+  if (s == "info") return Severity::Info;
+  if (s == "critical") return Severity::Critical;
+  return Severity::Warning;
 }
 
 // Every problem checkAlarmRules found, in one Error: the first one's field,
@@ -136,37 +136,7 @@ bool needsZone(config::RuleKind k) {
 
 const char* directionName(int to_side) { return to_side < 0 ? "a_to_b" : "b_to_a"; }
 
-}  // namespace
-
-Targets targetsFrom(const msg::Targets3D& message) {
-  Targets out;
-  out.reserve(static_cast<std::size_t>(message.targets_size()));
-  for (const msg::Target3D& m : message.targets()) {
-    Target t;
-    t.id = m.global_id();
-    t.position = {m.position().x(), m.position().y(), m.position().z()};
-    t.velocity = {m.velocity().x(), m.velocity().y(), m.velocity().z()};
-    t.cameras.assign(m.cameras().begin(), m.cameras().end());
-    t.first_seen_ns = m.first_seen_ns();
-    switch (m.state()) {
-      case msg::TARGET_TENTATIVE: t.state = TargetState::Tentative; break;
-      case msg::TARGET_COASTING: t.state = TargetState::Coasting; break;
-      case msg::TARGET_DELETED: t.state = TargetState::Deleted; break;
-      default: t.state = TargetState::Confirmed; break;
-    }
-    out.push_back(std::move(t));
-  }
-  return out;
-}
-
-std::vector<CameraSeen> camerasSeenFrom(const msg::Targets3D& message) {
-  std::vector<CameraSeen> out;
-  for (const msg::CameraTiming& c : message.cameras()) {
-    out.push_back({c.camera_id(), message.time_ns() - static_cast<Nanos>(std::llround(c.lag_ms() * 1e6))});
-  }
-  return out;
-}
-
+// "zone_intrusion", "tripwire", ... (the Alarm.rule_kind strings).
 std::string ruleKindName(config::RuleKind kind) {
   switch (kind) {
     case config::RULE_ZONE_INTRUSION: return "zone_intrusion";
@@ -179,6 +149,8 @@ std::string ruleKindName(config::RuleKind kind) {
   }
   return "unknown";
 }
+
+}  // namespace
 
 struct Engine::Impl {
   EngineOptions options;
@@ -193,7 +165,7 @@ struct Engine::Impl {
   std::map<std::string, Nanos> camera_last_seen;
   std::uint64_t epoch = 0;
   Nanos first_step_ns = kNever;
-  std::vector<msg::Alarm>* out = nullptr;
+  std::vector<Alarm>* out = nullptr;
   static constexpr std::size_t kNoSlot = static_cast<std::size_t>(-1);
   std::size_t current_slot = kNoSlot;  // the target whose rule state advance() works on
 
@@ -219,15 +191,15 @@ struct Engine::Impl {
 
   template <class Fill>
   void raise(RuleRuntime& r, Cause& c, const CauseKey& key, Nanos t, Fill&& fill) {
-    auto a = std::make_unique<msg::Alarm>();
-    a->set_alarm_id(r.id + "/" + key.str() + "/" + std::to_string(t));
-    a->set_rule_id(r.id);
-    a->set_rule_kind(r.kind_name);
-    a->set_state(msg::RAISED);
-    a->set_severity(r.severity);
-    a->set_zone_id(r.place_id);
-    a->set_raised_time_ns(t);
-    a->set_time_ns(t);
+    auto a = std::make_unique<Alarm>();
+    a->alarm_id = r.id + "/" + key.str() + "/" + std::to_string(t);
+    a->rule_id = r.id;
+    a->rule_kind = r.kind_name;
+    a->state = AlarmState::Raised;
+    a->severity = r.severity;
+    a->zone_id = r.place_id;
+    a->raised_time_ns = t;
+    a->time_ns = t;
     fill(*a);
     out->push_back(*a);
     c.alarm = std::move(a);
@@ -236,10 +208,10 @@ struct Engine::Impl {
 
   // `reason` empty: a momentary alarm, its message stays as it was.
   void clear(const RuleRuntime& r, Cause& c, Nanos t, const char* reason) {
-    msg::Alarm& a = *c.alarm;
-    a.set_state(msg::CLEARED);
-    a.set_time_ns(t);
-    if (*reason) a.set_message(std::string("ended (") + reason + "): " + a.message());
+    Alarm& a = *c.alarm;
+    a.state = AlarmState::Cleared;
+    a.time_ns = t;
+    if (*reason) a.message = std::string("ended (") + reason + "): " + a.message;
     out->push_back(a);
     c.alarm.reset();
     c.cooldown_until = t + r.cooldown;
@@ -266,10 +238,10 @@ struct Engine::Impl {
       return;
     }
     if (evidence_changed || t - c.last_update_ns >= fromSeconds(options.update_period_s)) {
-      msg::Alarm& a = *c.alarm;
-      a.set_state(msg::UPDATED);
-      a.set_time_ns(t);
-      a.set_update_count(a.update_count() + 1);
+      Alarm& a = *c.alarm;
+      a.state = AlarmState::Updated;
+      a.time_ns = t;
+      ++a.update_count;
       fill(a);
       out->push_back(a);
       c.last_update_ns = t;
@@ -286,23 +258,13 @@ struct Engine::Impl {
 
   // --- evidence --------------------------------------------------------------
 
-  void fillTarget(msg::Alarm& a, const Slot& s) const {
-    a.clear_target_ids();
-    a.add_target_ids(s.id);
-    a.mutable_where()->set_x(s.position.x);
-    a.mutable_where()->set_y(s.position.y);
-    a.mutable_where()->set_z(s.position.z);
-    msg::Evidence& e = *a.mutable_evidence();
-    e.clear_cameras();
-    for (const std::string& cam : s.cameras) e.add_cameras(cam);
-    e.clear_path();
-    if (a.state() == msg::UPDATED && !options.path_in_updates) return;
-    for (const Vec3& p : s.path) {
-      msg::Point3& q = *e.add_path();
-      q.set_x(p.x);
-      q.set_y(p.y);
-      q.set_z(p.z);
-    }
+  void fillTarget(Alarm& a, const Slot& s) const {
+    a.target_ids.assign(1, s.id);
+    a.where = s.position;
+    a.evidence.cameras = s.cameras;
+    a.evidence.path.clear();
+    if (a.state == AlarmState::Updated && !options.path_in_updates) return;
+    a.evidence.path.assign(s.path.begin(), s.path.end());
   }
 
   // --- rules -----------------------------------------------------------------
@@ -323,9 +285,9 @@ struct Engine::Impl {
     const Slot& s = slots[i];
     const bool in = updateMembership(r, st.zone, s.pos, t);
     if (!in && st.cause.idle()) return;
-    advance(r, st.cause, {s.id, nullptr}, in, false, t, "left the zone", [&](msg::Alarm& a) {
+    advance(r, st.cause, {s.id, nullptr}, in, false, t, "left the zone", [&](Alarm& a) {
       fillTarget(a, s);
-      a.set_message("target " + std::to_string(s.id) + " in zone '" + r.place_id + "'");
+      a.message = "target " + std::to_string(s.id) + " in zone '" + r.place_id + "'";
     });
   }
 
@@ -335,13 +297,13 @@ struct Engine::Impl {
     const bool in = updateMembership(r, st.zone, s.pos, t);
     const bool cond = in && t - st.zone.since >= r.dwell;
     if (!cond && st.cause.idle()) return;
-    advance(r, st.cause, {s.id, nullptr}, cond, false, t, "left the zone", [&](msg::Alarm& a) {
+    advance(r, st.cause, {s.id, nullptr}, cond, false, t, "left the zone", [&](Alarm& a) {
       fillTarget(a, s);
       const double dwell = toSeconds(t - st.zone.since);
-      a.mutable_evidence()->set_value(dwell);
-      a.mutable_evidence()->set_threshold(r.config.dwell_s());
-      a.set_message("target " + std::to_string(s.id) + " loitering in zone '" + r.place_id +
-                    "' for " + number(dwell) + " s (limit " + number(r.config.dwell_s()) + " s)");
+      a.evidence.value = dwell;
+      a.evidence.threshold = r.config.dwell_s();
+      a.message = "target " + std::to_string(s.id) + " loitering in zone '" + r.place_id + "' for " +
+                  number(dwell) + " s (limit " + number(r.config.dwell_s()) + " s)";
     });
   }
 
@@ -354,12 +316,12 @@ struct Engine::Impl {
     const bool cond = st.cause.condition ? v2 >= low * low : v2 > limit * limit;
     if (!cond && st.cause.idle()) return;
     const double v = std::sqrt(v2);
-    advance(r, st.cause, {s.id, nullptr}, cond, false, t, "slowed down", [&](msg::Alarm& a) {
+    advance(r, st.cause, {s.id, nullptr}, cond, false, t, "slowed down", [&](Alarm& a) {
       fillTarget(a, s);
-      a.mutable_evidence()->set_value(v);
-      a.mutable_evidence()->set_threshold(limit);
-      a.set_message("target " + std::to_string(s.id) + " moving at " + number(v) +
-                    " m/s (limit " + number(limit) + " m/s)");
+      a.evidence.value = v;
+      a.evidence.threshold = limit;
+      a.message = "target " + std::to_string(s.id) + " moving at " + number(v) + " m/s (limit " + number(limit) +
+                  " m/s)";
     });
   }
 
@@ -383,12 +345,12 @@ struct Engine::Impl {
         const int to = st.pending_side;
         st.pending_side = 0;
         st.last_side = to;
-        fire(r, st.cause, {s.id, nullptr}, t, [&](msg::Alarm& a) {
+        fire(r, st.cause, {s.id, nullptr}, t, [&](Alarm& a) {
           fillTarget(a, s);
-          a.mutable_evidence()->set_direction(directionName(to));
-          a.mutable_evidence()->set_value(std::hypot(s.velocity.x, s.velocity.y));
-          a.set_message("target " + std::to_string(s.id) + " crossed tripwire '" + r.place_id +
-                        "' " + directionName(to));
+          a.evidence.direction = directionName(to);
+          a.evidence.value = std::hypot(s.velocity.x, s.velocity.y);
+          a.message = "target " + std::to_string(s.id) + " crossed tripwire '" + r.place_id + "' " +
+                      directionName(to);
         });
       }
       return;
@@ -424,13 +386,10 @@ struct Engine::Impl {
     std::vector<std::uint64_t> ids;
     for (const std::size_t i : inside) ids.push_back(slots[i].id);
     std::sort(ids.begin(), ids.end());
-    const bool changed =
-        r.crowd.alarm && !std::equal(ids.begin(), ids.end(), r.crowd.alarm->target_ids().begin(),
-                                     r.crowd.alarm->target_ids().end());
+    const bool changed = r.crowd.alarm && ids != r.crowd.alarm->target_ids;
     advance(r, r.crowd, {0, &r.place_id}, cond, changed, t, "the crowd dispersed",
-            [&](msg::Alarm& a) {
-              a.clear_target_ids();
-              for (const std::uint64_t id : ids) a.add_target_ids(id);
+            [&](Alarm& a) {
+              a.target_ids = ids;
               Vec3 mean;
               std::set<std::string> cams;
               for (const std::size_t i : inside) {
@@ -439,16 +398,12 @@ struct Engine::Impl {
                 mean.z += slots[i].position.z / count;
                 cams.insert(slots[i].cameras.begin(), slots[i].cameras.end());
               }
-              a.mutable_where()->set_x(mean.x);
-              a.mutable_where()->set_y(mean.y);
-              a.mutable_where()->set_z(mean.z);
-              msg::Evidence& e = *a.mutable_evidence();
-              e.clear_cameras();
-              for (const std::string& cam : cams) e.add_cameras(cam);
-              e.set_value(count);
-              e.set_threshold(limit);
-              a.set_message(std::to_string(ids.size()) + " targets in zone '" + r.place_id +
-                            "' (limit " + std::to_string(r.config.max_count()) + ")");
+              a.where = mean;
+              a.evidence.cameras.assign(cams.begin(), cams.end());
+              a.evidence.value = count;
+              a.evidence.threshold = limit;
+              a.message = std::to_string(ids.size()) + " targets in zone '" + r.place_id + "' (limit " +
+                          std::to_string(r.config.max_count()) + ")";
             });
   }
 
@@ -459,13 +414,12 @@ struct Engine::Impl {
       const Nanos silence = t - last;
       const bool cond = silence >= r.timeout;
       Cause& c = r.cameras[cam];
-      advance(r, c, {0, &cam}, cond, false, t, "camera seen again", [&](msg::Alarm& a) {
-        a.mutable_evidence()->clear_cameras();
-        a.mutable_evidence()->add_cameras(cam);
-        a.mutable_evidence()->set_value(toSeconds(silence));
-        a.mutable_evidence()->set_threshold(r.config.timeout_s());
-        a.set_message("camera " + cam + " silent for " + number(toSeconds(silence)) + " s (limit " +
-                      number(r.config.timeout_s()) + " s)");
+      advance(r, c, {0, &cam}, cond, false, t, "camera seen again", [&](Alarm& a) {
+        a.evidence.cameras.assign(1, cam);
+        a.evidence.value = toSeconds(silence);
+        a.evidence.threshold = r.config.timeout_s();
+        a.message = "camera " + cam + " silent for " + number(toSeconds(silence)) + " s (limit " +
+                    number(r.config.timeout_s()) + " s)";
       });
     };
     if (!r.config.camera().empty()) {
@@ -483,10 +437,10 @@ struct Engine::Impl {
     if (st.cause.alarm) clear(r, st.cause, t, "target gone");
     if (r.config.kind() == config::RULE_TARGET_LOST && st.zone.inside &&
         s.last_seen - st.zone.since >= r.debounce) {
-      fire(r, st.cause, {s.id, nullptr}, t, [&](msg::Alarm& a) {
+      fire(r, st.cause, {s.id, nullptr}, t, [&](Alarm& a) {
         fillTarget(a, s);
-        a.mutable_evidence()->set_value(toSeconds(s.last_seen - st.zone.since));
-        a.set_message("target " + std::to_string(s.id) + " lost in zone '" + r.place_id + "'");
+        a.evidence.value = toSeconds(s.last_seen - st.zone.since);
+        a.message = "target " + std::to_string(s.id) + " lost in zone '" + r.place_id + "'";
       });
     }
     st = TargetRuleState{};
@@ -559,7 +513,7 @@ struct Engine::Impl {
     }
   }
 
-  std::vector<msg::Alarm> run(const Targets* targets, std::int64_t time_ns,
+  std::vector<Alarm> run(const Targets* targets, std::int64_t time_ns,
                               const StepContext& context);
 
   void release(std::size_t i) {
@@ -637,19 +591,19 @@ Expected<Engine> Engine::create(const config::Site& site, EngineOptions options)
   return Engine(std::move(impl));
 }
 
-std::vector<msg::Alarm> Engine::step(const Targets& targets, std::int64_t time_ns,
+std::vector<Alarm> Engine::step(const Targets& targets, std::int64_t time_ns,
                                      const StepContext& context) {
   return impl_->run(&targets, time_ns, context);
 }
 
-std::vector<msg::Alarm> Engine::tick(std::int64_t time_ns, const StepContext& context) {
+std::vector<Alarm> Engine::tick(std::int64_t time_ns, const StepContext& context) {
   return impl_->run(nullptr, time_ns, context);
 }
 
-std::vector<msg::Alarm> Engine::Impl::run(const Targets* targets, std::int64_t time_ns,
+std::vector<Alarm> Engine::Impl::run(const Targets* targets, std::int64_t time_ns,
                                           const StepContext& context) {
   Impl& m = *this;
-  std::vector<msg::Alarm> changes;
+  std::vector<Alarm> changes;
   m.out = &changes;
   const Nanos t = time_ns;
   if (m.first_step_ns == kNever) m.first_step_ns = t;
@@ -729,8 +683,8 @@ std::vector<msg::Alarm> Engine::Impl::run(const Targets* targets, std::int64_t t
   return changes;
 }
 
-std::vector<msg::Alarm> Engine::activeAlarms() const {
-  std::vector<msg::Alarm> active;
+std::vector<Alarm> Engine::activeAlarms() const {
+  std::vector<Alarm> active;
   for (const RuleRuntime& r : impl_->rules) {
     for (const TargetRuleState& st : r.targets) {
       if (st.cause.alarm) active.push_back(*st.cause.alarm);

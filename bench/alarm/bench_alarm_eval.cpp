@@ -103,11 +103,11 @@ double percentile(std::vector<double> v, double p) {
   return v[static_cast<std::size_t>(std::lround(p / 100.0 * static_cast<double>(v.size() - 1)))];
 }
 
-std::string channelOf(const std::string& rule_kind, msg::AlarmState state) {
+std::string channelOf(const std::string& rule_kind, alarm::AlarmState state) {
   if (rule_kind == "zone_intrusion") {
-    return state == msg::RAISED ? "zone_enter" : state == msg::CLEARED ? "zone_exit" : "";
+    return state == alarm::AlarmState::Raised ? "zone_enter" : state == alarm::AlarmState::Cleared ? "zone_exit" : "";
   }
-  if (state != msg::RAISED) return "";
+  if (state != alarm::AlarmState::Raised) return "";
   if (rule_kind == "speed") return "running";
   return rule_kind;  // tripwire, loitering, camera_health, ...
 }
@@ -271,27 +271,27 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
         outage_start[c] = f / fps;
       }
     }
-    for (const msg::Alarm& a : engine.step(targets, t, ctx)) {
-      const std::string what = channelOf(a.rule_kind(), a.state());
+    for (const alarm::Alarm& a : engine.step(targets, t, ctx)) {
+      const std::string what = channelOf(a.rule_kind, a.state);
       if (verbose) {
-        std::printf("    t=%.3f %s %s: %s\n", static_cast<double>(a.time_ns() - t0) * 1e-9,
-                    msg::AlarmState_Name(a.state()).c_str(), a.rule_id().c_str(), a.message().c_str());
+        std::printf("    t=%.3f %s %s: %s\n", static_cast<double>(a.time_ns - t0) * 1e-9, alarm::stateName(a.state),
+                    a.rule_id.c_str(), a.message.c_str());
       }
       if (what.empty()) continue;
       Answer ans;
-      ans.time_s = static_cast<double>(a.time_ns() - t0) * 1e-9;
-      if (a.target_ids_size() > 0) {
-        ans.global_id = a.target_ids(0);
+      ans.time_s = static_cast<double>(a.time_ns - t0) * 1e-9;
+      if (!a.target_ids.empty()) {
+        ans.global_id = a.target_ids.front();
         const auto w = walker_of.find(ans.global_id);
         ans.target = w != walker_of.end() ? w->second : 0;
       }
-      ans.camera = a.rule_kind() == "camera_health" ? a.evidence().cameras(0) : "";
-      for (const auto& cam : a.evidence().cameras()) ans.cameras += (ans.cameras.empty() ? "" : ",") + cam;
+      ans.camera = a.rule_kind == "camera_health" ? a.evidence.cameras.front() : "";
+      for (const auto& cam : a.evidence.cameras) ans.cameras += (ans.cameras.empty() ? "" : ",") + cam;
       for (const alarm::Target& g : targets) {
         if (g.id == ans.global_id && g.first_seen_ns > 0) ans.age_s = static_cast<double>(t - g.first_seen_ns) * 1e-9;
       }
-      ans.direction = a.evidence().direction();
-      channel(a.rule_id(), what).answers.push_back(ans);
+      ans.direction = a.evidence.direction;
+      channel(a.rule_id, what).answers.push_back(ans);
     }
   }
 

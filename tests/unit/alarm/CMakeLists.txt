@@ -1,9 +1,15 @@
-# alarm tests: the core on scripted tracks (Alarm*), the sinks against real
-# servers on 127.0.0.1 (Sink*).
+# alarm tests: the core on scripted tracks (Alarm*), the node adapter's
+# message conversions (AlarmMessages), the sinks against real servers on
+# 127.0.0.1 (Sink*).
 add_executable(alarm_engine_test engine_test.cpp)
 target_link_libraries(alarm_engine_test PRIVATE panoptes_alarm GTest::gtest_main)
 panoptes_warnings(alarm_engine_test)
 gtest_discover_tests(alarm_engine_test PROPERTIES LABELS unit)
+
+add_executable(alarm_messages_test messages_test.cpp)
+target_link_libraries(alarm_messages_test PRIVATE panoptes_alarm_messages GTest::gtest_main)
+panoptes_warnings(alarm_messages_test)
+gtest_discover_tests(alarm_messages_test PROPERTIES LABELS unit)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(MOSQUITTO_TEST REQUIRED IMPORTED_TARGET libmosquitto)

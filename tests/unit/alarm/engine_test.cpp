@@ -52,19 +52,19 @@ Target at(std::uint64_t id, double x, double y, double vx = 0, double vy = 0) {
 
 // Steps `n` times from step index `from`; `targets(k)` gives step k's input.
 // Returns every alarm message in order.
-std::vector<msg::Alarm> run(Engine& e, int from, int n, const std::function<Targets(int)>& targets,
+std::vector<Alarm> run(Engine& e, int from, int n, const std::function<Targets(int)>& targets,
                             const StepContext& ctx = {}) {
-  std::vector<msg::Alarm> all;
+  std::vector<Alarm> all;
   for (int k = from; k < from + n; ++k) {
-    for (msg::Alarm& a : e.step(targets(k), kT0 + k * kStep, ctx)) all.push_back(std::move(a));
+    for (Alarm& a : e.step(targets(k), kT0 + k * kStep, ctx)) all.push_back(std::move(a));
   }
   return all;
 }
 
-std::vector<msg::Alarm> withState(const std::vector<msg::Alarm>& all, msg::AlarmState s) {
-  std::vector<msg::Alarm> out;
+std::vector<Alarm> withState(const std::vector<Alarm>& all, AlarmState s) {
+  std::vector<Alarm> out;
   for (const auto& a : all) {
-    if (a.state() == s) out.push_back(a);
+    if (a.state == s) out.push_back(a);
   }
   return out;
 }
@@ -103,23 +103,24 @@ TEST(AlarmZone, EnterAndLeaveRaisesAfterDebounceAndClears) {
   // Walks along y = 5 at 1 m/s from x = -2 to x = 14: inside from x = 0
   // (step 20, t = 2.0 s) until more than 0.15 m beyond x = 10 (x = 10.2, step 122).
   auto all = run(*e, 0, 160, [](int k) { return Targets{at(7, -2 + 0.1 * k, 5, 1, 0)}; });
-  auto raised = withState(all, msg::RAISED);
-  auto cleared = withState(all, msg::CLEARED);
+  auto raised = withState(all, AlarmState::Raised);
+  auto cleared = withState(all, AlarmState::Cleared);
   ASSERT_EQ(raised.size(), 1u);
   ASSERT_EQ(cleared.size(), 1u);
-  EXPECT_NEAR(seconds(raised[0].raised_time_ns()), 2.5, 1e-9);  // entered at 2.0 + debounce
-  EXPECT_NEAR(seconds(cleared[0].time_ns()), 12.2, 1e-9);       // x = 10.2 > 10 + hysteresis
-  EXPECT_EQ(raised[0].rule_kind(), "zone_intrusion");
-  EXPECT_EQ(raised[0].zone_id(), "lobby");
-  EXPECT_EQ(raised[0].severity(), msg::WARNING);
-  ASSERT_EQ(raised[0].target_ids_size(), 1);
-  EXPECT_EQ(raised[0].target_ids(0), 7u);
-  ASSERT_EQ(raised[0].evidence().cameras_size(), 1);
-  EXPECT_EQ(raised[0].evidence().cameras(0), "cam1");
-  EXPECT_NEAR(raised[0].where().x(), 0.5, 1e-9);
+  EXPECT_NEAR(seconds(raised[0].raised_time_ns), 2.5, 1e-9);  // entered at 2.0 + debounce
+  EXPECT_NEAR(seconds(cleared[0].time_ns), 12.2, 1e-9);       // x = 10.2 > 10 + hysteresis
+  EXPECT_EQ(raised[0].rule_kind, "zone_intrusion");
+  EXPECT_EQ(raised[0].zone_id, "lobby");
+  EXPECT_EQ(raised[0].severity, Severity::Warning);
+  ASSERT_EQ(raised[0].target_ids.size(), 1u);
+  EXPECT_EQ(raised[0].target_ids[0], 7u);
+  ASSERT_EQ(raised[0].evidence.cameras.size(), 1u);
+  EXPECT_EQ(raised[0].evidence.cameras[0], "cam1");
+  ASSERT_TRUE(raised[0].where);
+  EXPECT_NEAR(raised[0].where->x, 0.5, 1e-9);
   // Stable id across the updates and the clear.
-  for (const auto& a : all) EXPECT_EQ(a.alarm_id(), raised[0].alarm_id());
-  EXPECT_EQ(raised[0].alarm_id(), "intrusion/t7/" + std::to_string(kT0 + 25 * kStep));
+  for (const auto& a : all) EXPECT_EQ(a.alarm_id, raised[0].alarm_id);
+  EXPECT_EQ(raised[0].alarm_id, "intrusion/t7/" + std::to_string(kT0 + 25 * kStep));
   EXPECT_TRUE(e->activeAlarms().empty());
 }
 
@@ -128,14 +129,14 @@ TEST(AlarmZone, UpdatesAreRateLimitedAndCounted) {
   ASSERT_TRUE(built(e));
   // Standing inside for 5 s at 10 Hz: one RAISED then one UPDATED per second.
   auto all = run(*e, 0, 51, [](int) { return Targets{at(1, 5, 5)}; });
-  auto updated = withState(all, msg::UPDATED);
+  auto updated = withState(all, AlarmState::Updated);
   ASSERT_EQ(updated.size(), 5u);
   for (std::size_t i = 0; i < updated.size(); ++i) {
-    EXPECT_EQ(updated[i].update_count(), i + 1);
-    EXPECT_NEAR(seconds(updated[i].time_ns()), 1.0 * static_cast<double>(i + 1), 1e-9);
+    EXPECT_EQ(updated[i].update_count, i + 1);
+    EXPECT_NEAR(seconds(updated[i].time_ns), 1.0 * static_cast<double>(i + 1), 1e-9);
   }
   ASSERT_EQ(e->activeAlarms().size(), 1u);
-  EXPECT_EQ(e->activeAlarms()[0].state(), msg::UPDATED);
+  EXPECT_EQ(e->activeAlarms()[0].state, AlarmState::Updated);
 }
 
 TEST(AlarmZone, FlickerShorterThanDebounceRaisesNothing) {
@@ -156,13 +157,13 @@ TEST(AlarmZone, HysteresisAtTheEdgeKeepsOneAlarm) {
                                  debounce_s: 0 cooldown_s: 0 hysteresis: 0.1 })");
   ASSERT_TRUE(built(steady));
   auto all = run(*steady, 0, 40, wobble);
-  EXPECT_EQ(withState(all, msg::RAISED).size(), 1u);
-  EXPECT_TRUE(withState(all, msg::CLEARED).empty());
+  EXPECT_EQ(withState(all, AlarmState::Raised).size(), 1u);
+  EXPECT_TRUE(withState(all, AlarmState::Cleared).empty());
   // Without hysteresis the same wobble raises and clears at every step.
   auto jumpy = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby"
                                 debounce_s: 0 cooldown_s: 0 hysteresis: 0 })");
   ASSERT_TRUE(built(jumpy));
-  EXPECT_EQ(withState(run(*jumpy, 0, 40, wobble), msg::RAISED).size(), 20u);
+  EXPECT_EQ(withState(run(*jumpy, 0, 40, wobble), AlarmState::Raised).size(), 20u);
 }
 
 TEST(AlarmZone, CooldownSuppressesAQuickReentry) {
@@ -173,13 +174,13 @@ TEST(AlarmZone, CooldownSuppressesAQuickReentry) {
   auto all = run(*e, 0, 60, [](int k) {
     return Targets{k < 10 || k >= 20 ? at(1, 5, 5) : at(1, -5, 5)};
   });
-  auto raised = withState(all, msg::RAISED);
+  auto raised = withState(all, AlarmState::Raised);
   ASSERT_EQ(raised.size(), 2u);
-  EXPECT_NEAR(seconds(raised[0].raised_time_ns()), 0.0, 1e-9);
+  EXPECT_NEAR(seconds(raised[0].raised_time_ns), 0.0, 1e-9);
   // Cleared at 1.0 s; nothing new before 1.0 + 3 s of cooldown, then the
   // target is still inside, so it raises with a new id.
-  EXPECT_NEAR(seconds(raised[1].raised_time_ns()), 4.0, 1e-9);
-  EXPECT_NE(raised[0].alarm_id(), raised[1].alarm_id());
+  EXPECT_NEAR(seconds(raised[1].raised_time_ns), 4.0, 1e-9);
+  EXPECT_NE(raised[0].alarm_id, raised[1].alarm_id);
 }
 
 TEST(AlarmTripwire, CrossingsInEachDirection) {
@@ -195,22 +196,22 @@ TEST(AlarmTripwire, CrossingsInEachDirection) {
     const double x = k < 40 ? 18 + 0.1 * k : 22 - 0.1 * (k - 40);
     return Targets{at(3, x, 5, k < 40 ? 1 : -1, 0)};
   });
-  auto raised = withState(all, msg::RAISED);
+  auto raised = withState(all, AlarmState::Raised);
   ASSERT_EQ(raised.size(), 4u);
   // First crossing (+x, right to left of a->b = B_TO_A) confirmed 0.3 s later.
-  EXPECT_EQ(raised[0].rule_id(), "out");
-  EXPECT_EQ(raised[1].rule_id(), "any");
-  EXPECT_EQ(raised[0].evidence().direction(), "b_to_a");
-  EXPECT_NEAR(seconds(raised[0].time_ns()), 2.1 + 0.3, 1e-9);  // x = 20.1 at step 21
-  EXPECT_EQ(raised[2].rule_id(), "in");
-  EXPECT_EQ(raised[3].rule_id(), "any");
-  EXPECT_EQ(raised[2].evidence().direction(), "a_to_b");
-  EXPECT_NEAR(seconds(raised[2].time_ns()), 6.1 + 0.3, 1e-9);  // x = 19.9 at step 61
+  EXPECT_EQ(raised[0].rule_id, "out");
+  EXPECT_EQ(raised[1].rule_id, "any");
+  EXPECT_EQ(raised[0].evidence.direction, "b_to_a");
+  EXPECT_NEAR(seconds(raised[0].time_ns), 2.1 + 0.3, 1e-9);  // x = 20.1 at step 21
+  EXPECT_EQ(raised[2].rule_id, "in");
+  EXPECT_EQ(raised[3].rule_id, "any");
+  EXPECT_EQ(raised[2].evidence.direction, "a_to_b");
+  EXPECT_NEAR(seconds(raised[2].time_ns), 6.1 + 0.3, 1e-9);  // x = 19.9 at step 61
   // Momentary: each RAISED is CLEARED in the same step with the same id.
-  auto cleared = withState(all, msg::CLEARED);
+  auto cleared = withState(all, AlarmState::Cleared);
   ASSERT_EQ(cleared.size(), 4u);
-  EXPECT_EQ(cleared[0].alarm_id(), raised[0].alarm_id());
-  EXPECT_EQ(cleared[0].time_ns(), raised[0].time_ns());
+  EXPECT_EQ(cleared[0].alarm_id, raised[0].alarm_id);
+  EXPECT_EQ(cleared[0].time_ns, raised[0].time_ns);
 }
 
 TEST(AlarmTripwire, DirectionIsLeftToRightOfAToB) {
@@ -225,8 +226,8 @@ TEST(AlarmTripwire, DirectionIsLeftToRightOfAToB) {
   auto e = Engine::create(s);
   ASSERT_TRUE(built(e));
   auto all = run(*e, 0, 10, [](int k) { return Targets{at(1, -0.45 + 0.1 * k, 0.5, 1, 0)}; });
-  ASSERT_EQ(withState(all, msg::RAISED).size(), 1u);
-  EXPECT_EQ(all[0].evidence().direction(), "a_to_b");
+  ASSERT_EQ(withState(all, AlarmState::Raised).size(), 1u);
+  EXPECT_EQ(all[0].evidence.direction, "a_to_b");
 }
 
 TEST(AlarmTripwire, PassingBesideTheSegmentOrTurningBackIsNoCrossing) {
@@ -240,7 +241,7 @@ TEST(AlarmTripwire, PassingBesideTheSegmentOrTurningBackIsNoCrossing) {
     const double x2 = k == 20 || k == 21 ? 20.05 : 19.5;
     return Targets{at(1, 18 + 0.1 * k, 12), at(2, x2, 5), at(3, k % 2 ? 20.05 : 19.95, 3)};
   });
-  for (const auto& a : all) ADD_FAILURE() << a.ShortDebugString();
+  for (const auto& a : all) ADD_FAILURE() << a.alarm_id << ": " << a.message;
 }
 
 TEST(AlarmLoitering, StayingTooLongRaisesWithDwell) {
@@ -249,14 +250,14 @@ TEST(AlarmLoitering, StayingTooLongRaisesWithDwell) {
   ASSERT_TRUE(built(e));
   // Enters at step 0 and stays 15 s, then leaves.
   auto all = run(*e, 0, 200, [](int k) { return Targets{at(4, k < 150 ? 5 : -5, 5)}; });
-  auto raised = withState(all, msg::RAISED);
+  auto raised = withState(all, AlarmState::Raised);
   ASSERT_EQ(raised.size(), 1u);
-  EXPECT_NEAR(seconds(raised[0].raised_time_ns()), 10.5, 1e-9);  // dwell + debounce
-  EXPECT_NEAR(raised[0].evidence().value(), 10.5, 1e-9);
-  EXPECT_EQ(raised[0].evidence().threshold(), 10);
-  auto cleared = withState(all, msg::CLEARED);
+  EXPECT_NEAR(seconds(raised[0].raised_time_ns), 10.5, 1e-9);  // dwell + debounce
+  EXPECT_NEAR(raised[0].evidence.value, 10.5, 1e-9);
+  EXPECT_EQ(raised[0].evidence.threshold, 10);
+  auto cleared = withState(all, AlarmState::Cleared);
   ASSERT_EQ(cleared.size(), 1u);
-  EXPECT_NEAR(seconds(cleared[0].time_ns()), 15.0, 1e-9);
+  EXPECT_NEAR(seconds(cleared[0].time_ns), 15.0, 1e-9);
   // A stay shorter than dwell_s raises nothing.
   auto short_stay = engine(R"(rules { id: "loiter" kind: RULE_LOITERING zone: "lobby" dwell_s: 10 })");
   ASSERT_TRUE(built(short_stay));
@@ -273,14 +274,14 @@ TEST(AlarmSpeed, RunningRaisesAndSlowingBelowHysteresisClears) {
     const double v = k < 10 ? 1.4 : k < 40 ? 3.5 : k < 60 ? 2.4 : 2.0;
     return Targets{at(5, 50, 50, v * 0.6, v * 0.8)};
   });
-  auto raised = withState(all, msg::RAISED);
-  auto cleared = withState(all, msg::CLEARED);
+  auto raised = withState(all, AlarmState::Raised);
+  auto cleared = withState(all, AlarmState::Cleared);
   ASSERT_EQ(raised.size(), 1u);
   ASSERT_EQ(cleared.size(), 1u);
-  EXPECT_NEAR(seconds(raised[0].raised_time_ns()), 1.5, 1e-9);
-  EXPECT_NEAR(raised[0].evidence().value(), 3.5, 1e-9);
-  EXPECT_EQ(raised[0].evidence().threshold(), 2.5);
-  EXPECT_NEAR(seconds(cleared[0].time_ns()), 6.0, 1e-9);
+  EXPECT_NEAR(seconds(raised[0].raised_time_ns), 1.5, 1e-9);
+  EXPECT_NEAR(raised[0].evidence.value, 3.5, 1e-9);
+  EXPECT_EQ(raised[0].evidence.threshold, 2.5);
+  EXPECT_NEAR(seconds(cleared[0].time_ns), 6.0, 1e-9);
 }
 
 TEST(AlarmCrowding, ACrowdFormsAndDisperses) {
@@ -297,22 +298,22 @@ TEST(AlarmCrowding, ACrowdFormsAndDisperses) {
     }
     return ts;
   });
-  auto raised = withState(all, msg::RAISED);
-  auto updated = withState(all, msg::UPDATED);
-  auto cleared = withState(all, msg::CLEARED);
+  auto raised = withState(all, AlarmState::Raised);
+  auto updated = withState(all, AlarmState::Updated);
+  auto cleared = withState(all, AlarmState::Cleared);
   ASSERT_EQ(raised.size(), 1u);
   ASSERT_EQ(cleared.size(), 1u);
   // 4 > 3 from 4 s, + debounce.
-  EXPECT_NEAR(seconds(raised[0].raised_time_ns()), 4.5, 1e-9);
-  EXPECT_EQ(raised[0].target_ids_size(), 4);
-  EXPECT_EQ(raised[0].evidence().value(), 4);
-  EXPECT_EQ(raised[0].alarm_id(), "crowd/lobby/" + std::to_string(kT0 + 45 * kStep));
+  EXPECT_NEAR(seconds(raised[0].raised_time_ns), 4.5, 1e-9);
+  EXPECT_EQ(raised[0].target_ids.size(), 4u);
+  EXPECT_EQ(raised[0].evidence.value, 4);
+  EXPECT_EQ(raised[0].alarm_id, "crowd/lobby/" + std::to_string(kT0 + 45 * kStep));
   // Target 5 joins at 5 s: an update right away, with 5 ids.
   ASSERT_FALSE(updated.empty());
-  EXPECT_NEAR(seconds(updated[0].time_ns()), 5.0, 1e-9);
-  EXPECT_EQ(updated[0].target_ids_size(), 5);
+  EXPECT_NEAR(seconds(updated[0].time_ns), 5.0, 1e-9);
+  EXPECT_EQ(updated[0].target_ids.size(), 5u);
   // Leaving from 11 s: ends at count <= 3 * (1 - 0.4) = 1.8, i.e. 1 left, at 14 s.
-  EXPECT_NEAR(seconds(cleared[0].time_ns()), 14.0, 1e-9);
+  EXPECT_NEAR(seconds(cleared[0].time_ns), 14.0, 1e-9);
 }
 
 TEST(AlarmTargetLost, DeletedOrVanishedInsideAZone) {
@@ -342,17 +343,17 @@ TEST(AlarmTargetLost, DeletedOrVanishedInsideAZone) {
     }
     return ts;
   });
-  auto raised = withState(all, msg::RAISED);
+  auto raised = withState(all, AlarmState::Raised);
   ASSERT_EQ(raised.size(), 2u);
-  ASSERT_EQ(raised[0].target_ids_size(), 1);
-  EXPECT_EQ(raised[0].target_ids(0), 1u);
-  EXPECT_NEAR(seconds(raised[0].time_ns()), 2.0, 1e-9);
-  ASSERT_EQ(raised[1].target_ids_size(), 1);
-  EXPECT_EQ(raised[1].target_ids(0), 2u);
+  ASSERT_EQ(raised[0].target_ids.size(), 1u);
+  EXPECT_EQ(raised[0].target_ids[0], 1u);
+  EXPECT_NEAR(seconds(raised[0].time_ns), 2.0, 1e-9);
+  ASSERT_EQ(raised[1].target_ids.size(), 1u);
+  EXPECT_EQ(raised[1].target_ids[0], 2u);
   // Last seen at 1.9 s, gone once absent for more than 0.5 s: at 2.5 s.
-  EXPECT_NEAR(seconds(raised[1].time_ns()), 2.5, 1e-9);
-  EXPECT_EQ(raised[1].rule_kind(), "target_lost");
-  EXPECT_EQ(withState(all, msg::CLEARED).size(), 2u);
+  EXPECT_NEAR(seconds(raised[1].time_ns), 2.5, 1e-9);
+  EXPECT_EQ(raised[1].rule_kind, "target_lost");
+  EXPECT_EQ(withState(all, AlarmState::Cleared).size(), 2u);
 }
 
 TEST(AlarmCameraHealth, ACameraGoesSilentAndComesBack) {
@@ -362,7 +363,7 @@ TEST(AlarmCameraHealth, ACameraGoesSilentAndComesBack) {
   s.add_cameras()->set_id("cam2");
   auto e = Engine::create(s);
   ASSERT_TRUE(built(e));
-  std::vector<msg::Alarm> all;
+  std::vector<Alarm> all;
   for (int k = 0; k < 150; ++k) {
     const std::int64_t t = kT0 + k * kStep;
     StepContext ctx;
@@ -371,17 +372,17 @@ TEST(AlarmCameraHealth, ACameraGoesSilentAndComesBack) {
     if (k < 20 || k >= 100) ctx.cameras.push_back({"cam2", t});
     for (auto& a : e->step({}, t, ctx)) all.push_back(a);
   }
-  auto raised = withState(all, msg::RAISED);
-  auto cleared = withState(all, msg::CLEARED);
+  auto raised = withState(all, AlarmState::Raised);
+  auto cleared = withState(all, AlarmState::Cleared);
   ASSERT_EQ(raised.size(), 1u);
   ASSERT_EQ(cleared.size(), 1u);
-  ASSERT_EQ(raised[0].evidence().cameras_size(), 1);
-  EXPECT_EQ(raised[0].evidence().cameras(0), "cam2");
+  ASSERT_EQ(raised[0].evidence.cameras.size(), 1u);
+  EXPECT_EQ(raised[0].evidence.cameras[0], "cam2");
   // Last seen at 1.9 s; silent for timeout_s = 3 s at 4.9 s.
-  EXPECT_NEAR(seconds(raised[0].raised_time_ns()), 4.9, 1e-9);
-  EXPECT_NEAR(seconds(cleared[0].time_ns()), 10.0, 1e-9);
-  EXPECT_EQ(raised[0].alarm_id(), "health/cam2/" + std::to_string(kT0 + 49 * kStep));
-  EXPECT_FALSE(withState(all, msg::UPDATED).empty());
+  EXPECT_NEAR(seconds(raised[0].raised_time_ns), 4.9, 1e-9);
+  EXPECT_NEAR(seconds(cleared[0].time_ns), 10.0, 1e-9);
+  EXPECT_EQ(raised[0].alarm_id, "health/cam2/" + std::to_string(kT0 + 49 * kStep));
+  EXPECT_FALSE(withState(all, AlarmState::Updated).empty());
 }
 
 TEST(AlarmCameraHealth, TickReportsASilentCameraWithoutLosingTheTargets) {
@@ -396,15 +397,15 @@ TEST(AlarmCameraHealth, TickReportsASilentCameraWithoutLosingTheTargets) {
   ctx.cameras.push_back({"cam1", kT0});
   ASSERT_EQ(e->step({at(1, 5, 5)}, kT0, ctx).size(), 1u);  // z raised
   // No Targets3D for 5 s (fusion silent): ticks once a second.
-  std::vector<msg::Alarm> all;
+  std::vector<Alarm> all;
   for (int k = 1; k <= 5; ++k) {
     for (auto& a : e->tick(kT0 + k * kSecond, ctx)) all.push_back(a);
   }
-  auto raised = withState(all, msg::RAISED);
+  auto raised = withState(all, AlarmState::Raised);
   ASSERT_EQ(raised.size(), 1u);
-  EXPECT_EQ(raised[0].rule_id(), "health");
-  EXPECT_NEAR(seconds(raised[0].raised_time_ns()), 2.0, 1e-9);
-  EXPECT_TRUE(withState(all, msg::CLEARED).empty());  // target 1 neither lost nor left
+  EXPECT_EQ(raised[0].rule_id, "health");
+  EXPECT_NEAR(seconds(raised[0].raised_time_ns), 2.0, 1e-9);
+  EXPECT_TRUE(withState(all, AlarmState::Cleared).empty());  // target 1 neither lost nor left
   EXPECT_EQ(e->activeAlarms().size(), 2u);
 }
 
@@ -450,11 +451,11 @@ TEST(AlarmSchedule, ARuleRaisesOnlyInsideItsWindowAndClearsWhenItCloses) {
   StepContext ctx;
   ctx.utc_offset_s = (9 * 3600 + 59 * 60 + 58) - base_s;
   auto all = run(*e, 0, 40, [](int) { return Targets{at(1, 5, 5)}; }, ctx);
-  ASSERT_EQ(withState(all, msg::RAISED).size(), 1u);
-  auto cleared = withState(all, msg::CLEARED);
+  ASSERT_EQ(withState(all, AlarmState::Raised).size(), 1u);
+  auto cleared = withState(all, AlarmState::Cleared);
   ASSERT_EQ(cleared.size(), 1u);
-  EXPECT_NEAR(seconds(cleared[0].time_ns()), 2.0, 1e-9);  // 10:00:00 local
-  EXPECT_NE(cleared[0].message().find("outside schedule"), std::string::npos);
+  EXPECT_NEAR(seconds(cleared[0].time_ns), 2.0, 1e-9);  // 10:00:00 local
+  EXPECT_NE(cleared[0].message.find("outside schedule"), std::string::npos);
   // Outside the window a target standing in the zone raises nothing.
   auto later = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" debounce_s: 0
                                 schedule { start: "09:00" end: "10:00" } })");
@@ -467,12 +468,12 @@ TEST(AlarmEngine, EvidencePathHoldsRecentPositions) {
                   EngineOptions{.path_spacing_s = 0.5, .path_length = 3});
   ASSERT_TRUE(built(e));
   auto raised = withState(run(*e, 0, 30, [](int k) { return Targets{at(1, 1 + 0.1 * k, 5)}; }),
-                          msg::RAISED);
+                          AlarmState::Raised);
   ASSERT_EQ(raised.size(), 1u);
   // Raised at step 20 (x = 3.0); positions every 0.5 s, the last 3: 2.0, 2.5, 3.0.
-  ASSERT_EQ(raised[0].evidence().path_size(), 3);
-  EXPECT_NEAR(raised[0].evidence().path(0).x(), 2.0, 1e-9);
-  EXPECT_NEAR(raised[0].evidence().path(2).x(), 3.0, 1e-9);
+  ASSERT_EQ(raised[0].evidence.path.size(), 3u);
+  EXPECT_NEAR(raised[0].evidence.path[0].x, 2.0, 1e-9);
+  EXPECT_NEAR(raised[0].evidence.path[2].x, 3.0, 1e-9);
 }
 
 TEST(AlarmEngine, TentativeTargetsAreIgnoredAndADeletedTargetClearsItsAlarm) {
@@ -484,42 +485,13 @@ TEST(AlarmEngine, TentativeTargetsAreIgnoredAndADeletedTargetClearsItsAlarm) {
                                                        : TargetState::Deleted;
     return k <= 20 ? Targets{t} : Targets{};
   });
-  auto raised = withState(all, msg::RAISED);
-  auto cleared = withState(all, msg::CLEARED);
+  auto raised = withState(all, AlarmState::Raised);
+  auto cleared = withState(all, AlarmState::Cleared);
   ASSERT_EQ(raised.size(), 1u);
   ASSERT_EQ(cleared.size(), 1u);
-  EXPECT_NEAR(seconds(raised[0].raised_time_ns()), 1.0, 1e-9);  // first confirmed step
-  EXPECT_NEAR(seconds(cleared[0].time_ns()), 2.0, 1e-9);        // the DELETED step
-  EXPECT_NE(cleared[0].message().find("target gone"), std::string::npos);
-}
-
-TEST(AlarmEngine, TargetsAndCameraTimesFromATargets3DMessage) {
-  msg::Targets3D m;
-  m.set_time_ns(5 * kSecond);
-  auto* t = m.add_targets();
-  t->set_global_id(42);
-  t->mutable_position()->set_x(1.5);
-  t->mutable_velocity()->set_y(-2);
-  t->add_cameras("cam3");
-  t->set_state(msg::TARGET_COASTING);
-  t->set_first_seen_ns(4 * kSecond);
-  m.add_targets()->set_state(msg::TARGET_DELETED);
-  auto* c = m.add_cameras();
-  c->set_camera_id("cam3");
-  c->set_lag_ms(250);
-  const Targets ts = targetsFrom(m);
-  ASSERT_EQ(ts.size(), 2u);
-  EXPECT_EQ(ts[0].id, 42u);
-  EXPECT_EQ(ts[0].position.x, 1.5);
-  EXPECT_EQ(ts[0].velocity.y, -2);
-  EXPECT_EQ(ts[0].cameras, std::vector<std::string>{"cam3"});
-  EXPECT_EQ(ts[0].state, TargetState::Coasting);
-  EXPECT_EQ(ts[0].first_seen_ns, 4 * kSecond);
-  EXPECT_EQ(ts[1].state, TargetState::Deleted);
-  const auto seen = camerasSeenFrom(m);
-  ASSERT_EQ(seen.size(), 1u);
-  EXPECT_EQ(seen[0].camera_id, "cam3");
-  EXPECT_EQ(seen[0].last_seen_ns, 5 * kSecond - 250'000'000);
+  EXPECT_NEAR(seconds(raised[0].raised_time_ns), 1.0, 1e-9);  // first confirmed step
+  EXPECT_NEAR(seconds(cleared[0].time_ns), 2.0, 1e-9);        // the DELETED step
+  EXPECT_NE(cleared[0].message.find("target gone"), std::string::npos);
 }
 
 // --- fusion output (EngineOptions kTrackedInput): young, coasting and split targets ---
@@ -536,16 +508,16 @@ TEST(AlarmTracked, AYoungTargetRaisesOnlyOnceOldEnough) {
   // over, but it raises at 1.5 s, when it is old enough.
   auto e = engine(rules, kTrackedInput);
   ASSERT_TRUE(built(e));
-  auto raised = withState(run(*e, 0, 30, [](int) { return Targets{at(3, 5, 5)}; }), msg::RAISED);
+  auto raised = withState(run(*e, 0, 30, [](int) { return Targets{at(3, 5, 5)}; }), AlarmState::Raised);
   ASSERT_EQ(raised.size(), 1u);
-  EXPECT_NEAR(seconds(raised[0].time_ns()), 1.5, 1e-9);
+  EXPECT_NEAR(seconds(raised[0].time_ns), 1.5, 1e-9);
   // Fusion says it has existed for 2 s already: the debounce alone decides.
   auto old = engine(rules, kTrackedInput);
   ASSERT_TRUE(built(old));
   raised = withState(run(*old, 0, 30, [](int) { return Targets{with(at(3, 5, 5), TargetState::Confirmed, kT0 - 2 * kSecond)}; }),
-                     msg::RAISED);
+                     AlarmState::Raised);
   ASSERT_EQ(raised.size(), 1u);
-  EXPECT_NEAR(seconds(raised[0].time_ns()), 0.5, 1e-9);
+  EXPECT_NEAR(seconds(raised[0].time_ns), 0.5, 1e-9);
   // A ghost that lives 1.2 s raises nothing; the default options raise it.
   auto ghost = [](int k) { return k < 12 ? Targets{at(4, 5, 5)} : Targets{}; };
   auto tracked = engine(rules, kTrackedInput);
@@ -553,7 +525,7 @@ TEST(AlarmTracked, AYoungTargetRaisesOnlyOnceOldEnough) {
   EXPECT_TRUE(run(*tracked, 0, 30, ghost).empty());
   auto plain = engine(rules);
   ASSERT_TRUE(built(plain));
-  EXPECT_EQ(withState(run(*plain, 0, 30, ghost), msg::RAISED).size(), 1u);
+  EXPECT_EQ(withState(run(*plain, 0, 30, ghost), AlarmState::Raised).size(), 1u);
 }
 
 TEST(AlarmTracked, ACoastingTargetRaisesNothingUntilMeasuredAgain) {
@@ -570,9 +542,9 @@ TEST(AlarmTracked, ACoastingTargetRaisesNothingUntilMeasuredAgain) {
   auto raised = withState(run(*e, 23, 5, [&](int k) {
                             return Targets{with(at(5, 0.3 * k, 0, 3, 0), TargetState::Confirmed, born)};
                           }),
-                          msg::RAISED);
+                          AlarmState::Raised);
   ASSERT_EQ(raised.size(), 1u);
-  EXPECT_NEAR(seconds(raised[0].time_ns()), 2.3, 1e-9);
+  EXPECT_NEAR(seconds(raised[0].time_ns), 2.3, 1e-9);
 }
 
 TEST(AlarmTracked, AYoungTargetsTripwireCrossingWaitsPendingInsteadOfBeingLost) {
@@ -581,10 +553,10 @@ TEST(AlarmTracked, AYoungTargetsTripwireCrossingWaitsPendingInsteadOfBeingLost) 
   // Appears at x = 19.5 at step 0 and crosses x = 20 at step 5 (0.5 s old):
   // the crossing is confirmed when it is 1.5 s old.
   auto raised = withState(run(*e, 0, 30, [](int k) { return Targets{at(8, 19.5 + 0.1 * k, 5, 1, 0)}; }),
-                          msg::RAISED);
+                          AlarmState::Raised);
   ASSERT_EQ(raised.size(), 1u);
-  EXPECT_NEAR(seconds(raised[0].time_ns()), 1.5, 1e-9);
-  EXPECT_EQ(raised[0].evidence().direction(), "b_to_a");  // +x across the door (AlarmTripwire above)
+  EXPECT_NEAR(seconds(raised[0].time_ns), 1.5, 1e-9);
+  EXPECT_EQ(raised[0].evidence.direction, "b_to_a");  // +x across the door (AlarmTripwire above)
 }
 
 TEST(AlarmTracked, ASplitTargetRaisesOnceButTwoPeopleWhoCameApartRaiseTwice) {
@@ -599,10 +571,10 @@ TEST(AlarmTracked, ASplitTargetRaisesOnceButTwoPeopleWhoCameApartRaiseTwice) {
     if (k >= 10) ts.push_back(with(at(2, 5.2, 5), TargetState::Confirmed, kT0 + k * kStep - 2 * kSecond));
     return ts;
   };
-  auto raised = withState(run(*e, 0, 60, split), msg::RAISED);
+  auto raised = withState(run(*e, 0, 60, split), AlarmState::Raised);
   ASSERT_EQ(raised.size(), 1u);
-  ASSERT_EQ(raised[0].target_ids_size(), 1);
-  EXPECT_EQ(raised[0].target_ids(0), 1u);
+  ASSERT_EQ(raised[0].target_ids.size(), 1u);
+  EXPECT_EQ(raised[0].target_ids[0], 1u);
   // Two people who were first seen 3 m apart and now stand 0.3 m apart in the zone: one alarm each.
   auto pair = engine(rules, kTrackedInput);
   ASSERT_TRUE(built(pair));
@@ -611,7 +583,7 @@ TEST(AlarmTracked, ASplitTargetRaisesOnceButTwoPeopleWhoCameApartRaiseTwice) {
     return Targets{with(at(1, 5, 5), TargetState::Confirmed, born),
                    with(at(2, 5 + close, 5), TargetState::Confirmed, born)};
   };
-  EXPECT_EQ(withState(run(*pair, 0, 60, apart), msg::RAISED).size(), 2u);
+  EXPECT_EQ(withState(run(*pair, 0, 60, apart), AlarmState::Raised).size(), 2u);
 }
 
 TEST(AlarmGeometry, PolygonAndSegment) {

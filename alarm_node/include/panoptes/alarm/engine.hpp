@@ -6,7 +6,7 @@
 //   auto made = alarm::Engine::create(site);
 //   if (!made.ok()) ... made.error().str() ...;
 //   alarm::Engine& engine = *made;
-//   for each Targets3D:  for (msg::Alarm& a : engine.step(targets, t_ns, ctx)) sinks.publish(a);
+//   for each fusion step:  for (alarm::Alarm& a : engine.step(targets, t_ns, ctx)) ...;
 //
 // Rule semantics (world metres, seconds; rules.proto holds the settings):
 //  zone_intrusion  a target is in the zone. It enters when its position is
@@ -50,48 +50,13 @@
 
 #include <cstdint>
 #include <memory>
-#include <optional>
-#include <string>
 #include <vector>
 
-#include "panoptes/alarm.pb.h"
+#include "panoptes/alarm/types.hpp"
 #include "panoptes/common/expected.hpp"
 #include "panoptes/config/site.pb.h"
-#include "panoptes/targets3d.pb.h"
 
 namespace panoptes::alarm {
-
-struct Vec3 {
-  double x = 0;
-  double y = 0;
-  double z = 0;
-};
-
-enum class TargetState { Tentative, Confirmed, Coasting, Deleted };
-
-// One target of a fusion step (mirrors panoptes.msg.Target3D).
-struct Target {
-  std::uint64_t id = 0;                // global id
-  Vec3 position;                       // metres, foot point
-  Vec3 velocity;                       // metres per second
-  std::vector<std::string> cameras;    // cameras that saw it in this step
-  TargetState state = TargetState::Confirmed;
-  std::int64_t first_seen_ns = 0;      // when fusion created it (0: unknown, first step seen)
-};
-// Every live target of one fusion step (mirrors panoptes.msg.Targets3D).
-using Targets = std::vector<Target>;
-
-// When a camera was last seen (frames or status), on the same clock as the
-// step time.
-struct CameraSeen {
-  std::string camera_id;
-  std::int64_t last_seen_ns = 0;
-};
-
-struct StepContext {
-  int utc_offset_s = 0;              // local time = UTC + this (schedules)
-  std::vector<CameraSeen> cameras;   // for camera_health rules
-};
 
 struct EngineOptions {
   double update_period_s = 1.0;   // UPDATED at most this often per alarm
@@ -142,16 +107,15 @@ class Engine {
   // not go backwards). Returns the state changes of this step in order.
   // `targets` is every live target of the step; a target missing from it
   // for longer than absent_grace_s is gone.
-  std::vector<msg::Alarm> step(const Targets& targets, std::int64_t time_ns,
-                               const StepContext& context = {});
+  std::vector<Alarm> step(const Targets& targets, std::int64_t time_ns, const StepContext& context = {});
   // The same without new targets: camera_health and schedules are
   // evaluated, every target keeps its last state (none counts as absent).
   // For when no Targets3D arrives (fusion silent): call it about once a
   // second so a camera that stops is still reported.
-  std::vector<msg::Alarm> tick(std::int64_t time_ns, const StepContext& context = {});
+  std::vector<Alarm> tick(std::int64_t time_ns, const StepContext& context = {});
 
   // The latest message of every active alarm.
-  std::vector<msg::Alarm> activeAlarms() const;
+  std::vector<Alarm> activeAlarms() const;
   std::size_t ruleCount() const;
 
  private:
@@ -159,15 +123,5 @@ class Engine {
   explicit Engine(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
-
-// The targets of a panoptes.msg.Targets3D (global id, position, velocity,
-// cameras, state), for the node adapter.
-Targets targetsFrom(const msg::Targets3D& message);
-// Per-camera last-seen times from a Targets3D's camera timing: the newest
-// observation of each camera, time_ns - lag_ms (the step's clock).
-std::vector<CameraSeen> camerasSeenFrom(const msg::Targets3D& message);
-
-// "zone_intrusion", "tripwire", ... (the Alarm.rule_kind strings).
-std::string ruleKindName(config::RuleKind kind);
 
 }  // namespace panoptes::alarm
