@@ -12,7 +12,8 @@ pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)
 add_library(panoptes_alarm STATIC
   src/engine.cpp
   src/geometry.cpp
-  src/schedule.cpp)
+  src/schedule.cpp
+  src/slots.cpp)
 target_include_directories(panoptes_alarm PUBLIC include)
 target_link_libraries(panoptes_alarm PUBLIC panoptes_proto panoptes_util PRIVATE panoptes_config)
 target_compile_features(panoptes_alarm PUBLIC cxx_std_20)

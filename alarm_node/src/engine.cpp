@@ -3,22 +3,17 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <deque>
-#include <limits>
 #include <map>
 #include <set>
-#include <unordered_map>
 
 #include "panoptes/alarm/geometry.hpp"
 #include "panoptes/alarm/schedule.hpp"
 #include "panoptes/common/config.hpp"
 #include "panoptes/common/time.hpp"
+#include "slots.hpp"
 
 namespace panoptes::alarm {
 namespace {
-
-using Nanos = std::int64_t;
-constexpr Nanos kNever = std::numeric_limits<Nanos>::min();
 
 
 std::string number(double v) {
@@ -93,26 +88,6 @@ struct RuleRuntime {
   std::map<std::string, Cause> cameras;     // camera health, by camera id
 };
 
-// A live target, at a slot index shared by every rule's state vector.
-struct Slot {
-  bool used = false;
-  std::uint64_t id = 0;
-  Vec2 pos;
-  Vec2 prev_pos;
-  bool has_prev = false;
-  Vec3 position;
-  Vec3 velocity;
-  std::vector<std::string> cameras;
-  Nanos last_seen = 0;
-  Nanos first_seen = 0;          // fusion's first_seen_ns, or the first step here
-  bool measured = true;          // CONFIRMED in its last step (not COASTING)
-  bool born_near = false;        // first seen within duplicate_radius_m of another target
-  std::uint64_t epoch = 0;       // step number it was last given in
-  bool gone = false;             // deleted or vanished in this step
-  std::deque<Vec3> path;
-  Nanos last_path_ns = kNever;
-};
-
 // One of the three severities checkAlarmRules allows.
 Severity severityOf(const std::string& s) {
   if (s == "info") return Severity::Info;
@@ -157,14 +132,11 @@ struct Engine::Impl {
   std::vector<Polygon> zones;
   std::vector<std::string> site_cameras;
   std::vector<RuleRuntime> rules;
-  std::vector<Slot> slots;
-  std::vector<std::size_t> free_slots;
-  std::unordered_map<std::uint64_t, std::size_t> slot_of;
-  std::vector<std::size_t> present;
-  std::vector<std::size_t> gone;
+  SlotTable slots;
   std::map<std::string, Nanos> camera_last_seen;
-  std::uint64_t epoch = 0;
   Nanos first_step_ns = kNever;
+
+  explicit Impl(const EngineOptions& o) : options(o), slots(o) {}
   std::vector<Alarm>* out = nullptr;
   static constexpr std::size_t kNoSlot = static_cast<std::size_t>(-1);
   std::size_t current_slot = kNoSlot;  // the target whose rule state advance() works on
@@ -373,7 +345,7 @@ struct Engine::Impl {
   }
 
   void crowding(RuleRuntime& r, Nanos t) {
-    for (const std::size_t i : present) updateMembership(r, r.targets[i].zone, slots[i].pos, t);
+    for (const std::size_t i : slots.present()) updateMembership(r, r.targets[i].zone, slots[i].pos, t);
     std::vector<std::size_t> inside;
     for (std::size_t i = 0; i < slots.size(); ++i) {
       if (slots[i].used && !slots[i].gone && r.targets[i].zone.inside) inside.push_back(i);
@@ -456,71 +428,8 @@ struct Engine::Impl {
     }
   }
 
-  // --- targets -----------------------------------------------------------------
-
-  std::size_t slotFor(std::uint64_t id) {
-    const auto found = slot_of.find(id);
-    if (found != slot_of.end()) return found->second;
-    std::size_t i;
-    if (!free_slots.empty()) {
-      i = free_slots.back();
-      free_slots.pop_back();
-    } else {
-      i = slots.size();
-      slots.emplace_back();
-      for (RuleRuntime& r : rules) r.targets.emplace_back();
-    }
-    slots[i] = Slot{};
-    slots[i].used = true;
-    slots[i].id = id;
-    slot_of.emplace(id, i);
-    return i;
-  }
-
-  void bind(const Target& target, Nanos t) {
-    const std::size_t i = slotFor(target.id);
-    Slot& s = slots[i];
-    s.has_prev = s.epoch != 0;
-    s.prev_pos = s.pos;
-    s.pos = {target.position.x, target.position.y};
-    s.position = target.position;
-    s.velocity = target.velocity;
-    s.cameras = target.cameras;
-    s.last_seen = t;
-    if (s.epoch == 0) {
-      s.first_seen = target.first_seen_ns > 0 ? std::min<Nanos>(target.first_seen_ns, t) : t;
-      const double radius = options.duplicate_radius_m;
-      for (std::size_t k = 0; radius > 0 && k < slots.size() && !s.born_near; ++k) {
-        s.born_near = k != i && slots[k].used && slots[k].epoch != 0 &&
-                      std::hypot(slots[k].pos.x - s.pos.x, slots[k].pos.y - s.pos.y) <= radius;
-      }
-    }
-    s.measured = target.state != TargetState::Coasting;
-    if (s.epoch == epoch) {  // the same id twice in one step: keep the last
-      present.erase(std::remove(present.begin(), present.end(), i), present.end());
-    }
-    s.epoch = epoch;
-    if (s.last_path_ns == kNever || t - s.last_path_ns >= fromSeconds(options.path_spacing_s)) {
-      s.path.push_back(target.position);
-      while (static_cast<int>(s.path.size()) > options.path_length) s.path.pop_front();
-      s.last_path_ns = t;
-    }
-    if (target.state == TargetState::Deleted) {
-      s.gone = true;
-      gone.push_back(i);
-    } else {
-      present.push_back(i);
-    }
-  }
-
   std::vector<Alarm> run(const Targets* targets, std::int64_t time_ns,
                               const StepContext& context);
-
-  void release(std::size_t i) {
-    slot_of.erase(slots[i].id);
-    slots[i] = Slot{};
-    free_slots.push_back(i);
-  }
 };
 
 Engine::Engine(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -541,8 +450,7 @@ Expected<Engine> Engine::create(const config::Site& site, EngineOptions options)
   }
   // From here on the site is as checkAlarmRules wants it: every id a rule
   // names exists, every setting is in range.
-  auto impl = std::make_unique<Impl>();
-  impl->options = options;
+  auto impl = std::make_unique<Impl>(options);
   std::map<std::string, int> zone_index;
   for (const config::Zone& z : site.zones()) {
     zone_index.emplace(z.id(), static_cast<int>(impl->zones.size()));
@@ -607,7 +515,7 @@ std::vector<Alarm> Engine::Impl::run(const Targets* targets, std::int64_t time_n
   m.out = &changes;
   const Nanos t = time_ns;
   if (m.first_step_ns == kNever) m.first_step_ns = t;
-  ++m.epoch;
+  m.slots.beginStep();
 
   const LocalTime local = localTime(t, context.utc_offset_s);
   for (RuleRuntime& r : m.rules) {
@@ -620,47 +528,39 @@ std::vector<Alarm> Engine::Impl::run(const Targets* targets, std::int64_t time_n
     if (!fresh) it->second = std::max(it->second, c.last_seen_ns);
   }
 
-  m.present.clear();
-  m.gone.clear();
   if (targets) {
     for (const Target& target : *targets) {
-      if (target.state != TargetState::Tentative) m.bind(target, t);
+      if (target.state != TargetState::Tentative) m.slots.bind(target, t);
     }
-    const Nanos grace = fromSeconds(m.options.absent_grace_s);
-    for (std::size_t i = 0; i < m.slots.size(); ++i) {
-      Slot& s = m.slots[i];
-      if (s.used && !s.gone && s.epoch != m.epoch && t - s.last_seen > grace) {
-        s.gone = true;
-        m.gone.push_back(i);
-      }
-    }
+    m.slots.sweepAbsent(t, fromSeconds(m.options.absent_grace_s));
   }
+  for (RuleRuntime& r : m.rules) r.targets.resize(m.slots.size());  // by slot
 
   for (RuleRuntime& r : m.rules) {
     switch (r.config.kind()) {
       case config::RULE_ZONE_INTRUSION:
-        for (const std::size_t i : m.present) {
+        for (const std::size_t i : m.slots.present()) {
           m.current_slot = i;
           m.zoneIntrusion(r, i, t);
         }
         break;
       case config::RULE_LOITERING:
-        for (const std::size_t i : m.present) {
+        for (const std::size_t i : m.slots.present()) {
           m.current_slot = i;
           m.loitering(r, i, t);
         }
         break;
       case config::RULE_SPEED:
-        for (const std::size_t i : m.present) {
+        for (const std::size_t i : m.slots.present()) {
           m.current_slot = i;
           m.speed(r, i, t);
         }
         break;
       case config::RULE_TRIPWIRE:
-        for (const std::size_t i : m.present) m.tripwire(r, i, t);
+        for (const std::size_t i : m.slots.present()) m.tripwire(r, i, t);
         break;
       case config::RULE_TARGET_LOST:
-        for (const std::size_t i : m.present) {
+        for (const std::size_t i : m.slots.present()) {
           m.updateMembership(r, r.targets[i].zone, m.slots[i].pos, t);
         }
         break;
@@ -675,9 +575,9 @@ std::vector<Alarm> Engine::Impl::run(const Targets* targets, std::int64_t time_n
     }
   }
   m.current_slot = Impl::kNoSlot;
-  for (const std::size_t i : m.gone) {
+  for (const std::size_t i : m.slots.gone()) {
     for (RuleRuntime& r : m.rules) m.targetGone(r, i, t);
-    m.release(i);
+    m.slots.release(i);
   }
   m.out = nullptr;
   return changes;
