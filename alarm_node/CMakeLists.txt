@@ -12,6 +12,7 @@ pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)
 add_library(panoptes_alarm STATIC
   src/engine.cpp
   src/geometry.cpp
+  src/lifecycle.cpp
   src/schedule.cpp
   src/slots.cpp)
 target_include_directories(panoptes_alarm PUBLIC include)

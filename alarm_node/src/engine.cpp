@@ -10,6 +10,7 @@
 #include "panoptes/alarm/schedule.hpp"
 #include "panoptes/common/config.hpp"
 #include "panoptes/common/time.hpp"
+#include "lifecycle.hpp"
 #include "slots.hpp"
 
 namespace panoptes::alarm {
@@ -34,16 +35,6 @@ struct Line {
   double signedDistance(Vec2 p) const { return (p.x - a.x) * normal.x + (p.y - a.y) * normal.y; }
 };
 
-// One possible alarm (a rule and a target, zone or camera) and its lifecycle.
-struct Cause {
-  bool condition = false;        // the rule's condition held at the last step
-  Nanos condition_since = 0;     // since when, without a break
-  Nanos cooldown_until = kNever; // no RAISED before this
-  Nanos last_update_ns = 0;
-  std::unique_ptr<Alarm> alarm;  // the active alarm, if any
-  bool idle() const { return !condition && !alarm; }
-};
-
 // Zone membership with hysteresis: in when inside the polygon, out when
 // more than `hysteresis` metres outside it.
 struct Membership {
@@ -60,29 +51,17 @@ struct TargetRuleState {
   Nanos pending_since = 0;
 };
 
-// What a cause is, for alarm ids and messages.
-struct CauseKey {
-  std::uint64_t target_id = 0;
-  const std::string* name = nullptr;  // zone or camera id; null: a target
-  std::string str() const { return name ? *name : "t" + std::to_string(target_id); }
-};
-
 struct RuleRuntime {
+  explicit RuleRuntime(RuleInfo info) : life(std::move(info)) {}
   config::Rule config;
-  std::string id;
-  std::string kind_name;
-  Severity severity = Severity::Warning;
+  Lifecycle life;                // id, kind, severity, place, debounce, cooldown; open
   int zone = -1;                 // index into Impl::zones
-  std::string place_id;          // zone or tripwire id
   Segment tripwire;
   Line tripwire_line;            // the same, with its normal precomputed
   DailySchedule schedule;
-  Nanos debounce = 0;
-  Nanos cooldown = 0;
   Nanos dwell = 0;
   Nanos timeout = 0;
   double hysteresis = 0;
-  bool open = true;              // inside its schedule at the last step
   std::vector<TargetRuleState> targets;    // by slot
   Cause crowd;                              // crowding
   std::map<std::string, Cause> cameras;     // camera health, by camera id
@@ -137,9 +116,6 @@ struct Engine::Impl {
   Nanos first_step_ns = kNever;
 
   explicit Impl(const EngineOptions& o) : options(o), slots(o) {}
-  std::vector<Alarm>* out = nullptr;
-  static constexpr std::size_t kNoSlot = static_cast<std::size_t>(-1);
-  std::size_t current_slot = kNoSlot;  // the target whose rule state advance() works on
 
   // May the target at slot i raise an alarm of rule r now (EngineOptions)?
   bool targetMayRaise(const RuleRuntime& r, std::size_t i, Nanos t) const {
@@ -159,73 +135,9 @@ struct Engine::Impl {
     return true;
   }
 
-  // --- lifecycle -----------------------------------------------------------
-
-  template <class Fill>
-  void raise(RuleRuntime& r, Cause& c, const CauseKey& key, Nanos t, Fill&& fill) {
-    auto a = std::make_unique<Alarm>();
-    a->alarm_id = r.id + "/" + key.str() + "/" + std::to_string(t);
-    a->rule_id = r.id;
-    a->rule_kind = r.kind_name;
-    a->state = AlarmState::Raised;
-    a->severity = r.severity;
-    a->zone_id = r.place_id;
-    a->raised_time_ns = t;
-    a->time_ns = t;
-    fill(*a);
-    out->push_back(*a);
-    c.alarm = std::move(a);
-    c.last_update_ns = t;
-  }
-
-  // `reason` empty: a momentary alarm, its message stays as it was.
-  void clear(const RuleRuntime& r, Cause& c, Nanos t, const char* reason) {
-    Alarm& a = *c.alarm;
-    a.state = AlarmState::Cleared;
-    a.time_ns = t;
-    if (*reason) a.message = std::string("ended (") + reason + "): " + a.message;
-    out->push_back(a);
-    c.alarm.reset();
-    c.cooldown_until = t + r.cooldown;
-  }
-
-  // One step of a lasting condition: debounce, cooldown, schedule, updates.
-  template <class Fill>
-  void advance(RuleRuntime& r, Cause& c, const CauseKey& key, bool condition,
-               bool evidence_changed, Nanos t, const char* end_reason, Fill&& fill) {
-    if (!condition) {
-      c.condition = false;
-      if (c.alarm) clear(r, c, t, end_reason);
-      return;
-    }
-    if (!c.condition) {
-      c.condition = true;
-      c.condition_since = t;
-    }
-    if (!c.alarm) {
-      if (r.open && t - c.condition_since >= r.debounce && t >= c.cooldown_until &&
-          (current_slot == kNoSlot || targetMayRaise(r, current_slot, t))) {
-        raise(r, c, key, t, fill);
-      }
-      return;
-    }
-    if (evidence_changed || t - c.last_update_ns >= fromSeconds(options.update_period_s)) {
-      Alarm& a = *c.alarm;
-      a.state = AlarmState::Updated;
-      a.time_ns = t;
-      ++a.update_count;
-      fill(a);
-      out->push_back(a);
-      c.last_update_ns = t;
-    }
-  }
-
-  // A momentary event (tripwire crossing, target lost): RAISED and CLEARED.
-  template <class Fill>
-  void fire(RuleRuntime& r, Cause& c, const CauseKey& key, Nanos t, Fill&& fill) {
-    if (!r.open || t < c.cooldown_until) return;
-    raise(r, c, key, t, fill);
-    clear(r, c, t, "");
+  // targetMayRaise as advance() asks it: only when a RAISED is due.
+  auto mayRaise(const RuleRuntime& r, std::size_t i, Nanos t) const {
+    return [this, &r, i, t] { return targetMayRaise(r, i, t); };
   }
 
   // --- evidence --------------------------------------------------------------
@@ -252,43 +164,43 @@ struct Engine::Impl {
     return m.inside;
   }
 
-  void zoneIntrusion(RuleRuntime& r, std::size_t i, Nanos t) {
+  std::optional<Alarm> zoneIntrusion(RuleRuntime& r, std::size_t i, Nanos t) {
     TargetRuleState& st = r.targets[i];
     const Slot& s = slots[i];
     const bool in = updateMembership(r, st.zone, s.pos, t);
-    if (!in && st.cause.idle()) return;
-    advance(r, st.cause, {s.id, nullptr}, in, false, t, "left the zone", [&](Alarm& a) {
+    if (!in && st.cause.idle()) return std::nullopt;
+    return r.life.advance(st.cause, {s.id, nullptr}, in, false, t, "left the zone", mayRaise(r, i, t), [&](Alarm& a) {
       fillTarget(a, s);
-      a.message = "target " + std::to_string(s.id) + " in zone '" + r.place_id + "'";
+      a.message = "target " + std::to_string(s.id) + " in zone '" + r.life.rule().place_id + "'";
     });
   }
 
-  void loitering(RuleRuntime& r, std::size_t i, Nanos t) {
+  std::optional<Alarm> loitering(RuleRuntime& r, std::size_t i, Nanos t) {
     TargetRuleState& st = r.targets[i];
     const Slot& s = slots[i];
     const bool in = updateMembership(r, st.zone, s.pos, t);
     const bool cond = in && t - st.zone.since >= r.dwell;
-    if (!cond && st.cause.idle()) return;
-    advance(r, st.cause, {s.id, nullptr}, cond, false, t, "left the zone", [&](Alarm& a) {
+    if (!cond && st.cause.idle()) return std::nullopt;
+    return r.life.advance(st.cause, {s.id, nullptr}, cond, false, t, "left the zone", mayRaise(r, i, t), [&](Alarm& a) {
       fillTarget(a, s);
       const double dwell = toSeconds(t - st.zone.since);
       a.evidence.value = dwell;
       a.evidence.threshold = r.config.dwell_s();
-      a.message = "target " + std::to_string(s.id) + " loitering in zone '" + r.place_id + "' for " +
+      a.message = "target " + std::to_string(s.id) + " loitering in zone '" + r.life.rule().place_id + "' for " +
                   number(dwell) + " s (limit " + number(r.config.dwell_s()) + " s)";
     });
   }
 
-  void speed(RuleRuntime& r, std::size_t i, Nanos t) {
+  std::optional<Alarm> speed(RuleRuntime& r, std::size_t i, Nanos t) {
     TargetRuleState& st = r.targets[i];
     const Slot& s = slots[i];
     const double v2 = s.velocity.x * s.velocity.x + s.velocity.y * s.velocity.y;
     const double limit = r.config.speed_mps();
     const double low = std::max(0.0, limit - r.hysteresis);
     const bool cond = st.cause.condition ? v2 >= low * low : v2 > limit * limit;
-    if (!cond && st.cause.idle()) return;
+    if (!cond && st.cause.idle()) return std::nullopt;
     const double v = std::sqrt(v2);
-    advance(r, st.cause, {s.id, nullptr}, cond, false, t, "slowed down", [&](Alarm& a) {
+    return r.life.advance(st.cause, {s.id, nullptr}, cond, false, t, "slowed down", mayRaise(r, i, t), [&](Alarm& a) {
       fillTarget(a, s);
       a.evidence.value = v;
       a.evidence.threshold = limit;
@@ -302,7 +214,7 @@ struct Engine::Impl {
   // segment away from the confirmed side is pending until, debounce_s
   // later, the target is beyond the band on the new side; coming back
   // beyond the band on the old side cancels it.
-  void tripwire(RuleRuntime& r, std::size_t i, Nanos t) {
+  std::vector<Alarm> tripwire(RuleRuntime& r, std::size_t i, Nanos t) {
     TargetRuleState& st = r.targets[i];
     const Slot& s = slots[i];
     const double d = r.tripwire_line.signedDistance(s.pos);
@@ -312,24 +224,24 @@ struct Engine::Impl {
     if (st.pending_side != 0) {
       if (banded == -st.pending_side) {
         st.pending_side = 0;  // went back before the crossing was confirmed
-      } else if (banded == st.pending_side && t - st.pending_since >= r.debounce &&
+      } else if (banded == st.pending_side && t - st.pending_since >= r.life.rule().debounce &&
                  targetMayRaise(r, i, t)) {
         const int to = st.pending_side;
         st.pending_side = 0;
         st.last_side = to;
-        fire(r, st.cause, {s.id, nullptr}, t, [&](Alarm& a) {
+        return r.life.fire(st.cause, {s.id, nullptr}, t, [&](Alarm& a) {
           fillTarget(a, s);
           a.evidence.direction = directionName(to);
           a.evidence.value = std::hypot(s.velocity.x, s.velocity.y);
-          a.message = "target " + std::to_string(s.id) + " crossed tripwire '" + r.place_id + "' " +
+          a.message = "target " + std::to_string(s.id) + " crossed tripwire '" + r.life.rule().place_id + "' " +
                       directionName(to);
         });
       }
-      return;
+      return {};
     }
     if (st.last_side == 0) {
       st.last_side = side;  // first sight (0 only exactly on the line)
-      return;
+      return {};
     }
     if (side == -st.last_side && s.has_prev && r.tripwire.intersects(s.prev_pos, s.pos)) {
       const config::Direction dir = side < 0 ? config::A_TO_B : config::B_TO_A;
@@ -342,9 +254,10 @@ struct Engine::Impl {
     } else if (banded == -st.last_side) {
       st.last_side = banded;  // went round the segment's end
     }
+    return {};
   }
 
-  void crowding(RuleRuntime& r, Nanos t) {
+  std::optional<Alarm> crowding(RuleRuntime& r, Nanos t) {
     for (const std::size_t i : slots.present()) updateMembership(r, r.targets[i].zone, slots[i].pos, t);
     std::vector<std::size_t> inside;
     for (std::size_t i = 0; i < slots.size(); ++i) {
@@ -354,12 +267,13 @@ struct Engine::Impl {
     const double limit = r.config.max_count();
     const bool cond =
         r.crowd.condition ? count > limit * (1.0 - r.hysteresis) : count > limit;
-    if (!cond && r.crowd.idle()) return;
+    if (!cond && r.crowd.idle()) return std::nullopt;
     std::vector<std::uint64_t> ids;
     for (const std::size_t i : inside) ids.push_back(slots[i].id);
     std::sort(ids.begin(), ids.end());
     const bool changed = r.crowd.alarm && ids != r.crowd.alarm->target_ids;
-    advance(r, r.crowd, {0, &r.place_id}, cond, changed, t, "the crowd dispersed",
+    const std::string& zone = r.life.rule().place_id;
+    return r.life.advance(r.crowd, {0, &zone}, cond, changed, t, "the crowd dispersed", [] { return true; },
             [&](Alarm& a) {
               a.target_ids = ids;
               Vec3 mean;
@@ -374,58 +288,67 @@ struct Engine::Impl {
               a.evidence.cameras.assign(cams.begin(), cams.end());
               a.evidence.value = count;
               a.evidence.threshold = limit;
-              a.message = std::to_string(ids.size()) + " targets in zone '" + r.place_id + "' (limit " +
+              a.message = std::to_string(ids.size()) + " targets in zone '" + zone + "' (limit " +
                           std::to_string(r.config.max_count()) + ")";
             });
   }
 
-  void cameraHealth(RuleRuntime& r, Nanos t) {
+  std::vector<Alarm> cameraHealth(RuleRuntime& r, Nanos t) {
+    std::vector<Alarm> out;
     auto check = [&](const std::string& cam) {
       const auto seen = camera_last_seen.find(cam);
       const Nanos last = seen != camera_last_seen.end() ? seen->second : first_step_ns;
       const Nanos silence = t - last;
       const bool cond = silence >= r.timeout;
       Cause& c = r.cameras[cam];
-      advance(r, c, {0, &cam}, cond, false, t, "camera seen again", [&](Alarm& a) {
+      auto change = r.life.advance(c, {0, &cam}, cond, false, t, "camera seen again", [] { return true; }, [&](Alarm& a) {
         a.evidence.cameras.assign(1, cam);
         a.evidence.value = toSeconds(silence);
         a.evidence.threshold = r.config.timeout_s();
         a.message = "camera " + cam + " silent for " + number(toSeconds(silence)) + " s (limit " +
                     number(r.config.timeout_s()) + " s)";
       });
+      if (change) out.push_back(std::move(*change));
     };
     if (!r.config.camera().empty()) {
       check(r.config.camera());
-      return;
+      return out;
     }
     std::set<std::string> all(site_cameras.begin(), site_cameras.end());
     for (const auto& [cam, last] : camera_last_seen) all.insert(cam);
     for (const std::string& cam : all) check(cam);
+    return out;
   }
 
-  void targetGone(RuleRuntime& r, std::size_t i, Nanos t) {
+  std::vector<Alarm> targetGone(RuleRuntime& r, std::size_t i, Nanos t) {
     TargetRuleState& st = r.targets[i];
     const Slot& s = slots[i];
-    if (st.cause.alarm) clear(r, st.cause, t, "target gone");
+    std::vector<Alarm> out;
+    if (st.cause.alarm) out.push_back(r.life.clear(st.cause, t, "target gone"));
     if (r.config.kind() == config::RULE_TARGET_LOST && st.zone.inside &&
-        s.last_seen - st.zone.since >= r.debounce) {
-      fire(r, st.cause, {s.id, nullptr}, t, [&](Alarm& a) {
-        fillTarget(a, s);
-        a.evidence.value = toSeconds(s.last_seen - st.zone.since);
-        a.message = "target " + std::to_string(s.id) + " lost in zone '" + r.place_id + "'";
-      });
+        s.last_seen - st.zone.since >= r.life.rule().debounce) {
+      for (Alarm& a : r.life.fire(st.cause, {s.id, nullptr}, t, [&](Alarm& a) {
+             fillTarget(a, s);
+             a.evidence.value = toSeconds(s.last_seen - st.zone.since);
+             a.message = "target " + std::to_string(s.id) + " lost in zone '" + r.life.rule().place_id + "'";
+           })) {
+        out.push_back(std::move(a));
+      }
     }
     st = TargetRuleState{};
+    return out;
   }
 
-  void closeSchedule(RuleRuntime& r, Nanos t) {
+  std::vector<Alarm> closeSchedule(RuleRuntime& r, Nanos t) {
+    std::vector<Alarm> out;
     for (TargetRuleState& st : r.targets) {
-      if (st.cause.alarm) clear(r, st.cause, t, "outside schedule");
+      if (st.cause.alarm) out.push_back(r.life.clear(st.cause, t, "outside schedule"));
     }
-    if (r.crowd.alarm) clear(r, r.crowd, t, "outside schedule");
+    if (r.crowd.alarm) out.push_back(r.life.clear(r.crowd, t, "outside schedule"));
     for (auto& [cam, c] : r.cameras) {
-      if (c.alarm) clear(r, c, t, "outside schedule");
+      if (c.alarm) out.push_back(r.life.clear(c, t, "outside schedule"));
     }
+    return out;
   }
 
   std::vector<Alarm> run(const Targets* targets, std::int64_t time_ns,
@@ -467,20 +390,22 @@ Expected<Engine> Engine::create(const config::Site& site, EngineOptions options)
   }
   for (int i = 0; i < site.rules_size(); ++i) {
     const config::Rule& rule = site.rules(i);
-    RuleRuntime r;
+    RuleInfo info{.id = rule.id(),
+                  .kind_name = ruleKindName(rule.kind()),
+                  .severity = severityOf(rule.severity()),
+                  .place_id = needsZone(rule.kind())                 ? rule.zone()
+                              : rule.kind() == config::RULE_TRIPWIRE ? rule.tripwire()
+                                                                     : std::string(),
+                  .debounce = fromSeconds(rule.debounce_s()),
+                  .cooldown = fromSeconds(rule.cooldown_s()),
+                  .update_period = fromSeconds(options.update_period_s)};
+    RuleRuntime r(std::move(info));
     r.config = rule;
-    r.id = rule.id();
-    r.kind_name = ruleKindName(rule.kind());
-    if (needsZone(rule.kind())) {
-      r.zone = zone_index.at(rule.zone());
-      r.place_id = rule.zone();
-    }
+    if (needsZone(rule.kind())) r.zone = zone_index.at(rule.zone());
     if (rule.kind() == config::RULE_TRIPWIRE) {
       r.tripwire = tripwires.at(rule.tripwire());
       r.tripwire_line = Line(r.tripwire);
-      r.place_id = rule.tripwire();
     }
-    r.severity = severityOf(rule.severity());
     std::string schedule_error;
     auto schedule = DailySchedule::parse(rule.schedule(), &schedule_error);
     if (!schedule) {  // "schedule[k]: what": cannot be after checkAlarmRules, which wants the same HH:MM
@@ -489,8 +414,6 @@ Expected<Engine> Engine::create(const config::Site& site, EngineOptions options)
                    schedule_error.substr(colon + 2)};
     }
     r.schedule = std::move(*schedule);
-    r.debounce = fromSeconds(rule.debounce_s());
-    r.cooldown = fromSeconds(rule.cooldown_s());
     r.dwell = fromSeconds(rule.dwell_s());
     r.timeout = fromSeconds(rule.timeout_s());
     r.hysteresis = rule.hysteresis();
@@ -512,7 +435,9 @@ std::vector<Alarm> Engine::Impl::run(const Targets* targets, std::int64_t time_n
                                           const StepContext& context) {
   Impl& m = *this;
   std::vector<Alarm> changes;
-  m.out = &changes;
+  auto add = [&changes](std::vector<Alarm>&& more) {
+    for (Alarm& a : more) changes.push_back(std::move(a));
+  };
   const Nanos t = time_ns;
   if (m.first_step_ns == kNever) m.first_step_ns = t;
   m.slots.beginStep();
@@ -520,8 +445,8 @@ std::vector<Alarm> Engine::Impl::run(const Targets* targets, std::int64_t time_n
   const LocalTime local = localTime(t, context.utc_offset_s);
   for (RuleRuntime& r : m.rules) {
     const bool open = r.schedule.active(local);
-    if (r.open && !open) m.closeSchedule(r, t);
-    r.open = open;
+    if (r.life.open() && !open) add(m.closeSchedule(r, t));
+    r.life.setOpen(open);
   }
   for (const CameraSeen& c : context.cameras) {
     auto [it, fresh] = m.camera_last_seen.emplace(c.camera_id, c.last_seen_ns);
@@ -540,24 +465,21 @@ std::vector<Alarm> Engine::Impl::run(const Targets* targets, std::int64_t time_n
     switch (r.config.kind()) {
       case config::RULE_ZONE_INTRUSION:
         for (const std::size_t i : m.slots.present()) {
-          m.current_slot = i;
-          m.zoneIntrusion(r, i, t);
+          if (auto a = m.zoneIntrusion(r, i, t)) changes.push_back(std::move(*a));
         }
         break;
       case config::RULE_LOITERING:
         for (const std::size_t i : m.slots.present()) {
-          m.current_slot = i;
-          m.loitering(r, i, t);
+          if (auto a = m.loitering(r, i, t)) changes.push_back(std::move(*a));
         }
         break;
       case config::RULE_SPEED:
         for (const std::size_t i : m.slots.present()) {
-          m.current_slot = i;
-          m.speed(r, i, t);
+          if (auto a = m.speed(r, i, t)) changes.push_back(std::move(*a));
         }
         break;
       case config::RULE_TRIPWIRE:
-        for (const std::size_t i : m.slots.present()) m.tripwire(r, i, t);
+        for (const std::size_t i : m.slots.present()) add(m.tripwire(r, i, t));
         break;
       case config::RULE_TARGET_LOST:
         for (const std::size_t i : m.slots.present()) {
@@ -565,21 +487,17 @@ std::vector<Alarm> Engine::Impl::run(const Targets* targets, std::int64_t time_n
         }
         break;
       case config::RULE_CROWDING:
-        m.current_slot = Impl::kNoSlot;
-        m.crowding(r, t);
+        if (auto a = m.crowding(r, t)) changes.push_back(std::move(*a));
         break;
       case config::RULE_CAMERA_HEALTH:
-        m.current_slot = Impl::kNoSlot;
-        m.cameraHealth(r, t);
+        add(m.cameraHealth(r, t));
         break;
     }
   }
-  m.current_slot = Impl::kNoSlot;
   for (const std::size_t i : m.slots.gone()) {
-    for (RuleRuntime& r : m.rules) m.targetGone(r, i, t);
+    for (RuleRuntime& r : m.rules) add(m.targetGone(r, i, t));
     m.slots.release(i);
   }
-  m.out = nullptr;
   return changes;
 }
 
