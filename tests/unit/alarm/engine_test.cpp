@@ -87,7 +87,8 @@ TEST(AlarmEngine, CreateRefusesWhatTheSiteChecksRefuse) {
   for (const char* problem : {"zone 'tiny' needs at least 3 points", "; rules[0].zone: unknown zone 'nowhere'",
                               "; rules[1].tripwire: unknown tripwire 'gate'", "; rules[2].id: duplicate rule id 'b'",
                               "; rules[2].severity: must be info, warning or critical",
-                              "; rules[3].schedule[0].start: must be HH:MM", "; rules[4].zone: rule 'd' needs a zone"}) {
+                              "; rules[3].schedule[0].start: must be HH:MM",
+                              "; rules[4].zone: rule 'd' needs a zone"}) {
     EXPECT_NE(made.error().message.find(problem), std::string::npos) << problem << " in " << made.error().str();
   }
   auto options = engine(R"(rules { id: "z" kind: RULE_ZONE_INTRUSION zone: "lobby" })",
