@@ -1,5 +1,7 @@
 # alarm_node: rules, alarm lifecycle and sinks.
-#   panoptes_alarm        the core: rules on 3-D targets, alarm lifecycle (no DDS, no clock)
+#   panoptes_alarm        the core: rules on 3-D targets, alarm lifecycle (no DDS, no clock):
+#                         engine.cpp (build, step), lifecycle, slots (the slot table),
+#                         rules/ (one evaluator per rule kind)
 #   panoptes_alarm_snapshot  JPEG crops of a target from the latest frames (no DDS)
 #   panoptes_alarm_sinks  log, JSON lines, webhook (libcurl), MQTT (libmosquitto), command hook
 #   panoptes_alarm_messages  the node adapter's conversions: Targets3D to the core's targets,
@@ -14,8 +16,16 @@ add_library(panoptes_alarm STATIC
   src/geometry.cpp
   src/lifecycle.cpp
   src/schedule.cpp
-  src/slots.cpp)
-target_include_directories(panoptes_alarm PUBLIC include)
+  src/slots.cpp
+  src/rules/rule.cpp
+  src/rules/zone_intrusion.cpp
+  src/rules/tripwire.cpp
+  src/rules/loitering.cpp
+  src/rules/speed.cpp
+  src/rules/crowding.cpp
+  src/rules/target_lost.cpp
+  src/rules/camera_health.cpp)
+target_include_directories(panoptes_alarm PUBLIC include PRIVATE src)
 target_link_libraries(panoptes_alarm PUBLIC panoptes_proto panoptes_util PRIVATE panoptes_config)
 target_compile_features(panoptes_alarm PUBLIC cxx_std_20)
 panoptes_warnings(panoptes_alarm)

@@ -1,0 +1,104 @@
+#pragma once
+// A rule of the site as the engine runs it: one class per rule kind, each
+// in its own file (zone_intrusion.cpp, tripwire.cpp, ...), with its own
+// per-target state on the slot table (slots.hpp) and its alarms on the
+// lifecycle (lifecycle.hpp). Every call returns the messages it made, in
+// order. The semantics of each kind: panoptes/alarm/engine.hpp.
+
+#include <cstddef>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "lifecycle.hpp"
+#include "panoptes/alarm/engine.hpp"
+#include "panoptes/alarm/geometry.hpp"
+#include "panoptes/alarm/schedule.hpp"
+#include "panoptes/config/rules.pb.h"
+#include "slots.hpp"
+
+namespace panoptes::alarm {
+
+// What a rule sees of a step.
+struct StepInput {
+  Nanos t = 0;
+  const SlotTable& slots;                                  // present(): this step's targets
+  const std::map<std::string, Nanos>& camera_last_seen;    // every camera seen so far
+  Nanos first_step_ns = 0;                                 // a camera never seen is silent since
+  const EngineOptions& options;
+};
+
+// What every rule has.
+struct RuleParts {
+  RuleInfo info;
+  DailySchedule schedule;
+  config::Rule config;   // as checkAlarmRules accepted it
+};
+
+class Rule {
+ public:
+  virtual ~Rule() = default;
+  Rule(const Rule&) = delete;
+  Rule& operator=(const Rule&) = delete;
+
+  // The schedule at this step's local time; a rule that closes clears its
+  // active alarms ("outside schedule").
+  std::vector<Alarm> schedule(LocalTime local, Nanos t);
+  // The rule on this step's targets (or cameras).
+  std::vector<Alarm> step(const StepInput& in);
+  // The target at `slot` is gone (deleted or vanished): its active alarm
+  // ends ("target gone"), then what the kind raises for it (target_lost);
+  // its state is forgotten, the slot may be reused.
+  std::vector<Alarm> targetGone(const StepInput& in, std::size_t slot);
+  // The latest message of each active alarm.
+  std::vector<Alarm> activeAlarms() const;
+
+ protected:
+  explicit Rule(RuleParts parts)
+      : config_(std::move(parts.config)), life_(std::move(parts.info)), schedule_(std::move(parts.schedule)) {}
+
+  virtual std::vector<Alarm> evaluate(const StepInput& in) = 0;
+  // The kind's own per-target state follows the slot table's size...
+  virtual void resizeTargets(std::size_t /*slots*/) {}
+  // ...and forgets a gone target.
+  virtual void forget(std::size_t /*slot*/) {}
+  virtual std::vector<Alarm> raiseWhenGone(const StepInput& /*in*/, std::size_t /*slot*/) { return {}; }
+
+  // For Lifecycle::advance: may the target at `slot` raise now
+  // (targetMayRaise; `duplicates`: with the near-duplicate test)?
+  auto mayRaise(const StepInput& in, std::size_t slot, bool duplicates) const {
+    return [this, &in, slot, duplicates] { return targetMayRaise(in, slot, duplicates ? &targets_ : nullptr); };
+  }
+  // May the target at `slot` raise an alarm of its own now: old enough and
+  // measured (EngineOptions::min_target_age_s); with `same_rule`, also no
+  // near-duplicate of a target whose alarm of this rule is active
+  // (duplicate_radius_m).
+  static bool targetMayRaise(const StepInput& in, std::size_t slot, const std::vector<Cause>* same_rule);
+
+  const config::Rule config_;
+  Lifecycle life_;
+  std::vector<Cause> targets_;            // by slot
+  std::map<std::string, Cause> named_;    // crowding: its zone; camera_health: by camera id
+
+ private:
+  DailySchedule schedule_;
+};
+
+// The target's part of an alarm: its id, where it is, the cameras that saw
+// it and, in a RAISED (or every message with path_in_updates), its path.
+void fillTarget(Alarm& a, const Slot& s, const EngineOptions& options);
+// "%.1f", for messages.
+std::string oneDecimal(double v);
+
+// Each kind's rule (its file in rules/).
+std::unique_ptr<Rule> zoneIntrusionRule(RuleParts parts, Polygon zone);
+std::unique_ptr<Rule> loiteringRule(RuleParts parts, Polygon zone);
+std::unique_ptr<Rule> speedRule(RuleParts parts);
+std::unique_ptr<Rule> tripwireRule(RuleParts parts, Segment wire);
+std::unique_ptr<Rule> crowdingRule(RuleParts parts, Polygon zone);
+std::unique_ptr<Rule> targetLostRule(RuleParts parts, Polygon zone);
+// `site_cameras`: the site's enabled cameras, watched when the rule names none.
+std::unique_ptr<Rule> cameraHealthRule(RuleParts parts, std::vector<std::string> site_cameras);
+
+}  // namespace panoptes::alarm

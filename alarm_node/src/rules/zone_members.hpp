@@ -1,0 +1,43 @@
+#pragma once
+// Which targets are in a zone, with hysteresis: a target is in when its
+// position is inside the polygon, and out when it is more than `hysteresis`
+// metres outside it (zone_intrusion, loitering, crowding, target_lost).
+
+#include <cstddef>
+#include <vector>
+
+#include "panoptes/alarm/geometry.hpp"
+#include "slots.hpp"
+
+namespace panoptes::alarm {
+
+struct Membership {
+  bool inside = false;
+  Nanos since = 0;   // in since
+};
+
+class ZoneMembers {
+ public:
+  ZoneMembers(Polygon zone, double hysteresis) : zone_(std::move(zone)), hysteresis_(hysteresis) {}
+  // The target at `slot` is at p at t; true while it is in. (Inline: every
+  // zone rule calls it for every target at every step.)
+  bool update(std::size_t slot, Vec2 p, Nanos t) {
+    Membership& m = members_[slot];
+    if (!m.inside) {
+      if (zone_.contains(p)) m = {true, t};
+    } else if (!zone_.nearBox(p, hysteresis_) || (!zone_.contains(p) && zone_.distanceToEdge(p) > hysteresis_)) {
+      m.inside = false;
+    }
+    return m.inside;
+  }
+  const Membership& operator[](std::size_t slot) const { return members_[slot]; }
+  void resize(std::size_t slots) { members_.resize(slots); }
+  void forget(std::size_t slot) { members_[slot] = Membership{}; }
+
+ private:
+  Polygon zone_;
+  double hysteresis_;
+  std::vector<Membership> members_;  // by slot
+};
+
+}  // namespace panoptes::alarm
