@@ -4,15 +4,14 @@
 #include <algorithm>
 #include <set>
 
-#include "rules/rule.hpp"
-#include "rules/zone_members.hpp"
+#include "rules/zone_rule.hpp"
 
 namespace panoptes::alarm {
 namespace {
 
-class Crowding final : public Rule {
+class Crowding final : public ZoneRule {
  public:
-  Crowding(RuleParts parts, Polygon zone) : Rule(std::move(parts)), members_(std::move(zone), config_.hysteresis()) {}
+  using ZoneRule::ZoneRule;
 
  private:
   std::vector<Alarm> evaluate(const StepInput& in) override {
@@ -54,10 +53,6 @@ class Crowding final : public Rule {
     if (change) out.push_back(std::move(*change));
     return out;
   }
-  void resizeTargets(std::size_t slots) override { members_.resize(slots); }
-  void forget(std::size_t slot) override { members_.forget(slot); }
-
-  ZoneMembers members_;
 };
 
 }  // namespace

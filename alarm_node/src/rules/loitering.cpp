@@ -1,46 +1,32 @@
 // loitering: a target in the zone (ZoneMembers' hysteresis) longer than
 // dwell_s; the evidence value is the dwell so far.
-#include "rules/rule.hpp"
-#include "rules/zone_members.hpp"
+#include "rules/zone_rule.hpp"
 
 namespace panoptes::alarm {
 namespace {
 
-class Loitering final : public Rule {
+class Loitering final : public ZoneRule {
  public:
   Loitering(RuleParts parts, Polygon zone)
-      : Rule(std::move(parts)),
-        members_(std::move(zone), config_.hysteresis()),
-        dwell_(fromSeconds(config_.dwell_s())) {}
+      : ZoneRule(std::move(parts), std::move(zone)), dwell_(fromSeconds(config_.dwell_s())) {}
 
  private:
   std::vector<Alarm> evaluate(const StepInput& in) override {
-    std::vector<Alarm> out;
-    for (const std::size_t i : in.slots.present()) {
-      const Slot& s = in.slots[i];
-      Cause& c = targets_[i];
-      const bool inside = members_.update(i, s.pos, in.t);
-      const Nanos since = members_[i].since;
-      const bool cond = inside && in.t - since >= dwell_;
-      if (!cond && c.idle()) continue;
-      auto change = life_.advance(c, {s.id, nullptr}, cond, false, in.t, "left the zone", mayRaise(in, i, true),
-                                  [&](Alarm& a) {
-                                    fillTarget(a, s, in.options);
-                                    const double dwell = toSeconds(in.t - since);
-                                    a.evidence.value = dwell;
-                                    a.evidence.threshold = config_.dwell_s();
-                                    a.message = "target " + std::to_string(s.id) + " loitering in zone '" +
-                                                life_.rule().place_id + "' for " + oneDecimal(dwell) +
-                                                " s (limit " + oneDecimal(config_.dwell_s()) + " s)";
-                                  });
-      if (change) out.push_back(std::move(*change));
-    }
-    return out;
+    return eachTarget(
+        in, "left the zone",
+        [&](std::size_t i, const Slot& s, const Cause&) {
+          return members_.update(i, s.pos, in.t) && in.t - members_[i].since >= dwell_;
+        },
+        [&](Alarm& a, std::size_t i, const Slot& s) {
+          fillTarget(a, s, in.options);
+          const double dwell = toSeconds(in.t - members_[i].since);
+          a.evidence.value = dwell;
+          a.evidence.threshold = config_.dwell_s();
+          a.message = "target " + std::to_string(s.id) + " loitering in zone '" + life_.rule().place_id + "' for " +
+                      oneDecimal(dwell) + " s (limit " + oneDecimal(config_.dwell_s()) + " s)";
+        });
   }
-  void resizeTargets(std::size_t slots) override { members_.resize(slots); }
-  void forget(std::size_t slot) override { members_.forget(slot); }
 
-  ZoneMembers members_;
   Nanos dwell_;
 };
 

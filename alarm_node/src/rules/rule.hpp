@@ -65,6 +65,23 @@ class Rule {
   virtual void forget(std::size_t /*slot*/) {}
   virtual std::vector<Alarm> raiseWhenGone(const StepInput& /*in*/, std::size_t /*slot*/) { return {}; }
 
+  // A lasting condition of each present target (zone_intrusion, loitering,
+  // speed): `holds(slot, target, cause)` at this step, `fill(alarm, slot,
+  // target)` for its RAISED and UPDATED; the near-duplicate test applies.
+  template <class Holds, class Fill>
+  std::vector<Alarm> eachTarget(const StepInput& in, const char* end_reason, Holds&& holds, Fill&& fill) {
+    std::vector<Alarm> out;
+    for (const std::size_t i : in.slots.present()) {
+      const Slot& s = in.slots[i];
+      Cause& c = targets_[i];
+      const bool condition = holds(i, s, c);
+      if (!condition && c.idle()) continue;
+      auto change = life_.advance(c, {s.id, nullptr}, condition, false, in.t, end_reason, mayRaise(in, i, true),
+                                  [&](Alarm& a) { fill(a, i, s); });
+      if (change) out.push_back(std::move(*change));
+    }
+    return out;
+  }
   // For Lifecycle::advance: may the target at `slot` raise now
   // (targetMayRaise; `duplicates`: with the near-duplicate test)?
   auto mayRaise(const StepInput& in, std::size_t slot, bool duplicates) const {

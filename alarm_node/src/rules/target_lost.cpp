@@ -1,15 +1,14 @@
 // target_lost: a target that was in the zone (ZoneMembers' hysteresis) for
 // at least debounce_s is gone (deleted, or absent longer than
 // EngineOptions::absent_grace_s); a momentary alarm.
-#include "rules/rule.hpp"
-#include "rules/zone_members.hpp"
+#include "rules/zone_rule.hpp"
 
 namespace panoptes::alarm {
 namespace {
 
-class TargetLost final : public Rule {
+class TargetLost final : public ZoneRule {
  public:
-  TargetLost(RuleParts parts, Polygon zone) : Rule(std::move(parts)), members_(std::move(zone), config_.hysteresis()) {}
+  using ZoneRule::ZoneRule;
 
  private:
   std::vector<Alarm> evaluate(const StepInput& in) override {
@@ -26,10 +25,6 @@ class TargetLost final : public Rule {
       a.message = "target " + std::to_string(s.id) + " lost in zone '" + life_.rule().place_id + "'";
     });
   }
-  void resizeTargets(std::size_t slots) override { members_.resize(slots); }
-  void forget(std::size_t slot) override { members_.forget(slot); }
-
-  ZoneMembers members_;
 };
 
 }  // namespace

@@ -1,38 +1,24 @@
 // zone_intrusion: a target in the zone (ZoneMembers' hysteresis) raises
 // after debounce_s and clears when it leaves.
-#include "rules/rule.hpp"
-#include "rules/zone_members.hpp"
+#include "rules/zone_rule.hpp"
 
 namespace panoptes::alarm {
 namespace {
 
-class ZoneIntrusion final : public Rule {
+class ZoneIntrusion final : public ZoneRule {
  public:
-  ZoneIntrusion(RuleParts parts, Polygon zone)
-      : Rule(std::move(parts)), members_(std::move(zone), config_.hysteresis()) {}
+  using ZoneRule::ZoneRule;
 
  private:
   std::vector<Alarm> evaluate(const StepInput& in) override {
-    std::vector<Alarm> out;
-    for (const std::size_t i : in.slots.present()) {
-      const Slot& s = in.slots[i];
-      Cause& c = targets_[i];
-      const bool inside = members_.update(i, s.pos, in.t);
-      if (!inside && c.idle()) continue;
-      auto change = life_.advance(c, {s.id, nullptr}, inside, false, in.t, "left the zone", mayRaise(in, i, true),
-                                  [&](Alarm& a) {
-                                    fillTarget(a, s, in.options);
-                                    a.message = "target " + std::to_string(s.id) + " in zone '" +
-                                                life_.rule().place_id + "'";
-                                  });
-      if (change) out.push_back(std::move(*change));
-    }
-    return out;
+    return eachTarget(
+        in, "left the zone",
+        [&](std::size_t i, const Slot& s, const Cause&) { return members_.update(i, s.pos, in.t); },
+        [&](Alarm& a, std::size_t, const Slot& s) {
+          fillTarget(a, s, in.options);
+          a.message = "target " + std::to_string(s.id) + " in zone '" + life_.rule().place_id + "'";
+        });
   }
-  void resizeTargets(std::size_t slots) override { members_.resize(slots); }
-  void forget(std::size_t slot) override { members_.forget(slot); }
-
-  ZoneMembers members_;
 };
 
 }  // namespace

@@ -1,12 +1,14 @@
 #pragma once
-// Which targets are in a zone, with hysteresis: a target is in when its
+// The rules on a zone (zone_intrusion, loitering, crowding, target_lost):
+// which targets are in it, with hysteresis. A target is in when its
 // position is inside the polygon, and out when it is more than `hysteresis`
-// metres outside it (zone_intrusion, loitering, crowding, target_lost).
+// metres outside it.
 
 #include <cstddef>
 #include <vector>
 
 #include "panoptes/alarm/geometry.hpp"
+#include "rules/rule.hpp"
 #include "slots.hpp"
 
 namespace panoptes::alarm {
@@ -38,6 +40,19 @@ class ZoneMembers {
   Polygon zone_;
   double hysteresis_;
   std::vector<Membership> members_;  // by slot
+};
+
+// A rule whose targets are the members of its zone.
+class ZoneRule : public Rule {
+ public:
+  ZoneRule(RuleParts parts, Polygon zone)
+      : Rule(std::move(parts)), members_(std::move(zone), config_.hysteresis()) {}
+
+ protected:
+  void resizeTargets(std::size_t slots) override { members_.resize(slots); }
+  void forget(std::size_t slot) override { members_.forget(slot); }
+
+  ZoneMembers members_;
 };
 
 }  // namespace panoptes::alarm
