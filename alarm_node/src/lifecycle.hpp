@@ -7,13 +7,14 @@
 // made, in order; the rule evaluators (rules/) collect them.
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "panoptes/alarm/types.hpp"
-#include "slots.hpp"
+#include "panoptes/common/time.hpp"
 
 namespace panoptes::alarm {
 
@@ -21,7 +22,7 @@ namespace panoptes::alarm {
 struct Cause {
   bool condition = false;        // the rule's condition held at the last step
   Nanos condition_since = 0;     // since when, without a break
-  Nanos cooldown_until = kNever; // no RAISED before this
+  Nanos cooldown_until = std::numeric_limits<Nanos>::min();  // no RAISED before this
   Nanos last_update_ns = 0;
   std::unique_ptr<Alarm> alarm;  // the active alarm, if any
   bool idle() const { return !condition && !alarm; }

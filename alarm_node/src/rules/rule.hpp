@@ -63,6 +63,7 @@ class Rule {
   virtual void resizeTargets(std::size_t /*slots*/) {}
   // ...and forgets a gone target.
   virtual void forget(std::size_t /*slot*/) {}
+  // What the kind raises for a target that goes (target_lost).
   virtual std::vector<Alarm> raiseWhenGone(const StepInput& /*in*/, std::size_t /*slot*/) { return {}; }
 
   // A lasting condition of each present target (zone_intrusion, loitering,
@@ -76,16 +77,12 @@ class Rule {
       Cause& c = targets_[i];
       const bool condition = holds(i, s, c);
       if (!condition && c.idle()) continue;
-      auto change = life_.advance(c, {s.id, nullptr}, condition, false, in.t, end_reason, mayRaise(in, i, true),
-                                  [&](Alarm& a) { fill(a, i, s); });
+      auto change = life_.advance(
+          c, {s.id, nullptr}, condition, false, in.t, end_reason, [&] { return targetMayRaise(in, i, &targets_); },
+          [&](Alarm& a) { fill(a, i, s); });
       if (change) out.push_back(std::move(*change));
     }
     return out;
-  }
-  // For Lifecycle::advance: may the target at `slot` raise now
-  // (targetMayRaise; `duplicates`: with the near-duplicate test)?
-  auto mayRaise(const StepInput& in, std::size_t slot, bool duplicates) const {
-    return [this, &in, slot, duplicates] { return targetMayRaise(in, slot, duplicates ? &targets_ : nullptr); };
   }
   // May the target at `slot` raise an alarm of its own now: old enough and
   // measured (EngineOptions::min_target_age_s); with `same_rule`, also no
@@ -93,7 +90,7 @@ class Rule {
   // (duplicate_radius_m).
   static bool targetMayRaise(const StepInput& in, std::size_t slot, const std::vector<Cause>* same_rule);
 
-  const config::Rule config_;
+  const config::Rule config_;             // the kind's settings
   Lifecycle life_;
   std::vector<Cause> targets_;            // by slot
   std::map<std::string, Cause> named_;    // crowding: its zone; camera_health: by camera id
