@@ -1,7 +1,11 @@
 # alarm_node: rules, alarm lifecycle and sinks.
-#   panoptes_alarm        the core: rules on 3-D targets, alarm lifecycle (no DDS, no clock)
+#   panoptes_alarm        the core: rules on 3-D targets, alarm lifecycle (no DDS, no clock):
+#                         engine.cpp (build, step), lifecycle, slots (the slot table),
+#                         rules/ (one evaluator per rule kind)
 #   panoptes_alarm_snapshot  JPEG crops of a target from the latest frames (no DDS)
 #   panoptes_alarm_sinks  log, JSON lines, webhook (libcurl), MQTT (libmosquitto), command hook
+#   panoptes_alarm_messages  the node adapter's conversions: Targets3D to the core's targets,
+#                         the core's alarms to msg::Alarm (no DDS; unit-tested)
 #   alarm_node            the executable (node adapter over panoptes_node)
 find_package(PkgConfig REQUIRED)
 find_package(CURL REQUIRED)
@@ -10,9 +14,19 @@ pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)
 add_library(panoptes_alarm STATIC
   src/engine.cpp
   src/geometry.cpp
-  src/schedule.cpp)
-target_include_directories(panoptes_alarm PUBLIC include)
-target_link_libraries(panoptes_alarm PUBLIC panoptes_proto panoptes_util)
+  src/lifecycle.cpp
+  src/schedule.cpp
+  src/slots.cpp
+  src/rules/rule.cpp
+  src/rules/zone_intrusion.cpp
+  src/rules/tripwire.cpp
+  src/rules/loitering.cpp
+  src/rules/speed.cpp
+  src/rules/crowding.cpp
+  src/rules/target_lost.cpp
+  src/rules/camera_health.cpp)
+target_include_directories(panoptes_alarm PUBLIC include PRIVATE src)
+target_link_libraries(panoptes_alarm PUBLIC panoptes_proto panoptes_util PRIVATE panoptes_config)
 target_compile_features(panoptes_alarm PUBLIC cxx_std_20)
 panoptes_warnings(panoptes_alarm)
 
@@ -35,7 +49,13 @@ target_link_libraries(panoptes_alarm_sinks
   PRIVATE CURL::libcurl PkgConfig::MOSQUITTO)
 panoptes_warnings(panoptes_alarm_sinks)
 
+add_library(panoptes_alarm_messages STATIC node/messages.cpp)
+target_include_directories(panoptes_alarm_messages PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(panoptes_alarm_messages PUBLIC panoptes_proto panoptes_alarm)
+panoptes_warnings(panoptes_alarm_messages)
+
 add_executable(alarm_node main.cpp node/alarm_node.cpp)
 target_include_directories(alarm_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(alarm_node PRIVATE panoptes_node panoptes_alarm panoptes_alarm_sinks panoptes_alarm_snapshot)
+target_link_libraries(alarm_node PRIVATE panoptes_node panoptes_alarm panoptes_alarm_messages panoptes_alarm_sinks
+  panoptes_alarm_snapshot)
 panoptes_warnings(alarm_node)

@@ -1,164 +1,35 @@
+// The engine: the site's rules built once (each kind in rules/), then each
+// step in order: schedules, cameras seen, the targets into the slot table
+// (slots.hpp), every rule, and the targets gone in the step.
 #include "panoptes/alarm/engine.hpp"
 
 #include <algorithm>
-#include <cmath>
-#include <cstdio>
-#include <deque>
-#include <limits>
 #include <map>
-#include <set>
-#include <unordered_map>
 
-#include "panoptes/alarm/geometry.hpp"
-#include "panoptes/alarm/schedule.hpp"
-#include "panoptes/common/time.hpp"
+#include "panoptes/common/config.hpp"
+#include "rules/rule.hpp"
+#include "slots.hpp"
 
 namespace panoptes::alarm {
 namespace {
 
-using Nanos = std::int64_t;
-constexpr Nanos kNever = std::numeric_limits<Nanos>::min();
-
-
-std::string number(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.1f", v);
-  return buf;
+// One of the three severities checkAlarmRules allows.
+Severity severityOf(const std::string& s) {
+  if (s == "info") return Severity::Info;
+  if (s == "critical") return Severity::Critical;
+  return Severity::Warning;
 }
 
-// Segment::signedDistance with the normal computed once.
-struct Line {
-  Vec2 a;
-  Vec2 normal;  // unit, pointing to the left of a->b
-  Line() = default;
-  explicit Line(const Segment& s) : a(s.a) {
-    const double len = s.length();
-    normal = len > 0 ? Vec2{-(s.b.y - s.a.y) / len, (s.b.x - s.a.x) / len} : Vec2{};
-  }
-  double signedDistance(Vec2 p) const { return (p.x - a.x) * normal.x + (p.y - a.y) * normal.y; }
-};
-
-// One possible alarm (a rule and a target, zone or camera) and its lifecycle.
-struct Cause {
-  bool condition = false;        // the rule's condition held at the last step
-  Nanos condition_since = 0;     // since when, without a break
-  Nanos cooldown_until = kNever; // no RAISED before this
-  Nanos last_update_ns = 0;
-  std::unique_ptr<msg::Alarm> alarm;  // the active alarm, if any
-  bool idle() const { return !condition && !alarm; }
-};
-
-// Zone membership with hysteresis: in when inside the polygon, out when
-// more than `hysteresis` metres outside it.
-struct Membership {
-  bool inside = false;
-  Nanos since = 0;
-};
-
-// A rule's state for one target.
-struct TargetRuleState {
-  Cause cause;
-  Membership zone;
-  int last_side = 0;        // tripwire: confirmed side, +1 left of a->b, -1 right, 0 unknown
-  int pending_side = 0;     // tripwire: side of a crossing awaiting debounce
-  Nanos pending_since = 0;
-};
-
-// What a cause is, for alarm ids and messages.
-struct CauseKey {
-  std::uint64_t target_id = 0;
-  const std::string* name = nullptr;  // zone or camera id; null: a target
-  std::string str() const { return name ? *name : "t" + std::to_string(target_id); }
-};
-
-struct RuleRuntime {
-  config::Rule config;
-  std::string id;
-  std::string kind_name;
-  msg::Severity severity = msg::WARNING;
-  int zone = -1;                 // index into Impl::zones
-  std::string place_id;          // zone or tripwire id
-  Segment tripwire;
-  Line tripwire_line;            // the same, with its normal precomputed
-  DailySchedule schedule;
-  Nanos debounce = 0;
-  Nanos cooldown = 0;
-  Nanos dwell = 0;
-  Nanos timeout = 0;
-  double hysteresis = 0;
-  bool open = true;              // inside its schedule at the last step
-  std::vector<TargetRuleState> targets;    // by slot
-  Cause crowd;                              // crowding
-  std::map<std::string, Cause> cameras;     // camera health, by camera id
-};
-
-// A live target, at a slot index shared by every rule's state vector.
-struct Slot {
-  bool used = false;
-  std::uint64_t id = 0;
-  Vec2 pos;
-  Vec2 prev_pos;
-  bool has_prev = false;
-  Vec3 position;
-  Vec3 velocity;
-  std::vector<std::string> cameras;
-  Nanos last_seen = 0;
-  Nanos first_seen = 0;          // fusion's first_seen_ns, or the first step here
-  bool measured = true;          // CONFIRMED in its last step (not COASTING)
-  bool born_near = false;        // first seen within duplicate_radius_m of another target
-  std::uint64_t epoch = 0;       // step number it was last given in
-  bool gone = false;             // deleted or vanished in this step
-  std::deque<Vec3> path;
-  Nanos last_path_ns = kNever;
-};
-
-msg::Severity parseSeverity(const std::string& s, bool* ok) {
-  *ok = true;
-  if (s == "info") return msg::INFO;
-  if (s == "warning") return msg::WARNING;
-  if (s == "critical") return msg::CRITICAL;
-  *ok = false;
-  return msg::SEVERITY_UNSPECIFIED;
+// Every problem checkAlarmRules found, in one Error: the first one's field,
+// and each problem with its field in the message.
+Error siteError(const config::Diagnostics& problems) {
+  const auto& all = problems.items();
+  std::string message = all.front().message;
+  for (std::size_t i = 1; i < all.size(); ++i) message += "; " + all[i].field + ": " + all[i].message;
+  return Error{all.front().field, message};
 }
 
-bool needsZone(config::RuleKind k) {
-  return k == config::RULE_ZONE_INTRUSION || k == config::RULE_LOITERING ||
-         k == config::RULE_CROWDING || k == config::RULE_TARGET_LOST;
-}
-
-const char* directionName(int to_side) { return to_side < 0 ? "a_to_b" : "b_to_a"; }
-
-}  // namespace
-
-Targets targetsFrom(const msg::Targets3D& message) {
-  Targets out;
-  out.reserve(static_cast<std::size_t>(message.targets_size()));
-  for (const msg::Target3D& m : message.targets()) {
-    Target t;
-    t.id = m.global_id();
-    t.position = {m.position().x(), m.position().y(), m.position().z()};
-    t.velocity = {m.velocity().x(), m.velocity().y(), m.velocity().z()};
-    t.cameras.assign(m.cameras().begin(), m.cameras().end());
-    t.first_seen_ns = m.first_seen_ns();
-    switch (m.state()) {
-      case msg::TARGET_TENTATIVE: t.state = TargetState::Tentative; break;
-      case msg::TARGET_COASTING: t.state = TargetState::Coasting; break;
-      case msg::TARGET_DELETED: t.state = TargetState::Deleted; break;
-      default: t.state = TargetState::Confirmed; break;
-    }
-    out.push_back(std::move(t));
-  }
-  return out;
-}
-
-std::vector<CameraSeen> camerasSeenFrom(const msg::Targets3D& message) {
-  std::vector<CameraSeen> out;
-  for (const msg::CameraTiming& c : message.cameras()) {
-    out.push_back({c.camera_id(), message.time_ns() - static_cast<Nanos>(std::llround(c.lag_ms() * 1e6))});
-  }
-  return out;
-}
-
+// "zone_intrusion", "tripwire", ... (the Alarm.rule_kind strings).
 std::string ruleKindName(config::RuleKind kind) {
   switch (kind) {
     case config::RULE_ZONE_INTRUSION: return "zone_intrusion";
@@ -172,623 +43,153 @@ std::string ruleKindName(config::RuleKind kind) {
   return "unknown";
 }
 
+// The zones, tripwires and cameras of a site, for its rules.
+struct Places {
+  std::map<std::string, Polygon> zones;
+  std::map<std::string, Segment> tripwires;
+  std::vector<std::string> cameras;  // enabled
+};
+
+Places placesOf(const config::Site& site) {
+  Places places;
+  for (const config::Zone& z : site.zones()) {
+    std::vector<Vec2> pts;
+    for (const config::Point2D& p : z.points()) pts.push_back({p.x(), p.y()});
+    places.zones.emplace(z.id(), Polygon(std::move(pts)));
+  }
+  for (const config::Tripwire& w : site.tripwires()) {
+    places.tripwires.emplace(w.id(), Segment{{w.a().x(), w.a().y()}, {w.b().x(), w.b().y()}});
+  }
+  for (const config::Camera& c : site.cameras()) {
+    if (c.enabled()) places.cameras.push_back(c.id());
+  }
+  return places;
+}
+
+// The rule of its kind; the zone or tripwire it names exists
+// (checkAlarmRules). Null for a rule without a kind.
+std::unique_ptr<Rule> makeRule(RuleParts parts, const Places& places) {
+  const config::RuleKind kind = parts.config.kind();
+  const std::string zone = parts.config.zone();
+  switch (kind) {
+    case config::RULE_ZONE_INTRUSION: return zoneIntrusionRule(std::move(parts), places.zones.at(zone));
+    case config::RULE_LOITERING: return loiteringRule(std::move(parts), places.zones.at(zone));
+    case config::RULE_CROWDING: return crowdingRule(std::move(parts), places.zones.at(zone));
+    case config::RULE_TARGET_LOST: return targetLostRule(std::move(parts), places.zones.at(zone));
+    case config::RULE_SPEED: return speedRule(std::move(parts));
+    case config::RULE_CAMERA_HEALTH: return cameraHealthRule(std::move(parts), places.cameras);
+    case config::RULE_TRIPWIRE: {
+      const Segment wire = places.tripwires.at(parts.config.tripwire());
+      return tripwireRule(std::move(parts), wire);
+    }
+  }
+  return nullptr;
+}
+
+}  // namespace
+
 struct Engine::Impl {
+  explicit Impl(const EngineOptions& o) : options(o), slots(o) {}
+
+  std::vector<Alarm> run(const Targets* targets, Nanos t, const StepContext& context);
+
   EngineOptions options;
-  std::vector<Polygon> zones;
-  std::vector<std::string> site_cameras;
-  std::vector<RuleRuntime> rules;
-  std::vector<Slot> slots;
-  std::vector<std::size_t> free_slots;
-  std::unordered_map<std::uint64_t, std::size_t> slot_of;
-  std::vector<std::size_t> present;
-  std::vector<std::size_t> gone;
+  std::vector<std::unique_ptr<Rule>> rules;
+  SlotTable slots;
   std::map<std::string, Nanos> camera_last_seen;
-  std::uint64_t epoch = 0;
   Nanos first_step_ns = kNever;
-  std::vector<msg::Alarm>* out = nullptr;
-  static constexpr std::size_t kNoSlot = static_cast<std::size_t>(-1);
-  std::size_t current_slot = kNoSlot;  // the target whose rule state advance() works on
-
-  // May the target at slot i raise an alarm of rule r now (EngineOptions)?
-  bool targetMayRaise(const RuleRuntime& r, std::size_t i, Nanos t) const {
-    const Slot& s = slots[i];
-    if (!s.measured || t - s.first_seen < fromSeconds(options.min_target_age_s)) return false;
-    const double radius = options.duplicate_radius_m;
-    const auto kind = r.config.kind();
-    if (radius <= 0 || !(kind == config::RULE_ZONE_INTRUSION || kind == config::RULE_LOITERING ||
-                         kind == config::RULE_SPEED)) {
-      return true;
-    }
-    if (!s.born_near) return true;
-    for (std::size_t k = 0; k < slots.size(); ++k) {
-      if (k == i || !slots[k].used || !r.targets[k].cause.alarm) continue;
-      if (std::hypot(slots[k].pos.x - s.pos.x, slots[k].pos.y - s.pos.y) <= radius) return false;
-    }
-    return true;
-  }
-
-  // --- lifecycle -----------------------------------------------------------
-
-  template <class Fill>
-  void raise(RuleRuntime& r, Cause& c, const CauseKey& key, Nanos t, Fill&& fill) {
-    auto a = std::make_unique<msg::Alarm>();
-    a->set_alarm_id(r.id + "/" + key.str() + "/" + std::to_string(t));
-    a->set_rule_id(r.id);
-    a->set_rule_kind(r.kind_name);
-    a->set_state(msg::RAISED);
-    a->set_severity(r.severity);
-    a->set_zone_id(r.place_id);
-    a->set_raised_time_ns(t);
-    a->set_time_ns(t);
-    fill(*a);
-    out->push_back(*a);
-    c.alarm = std::move(a);
-    c.last_update_ns = t;
-  }
-
-  // `reason` empty: a momentary alarm, its message stays as it was.
-  void clear(const RuleRuntime& r, Cause& c, Nanos t, const char* reason) {
-    msg::Alarm& a = *c.alarm;
-    a.set_state(msg::CLEARED);
-    a.set_time_ns(t);
-    if (*reason) a.set_message(std::string("ended (") + reason + "): " + a.message());
-    out->push_back(a);
-    c.alarm.reset();
-    c.cooldown_until = t + r.cooldown;
-  }
-
-  // One step of a lasting condition: debounce, cooldown, schedule, updates.
-  template <class Fill>
-  void advance(RuleRuntime& r, Cause& c, const CauseKey& key, bool condition,
-               bool evidence_changed, Nanos t, const char* end_reason, Fill&& fill) {
-    if (!condition) {
-      c.condition = false;
-      if (c.alarm) clear(r, c, t, end_reason);
-      return;
-    }
-    if (!c.condition) {
-      c.condition = true;
-      c.condition_since = t;
-    }
-    if (!c.alarm) {
-      if (r.open && t - c.condition_since >= r.debounce && t >= c.cooldown_until &&
-          (current_slot == kNoSlot || targetMayRaise(r, current_slot, t))) {
-        raise(r, c, key, t, fill);
-      }
-      return;
-    }
-    if (evidence_changed || t - c.last_update_ns >= fromSeconds(options.update_period_s)) {
-      msg::Alarm& a = *c.alarm;
-      a.set_state(msg::UPDATED);
-      a.set_time_ns(t);
-      a.set_update_count(a.update_count() + 1);
-      fill(a);
-      out->push_back(a);
-      c.last_update_ns = t;
-    }
-  }
-
-  // A momentary event (tripwire crossing, target lost): RAISED and CLEARED.
-  template <class Fill>
-  void fire(RuleRuntime& r, Cause& c, const CauseKey& key, Nanos t, Fill&& fill) {
-    if (!r.open || t < c.cooldown_until) return;
-    raise(r, c, key, t, fill);
-    clear(r, c, t, "");
-  }
-
-  // --- evidence --------------------------------------------------------------
-
-  void fillTarget(msg::Alarm& a, const Slot& s) const {
-    a.clear_target_ids();
-    a.add_target_ids(s.id);
-    a.mutable_where()->set_x(s.position.x);
-    a.mutable_where()->set_y(s.position.y);
-    a.mutable_where()->set_z(s.position.z);
-    msg::Evidence& e = *a.mutable_evidence();
-    e.clear_cameras();
-    for (const std::string& cam : s.cameras) e.add_cameras(cam);
-    e.clear_path();
-    if (a.state() == msg::UPDATED && !options.path_in_updates) return;
-    for (const Vec3& p : s.path) {
-      msg::Point3& q = *e.add_path();
-      q.set_x(p.x);
-      q.set_y(p.y);
-      q.set_z(p.z);
-    }
-  }
-
-  // --- rules -----------------------------------------------------------------
-
-  bool updateMembership(const RuleRuntime& r, Membership& m, Vec2 p, Nanos t) const {
-    const Polygon& zone = zones[static_cast<std::size_t>(r.zone)];
-    if (!m.inside) {
-      if (zone.contains(p)) m = {true, t};
-    } else if (!zone.nearBox(p, r.hysteresis) ||
-               (!zone.contains(p) && zone.distanceToEdge(p) > r.hysteresis)) {
-      m.inside = false;
-    }
-    return m.inside;
-  }
-
-  void zoneIntrusion(RuleRuntime& r, std::size_t i, Nanos t) {
-    TargetRuleState& st = r.targets[i];
-    const Slot& s = slots[i];
-    const bool in = updateMembership(r, st.zone, s.pos, t);
-    if (!in && st.cause.idle()) return;
-    advance(r, st.cause, {s.id, nullptr}, in, false, t, "left the zone", [&](msg::Alarm& a) {
-      fillTarget(a, s);
-      a.set_message("target " + std::to_string(s.id) + " in zone '" + r.place_id + "'");
-    });
-  }
-
-  void loitering(RuleRuntime& r, std::size_t i, Nanos t) {
-    TargetRuleState& st = r.targets[i];
-    const Slot& s = slots[i];
-    const bool in = updateMembership(r, st.zone, s.pos, t);
-    const bool cond = in && t - st.zone.since >= r.dwell;
-    if (!cond && st.cause.idle()) return;
-    advance(r, st.cause, {s.id, nullptr}, cond, false, t, "left the zone", [&](msg::Alarm& a) {
-      fillTarget(a, s);
-      const double dwell = toSeconds(t - st.zone.since);
-      a.mutable_evidence()->set_value(dwell);
-      a.mutable_evidence()->set_threshold(r.config.dwell_s());
-      a.set_message("target " + std::to_string(s.id) + " loitering in zone '" + r.place_id +
-                    "' for " + number(dwell) + " s (limit " + number(r.config.dwell_s()) + " s)");
-    });
-  }
-
-  void speed(RuleRuntime& r, std::size_t i, Nanos t) {
-    TargetRuleState& st = r.targets[i];
-    const Slot& s = slots[i];
-    const double v2 = s.velocity.x * s.velocity.x + s.velocity.y * s.velocity.y;
-    const double limit = r.config.speed_mps();
-    const double low = std::max(0.0, limit - r.hysteresis);
-    const bool cond = st.cause.condition ? v2 >= low * low : v2 > limit * limit;
-    if (!cond && st.cause.idle()) return;
-    const double v = std::sqrt(v2);
-    advance(r, st.cause, {s.id, nullptr}, cond, false, t, "slowed down", [&](msg::Alarm& a) {
-      fillTarget(a, s);
-      a.mutable_evidence()->set_value(v);
-      a.mutable_evidence()->set_threshold(limit);
-      a.set_message("target " + std::to_string(s.id) + " moving at " + number(v) +
-                    " m/s (limit " + number(limit) + " m/s)");
-    });
-  }
-
-  // The side a target is on is "confirmed" once it is beyond the band of
-  // +-hysteresis/2 around the line (or at first sight). A crossing of the
-  // segment away from the confirmed side is pending until, debounce_s
-  // later, the target is beyond the band on the new side; coming back
-  // beyond the band on the old side cancels it.
-  void tripwire(RuleRuntime& r, std::size_t i, Nanos t) {
-    TargetRuleState& st = r.targets[i];
-    const Slot& s = slots[i];
-    const double d = r.tripwire_line.signedDistance(s.pos);
-    const int side = (d > 0) - (d < 0);
-    const double half_band = r.hysteresis / 2;
-    const int banded = d > half_band ? 1 : d < -half_band ? -1 : 0;
-    if (st.pending_side != 0) {
-      if (banded == -st.pending_side) {
-        st.pending_side = 0;  // went back before the crossing was confirmed
-      } else if (banded == st.pending_side && t - st.pending_since >= r.debounce &&
-                 targetMayRaise(r, i, t)) {
-        const int to = st.pending_side;
-        st.pending_side = 0;
-        st.last_side = to;
-        fire(r, st.cause, {s.id, nullptr}, t, [&](msg::Alarm& a) {
-          fillTarget(a, s);
-          a.mutable_evidence()->set_direction(directionName(to));
-          a.mutable_evidence()->set_value(std::hypot(s.velocity.x, s.velocity.y));
-          a.set_message("target " + std::to_string(s.id) + " crossed tripwire '" + r.place_id +
-                        "' " + directionName(to));
-        });
-      }
-      return;
-    }
-    if (st.last_side == 0) {
-      st.last_side = side;  // first sight (0 only exactly on the line)
-      return;
-    }
-    if (side == -st.last_side && s.has_prev && r.tripwire.intersects(s.prev_pos, s.pos)) {
-      const config::Direction dir = side < 0 ? config::A_TO_B : config::B_TO_A;
-      if (r.config.direction() == config::DIRECTION_ANY || r.config.direction() == dir) {
-        st.pending_side = side;
-        st.pending_since = t;
-      } else if (banded == side) {
-        st.last_side = side;  // crossed the other way: no alarm for this rule
-      }
-    } else if (banded == -st.last_side) {
-      st.last_side = banded;  // went round the segment's end
-    }
-  }
-
-  void crowding(RuleRuntime& r, Nanos t) {
-    for (const std::size_t i : present) updateMembership(r, r.targets[i].zone, slots[i].pos, t);
-    std::vector<std::size_t> inside;
-    for (std::size_t i = 0; i < slots.size(); ++i) {
-      if (slots[i].used && !slots[i].gone && r.targets[i].zone.inside) inside.push_back(i);
-    }
-    const double count = static_cast<double>(inside.size());
-    const double limit = r.config.max_count();
-    const bool cond =
-        r.crowd.condition ? count > limit * (1.0 - r.hysteresis) : count > limit;
-    if (!cond && r.crowd.idle()) return;
-    std::vector<std::uint64_t> ids;
-    for (const std::size_t i : inside) ids.push_back(slots[i].id);
-    std::sort(ids.begin(), ids.end());
-    const bool changed =
-        r.crowd.alarm && !std::equal(ids.begin(), ids.end(), r.crowd.alarm->target_ids().begin(),
-                                     r.crowd.alarm->target_ids().end());
-    advance(r, r.crowd, {0, &r.place_id}, cond, changed, t, "the crowd dispersed",
-            [&](msg::Alarm& a) {
-              a.clear_target_ids();
-              for (const std::uint64_t id : ids) a.add_target_ids(id);
-              Vec3 mean;
-              std::set<std::string> cams;
-              for (const std::size_t i : inside) {
-                mean.x += slots[i].position.x / count;
-                mean.y += slots[i].position.y / count;
-                mean.z += slots[i].position.z / count;
-                cams.insert(slots[i].cameras.begin(), slots[i].cameras.end());
-              }
-              a.mutable_where()->set_x(mean.x);
-              a.mutable_where()->set_y(mean.y);
-              a.mutable_where()->set_z(mean.z);
-              msg::Evidence& e = *a.mutable_evidence();
-              e.clear_cameras();
-              for (const std::string& cam : cams) e.add_cameras(cam);
-              e.set_value(count);
-              e.set_threshold(limit);
-              a.set_message(std::to_string(ids.size()) + " targets in zone '" + r.place_id +
-                            "' (limit " + std::to_string(r.config.max_count()) + ")");
-            });
-  }
-
-  void cameraHealth(RuleRuntime& r, Nanos t) {
-    auto check = [&](const std::string& cam) {
-      const auto seen = camera_last_seen.find(cam);
-      const Nanos last = seen != camera_last_seen.end() ? seen->second : first_step_ns;
-      const Nanos silence = t - last;
-      const bool cond = silence >= r.timeout;
-      Cause& c = r.cameras[cam];
-      advance(r, c, {0, &cam}, cond, false, t, "camera seen again", [&](msg::Alarm& a) {
-        a.mutable_evidence()->clear_cameras();
-        a.mutable_evidence()->add_cameras(cam);
-        a.mutable_evidence()->set_value(toSeconds(silence));
-        a.mutable_evidence()->set_threshold(r.config.timeout_s());
-        a.set_message("camera " + cam + " silent for " + number(toSeconds(silence)) + " s (limit " +
-                      number(r.config.timeout_s()) + " s)");
-      });
-    };
-    if (!r.config.camera().empty()) {
-      check(r.config.camera());
-      return;
-    }
-    std::set<std::string> all(site_cameras.begin(), site_cameras.end());
-    for (const auto& [cam, last] : camera_last_seen) all.insert(cam);
-    for (const std::string& cam : all) check(cam);
-  }
-
-  void targetGone(RuleRuntime& r, std::size_t i, Nanos t) {
-    TargetRuleState& st = r.targets[i];
-    const Slot& s = slots[i];
-    if (st.cause.alarm) clear(r, st.cause, t, "target gone");
-    if (r.config.kind() == config::RULE_TARGET_LOST && st.zone.inside &&
-        s.last_seen - st.zone.since >= r.debounce) {
-      fire(r, st.cause, {s.id, nullptr}, t, [&](msg::Alarm& a) {
-        fillTarget(a, s);
-        a.mutable_evidence()->set_value(toSeconds(s.last_seen - st.zone.since));
-        a.set_message("target " + std::to_string(s.id) + " lost in zone '" + r.place_id + "'");
-      });
-    }
-    st = TargetRuleState{};
-  }
-
-  void closeSchedule(RuleRuntime& r, Nanos t) {
-    for (TargetRuleState& st : r.targets) {
-      if (st.cause.alarm) clear(r, st.cause, t, "outside schedule");
-    }
-    if (r.crowd.alarm) clear(r, r.crowd, t, "outside schedule");
-    for (auto& [cam, c] : r.cameras) {
-      if (c.alarm) clear(r, c, t, "outside schedule");
-    }
-  }
-
-  // --- targets -----------------------------------------------------------------
-
-  std::size_t slotFor(std::uint64_t id) {
-    const auto found = slot_of.find(id);
-    if (found != slot_of.end()) return found->second;
-    std::size_t i;
-    if (!free_slots.empty()) {
-      i = free_slots.back();
-      free_slots.pop_back();
-    } else {
-      i = slots.size();
-      slots.emplace_back();
-      for (RuleRuntime& r : rules) r.targets.emplace_back();
-    }
-    slots[i] = Slot{};
-    slots[i].used = true;
-    slots[i].id = id;
-    slot_of.emplace(id, i);
-    return i;
-  }
-
-  void bind(const Target& target, Nanos t) {
-    const std::size_t i = slotFor(target.id);
-    Slot& s = slots[i];
-    s.has_prev = s.epoch != 0;
-    s.prev_pos = s.pos;
-    s.pos = {target.position.x, target.position.y};
-    s.position = target.position;
-    s.velocity = target.velocity;
-    s.cameras = target.cameras;
-    s.last_seen = t;
-    if (s.epoch == 0) {
-      s.first_seen = target.first_seen_ns > 0 ? std::min<Nanos>(target.first_seen_ns, t) : t;
-      const double radius = options.duplicate_radius_m;
-      for (std::size_t k = 0; radius > 0 && k < slots.size() && !s.born_near; ++k) {
-        s.born_near = k != i && slots[k].used && slots[k].epoch != 0 &&
-                      std::hypot(slots[k].pos.x - s.pos.x, slots[k].pos.y - s.pos.y) <= radius;
-      }
-    }
-    s.measured = target.state != TargetState::Coasting;
-    if (s.epoch == epoch) {  // the same id twice in one step: keep the last
-      present.erase(std::remove(present.begin(), present.end(), i), present.end());
-    }
-    s.epoch = epoch;
-    if (s.last_path_ns == kNever || t - s.last_path_ns >= fromSeconds(options.path_spacing_s)) {
-      s.path.push_back(target.position);
-      while (static_cast<int>(s.path.size()) > options.path_length) s.path.pop_front();
-      s.last_path_ns = t;
-    }
-    if (target.state == TargetState::Deleted) {
-      s.gone = true;
-      gone.push_back(i);
-    } else {
-      present.push_back(i);
-    }
-  }
-
-  std::vector<msg::Alarm> run(const Targets* targets, std::int64_t time_ns,
-                              const StepContext& context);
-
-  void release(std::size_t i) {
-    slot_of.erase(slots[i].id);
-    slots[i] = Slot{};
-    free_slots.push_back(i);
-  }
 };
 
 Engine::Engine(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Engine::Engine(Engine&&) noexcept = default;
+Engine& Engine::operator=(Engine&&) noexcept = default;
 Engine::~Engine() = default;
 
 std::size_t Engine::ruleCount() const { return impl_->rules.size(); }
 
-EngineOrErrors Engine::create(const config::Site& site, EngineOptions options) {
-  EngineOrErrors result;
-  auto impl = std::make_unique<Impl>();
-  impl->options = options;
-  auto error = [&](std::string field, std::string message) {
-    result.errors.push_back({std::move(field), std::move(message)});
-  };
-
-  std::map<std::string, int> zone_index;
-  for (int i = 0; i < site.zones_size(); ++i) {
-    const config::Zone& z = site.zones(i);
-    const std::string field = "zones[" + std::to_string(i) + "]";
-    if (z.id().empty()) error(field + ".id", "zone without id");
-    if (z.points_size() < 3) error(field + ".points", "a zone needs at least 3 points");
-    if (!zone_index.emplace(z.id(), i).second) error(field + ".id", "duplicate zone id '" + z.id() + "'");
-    std::vector<Vec2> pts;
-    for (const config::Point2D& p : z.points()) pts.push_back({p.x(), p.y()});
-    impl->zones.emplace_back(std::move(pts));
+Expected<Engine> Engine::create(const config::Site& site, EngineOptions options) {
+  config::Diagnostics problems;
+  config::checkAlarmRules(site, config::Locations{}, &problems);
+  if (!problems.empty()) return siteError(problems);
+  if (options.update_period_s <= 0 || options.absent_grace_s < 0 || options.path_length < 0 ||
+      options.min_target_age_s < 0 || options.duplicate_radius_m < 0) {
+    return Error{"options", "update_period_s must be > 0; absent_grace_s, path_length, min_target_age_s and "
+                            "duplicate_radius_m >= 0"};
   }
-  std::map<std::string, Segment> tripwires;
-  for (int i = 0; i < site.tripwires_size(); ++i) {
-    const config::Tripwire& w = site.tripwires(i);
-    const std::string field = "tripwires[" + std::to_string(i) + "]";
-    const Segment seg{{w.a().x(), w.a().y()}, {w.b().x(), w.b().y()}};
-    if (w.id().empty()) error(field + ".id", "tripwire without id");
-    if (!w.has_a() || !w.has_b() || seg.length() <= 0) {
-      error(field, "a tripwire needs two distinct points a and b");
-    }
-    if (!tripwires.emplace(w.id(), seg).second) {
-      error(field + ".id", "duplicate tripwire id '" + w.id() + "'");
-    }
-  }
-  std::set<std::string> cameras;
-  for (const config::Camera& c : site.cameras()) {
-    cameras.insert(c.id());
-    if (c.enabled()) impl->site_cameras.push_back(c.id());
-  }
-
-  std::set<std::string> rule_ids;
+  // From here on the site is as checkAlarmRules wants it: every id a rule
+  // names exists, every setting is in range.
+  auto impl = std::make_unique<Impl>(options);
+  const Places places = placesOf(site);
   for (int i = 0; i < site.rules_size(); ++i) {
     const config::Rule& rule = site.rules(i);
     const std::string field = "rules[" + std::to_string(i) + "]";
-    RuleRuntime r;
-    r.config = rule;
-    r.id = rule.id();
-    if (rule.id().empty()) error(field + ".id", "rule without id");
-    if (!rule_ids.insert(rule.id()).second) error(field + ".id", "duplicate rule id '" + rule.id() + "'");
-    if (!rule.has_kind()) error(field + ".kind", "rule without kind");
-    r.kind_name = ruleKindName(rule.kind());
-    if (needsZone(rule.kind())) {
-      const auto z = zone_index.find(rule.zone());
-      if (rule.zone().empty()) {
-        error(field + ".zone", r.kind_name + " rule needs a zone");
-      } else if (z == zone_index.end()) {
-        error(field + ".zone", "unknown zone '" + rule.zone() + "'");
-      } else {
-        r.zone = z->second;
-        r.place_id = rule.zone();
-      }
-    }
-    if (rule.kind() == config::RULE_TRIPWIRE) {
-      const auto w = tripwires.find(rule.tripwire());
-      if (w == tripwires.end()) {
-        error(field + ".tripwire", rule.tripwire().empty()
-                                       ? std::string("tripwire rule needs a tripwire")
-                                       : "unknown tripwire '" + rule.tripwire() + "'");
-      } else {
-        r.tripwire = w->second;
-        r.tripwire_line = Line(w->second);
-        r.place_id = rule.tripwire();
-      }
-    }
-    if (rule.kind() == config::RULE_CAMERA_HEALTH && !rule.camera().empty() && !cameras.empty() &&
-        cameras.count(rule.camera()) == 0) {
-      error(field + ".camera", "unknown camera '" + rule.camera() + "'");
-    }
-    bool severity_ok = false;
-    r.severity = parseSeverity(rule.severity(), &severity_ok);
-    if (!severity_ok) {
-      error(field + ".severity", "severity must be info, warning or critical, not '" +
-                                     rule.severity() + "'");
-    }
-    if (rule.debounce_s() < 0) error(field + ".debounce_s", "must be >= 0");
-    if (rule.cooldown_s() < 0) error(field + ".cooldown_s", "must be >= 0");
-    if (rule.hysteresis() < 0) error(field + ".hysteresis", "must be >= 0");
-    if (rule.kind() == config::RULE_CROWDING && rule.hysteresis() >= 1) {
-      error(field + ".hysteresis", "crowding hysteresis is a fraction below 1");
-    }
-    if (rule.kind() == config::RULE_LOITERING && rule.dwell_s() <= 0) {
-      error(field + ".dwell_s", "must be > 0");
-    }
-    if (rule.kind() == config::RULE_SPEED && rule.speed_mps() <= 0) {
-      error(field + ".speed_mps", "must be > 0");
-    }
-    if (rule.kind() == config::RULE_CAMERA_HEALTH && rule.timeout_s() <= 0) {
-      error(field + ".timeout_s", "must be > 0");
-    }
     std::string schedule_error;
     auto schedule = DailySchedule::parse(rule.schedule(), &schedule_error);
-    if (!schedule) {
-      error(field + "." + schedule_error.substr(0, schedule_error.find(':')),
-            schedule_error.substr(schedule_error.find(':') + 2));
-    } else {
-      r.schedule = std::move(*schedule);
+    if (!schedule) {  // "schedule[k]: what": cannot be after checkAlarmRules, which wants the same HH:MM
+      const std::size_t colon = schedule_error.find(':');
+      return Error{field + "." + schedule_error.substr(0, colon), schedule_error.substr(colon + 2)};
     }
-    r.debounce = fromSeconds(rule.debounce_s());
-    r.cooldown = fromSeconds(rule.cooldown_s());
-    r.dwell = fromSeconds(rule.dwell_s());
-    r.timeout = fromSeconds(rule.timeout_s());
-    r.hysteresis = rule.hysteresis();
-    impl->rules.push_back(std::move(r));
+    const bool zone_rule = rule.kind() == config::RULE_ZONE_INTRUSION || rule.kind() == config::RULE_LOITERING ||
+                           rule.kind() == config::RULE_CROWDING || rule.kind() == config::RULE_TARGET_LOST;
+    RuleInfo info{.id = rule.id(),
+                  .kind_name = ruleKindName(rule.kind()),
+                  .severity = severityOf(rule.severity()),
+                  .place_id = zone_rule                              ? rule.zone()
+                              : rule.kind() == config::RULE_TRIPWIRE ? rule.tripwire()
+                                                                     : std::string(),
+                  .debounce = fromSeconds(rule.debounce_s()),
+                  .cooldown = fromSeconds(rule.cooldown_s()),
+                  .update_period = fromSeconds(options.update_period_s)};
+    auto made = makeRule({std::move(info), std::move(*schedule), rule}, places);
+    if (!made) return Error{field + ".kind", "rule without a kind"};
+    impl->rules.push_back(std::move(made));
   }
-  if (options.update_period_s <= 0 || options.absent_grace_s < 0 || options.path_length < 0 ||
-      options.min_target_age_s < 0 || options.duplicate_radius_m < 0) {
-    error("options", "update_period_s must be > 0; absent_grace_s, path_length, min_target_age_s and "
-                     "duplicate_radius_m >= 0");
-  }
-  if (result.errors.empty()) result.engine.reset(new Engine(std::move(impl)));
-  return result;
+  return Engine(std::move(impl));
 }
 
-std::vector<msg::Alarm> Engine::step(const Targets& targets, std::int64_t time_ns,
-                                     const StepContext& context) {
+std::vector<Alarm> Engine::step(const Targets& targets, std::int64_t time_ns, const StepContext& context) {
   return impl_->run(&targets, time_ns, context);
 }
 
-std::vector<msg::Alarm> Engine::tick(std::int64_t time_ns, const StepContext& context) {
+std::vector<Alarm> Engine::tick(std::int64_t time_ns, const StepContext& context) {
   return impl_->run(nullptr, time_ns, context);
 }
 
-std::vector<msg::Alarm> Engine::Impl::run(const Targets* targets, std::int64_t time_ns,
-                                          const StepContext& context) {
-  Impl& m = *this;
-  std::vector<msg::Alarm> changes;
-  m.out = &changes;
-  const Nanos t = time_ns;
-  if (m.first_step_ns == kNever) m.first_step_ns = t;
-  ++m.epoch;
+std::vector<Alarm> Engine::Impl::run(const Targets* targets, Nanos t, const StepContext& context) {
+  std::vector<Alarm> changes;
+  auto add = [&changes](std::vector<Alarm>&& more) {
+    for (Alarm& a : more) changes.push_back(std::move(a));
+  };
+  if (first_step_ns == kNever) first_step_ns = t;
+  slots.beginStep();
 
   const LocalTime local = localTime(t, context.utc_offset_s);
-  for (RuleRuntime& r : m.rules) {
-    const bool open = r.schedule.active(local);
-    if (r.open && !open) m.closeSchedule(r, t);
-    r.open = open;
-  }
+  for (auto& rule : rules) add(rule->schedule(local, t));
   for (const CameraSeen& c : context.cameras) {
-    auto [it, fresh] = m.camera_last_seen.emplace(c.camera_id, c.last_seen_ns);
+    auto [it, fresh] = camera_last_seen.emplace(c.camera_id, c.last_seen_ns);
     if (!fresh) it->second = std::max(it->second, c.last_seen_ns);
   }
-
-  m.present.clear();
-  m.gone.clear();
   if (targets) {
     for (const Target& target : *targets) {
-      if (target.state != TargetState::Tentative) m.bind(target, t);
+      if (target.state != TargetState::Tentative) slots.bind(target, t);
     }
-    const Nanos grace = fromSeconds(m.options.absent_grace_s);
-    for (std::size_t i = 0; i < m.slots.size(); ++i) {
-      Slot& s = m.slots[i];
-      if (s.used && !s.gone && s.epoch != m.epoch && t - s.last_seen > grace) {
-        s.gone = true;
-        m.gone.push_back(i);
-      }
-    }
+    slots.sweepAbsent(t, fromSeconds(options.absent_grace_s));
   }
 
-  for (RuleRuntime& r : m.rules) {
-    switch (r.config.kind()) {
-      case config::RULE_ZONE_INTRUSION:
-        for (const std::size_t i : m.present) {
-          m.current_slot = i;
-          m.zoneIntrusion(r, i, t);
-        }
-        break;
-      case config::RULE_LOITERING:
-        for (const std::size_t i : m.present) {
-          m.current_slot = i;
-          m.loitering(r, i, t);
-        }
-        break;
-      case config::RULE_SPEED:
-        for (const std::size_t i : m.present) {
-          m.current_slot = i;
-          m.speed(r, i, t);
-        }
-        break;
-      case config::RULE_TRIPWIRE:
-        for (const std::size_t i : m.present) m.tripwire(r, i, t);
-        break;
-      case config::RULE_TARGET_LOST:
-        for (const std::size_t i : m.present) {
-          m.updateMembership(r, r.targets[i].zone, m.slots[i].pos, t);
-        }
-        break;
-      case config::RULE_CROWDING:
-        m.current_slot = Impl::kNoSlot;
-        m.crowding(r, t);
-        break;
-      case config::RULE_CAMERA_HEALTH:
-        m.current_slot = Impl::kNoSlot;
-        m.cameraHealth(r, t);
-        break;
-    }
+  const StepInput in{.t = t, .slots = slots, .camera_last_seen = camera_last_seen, .first_step_ns = first_step_ns,
+                     .options = options};
+  for (auto& rule : rules) add(rule->step(in));
+  for (const std::size_t i : slots.gone()) {
+    for (auto& rule : rules) add(rule->targetGone(in, i));
+    slots.release(i);
   }
-  m.current_slot = Impl::kNoSlot;
-  for (const std::size_t i : m.gone) {
-    for (RuleRuntime& r : m.rules) m.targetGone(r, i, t);
-    m.release(i);
-  }
-  m.out = nullptr;
   return changes;
 }
 
-std::vector<msg::Alarm> Engine::activeAlarms() const {
-  std::vector<msg::Alarm> active;
-  for (const RuleRuntime& r : impl_->rules) {
-    for (const TargetRuleState& st : r.targets) {
-      if (st.cause.alarm) active.push_back(*st.cause.alarm);
-    }
-    if (r.crowd.alarm) active.push_back(*r.crowd.alarm);
-    for (const auto& [cam, c] : r.cameras) {
-      if (c.alarm) active.push_back(*c.alarm);
-    }
+std::vector<Alarm> Engine::activeAlarms() const {
+  std::vector<Alarm> active;
+  for (const auto& rule : impl_->rules) {
+    for (Alarm& a : rule->activeAlarms()) active.push_back(std::move(a));
   }
   return active;
 }

@@ -19,7 +19,7 @@ target_link_libraries(panoptes_bench_observations PUBLIC panoptes_fusion panopte
 panoptes_warnings(panoptes_bench_observations)
 
 add_executable(bench_alarm_eval bench_alarm_eval.cpp)
-target_link_libraries(bench_alarm_eval PRIVATE panoptes_alarm panoptes_bench_observations)
+target_link_libraries(bench_alarm_eval PRIVATE panoptes_alarm panoptes_alarm_messages panoptes_bench_observations)
 panoptes_warnings(bench_alarm_eval)
 if(BUILD_TESTING)
   add_test(NAME bench_alarm_eval COMMAND bench_alarm_eval --input gt,boxes --check)

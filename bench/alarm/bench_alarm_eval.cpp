@@ -50,6 +50,7 @@
 
 #include "observations.hpp"
 #include "panoptes/alarm/engine.hpp"
+#include "node/messages.hpp"
 #include "panoptes/common/assignment.hpp"
 #include "panoptes/common/time.hpp"
 #include "panoptes/eval/events.hpp"
@@ -134,10 +135,10 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
   const bool tracked = input != Input::GroundTruth && !raw;
   auto made = alarm::Engine::create(site, tracked ? alarm::kTrackedInput : alarm::EngineOptions{});
   if (!made.ok()) {
-    for (const auto& e : made.errors) std::fprintf(stderr, "site: %s\n", e.str().c_str());
+    std::fprintf(stderr, "site: %s\n", made.error().str().c_str());
     return std::nullopt;
   }
-  alarm::Engine& engine = *made.engine;
+  alarm::Engine& engine = *made;
 
   std::optional<bench::ObservationSource> source;
   std::optional<fusion::Fusion> fusion;
@@ -244,7 +245,7 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
         outage_start[c] = f / fps;
       }
     }
-    for (const msg::Alarm& a : engine.step(targets, t, ctx)) {
+    for (const msg::Alarm& a : alarm_node::toMessages(engine.step(targets, t, ctx))) {
       if (verbose) {
         std::printf("    t=%.3f %s %s: %s\n", toSeconds(a.time_ns() - t0), msg::AlarmState_Name(a.state()).c_str(),
                     a.rule_id().c_str(), a.message().c_str());
