@@ -10,12 +10,14 @@ set(PANOPTES_PROTOS
   panoptes/targets3d.proto
   panoptes/alarm.proto
   panoptes/status.proto
+  panoptes/console.proto
   panoptes/config/calibration.proto
   panoptes/config/camera.proto
   panoptes/config/tracker.proto
   panoptes/config/fusion.proto
   panoptes/config/rules.proto
   panoptes/config/dds.proto
+  panoptes/config/console.proto
   panoptes/config/scenario.proto
   panoptes/config/site.proto
 )

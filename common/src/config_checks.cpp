@@ -1,4 +1,6 @@
 // Semantic checks of a Site, each naming the field it is about.
+#include <arpa/inet.h>
+
 #include <array>
 #include <cmath>
 #include <regex>
@@ -208,7 +210,49 @@ const std::regex& hhmm() {
   return re;
 }
 
+// The console section (console_node, docs/console.md). Files are read when
+// the console starts; here, what the file itself says.
+void checkConsole(Checker& c, const ConsoleConfig& k) {
+  const std::string& addr = k.listen_address();
+  in_addr v4{};
+  in6_addr v6{};
+  const bool is_v4 = inet_pton(AF_INET, addr.c_str(), &v4) == 1;
+  const bool is_v6 = !is_v4 && inet_pton(AF_INET6, addr.c_str(), &v6) == 1;
+  if (!is_v4 && !is_v6 && addr != "localhost") {
+    c.error("console.listen_address", "must be an IPv4 or IPv6 address or 'localhost' (is '" + addr + "')");
+  } else if (!isLoopbackAddress(addr) && k.password_file().empty()) {
+    c.error("console.listen_address", "'" + addr +
+                                          "' is not a loopback address: set console.password_file (without a "
+                                          "login the console listens on loopback only)");
+  }
+  if (k.port() > 65535) c.error("console.port", "must be within 0..65535 (is " + std::to_string(k.port()) + ")");
+  if (k.has_password_file() && k.password_file().empty()) c.error("console.password_file", "is empty");
+  if (k.has_token_file() && k.token_file().empty()) c.error("console.token_file", "is empty");
+  c.positive("console.session_lifetime_s", k.session_lifetime_s());
+  if (k.tls_certificate_file().empty() != k.tls_key_file().empty())
+    c.error(k.tls_certificate_file().empty() ? "console.tls_key_file" : "console.tls_certificate_file",
+            "give both tls_certificate_file and tls_key_file, or neither");
+  if (!(k.jpeg_max_fps() > 0 && k.jpeg_max_fps() <= 30))
+    c.error("console.jpeg_max_fps", "must be within (0, 30] (is " + Checker::fmt(k.jpeg_max_fps()) + ")");
+  if (k.jpeg_quality() < 1 || k.jpeg_quality() > 100)
+    c.error("console.jpeg_quality", "must be within 1..100 (is " + std::to_string(k.jpeg_quality()) + ")");
+  if (k.has_camera_timeout_s()) c.positive("console.camera_timeout_s", k.camera_timeout_s());
+  c.nonNegative("console.path_s", k.path_s());
+  if (k.max_viewers() == 0) c.error("console.max_viewers", "must be at least 1");
+  for (int i = 0; i < k.expected_nodes_size(); ++i)
+    if (k.expected_nodes(i).empty()) c.error(idx("console.expected_nodes", i), "node id is empty");
+}
+
 }  // namespace
+
+bool isLoopbackAddress(const std::string& address) {
+  if (address == "localhost") return true;
+  in_addr v4{};
+  if (inet_pton(AF_INET, address.c_str(), &v4) == 1) return (ntohl(v4.s_addr) >> 24) == 127;
+  in6_addr v6{};
+  if (inet_pton(AF_INET6, address.c_str(), &v6) == 1) return IN6_IS_ADDR_LOOPBACK(&v6) != 0;
+  return false;
+}
 
 void checkSite(const Site& site, const Locations& where, Diagnostics* errors) {
   Checker c(where, errors);
@@ -318,6 +362,7 @@ void checkSite(const Site& site, const Locations& where, Diagnostics* errors) {
     c.error("dds.vendor", "must be fastdds or cyclonedds (is '" + d.vendor() + "')");
   if (d.domain_id() > 232) c.error("dds.domain_id", "DDS domain id must be within 0..232 (is " + std::to_string(d.domain_id()) + ")");
   c.positive("status_period_s", site.status_period_s());
+  checkConsole(c, site.console());
 }
 
 }  // namespace panoptes::config

@@ -246,6 +246,7 @@ std::vector<Injection> corruptions(Nanos now) {
         add(t, key, "status without node id", serialize(lie));
         break;
       }
+      case bus::Topic::AlarmAcks: break;  // written by consoles, which this test does not run
     }
   }
   return v;
@@ -258,6 +259,7 @@ bool refusedBySubscriber(const Injection& i) {
     case bus::Topic::Targets3D: return refused<msg::Targets3D>(i.payload);
     case bus::Topic::Alarms: return refused<msg::Alarm>(i.payload);
     case bus::Topic::Status: return refused<msg::NodeStatus>(i.payload);
+    case bus::Topic::AlarmAcks: return refused<msg::AlarmAck>(i.payload);
   }
   return false;
 }

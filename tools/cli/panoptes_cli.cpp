@@ -39,7 +39,7 @@ constexpr const char* kUsage =
     "  config check FILE                      parse and check a site file; exit 0 when it is good\n"
     "  config cameras FILE                    the ids of the site's enabled cameras, one per line\n"
     "  monitor [--seconds S] [--record FILE]  alarms as they happen and a live one-line status\n\n"
-    "TOPIC is frames, tracks2d, targets3d, alarms or status (or the full name, panoptes/frames).\n"
+    "TOPIC is frames, tracks2d, targets3d, alarms, status or alarm_acks (or the full name, panoptes/frames).\n"
     "Common options: --dds VENDOR --domain ID --dds-profile FILE --partition NAME --log-level LEVEL\n";
 
 // The ids of a site's enabled cameras, one per line (for scripts).
@@ -135,6 +135,7 @@ void withSubscriber(bus::Participant& p, bus::Topic topic, const bus::Channels& 
     case bus::Topic::Targets3D: { bus::Subscriber<msg::Targets3D> s(p, topic, {}, 64, channels); body(s); break; }
     case bus::Topic::Alarms: { bus::Subscriber<msg::Alarm> s(p, topic, {}, 64, channels); body(s); break; }
     case bus::Topic::Status: { bus::Subscriber<msg::NodeStatus> s(p, topic, {}, 64, channels); body(s); break; }
+    case bus::Topic::AlarmAcks: { bus::Subscriber<msg::AlarmAck> s(p, topic, {}, 64, channels); body(s); break; }
   }
 }
 
@@ -270,7 +271,7 @@ int topicHz(int argc, char** argv) {
 int monitor(int argc, char** argv) {
   Flags flags = topicFlags("monitor", "Print alarms as they happen and a live one-line status.");
   flags.option("seconds", "S", "stop after S seconds (0: until Ctrl-C)", "0")
-      .option("record", "FILE", "also write every Targets3D and Alarm as JSON lines to FILE")
+      .option("record", "FILE", "also write every Targets3D, Alarm and AlarmAck as JSON lines to FILE")
       .option("expect-nodes", "N", "number of nodes expected (for the up count)", "0");
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
     case Flags::Outcome::Help: return 0;
@@ -328,6 +329,20 @@ int monitor(int argc, char** argv) {
       std::string json;
       (void)google::protobuf::util::MessageToJsonString(a, &json, jopt);
       record << "{\"alarm\":" << json << "}\n";
+    }
+  });
+  // Operators' acknowledgements and comments (written by consoles).
+  bus::Subscriber<msg::AlarmAck> acks(*p, bus::Topic::AlarmAcks, [&](bus::Sample<msg::AlarmAck>&& s) {
+    std::lock_guard lock(mutex);
+    const auto& a = s.msg;
+    std::printf("%s  %-13s %s by %s%s%s\n", formatIso(a.time_ns()).c_str() + 11,
+                a.kind() == msg::ACKNOWLEDGE ? "ACKNOWLEDGED" : "COMMENT", a.alarm_id().c_str(), a.user().c_str(),
+                a.comment().empty() ? "" : ": ", a.comment().c_str());
+    std::fflush(stdout);
+    if (record.is_open()) {
+      std::string json;
+      (void)google::protobuf::util::MessageToJsonString(a, &json, jopt);
+      record << "{\"alarm_ack\":" << json << "}\n";
     }
   });
   const Nanos end = *seconds > 0 ? steadyNs() + fromSeconds(*seconds) : 0;

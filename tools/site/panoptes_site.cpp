@@ -25,7 +25,8 @@ int main(int argc, char** argv) {
       .option("start-in", "SECONDS", "scenario frame 0 is captured this long from now", "3")
       .option("start-ns", "NS", "scenario frame 0 capture time, ns since the epoch (overrides --start-in)")
       .option("sink-jsonl", "FILE", "add a JSON-lines alarm sink writing to FILE")
-      .flag("no-log-sink", "do not add a log sink");
+      .flag("no-log-sink", "do not add a log sink")
+      .flag("snapshots", "every rule about targets attaches a JPEG snapshot of the target (snapshot: true)");
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
     case Flags::Outcome::Help: return 0;
     case Flags::Outcome::Error: return 2;
@@ -73,6 +74,9 @@ int main(int argc, char** argv) {
     syn->set_start_time_ns(start);
     syn->set_loop(false);
   }
+  if (flags.isSet("snapshots"))
+    for (auto& r : *site.mutable_rules())
+      if (r.kind() != config::RULE_CAMERA_HEALTH) r.set_snapshot(true);
   if (!flags.isSet("no-log-sink")) site.add_sinks()->mutable_log();
   if (flags.isSet("sink-jsonl")) site.add_sinks()->mutable_jsonl()->set_path(flags.get("sink-jsonl"));
   std::string text;

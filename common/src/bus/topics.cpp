@@ -9,7 +9,7 @@ namespace {
 // The QoS table of docs/architecture.md. Writers are KEEP_LAST everywhere: Fast DDS
 // 2.9.1 stops delivering on keyed topics with a KEEP_ALL writer once
 // max_samples_per_instance is reached (docs/dds.md).
-constexpr std::array<TopicSpec, 5> kTopics = {{
+constexpr std::array<TopicSpec, 6> kTopics = {{
     // Frames: newest wins; a late frame is worth nothing.
     {Topic::Frames, "panoptes/frames", "panoptes.msg.Frame", true, Reliability::BestEffort,
      Durability::Volatile, 2, 0.0, 0.0},
@@ -24,6 +24,11 @@ constexpr std::array<TopicSpec, 5> kTopics = {{
     // Status: latest per node; liveliness tells when a node is gone.
     {Topic::Status, "panoptes/status", "panoptes.msg.NodeStatus", true, Reliability::Reliable,
      Durability::Volatile, 1, 5.0, 0.05},
+    // Operators' acknowledgements and comments (console_node): one instance
+    // per note, all kept by their writer for a console or recorder that
+    // joins later.
+    {Topic::AlarmAcks, "panoptes/alarm_acks", "panoptes.msg.AlarmAck", true, Reliability::Reliable,
+     Durability::TransientLocal, 1, 0.0, 0.1},
 }};
 
 }  // namespace

@@ -9,7 +9,7 @@
 
 namespace panoptes::bus {
 
-enum class Topic : std::uint8_t { Frames, Tracks2D, Targets3D, Alarms, Status };
+enum class Topic : std::uint8_t { Frames, Tracks2D, Targets3D, Alarms, Status, AlarmAcks };
 
 enum class Reliability : std::uint8_t { BestEffort, Reliable };
 enum class Durability : std::uint8_t { Volatile, TransientLocal };

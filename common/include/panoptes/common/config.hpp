@@ -71,6 +71,8 @@ bool parseTextProto(std::string_view text, const std::string& file, google::prot
 // Semantic checks: unique camera ids, sane calibration, polygons with at
 // least 3 points, rules that name existing zones, ... Appends to `errors`.
 void checkSite(const Site& site, const Locations& where, Diagnostics* errors);
+// 127.0.0.0/8, ::1 or "localhost": where a console may listen without a login.
+bool isLoopbackAddress(const std::string& address);
 
 // A site file as loaded: the message and the folder relative paths in it
 // are resolved against.
