@@ -44,12 +44,13 @@ add_subdirectory(camera_node)
 add_subdirectory(tracker_node)
 add_subdirectory(fusion_node)
 add_subdirectory(alarm_node)
+add_subdirectory(console_node)
 add_subdirectory(tools)
 add_subdirectory(bench)
 
 # `cmake --install build --prefix /usr/local` puts the nodes and tools on a
 # host (docs/deploy.md), with the DDS profiles and the standard scenario.
-install(TARGETS camera_node tracker_node fusion_node alarm_node panoptes panoptes_site panoptes_calibrate panoptes_report
+install(TARGETS camera_node tracker_node fusion_node alarm_node console_node panoptes panoptes_site panoptes_calibrate panoptes_report
         RUNTIME DESTINATION bin)
 install(DIRECTORY deploy/dds/ DESTINATION share/panoptes/dds)
 install(FILES deploy/scenarios/standard.pbtxt DESTINATION share/panoptes/scenarios)
