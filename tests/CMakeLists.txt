@@ -5,9 +5,11 @@
 #   deploy/       docker-compose, Dockerfile, units and profiles are consistent
 #   lab/          several hosts as network namespaces
 #   demo/         the README's demo and what it writes
+#   console/      the console in a real browser and scraped by a real Prometheus
 add_subdirectory(unit)
 add_subdirectory(integration)
 add_subdirectory(e2e)
 add_subdirectory(deploy)
 add_subdirectory(lab)
 add_subdirectory(demo)
+add_subdirectory(console)

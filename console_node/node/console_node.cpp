@@ -113,11 +113,14 @@ void ConsoleNode::stop() {
   frame_cv_.notify_all();
   if (http_) http_->stop();
   if (housekeeping_.joinable()) housekeeping_.join();
-  targets_sub_.reset();
-  tracks_sub_.reset();
-  acks_sub_.reset();
-  alarms_sub_.reset();
-  status_sub_.reset();
+  {
+    std::lock_guard lock(subs_mutex_);
+    targets_sub_.reset();
+    tracks_sub_.reset();
+    acks_sub_.reset();
+    alarms_sub_.reset();
+    status_sub_.reset();
+  }
   std::map<std::string, Feed> feeds;
   {
     std::lock_guard lock(feeds_mutex_);
@@ -166,12 +169,25 @@ void ConsoleNode::onAck(bus::Sample<msg::AlarmAck>&& s) {
   if (!fresh) return;
   bumpEvents();
   // Another console's note: kept in this console's writer too, so a console
-  // started after that one has gone still sees it (transient-local).
+  // started after that one has gone still sees it (transient-local). Not
+  // written from here: a write from a reader's callback on its own topic
+  // waits for that very reader (both vendors deliver to local readers in
+  // the write); the housekeeping thread writes it.
   if (s.msg.console_id() != ctx_.node_id) {
-    acks_pub_.publish(s.msg, s.msg.ack_id(), s.msg.time_ns());
-    std::lock_guard c(counters_mutex_);
-    ++acks_republished_;
+    std::lock_guard lock(republish_mutex_);
+    republish_.push_back(std::move(s.msg));
   }
+}
+
+void ConsoleNode::republishAcks() {
+  std::vector<msg::AlarmAck> todo;
+  {
+    std::lock_guard lock(republish_mutex_);
+    todo.swap(republish_);
+  }
+  for (const auto& a : todo) acks_pub_.publish(a, a.ack_id(), a.time_ns());
+  std::lock_guard c(counters_mutex_);
+  acks_republished_ += todo.size();
 }
 
 void ConsoleNode::onTracks(bus::Sample<msg::Tracks2D>&& s) {
@@ -271,6 +287,7 @@ void ConsoleNode::runHousekeeping() {
       }
       events_cv_.notify_all();
     }
+    republishAcks();
     pacer_.prune(now, 60 * kNsPerSecond);
     if (!settings_.frozen_check) {  // frames only while someone watches
       std::vector<std::unique_ptr<bus::Subscriber<msg::Frame>>> gone;
@@ -380,11 +397,17 @@ void ConsoleNode::fillStatus(msg::NodeStatus& status) {
   }
   status.set_state(msg::RUNNING);
   status.set_detail(http_->url() + (ready ? "" : " (not every expected node seen)"));
-  addTopicCounters(status, bus::Topic::Status, status_sub_->stats(), 0);
-  addTopicCounters(status, bus::Topic::Targets3D, targets_sub_->stats(), 0);
-  addTopicCounters(status, bus::Topic::Alarms, alarms_sub_->stats(), 0);
-  addTopicCounters(status, bus::Topic::AlarmAcks, acks_sub_->stats(), 0);
-  addTopicCounters(status, bus::Topic::Tracks2D, tracks_sub_->stats(), 0);
+  {
+    std::lock_guard lock(subs_mutex_);
+    auto add = [&](bus::Topic topic, const auto& sub) {
+      if (sub) addTopicCounters(status, topic, sub->stats(), 0);
+    };
+    add(bus::Topic::Status, status_sub_);
+    add(bus::Topic::Targets3D, targets_sub_);
+    add(bus::Topic::Alarms, alarms_sub_);
+    add(bus::Topic::AlarmAcks, acks_sub_);
+    add(bus::Topic::Tracks2D, tracks_sub_);
+  }
   addTopicCounters(status, bus::Topic::AlarmAcks, acks_pub_.published(), 0);
   const console::ConsoleCounters c = counters();
   auto& m = *status.mutable_metrics();

@@ -88,6 +88,7 @@ class ConsoleNode final : public Node {
   void onTracks(bus::Sample<msg::Tracks2D>&& s);
   void onFrame(bus::Sample<msg::Frame>&& s);
   void watch(const std::string& camera);  // frames of `camera` subscribed
+  void republishAcks();                    // on the housekeeping thread
   void runHousekeeping();
   void bumpEvents();
 
@@ -112,6 +113,8 @@ class ConsoleNode final : public Node {
   std::atomic<std::uint64_t> ack_seq_{0};
 
   bus::Publisher<msg::AlarmAck> acks_pub_;
+  std::mutex republish_mutex_;
+  std::vector<msg::AlarmAck> republish_;   // other consoles' notes, to write again
   std::mutex feeds_mutex_;
   struct Feed {
     std::unique_ptr<bus::Subscriber<msg::Frame>> sub;
@@ -122,6 +125,9 @@ class ConsoleNode final : public Node {
 
   std::unique_ptr<HttpServer> http_;
   std::thread housekeeping_;
+  // The subscribers go in stop(), while the status thread may still ask
+  // for their counters (runNode's reporter lives a little longer).
+  std::mutex subs_mutex_;
   std::unique_ptr<bus::Subscriber<msg::NodeStatus>> status_sub_;
   std::unique_ptr<bus::Subscriber<msg::Targets3D>> targets_sub_;
   std::unique_ptr<bus::Subscriber<msg::Alarm>> alarms_sub_;

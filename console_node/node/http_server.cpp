@@ -2,6 +2,7 @@
 
 #include <httplib.h>
 #include <openssl/rand.h>
+#include <sys/socket.h>
 
 #include <spdlog/spdlog.h>
 
@@ -117,6 +118,12 @@ HttpServer::HttpServer(ConsoleNode& node, HttpSettings settings)
   // thread each: room for every viewer's stream and pictures.
   const std::size_t threads = std::min<std::size_t>(128, 8 + 6 * settings_.max_viewers);
   server_->new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
+  // SO_REUSEADDR only: httplib's default adds SO_REUSEPORT, with which a
+  // second process could bind the same port and take half the connections.
+  server_->set_socket_options([](int sock) {
+    int yes = 1;
+    setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+  });
   server_->set_payload_max_length(kMaxBody);
   server_->set_read_timeout(std::chrono::seconds(10));
   server_->set_write_timeout(std::chrono::seconds(10));
@@ -340,7 +347,7 @@ void HttpServer::routes() {
   s.Get("/api/health", [this](const httplib::Request&, httplib::Response& res) {
     json(res, node_.withState([](console::SiteState& st) { return console::toJson(st.health(wallNs())); }));
   });
-  s.Get(R"(/api/alarms/([^/]+)/snapshot\.jpg)", [this](const httplib::Request& req, httplib::Response& res) {
+  s.Get(R"(/api/alarms/(.+)/snapshot\.jpg)", [this](const httplib::Request& req, httplib::Response& res) {
     const std::string id = req.matches[1];
     const std::string jpeg = node_.withState([&](console::SiteState& st) { return st.snapshot(id); });
     if (jpeg.empty()) {
@@ -369,8 +376,8 @@ void HttpServer::routes() {
       json(res, view ? console::toJson(*view) : "{}");
     };
   };
-  s.Post(R"(/api/alarms/([^/]+)/ack)", note(msg::ACKNOWLEDGE));
-  s.Post(R"(/api/alarms/([^/]+)/comment)", note(msg::COMMENT));
+  s.Post(R"(/api/alarms/(.+)/ack)", note(msg::ACKNOWLEDGE));
+  s.Post(R"(/api/alarms/(.+)/comment)", note(msg::COMMENT));
 
   // ---- events: targets at the fusion rate, alarms on change, health every second
   s.Get("/api/events", [this](const httplib::Request&, httplib::Response& res) {

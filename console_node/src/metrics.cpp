@@ -191,12 +191,12 @@ std::string renderMetrics(const SiteState& state, const ConsoleCounters& console
   for (const auto& n : health.nodes())
     w.sample("panoptes_node_start_time_seconds", {{"node", n.status().node_id()}}, toSeconds(n.status().started_ns()));
   w.family("panoptes_node_latency_seconds", "gauge",
-           "Capture-to-output latency over the last status period, by quantile (0.5, 0.99).");
+           "Capture-to-output latency over the last status period, by percentile (50, 99).");
   for (const auto& n : health.nodes()) {
     const auto& s = n.status();
     if (s.latency_p50_ms() <= 0 && s.latency_p99_ms() <= 0) continue;
-    w.sample("panoptes_node_latency_seconds", {{"node", s.node_id()}, {"quantile", "0.5"}}, s.latency_p50_ms() / 1e3);
-    w.sample("panoptes_node_latency_seconds", {{"node", s.node_id()}, {"quantile", "0.99"}}, s.latency_p99_ms() / 1e3);
+    w.sample("panoptes_node_latency_seconds", {{"node", s.node_id()}, {"percentile", "50"}}, s.latency_p50_ms() / 1e3);
+    w.sample("panoptes_node_latency_seconds", {{"node", s.node_id()}, {"percentile", "99"}}, s.latency_p99_ms() / 1e3);
   }
   w.family("panoptes_node_status_age_seconds", "gauge", "Time since the node's latest status reached the console.");
   for (const auto& n : health.nodes()) w.sample("panoptes_node_status_age_seconds", {{"node", n.status().node_id()}}, n.age_s());
@@ -219,11 +219,11 @@ std::string renderMetrics(const SiteState& state, const ConsoleCounters& console
   w.sample("panoptes_ready", {}, health.ready() ? 1 : 0);
 
   // ---- fusion
-  w.family("panoptes_fusion_step_duration_seconds", "gauge", "Fusion's time per step over its last status period, by quantile.");
+  w.family("panoptes_fusion_step_duration_seconds", "gauge", "Fusion's time per step over its last status period, by percentile (50, 99).");
   for (const auto& [id, s] : statuses) {
     if (s.role() != "fusion") continue;
-    w.sample("panoptes_fusion_step_duration_seconds", {{"node", id}, {"quantile", "0.5"}}, metric(s, "step_p50_ms") / 1e3);
-    w.sample("panoptes_fusion_step_duration_seconds", {{"node", id}, {"quantile", "0.99"}}, metric(s, "step_p99_ms") / 1e3);
+    w.sample("panoptes_fusion_step_duration_seconds", {{"node", id}, {"percentile", "50"}}, metric(s, "step_p50_ms") / 1e3);
+    w.sample("panoptes_fusion_step_duration_seconds", {{"node", id}, {"percentile", "99"}}, metric(s, "step_p99_ms") / 1e3);
   }
   w.family("panoptes_fusion_targets", "gauge", "Confirmed and coasting 3-D targets in the latest fusion step.");
   w.sample("panoptes_fusion_targets", {}, static_cast<double>(state.lastStepTargets()));
