@@ -22,15 +22,17 @@ RUN apt-get update \
       libspdlog-dev libfmt-dev \
       libgtest-dev libgmock-dev googletest libbenchmark-dev \
       libcurl4-openssl-dev libmosquitto-dev mosquitto \
+      libcpp-httplib-dev libssl-dev openssl \
       iproute2 procps docker-compose \
+      chromium chromium-driver python3-selenium prometheus \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . /src
 # The build type CI tests; tests are not built; debug info stripped.
 RUN cmake -S /src -B /build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DBUILD_TESTING=OFF \
- && cmake --build /build --target camera_node tracker_node fusion_node alarm_node panoptes panoptes_site \
+ && cmake --build /build --target camera_node tracker_node fusion_node alarm_node console_node panoptes panoptes_site \
  && strip --strip-debug /build/bin/camera_node /build/bin/tracker_node /build/bin/fusion_node \
-      /build/bin/alarm_node /build/bin/panoptes /build/bin/panoptes_site
+      /build/bin/alarm_node /build/bin/console_node /build/bin/panoptes /build/bin/panoptes_site
 
 # ---------------------------------------------------------------- mosquitto
 FROM ${DEBIAN}-slim AS mosquitto
@@ -53,6 +55,7 @@ RUN apt-get update \
       libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 \
       libopencv-videoio406 libopencv-video406 libopencv-calib3d406 \
       libprotobuf32 libspdlog1.10 libfmt9 libcurl4 libmosquitto1 libstdc++6 libgcc-s1 libc6 \
+      libcpp-httplib0.11 libssl3 libcrypt1 \
       ca-certificates \
  && rm -rf /var/lib/apt/lists/*
 # The nodes run as this user; docker-compose may run them under other ids
@@ -63,7 +66,7 @@ RUN groupadd --system --gid 10001 panoptes \
  && install -d -m 1777 /var/lib/panoptes/claims \
  && install -d -o panoptes -g panoptes /data
 COPY --from=build /build/bin/camera_node /build/bin/tracker_node /build/bin/fusion_node \
-     /build/bin/alarm_node /build/bin/panoptes /build/bin/panoptes_site /usr/local/bin/
+     /build/bin/alarm_node /build/bin/console_node /build/bin/panoptes /build/bin/panoptes_site /usr/local/bin/
 COPY deploy/dds/ /etc/panoptes/dds/
 USER panoptes
 WORKDIR /var/lib/panoptes

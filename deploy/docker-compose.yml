@@ -184,6 +184,18 @@ services:
       PANOPTES_CYCLONEDDS_PROFILE: "${PANOPTES_ALARM_DDS_PROFILE:-}"
     command: [alarm_node, --config, *site, --log-level, *log_level]
 
+  # The operator's console (docs/console.md): http://127.0.0.1:PORT/ on the
+  # host (host network; loopback only unless the site's console section
+  # names a password file).
+  console:
+    <<: *node
+    environment:
+      <<: *environment
+      PANOPTES_DDS: "${PANOPTES_CONSOLE_DDS:-fastdds}"
+      PANOPTES_FASTDDS_PROFILE: "${PANOPTES_CONSOLE_DDS_PROFILE:-}"
+      PANOPTES_CYCLONEDDS_PROFILE: "${PANOPTES_CONSOLE_DDS_PROFILE:-}"
+    command: [console_node, --config, *site, --log-level, *log_level, --port, "${PANOPTES_CONSOLE_PORT:-8080}"]
+
   # Alarms as they happen and a one-line status every second
   # (docker-compose logs -f monitor); every 3-D step and alarm to
   # /data/record.jsonl.

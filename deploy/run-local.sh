@@ -8,10 +8,14 @@
 # the output folder: mosaic.avi (every camera's annotated video), map.avi
 # (top-down 3-D tracks, zones, tripwires, alarms) and summary.txt/.json
 # (targets, alarms, accuracy against the ground truth, latency, CPU, drops).
+# The operator's console runs too: open the address it prints in a browser
+# (live map, camera grid, alarms with snapshots, nodes; docs/console.md).
 #   deploy/run-local.sh [--seconds N] [--config SITE] [--out DIR] [--build-dir DIR]
 #                       [--camera-dds VENDOR] [--dds VENDOR] [--no-videos] [--start-in S]
+#                       [--console-port PORT] [--no-console]
 # (--start-in: the built-in scenario's frame 0 is captured S seconds after
-# the start, default 4; give more on a slow or busy machine.)
+# the start, default 4; give more on a slow or busy machine. --console-port:
+# default 8080 on 127.0.0.1, 0 for any free port.)
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build="$root/build"
@@ -22,9 +26,11 @@ camera_dds=cyclonedds
 rest_dds=fastdds
 no_videos=""
 start_in=4
+console_port=""   # default: 8080 for the built-in scenario, the site's console.port for yours
+no_console=""
 while [ $# -gt 0 ]; do
   case "$1" in
-    --seconds|--config|--out|--build-dir|--camera-dds|--dds|--start-in)
+    --seconds|--config|--out|--build-dir|--camera-dds|--dds|--start-in|--console-port)
       [ $# -ge 2 ] || { echo "run-local.sh: $1 needs a value" >&2; exit 2; } ;;
   esac
   case "$1" in
@@ -35,8 +41,10 @@ while [ $# -gt 0 ]; do
     --camera-dds) camera_dds=$2; shift ;;
     --dds) rest_dds=$2; shift ;;
     --start-in) start_in=$2; shift ;;
+    --console-port) console_port=$2; shift ;;
     --no-videos) no_videos=1 ;;
-    -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
+    --no-console) no_console=1 ;;
+    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
     *) echo "run-local.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -47,8 +55,12 @@ for v in "$seconds" "$start_in"; do
     exit 2
   fi
 done
+if [ -n "$console_port" ] && { ! [[ "$console_port" =~ ^[0-9]+$ ]] || [ "$console_port" -gt 65535 ]; }; then
+  echo "run-local.sh: --console-port takes a TCP port (0..65535), not '$console_port'" >&2
+  exit 2
+fi
 bin="$build/bin"
-for exe in camera_node tracker_node fusion_node alarm_node panoptes panoptes_site panoptes_report; do
+for exe in camera_node tracker_node fusion_node alarm_node console_node panoptes panoptes_site panoptes_report; do
   [ -x "$bin/$exe" ] || { echo "run-local.sh: $bin/$exe not found: build first (deploy/demo.sh builds)" >&2; exit 2; }
 done
 mkdir -p "$out/logs" || exit 2
@@ -63,13 +75,20 @@ export PANOPTES_DOMAIN="${PANOPTES_DOMAIN:-0}"
 if [ -z "$config" ]; then
   config="$out/site.pbtxt"
   # Frame 0 of the scenario is captured $start_in s from now, on every camera.
-  "$bin/panoptes_site" --standard --out "$config" --start-in "$start_in" --sink-jsonl "$out/alarms.jsonl" || exit 1
+  # Alarms carry a snapshot of their target, for the console's review.
+  "$bin/panoptes_site" --standard --out "$config" --start-in "$start_in" --sink-jsonl "$out/alarms.jsonl" \
+    --snapshots || exit 1
+  # The console listens on loopback only (no login needed there).
+  printf 'console {\n  listen_address: "127.0.0.1"\n  port: %s\n}\n' "${console_port:-8080}" >>"$config"
+  console_port=""
   [ -n "$seconds" ] || seconds=$(awk "BEGIN{print $start_in + 62}")
 fi
 "$bin/panoptes" config check "$config" || exit 2
 cameras=$("$bin/panoptes" config cameras "$config") || exit 2
 ncam=$(echo "$cameras" | wc -w)
 [ "$ncam" -gt 0 ] || { echo "run-local.sh: $config has no enabled camera" >&2; exit 2; }
+nnodes=$((2 * ncam + 2))
+[ -n "$no_console" ] || nnodes=$((nnodes + 1))
 
 node_pids=() node_names=() camera_pids=()
 start() {  # name, command...
@@ -105,9 +124,14 @@ echo "==> $ncam camera(s) on $camera_dds; trackers, fusion and alarms on $rest_d
 # The recorder (latency, CPU, drops) and the monitor listen before the nodes start.
 "$bin/panoptes_report" record --out "$out/timing.jsonl" --dds "$rest_dds" >"$out/logs/recorder.log" 2>&1 &
 recorder_pid=$!
-"$bin/panoptes" monitor --dds "$rest_dds" --expect-nodes $((2 * ncam + 2)) --record "$out/record.jsonl" \
+"$bin/panoptes" monitor --dds "$rest_dds" --expect-nodes "$nnodes" --record "$out/record.jsonl" \
   ${seconds:+--seconds "$seconds"} &
 monitor_pid=$!
+if [ -z "$no_console" ]; then
+  # --port only over a site of yours (the built-in one says its port).
+  start console "$bin/console_node" --config "$config" --dds "$rest_dds" ${console_port:+--port "$console_port"}
+  console_pid=${node_pids[-1]}
+fi
 start fusion "$bin/fusion_node" --config "$config" --dds "$rest_dds"
 start alarm "$bin/alarm_node" --config "$config" --dds "$rest_dds"
 for cam in $cameras; do
@@ -116,6 +140,20 @@ for cam in $cameras; do
   start "camera-$cam" "$bin/camera_node" --config "$config" --camera "$cam" --dds "$camera_dds" --exit-at-end
   camera_pids+=($!)
 done
+if [ -z "$no_console" ]; then
+  # The console says where it listens once it does (port 0: the one it got).
+  console_url=""
+  for _ in $(seq 50); do
+    console_url=$(sed -n 's/.*listening on \(http[^ ]*\).*/\1/p' "$out/logs/console.log" 2>/dev/null | head -1)
+    [ -n "$console_url" ] || ! alive "$console_pid" && break
+    sleep 0.1
+  done
+  if [ -n "$console_url" ]; then
+    echo "==> console: $console_url  (open it in a browser: live map, camera grid, alarms, nodes)"
+  else
+    echo "==> the console did not start; see $out/logs/console.log"
+  fi
+fi
 
 # Run until Ctrl-C, the monitor's --seconds, or every camera has reached the
 # end of its source (then 2 s more, for the last frames to get through).

@@ -26,7 +26,9 @@ packages=(
   libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   libcurl4-openssl-dev libmosquitto-dev mosquitto
+  libcpp-httplib-dev libssl-dev openssl
   iproute2 procps docker-compose
+  chromium chromium-driver python3-selenium prometheus
 )
 
 if [ "$install" = 1 ]; then

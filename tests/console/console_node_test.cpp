@@ -26,18 +26,6 @@ namespace {
 
 using namespace std::chrono_literals;
 
-int freePort() {
-  const int s = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(s, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t n = sizeof a;
-  getsockname(s, reinterpret_cast<sockaddr*>(&a), &n);
-  close(s);
-  return ntohs(a.sin_port);
-}
-
 class ConsoleNodeTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -61,7 +49,8 @@ class ConsoleNodeTest : public ::testing::Test {
                         << "console {\n  expected_nodes: \"nobody\"\n" << console_text << "}\n";
     return path;
   }
-  testing::Process& console(const std::string& site_file, const std::string& id, int port, const std::string& dds) {
+  // Port 0: the console takes any free one and says which in its log (port()).
+  testing::Process& console(const std::string& site_file, const std::string& id, const std::string& dds, int port = 0) {
     procs_.push_back(std::make_unique<testing::Process>(
         std::vector<std::string>{CONSOLE_NODE, "--config", site_file, "--node-id", id, "--port", std::to_string(port),
                                  "--dds", dds, "--domain", std::to_string(testing::testDomain()), "--partition", partition_},
@@ -71,6 +60,18 @@ class ConsoleNodeTest : public ::testing::Test {
   std::string log(const std::string& id) {
     std::ifstream in(dir_ / (id + ".log"));
     return {std::istreambuf_iterator<char>(in), {}};
+  }
+  // The port console `id` listens on, once it does (0 when it did not within 15 s).
+  int port(const std::string& id) {
+    static const std::string kSays = "listening on http://127.0.0.1:";
+    int found = 0;
+    testing::waitUntil([&] {
+      const std::string text = log(id);
+      const auto at = text.find(kSays);
+      if (at != std::string::npos) found = std::atoi(text.c_str() + at + kSays.size());
+      return found > 0;
+    }, 15s);
+    return found;
   }
   static bool up(int port) {
     return testing::waitUntil([&] { return httplib::Client("127.0.0.1", port).Get("/healthz") != nullptr; }, 15s);
@@ -115,8 +116,8 @@ TEST_F(ConsoleNodeTest, AcknowledgementsReachEveryConsoleAndOutliveTheirWriter) 
   bus::Publisher<msg::Alarm> alarms(*bus_, bus::Topic::Alarms);
   const std::string id = "r_gate/t5/123";  // alarm ids hold slashes
   alarms.publish(alarmOf(id), id, wallNs());
-  const int a = freePort();
-  auto& ca = console(s, "console-a", a, "cyclonedds");
+  auto& ca = console(s, "console-a", "cyclonedds");
+  const int a = port("console-a");
   ASSERT_TRUE(up(a)) << log("console-a");
   ASSERT_TRUE(testing::waitUntil([&] { return get(a, "/api/alarms").find(id) != std::string::npos; }, 10s));
   EXPECT_EQ(get(a, "/api/alarms/r_gate%2Ft5%2F123/snapshot.jpg"), std::string("\xff\xd8\xff\xe0snapshot", 12));
@@ -131,8 +132,8 @@ TEST_F(ConsoleNodeTest, AcknowledgementsReachEveryConsoleAndOutliveTheirWriter) 
   EXPECT_TRUE(acknowledgedBy(get(a, "/api/alarms"), "operator"));
 
   // A console on the other vendor, started afterwards, sees both notes.
-  const int b = freePort();
-  console(s, "console-b", b, "fastdds");
+  console(s, "console-b", "fastdds");
+  const int b = port("console-b");
   ASSERT_TRUE(up(b)) << log("console-b");
   EXPECT_TRUE(testing::waitUntil([&] {
     const std::string j = get(b, "/api/alarms");
@@ -141,8 +142,8 @@ TEST_F(ConsoleNodeTest, AcknowledgementsReachEveryConsoleAndOutliveTheirWriter) 
   // The writer goes; a third console still gets the notes, from console-b.
   ca.signal(SIGTERM);
   EXPECT_EQ(ca.wait(10s), 0);
-  const int c = freePort();
-  console(s, "console-c", c, "cyclonedds");
+  console(s, "console-c", "cyclonedds");
+  const int c = port("console-c");
   ASSERT_TRUE(up(c)) << log("console-c");
   EXPECT_TRUE(testing::waitUntil([&] { return acknowledgedBy(get(c, "/api/alarms"), "operator"); }, 15s))
       << get(c, "/api/alarms");
@@ -166,8 +167,8 @@ msg::Frame frameOf(const std::string& cam, std::uint64_t seq, std::uint8_t grey,
 
 TEST_F(ConsoleNodeTest, AFrozenThenSilentCameraShowsFrozenThenDown) {
   const std::string s = site("  camera_timeout_s: 1\n");
-  const int port = freePort();
-  console(s, "console", port, "cyclonedds");
+  console(s, "console", "cyclonedds");
+  const int port = this->port("console");
   ASSERT_TRUE(up(port)) << log("console");
   bus::Publisher<msg::Frame> cam1(*bus_, bus::Topic::Frames, "cam1");
   auto health = [&](const std::string& cam) {
@@ -211,8 +212,8 @@ TEST_F(ConsoleNodeTest, AFrozenThenSilentCameraShowsFrozenThenDown) {
 }
 
 TEST_F(ConsoleNodeTest, BadRequestsGetAClearAnswer) {
-  const int port = freePort();
-  console(site(""), "console", port, "cyclonedds");
+  console(site(""), "console", "cyclonedds");
+  const int port = this->port("console");
   ASSERT_TRUE(up(port)) << log("console");
   httplib::Client client("127.0.0.1", port);
   const std::string token = csrf(port);
@@ -253,7 +254,7 @@ TEST_F(ConsoleNodeTest, BadRequestsGetAClearAnswer) {
 
 TEST_F(ConsoleNodeTest, BadSetupsStopTheNodeNamingTheProblem) {
   auto run = [&](const std::string& console_text, const std::string& id) {
-    auto& p = console(site(console_text), id, freePort(), "cyclonedds");
+    auto& p = console(site(console_text), id, "cyclonedds");
     const auto code = p.wait(20s);
     return std::make_pair(code, log(id));
   };
@@ -273,10 +274,10 @@ TEST_F(ConsoleNodeTest, BadSetupsStopTheNodeNamingTheProblem) {
   EXPECT_EQ(code, 2);
   EXPECT_NE(text.find("console TLS: cannot use certificate"), std::string::npos) << text;
   // A port in use.
-  const int taken = freePort();
-  auto& first = console(site(""), "first", taken, "cyclonedds");
+  auto& first = console(site(""), "first", "cyclonedds");
+  const int taken = port("first");
   ASSERT_TRUE(up(taken)) << log("first");
-  auto& second = console(site(""), "second", taken, "cyclonedds");
+  auto& second = console(site(""), "second", "cyclonedds", taken);
   EXPECT_EQ(second.wait(20s), 2);
   EXPECT_NE(log("second").find("cannot listen on 127.0.0.1:" + std::to_string(taken)), std::string::npos) << log("second");
   first.signal(SIGTERM);

@@ -27,11 +27,7 @@ import console_support as cs  # noqa: E402
 
 
 def main():
-    a = cs.args()
-    out = os.path.abspath(a.out)
-    shutil.rmtree(out, ignore_errors=True)
-    os.makedirs(out)
-    f = cs.Failures()
+    a, out, f = cs.begin()
     system = cs.System(a.bin, out, start_in=6.0, tls=True)
     prom = None
     prom_port = cs.free_port()

@@ -275,13 +275,19 @@ def metric_values(text, name):
     return out
 
 
-def args():
+def begin():
+    """The command line (--bin, --out, --docs), --out emptied, and the checks: (args, out, Failures)."""
     import argparse
+    import shutil
     p = argparse.ArgumentParser()
     p.add_argument("--bin", required=True, help="the build's bin folder")
     p.add_argument("--out", required=True, help="where logs, screenshots and figures go")
     p.add_argument("--docs", help="also copy the screenshots into this folder (docs/)")
-    return p.parse_args()
+    a = p.parse_args()
+    out = os.path.abspath(a.out)
+    shutil.rmtree(out, ignore_errors=True)
+    os.makedirs(out)
+    return a, out, Failures()
 
 
 def percentile(values, p):
