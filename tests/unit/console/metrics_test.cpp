@@ -176,7 +176,7 @@ TEST(ConsoleMetrics, CarryTheFiguresOfTheNodesAndTheCameras) {
   EXPECT_EQ(value(s, "panoptes_node_state", R"({node="tracker-cam1",state="running"})"), 0);
   EXPECT_EQ(value(s, "panoptes_topic_dropped_total", R"({node="tracker-cam1",topic="panoptes/frames",direction="sub"})"), 3);
   EXPECT_NE(text.find(R"(host="host \"a\"\\b")"), std::string::npos);
-  EXPECT_EQ(value(s, "panoptes_fusion_step_duration_seconds", R"({node="fusion",quantile="0.99"})"), 0.004);
+  EXPECT_EQ(value(s, "panoptes_fusion_step_duration_seconds", R"({node="fusion",percentile="99"})"), 0.004);
   EXPECT_EQ(value(s, "panoptes_fusion_targets", ""), 1);  // the tentative one is not counted
   EXPECT_EQ(value(s, "panoptes_alarms_raised_total", R"({rule="r_gate",severity="warning"})"), 1);
   EXPECT_EQ(value(s, "panoptes_alarms_active", R"({rule="r_gate",severity="warning"})"), 1);
