@@ -31,7 +31,9 @@ from selenium import webdriver  # noqa: E402
 from selenium.webdriver.chrome.service import Service  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
 
-SCENARIO_START_IN = 10.0   # s: every process is up before frame 0
+# s: the console starts and the browser logs in, then the pipeline starts,
+# all before frame 0 (on a busy machine each step takes seconds).
+SCENARIO_START_IN = 25.0
 CAMERA_TIMEOUT_S = 3.0     # the standard site's default (no camera-health rule)
 
 
@@ -68,11 +70,13 @@ def main():
     system = cs.System(a.bin, out, start_in=SCENARIO_START_IN)
     record = os.path.join(out, "record.jsonl")
     system.start_monitor(record)
-    system.start_all()
+    system.start_console()
     recorded_ack = None
     try:
-        f.check(system.wait_ready(SCENARIO_START_IN + 10), "the console reports ready (/readyz): every node seen")
+        f.check(system.wait_up(15), "the console answers")
         h = system.http()
+        status, _, _ = h.request("GET", "/readyz")
+        f.check(status == 503, f"/readyz: 503 while no node reports ({status})")
 
         # ---- refused without a login
         status, hdrs, _ = h.request("GET", "/")
@@ -100,6 +104,13 @@ def main():
         driver.find_element(By.ID, "submit").click()
         f.check(cs.wait_until(lambda: driver.current_url.rstrip("/") == base, 10), "logged in, the console page opens")
         f.check(cs.wait_until(lambda: driver.find_element(By.ID, "link").text == "live", 10), "the event stream is live")
+
+        # ---- now the pipeline
+        system.start_pipeline()
+        f.check(system.wait_ready(SCENARIO_START_IN + 10), "the console reports ready (/readyz): every node seen")
+        nodes = cs.wait_until(lambda: len(driver.find_elements(
+            By.CSS_SELECTOR, "#nodes tbody tr[data-state='RUNNING'], #nodes tbody tr[data-state='DEGRADED']")) >= 11, 10)
+        f.check(bool(nodes), "the page lists the ten nodes and the console, running")
 
         # ---- targets move on the map
         canvas = driver.find_element(By.ID, "map")
@@ -165,7 +176,9 @@ def main():
                              .get_attribute("data-health") == "CAMERA_DOWN", CAMERA_TIMEOUT_S + 5, 0.05)
         took = time.monotonic() - killed
         figures["camera_down_shown_after_s"] = took
-        f.check(bool(down) and took <= CAMERA_TIMEOUT_S + 1.0,
+        # Down means no frame for its timeout: it shows that long after the kill,
+        # plus the health check (4 per second), the event and the page.
+        f.check(bool(down) and took <= CAMERA_TIMEOUT_S + 1.5,
                 f"camera-cam2 killed shows as down on the page after {took:.2f} s (timeout {CAMERA_TIMEOUT_S} s)")
         # (cam4 has an outage in the scenario from 44 s on: this comes before.)
         cs.log(f"scenario at {system.scenario_seconds():.1f} s")

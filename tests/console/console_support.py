@@ -203,6 +203,10 @@ class System:
 
     def start_all(self):
         self.start_console()
+        self.start_pipeline()
+
+    def start_pipeline(self):
+        """The ten nodes of the standard pipeline (the console apart)."""
         self.start_node("fusion")
         self.start_node("alarm")
         for c in CAMERAS:
@@ -215,6 +219,17 @@ class System:
 
     def http(self, port=None):
         return Http(port or self.port, self.tls_ca)
+
+    def wait_up(self, timeout):
+        """Until the console answers /healthz."""
+        h = self.http()
+
+        def up():
+            try:
+                return h.request("GET", "/healthz", timeout=2)[0] == 200
+            except OSError:
+                return False
+        return wait_until(up, timeout, 0.1)
 
     def wait_ready(self, timeout):
         """Until /readyz says every expected node reports (the console is on the bus and sees them)."""
