@@ -143,7 +143,7 @@ done
 if [ -z "$no_console" ]; then
   # The console says where it listens once it does (port 0: the one it got).
   console_url=""
-  for _ in $(seq 50); do
+  for _ in $(seq 150); do
     console_url=$(sed -n 's/.*listening on \(http[^ ]*\).*/\1/p' "$out/logs/console.log" 2>/dev/null | head -1)
     [ -n "$console_url" ] || ! alive "$console_pid" && break
     sleep 0.1
