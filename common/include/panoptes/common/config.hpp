@@ -76,6 +76,8 @@ void checkSite(const Site& site, const Locations& where, Diagnostics* errors);
 // tripwires and cameras, each kind's settings). alarm::Engine::create runs
 // it on the site it is given.
 void checkAlarmRules(const Site& site, const Locations& where, Diagnostics* errors);
+// 127.0.0.0/8, ::1 or "localhost": where a console may listen without a login.
+bool isLoopbackAddress(const std::string& address);
 
 // A site file as loaded: the message and the folder relative paths in it
 // are resolved against.
