@@ -24,7 +24,6 @@ RUN apt-get update \
       libcurl4-openssl-dev libmosquitto-dev mosquitto \
       libcpp-httplib-dev libssl-dev openssl \
       iproute2 procps docker-compose \
-      chromium chromium-driver python3-selenium prometheus \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
 COPY . /src

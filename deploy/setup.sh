@@ -2,17 +2,19 @@
 # Installs the Debian 12 packages Panoptes needs (as root or through sudo),
 # then configures and builds it into build/. Safe to run again: it only
 # installs what is missing and rebuilds what changed.
-#   deploy/setup.sh [--no-install] [--build-dir DIR] [--werror]
+#   deploy/setup.sh [--no-install] [--build-dir DIR] [--werror] [--tests]
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build="$root/build"
 install=1
+with_tests=0
 werror=""   # unset: keep what the build folder has (no rebuild between demo and test)
 while [ $# -gt 0 ]; do
   case "$1" in
     --no-install) install=0 ;;
     --build-dir) build=$2; shift ;;
     --werror) werror=ON ;;
+    --tests) with_tests=1 ;;
     *) echo "setup.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -28,8 +30,12 @@ packages=(
   libcurl4-openssl-dev libmosquitto-dev mosquitto
   libcpp-httplib-dev libssl-dev openssl
   iproute2 procps docker-compose
-  chromium chromium-driver python3-selenium prometheus
 )
+# What only the tests need (deploy/test.sh passes --tests): a real browser
+# and a real Prometheus server for the console's tests. The demo and the
+# image's build stage go without them.
+test_packages=(chromium chromium-driver python3-selenium prometheus)
+[ "$with_tests" = 1 ] && packages+=("${test_packages[@]}")
 
 if [ "$install" = 1 ]; then
   missing=()

@@ -5,7 +5,7 @@
 # briefly). Exits non-zero on any failure.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-"$root/deploy/setup.sh" --werror "$@"
+"$root/deploy/setup.sh" --werror --tests "$@"
 cd "$root/build"
 echo "==> running the tests"
 # Benchmarks run briefly here (label bench) so they keep working; their
