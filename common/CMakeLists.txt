@@ -70,7 +70,18 @@ target_link_libraries(panoptes_bus
           panoptes_logging Threads::Threads)
 panoptes_warnings(panoptes_bus)
 
-add_library(panoptes_node STATIC src/flags.cpp src/node.cpp)
+# One file a job: the flags (flags.cpp the parser, node_options.cpp the
+# common and DDS flags), the site (node_site.cpp), status (node_status.cpp),
+# shutdown (node_shutdown.cpp), stamps ahead of the clock (node_clock.cpp)
+# and runNode (node_run.cpp).
+add_library(panoptes_node STATIC
+  src/flags.cpp
+  src/node_options.cpp
+  src/node_site.cpp
+  src/node_status.cpp
+  src/node_shutdown.cpp
+  src/node_clock.cpp
+  src/node_run.cpp)
 target_include_directories(panoptes_node PUBLIC include)
 target_link_libraries(panoptes_node PUBLIC panoptes_bus panoptes_config panoptes_logging Threads::Threads)
 target_compile_definitions(panoptes_node PRIVATE PANOPTES_VERSION="${PROJECT_VERSION}")
