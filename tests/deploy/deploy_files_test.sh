@@ -319,6 +319,26 @@ if [ "$(wc -w <<<"$distinct")" = "$ncams" ] && [ "$distinct" = "$(tr ' ' '\n' <<
 else
   fail "camera replicas took '${taken[*]}', not each of the site's cameras ($site_cameras) once"
 fi
+# The service's environment (vendor, empty profile: the built-in one) is
+# what the node ran with: each joined the bus and started. Each replica is
+# checked while it still runs, before the test stops any of them: the first
+# is stopped below, and on a slow machine it could be stopped before its
+# node had logged "started" (bounded wait: 15 s a replica).
+started() {  # log, vendor
+  local i
+  for i in $(seq 150); do
+    grep -q "joined DDS domain .* with $2" "$1" && grep -q "\] started$" "$1" && return 0
+    sleep 0.1
+  done
+  return 1
+}
+camera_vendor=$(sed -n 's/^PANOPTES_DDS=//p' "$tmp/svc/camera/env")
+tracker_vendor=$(sed -n 's/^PANOPTES_DDS=//p' "$tmp/svc/tracker/env")
+not_started=0
+for i in $(seq "$ncams"); do
+  started "$tmp/camera-$i.log" "$camera_vendor" ||
+    { fail "camera replica $i did not start on $camera_vendor:"; cat "$tmp/camera-$i.log" >&2; not_started=1; }
+done
 start_replica camera "$tmp/camera-extra.log"
 extra=${pids[-1]}
 for i in $(seq 100); do kill -0 "$extra" 2>/dev/null || break; sleep 0.1; done
@@ -353,23 +373,11 @@ if [ -n "$tcam" ] && [[ $line == "tracker_node "*"$tmp/data/$tcam.annotated.avi"
 else
   fail "tracker replica (camera '$tcam') runs '$line':"; cat "$tmp/tracker.log" >&2
 fi
-# The service's environment (vendor, empty profile: the built-in one) is
-# what the node ran with: each joined the bus and started.
-started() {  # log, vendor
-  local i
-  for i in $(seq 150); do
-    grep -q "joined DDS domain .* with $2" "$1" && grep -q "started" "$1" && return 0
-    sleep 0.1
-  done
-  return 1
-}
-camera_vendor=$(sed -n 's/^PANOPTES_DDS=//p' "$tmp/svc/camera/env")
-tracker_vendor=$(sed -n 's/^PANOPTES_DDS=//p' "$tmp/svc/tracker/env")
-for log in "$tmp"/camera-[0-9]*.log "$tmp/camera-restart.log"; do
-  started "$log" "$camera_vendor" || { fail "camera replica did not start on $camera_vendor ($(basename "$log")):"; cat "$log" >&2; }
-done
-started "$tmp/tracker.log" "$tracker_vendor" || { fail "tracker replica did not start on $tracker_vendor:"; cat "$tmp/tracker.log" >&2; }
-ok "the replicas' nodes started (cameras on $camera_vendor, tracker on $tracker_vendor)"
+started "$tmp/camera-restart.log" "$camera_vendor" ||
+  { fail "the restarted camera replica did not start on $camera_vendor:"; cat "$tmp/camera-restart.log" >&2; not_started=1; }
+started "$tmp/tracker.log" "$tracker_vendor" ||
+  { fail "tracker replica did not start on $tracker_vendor:"; cat "$tmp/tracker.log" >&2; not_started=1; }
+[ "$not_started" = 0 ] && ok "the replicas' nodes started (cameras on $camera_vendor, tracker on $tracker_vendor)"
 # Stop them as docker would (SIGTERM).
 for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null; done
 for p in "${pids[@]}"; do
