@@ -6,7 +6,12 @@ add_executable(bench_alarm_speed bench_alarm_speed.cpp)
 target_link_libraries(bench_alarm_speed PRIVATE panoptes_alarm)
 panoptes_warnings(bench_alarm_speed)
 if(BUILD_TESTING)
-  add_test(NAME bench_alarm_speed COMMAND bench_alarm_speed --seconds 0.5)
+  # Median step CPU time at most 4x the same run's bare point-in-polygon
+  # baseline, the work a step must at least do (no absolute time: the
+  # machine is shared). Measured 1.04-1.11 (7 runs of 0.5 s at load 6-9 on
+  # 2 cores); 4x leaves room for noise and for engine changes, and at
+  # today's baseline (0.06 ms) it is still a quarter of the issue's 1 ms.
+  add_test(NAME bench_alarm_speed COMMAND bench_alarm_speed --seconds 0.5 --max-ratio 4)
   set_tests_properties(bench_alarm_speed PROPERTIES LABELS bench)
 endif()
 

@@ -3,10 +3,15 @@
 // the bare cost of 200 x 50 point-in-polygon tests (crossing number over
 // the same polygons, no state, no alarms).
 //
-//   bench_alarm_speed [--seconds 2] [--targets 200] [--rules 50] [--path 8] [--tracked 1] [--max-ms X]
+//   bench_alarm_speed [--seconds 2] [--targets 200] [--rules 50] [--path 8] [--tracked 1] [--max-ratio R]
+//                     [--max-ms X]
 // --path: evidence path length (EngineOptions::path_length).
 // --tracked: 1 (default) the engine options alarm_node uses
 // (alarm::kTrackedInput: minimum target age, duplicate radius), 0 the defaults.
+// --max-ratio: exit 1 when the median step's CPU time is more than R times
+// the baseline's median measured in the same run (what ctest checks: a
+// ratio holds on a shared machine where an absolute time does not), or
+// when nothing was measured.
 // --max-ms: exit 1 when the median step's CPU time is longer (off by
 // default: a shared machine's timing is not a test). Step times are given
 // as thread CPU time (what the step costs) and as wall time.
@@ -36,6 +41,7 @@ struct Args {
   int targets = 200;
   int rules = 50;
   double max_ms = 0;
+  double max_ratio = 0;
   int path = alarm::EngineOptions{}.path_length;
   bool tracked = true;
 };
@@ -49,6 +55,7 @@ Args parse(int argc, char** argv) {
     else if (k == "--targets") a.targets = static_cast<int>(v);
     else if (k == "--rules") a.rules = static_cast<int>(v);
     else if (k == "--max-ms") a.max_ms = v;
+    else if (k == "--max-ratio") a.max_ratio = v;
     else if (k == "--path") a.path = static_cast<int>(v);
     else if (k == "--tracked") a.tracked = v != 0;
     else {
@@ -208,6 +215,14 @@ int main(int argc, char** argv) {
   std::printf("  baseline  p50 %.4f ms  (%dx%d point-in-polygon)\n", b50, args.targets, args.rules);
   std::printf("  ratio step/baseline p50 %.2f (wall %.2f)\n", b50 > 0 ? p50 / b50 : 0.0,
               b50 > 0 ? percentile(step_ms, 50) / b50 : 0.0);
+  if (args.max_ratio > 0 && !(b50 > 0 && p50 > 0)) {
+    std::printf("FAIL: nothing measured (%zu steps)\n", step_cpu_ms.size());
+    return 1;
+  }
+  if (args.max_ratio > 0 && p50 / b50 > args.max_ratio) {
+    std::printf("FAIL: median step (cpu) / baseline %.2f > %.2f\n", p50 / b50, args.max_ratio);
+    return 1;
+  }
   if (args.max_ms > 0 && p50 > args.max_ms) {
     std::printf("FAIL: median step (cpu) %.4f ms > %.4f ms\n", p50, args.max_ms);
     return 1;

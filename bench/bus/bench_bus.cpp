@@ -23,7 +23,11 @@
 // loopback profile, so nothing leaves this host.
 //
 //   bench_bus [--seconds S] [--brief] [--sizes 100,100k,921600]
-//             [--pairs ff,cc,fc,cf] [--domain N] [--enforce] [--no-ddsperf]
+//             [--pairs ff,cc,fc,cf] [--domain N] [--enforce] [--max-ratio X] [--no-ddsperf]
+// --max-ratio X: exit 1 when a Cyclone->Cyclone figure of the targets is more
+// than X times worse than ddsperf's in the same run (latency > X times
+// ddsperf's, throughput < 1/X of it) or could not be measured: a bound for
+// a noisy machine, far wider than the targets (--enforce).
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -86,6 +90,7 @@ struct Options {
   double seconds = 3;
   bool brief = false;
   bool enforce = false;
+  double max_ratio = 0;  // 0: off
   bool ddsperf = true;
   std::vector<std::size_t> sizes = {100, 102400, 921600};
   std::vector<Pair> pairs = {{Vendor::FastDds, Vendor::FastDds},
@@ -158,11 +163,12 @@ bool parseList(const std::optional<std::string>& value, Parse parse, std::vector
 void usage() {
   std::fprintf(stderr,
                "usage: bench_bus [--seconds S] [--brief] [--sizes 100,100k,921600] [--pairs ff,cc,fc,cf]\n"
-               "                 [--domain N] [--enforce] [--no-ddsperf]\n"
+               "                 [--domain N] [--enforce] [--max-ratio X] [--no-ddsperf]\n"
                "  --seconds S   per measurement (default 3)\n"
                "  --brief       0.4 s per measurement (CI)\n"
                "  --pairs       publisher vendor then subscriber vendor: f = Fast DDS, c = Cyclone DDS\n"
-               "  --enforce     exit 1 when a target is missed or could not be measured\n");
+               "  --enforce     exit 1 when a target is missed or could not be measured\n"
+               "  --max-ratio X exit 1 when a target's figure is X times worse than ddsperf's or not measured\n");
 }
 
 std::optional<Options> parseArgs(int argc, char** argv) {
@@ -183,6 +189,10 @@ std::optional<Options> parseArgs(int argc, char** argv) {
       o.brief = true;
     } else if (a == "--enforce") {
       o.enforce = true;
+    } else if (a == "--max-ratio") {
+      const auto v = value();
+      if (!v || !(std::atof(v->c_str()) >= 1)) return std::nullopt;
+      o.max_ratio = std::atof(v->c_str());
     } else if (a == "--no-ddsperf") {
       o.ddsperf = false;
     } else if (a == "--domain") {
@@ -669,10 +679,14 @@ void printTables(const std::vector<Row>& rows, const std::map<std::size_t, Basel
   }
 }
 
-// Returns the number of targets missed or not measured.
-int printTargets(const std::vector<Row>& rows, const std::map<std::size_t, Baseline>& base) {
+struct TargetCount {
+  int missed = 0;  // targets missed or not measured
+  int beyond = 0;  // figures beyond --max-ratio or not measured (0 when it is off)
+};
+
+TargetCount printTargets(const std::vector<Row>& rows, const std::map<std::size_t, Baseline>& base, double max_ratio) {
   std::printf("\nTargets (issue 2): Cyclone->Cyclone against ddsperf\n");
-  int missed = 0;
+  TargetCount count;
   auto find = [&](std::size_t size) -> const Row* {
     for (const auto& r : rows)
       if (r.size == size && r.pair.from == Vendor::CycloneDds && r.pair.to == Vendor::CycloneDds) return &r;
@@ -680,9 +694,18 @@ int printTargets(const std::vector<Row>& rows, const std::map<std::size_t, Basel
   };
   auto check = [&](const std::string& what, std::optional<double> value, bool at_most, double limit) {
     const char* verdict = !value ? "NOT MEASURED" : (at_most ? *value <= limit : *value >= limit) ? "PASS" : "FAIL";
-    if (std::string(verdict) != "PASS") ++missed;
-    std::printf("  %-58s %6s (target %s %.2fx)  %s\n", what.c_str(), num(value, 2).c_str(), at_most ? "<=" : ">=",
-                limit, verdict);
+    if (std::string(verdict) != "PASS") ++count.missed;
+    std::string bound;
+    if (max_ratio > 0) {
+      const bool within = value && (at_most ? *value <= max_ratio : *value >= 1 / max_ratio);
+      if (!within) ++count.beyond;
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "  bound %s %.2fx: %s", at_most ? "<=" : ">=", at_most ? max_ratio : 1 / max_ratio,
+                    within ? "within" : "BEYOND");
+      bound = buf;
+    }
+    std::printf("  %-58s %6s (target %s %.2fx)  %s%s\n", what.c_str(), num(value, 2).c_str(), at_most ? "<=" : ">=",
+                limit, verdict, bound.c_str());
   };
   struct LatencyTarget {
     std::size_t size;
@@ -699,7 +722,7 @@ int printTargets(const std::vector<Row>& rows, const std::map<std::size_t, Basel
   const Row* r = find(102400);
   const auto b = base.count(102400) ? base.at(102400).flood.samples_per_s : std::nullopt;
   check("throughput 102400 B, raw flood / ddsperf", r ? ratio(r->flood.samples_per_s, b) : std::nullopt, false, 0.8);
-  return missed;
+  return count;
 }
 
 int runBenchmark(const Options& o) {
@@ -767,10 +790,15 @@ int runBenchmark(const Options& o) {
   }
   participants.clear();
   printTables(rows, base);
-  const int missed = printTargets(rows, base);
+  const auto [missed, beyond] = printTargets(rows, base, o.max_ratio);
   std::fflush(stdout);
   if (measured == 0) {
     std::fprintf(stderr, "bench_bus: nothing could be measured\n");
+    return 1;
+  }
+  if (beyond > 0) {
+    std::fprintf(stderr, "bench_bus: %d figure(s) more than %.1f times worse than ddsperf's or not measured (--max-ratio)\n",
+                 beyond, o.max_ratio);
     return 1;
   }
   if (o.enforce && missed > 0) {

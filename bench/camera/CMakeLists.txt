@@ -5,5 +5,8 @@ target_link_libraries(bench_camera_publish PRIVATE panoptes_bus panoptes_config 
 target_compile_definitions(bench_camera_publish PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(bench_camera_publish camera_node)
 panoptes_warnings(bench_camera_publish)
-add_test(NAME Bench.CameraPublish COMMAND bench_camera_publish --seconds 1)
-set_tests_properties(Bench.CameraPublish PROPERTIES LABELS bench TIMEOUT 120)
+# A smoke run: passes when the bench ran to its end and frames arrived for
+# every vendor pair (it exits 1 when none did); its fps and ratio to the
+# rendering rate are printed, not checked.
+add_test(NAME Bench.CameraPublishSmoke COMMAND bench_camera_publish --seconds 1)
+set_tests_properties(Bench.CameraPublishSmoke PROPERTIES LABELS "bench;smoke" TIMEOUT 120)

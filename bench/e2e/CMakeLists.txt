@@ -7,5 +7,9 @@ target_link_libraries(bench_e2e PRIVATE panoptes_bus panoptes_node panoptes_prot
 target_compile_definitions(bench_e2e PRIVATE BUILD_DIR="${PROJECT_BINARY_DIR}" SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(bench_e2e camera_node tracker_node fusion_node alarm_node panoptes panoptes_site panoptes_report)
 panoptes_warnings(bench_e2e)
-add_test(NAME Bench.EndToEnd COMMAND bench_e2e --seconds 15)
-set_tests_properties(Bench.EndToEnd PROPERTIES LABELS bench RUN_SERIAL TRUE TIMEOUT 150)
+# A smoke run: passes when the system ran and latency to 3-D targets and to
+# alarms was measured (bench_e2e exits 1 otherwise). Its targets are
+# absolute times (--strict), which a shared CI machine cannot hold; the
+# demo test checks the same run's accuracy, events and drops.
+add_test(NAME Bench.EndToEndSmoke COMMAND bench_e2e --seconds 15)
+set_tests_properties(Bench.EndToEndSmoke PROPERTIES LABELS "bench;smoke" RUN_SERIAL TRUE TIMEOUT 150)

@@ -11,12 +11,15 @@ target_link_libraries(bench_fusion_eval PRIVATE panoptes_bench_observations pano
 panoptes_warnings(bench_fusion_eval)
 
 if(BUILD_TESTING)
-  add_test(NAME bench_fusion_speed COMMAND bench_fusion_speed --brief)
+  # A smoke run: passes when the step-time table was measured; its --check
+  # is an absolute time (8 cameras x 32 targets <= 1 ms), not for ctest.
+  add_test(NAME FusionBench.SpeedSmoke COMMAND bench_fusion_speed --brief)
   add_test(NAME bench_fusion_eval COMMAND bench_fusion_eval --seconds 20 --check)
   # Fusion of the real 2-D tracker's output over the whole standard
   # scenario (RMSE <= 0.20 m, MODA >= 0.90): a tracker change that makes
   # second boxes on one person shows here as false 3-D targets.
   add_test(NAME bench_fusion_eval_tracker COMMAND bench_fusion_eval --tracker --check)
-  set_tests_properties(bench_fusion_speed bench_fusion_eval bench_fusion_eval_tracker PROPERTIES LABELS bench)
+  set_tests_properties(bench_fusion_eval bench_fusion_eval_tracker PROPERTIES LABELS bench)
+  set_tests_properties(FusionBench.SpeedSmoke PROPERTIES LABELS "bench;smoke")
   set_tests_properties(bench_fusion_eval_tracker PROPERTIES TIMEOUT 900)
 endif()

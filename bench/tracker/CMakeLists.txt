@@ -6,8 +6,11 @@ if(TARGET panoptes_sim)
   target_link_libraries(bench_tracker_eval PRIVATE panoptes_tracker panoptes_sim panoptes_eval)
   panoptes_warnings(bench_tracker_eval)
   if(BUILD_TESTING)
-    add_test(NAME TrackerBench.EvalBrief COMMAND bench_tracker_eval --seconds 8)
-    set_tests_properties(TrackerBench.EvalBrief PROPERTIES LABELS bench TIMEOUT 600)
+    # A smoke run of every method on 8 s: passes when it ran and scored;
+    # MOTA, IDF1 and speed are printed, not checked (DefaultMeetsTargets
+    # checks the default settings).
+    add_test(NAME TrackerBench.EvalSmoke COMMAND bench_tracker_eval --seconds 8)
+    set_tests_properties(TrackerBench.EvalSmoke PROPERTIES LABELS "bench;smoke" TIMEOUT 600)
     # The issue's targets with the default settings on the whole standard
     # scenario (60 s, four cameras; about 20 s of one core).
     add_test(NAME TrackerBench.DefaultMeetsTargets COMMAND bench_tracker_eval --only default --check)
@@ -20,6 +23,8 @@ target_include_directories(bench_tracker_speed PRIVATE ${PROJECT_SOURCE_DIR}/tes
 target_link_libraries(bench_tracker_speed PRIVATE panoptes_tracker opencv_imgproc opencv_video)
 panoptes_warnings(bench_tracker_speed)
 if(BUILD_TESTING)
-  add_test(NAME TrackerBench.SpeedBrief COMMAND bench_tracker_speed --frames 40 --repeat 1)
-  set_tests_properties(TrackerBench.SpeedBrief PROPERTIES LABELS bench TIMEOUT 300)
+  # A smoke run: passes when both figures were measured; the pipeline and
+  # search ratios to their baselines are printed, not checked.
+  add_test(NAME TrackerBench.SpeedSmoke COMMAND bench_tracker_speed --frames 40 --repeat 1)
+  set_tests_properties(TrackerBench.SpeedSmoke PROPERTIES LABELS "bench;smoke" TIMEOUT 300)
 endif()
