@@ -17,10 +17,17 @@ namespace panoptes::testing {
 class Process {
  public:
   // Starts `argv[0]` with `argv`; `env` entries ("K=V") are added to ours.
-  // stdout and stderr go to `log_file` when given.
-  Process(std::vector<std::string> argv, std::vector<std::string> env = {}, const std::string& log_file = "") {
+  // stdout and stderr go to `log_file` when given. With `own_group` the
+  // child leads a process group of its own, as a command started from a
+  // terminal does: signalGroup() reaches it and everything it started, and
+  // the destructor kills them all (no strays when a test fails midway).
+  // When fork fails the process counts as exited with code 127.
+  Process(std::vector<std::string> argv, std::vector<std::string> env = {}, const std::string& log_file = "",
+          bool own_group = false)
+      : own_group_(own_group) {
     pid_ = fork();
     if (pid_ == 0) {
+      if (own_group) setpgid(0, 0);
       for (auto& e : env) putenv(e.data());
       if (!log_file.empty()) {
         const int fd = open(log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -39,8 +46,17 @@ class Process {
       execv(args[0], args.data());
       _exit(127);
     }
+    if (pid_ < 0) {
+      // Never a pid of -1 to kill() or waitpid(): that is every process.
+      exited_ = true;
+      code_ = 127;
+      return;
+    }
+    if (own_group) setpgid(pid_, pid_);  // also here: the group exists before any signalGroup()
   }
   ~Process() {
+    if (pid_ <= 0) return;
+    if (own_group_) kill(-pid_, SIGKILL);  // what it started too, even once it has exited
     if (running()) {
       kill(pid_, SIGKILL);
       waitpid(pid_, nullptr, 0);
@@ -60,6 +76,9 @@ class Process {
     return true;
   }
   void signal(int sig) { if (running()) kill(pid_, sig); }
+  // The signal to the child's whole process group (own_group only), as a
+  // terminal's Ctrl-C sends SIGINT to its foreground group.
+  void signalGroup(int sig) { if (own_group_ && pid_ > 0) kill(-pid_, sig); }
   // Waits up to `timeout` for the exit; the exit code (128+signal when
   // killed by a signal), or nullopt if still running.
   std::optional<int> wait(std::chrono::milliseconds timeout) {
@@ -76,6 +95,7 @@ class Process {
     exited_ = true;
     code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   }
+  bool own_group_ = false;
   pid_t pid_ = -1;
   bool exited_ = false;
   int code_ = -1;
