@@ -1,15 +1,17 @@
 // The README's demo (deploy/run-local.sh) as a user runs it: the real script
 // starting the real node processes, stopped by Ctrl-C (SIGINT to the
-// script) or by the end of its video files, and what it leaves behind:
-// the mosaic and map videos (read back with OpenCV) and the summary JSON.
+// script's process group, as a terminal sends it) or by the end of its
+// video files, and what it leaves behind: the mosaic and map videos (read
+// back with OpenCV) and the summary JSON, with the figures the demo reaches
+// on the standard scenario (expectStandardFigures).
 #include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
 
 #include <algorithm>
 #include <chrono>
 #include <csignal>
+#include <cmath>
 #include <filesystem>
-#include <algorithm>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -47,8 +49,9 @@ std::string slurp(const fs::path& p) {
 }
 
 // Processes other than `except` whose command line mentions `needle` (every
-// process the demo starts names its output folder or the site in it).
-std::vector<std::string> processesMentioning(const std::string& needle, pid_t except) {
+// process the demo starts names its output folder or the site in it), but
+// not `unless` when given.
+std::vector<std::string> processesMentioning(const std::string& needle, pid_t except, const std::string& unless = "") {
   std::vector<std::string> found;
   for (const auto& e : fs::directory_iterator("/proc")) {
     const std::string name = e.path().filename();
@@ -61,6 +64,7 @@ std::vector<std::string> processesMentioning(const std::string& needle, pid_t ex
     if (stat.find(") Z") != std::string::npos) continue;  // exited, not yet reaped
     for (char& c : cmd)
       if (c == '\0') c = ' ';
+    if (!unless.empty() && cmd.find(unless) != std::string::npos) continue;
     found.push_back(name + ": " + cmd);
   }
   return found;
@@ -97,6 +101,39 @@ const Value* at(const Struct& s, const std::string& path) {
 double number(const Struct& s, const std::string& path) {
   const Value* v = at(s, path);
   return v && v->kind_case() == Value::kNumberValue ? v->number_value() : -1e300;
+}
+
+// A whole number at `path`, or -1 when it is missing or not one (a cast of
+// number()'s -1e300 to int would be undefined).
+int integer(const Struct& s, const std::string& path) {
+  const double x = number(s, path);
+  return x >= 0 && x < 1e9 && x == std::floor(x) ? static_cast<int>(x) : -1;
+}
+
+// The first number after `key` in `text` (a text-format or JSON field), or -1.
+long long numberAfter(const std::string& text, const std::string& key, std::size_t from = 0) {
+  const auto at = text.find(key, from);
+  if (at == std::string::npos) return -1;
+  const auto digits = text.find_first_of("0123456789", at + key.size());
+  if (digits == std::string::npos || digits > at + key.size() + 3) return -1;
+  return std::stoll(text.substr(digits, 19));
+}
+
+// How far into the scenario the demo's fusion has stepped: the time of the
+// last 3-D step in record.jsonl (read from its last 16 KiB) from the site's
+// synthetic start time; -1 before the first step.
+double scenarioSecondsRecorded(const std::string& dir) {
+  static const std::string kStep = "{\"targets3d\":{\"time_ns\":";
+  const long long start = numberAfter(slurp(dir + "/site.pbtxt"), "start_time_ns:");
+  std::ifstream in(dir + "/record.jsonl", std::ios::ate);
+  if (start <= 0 || !in) return -1;
+  const std::streamoff size = in.tellg();
+  in.seekg(std::max<std::streamoff>(0, size - 16384));
+  const std::string tail((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto last = tail.rfind(kStep);
+  if (last == std::string::npos) return -1;
+  const long long t = numberAfter(tail, kStep, last);
+  return t > 0 ? static_cast<double>(t - start) * 1e-9 : -1;
 }
 
 struct Video {
@@ -149,38 +186,100 @@ void expectCommonSummary(const Struct& s, const std::string& dir) {
   EXPECT_GT(number(s, "targets.steps"), 30) << "fusion steps recorded";
 }
 
+// The demo is stopped this far into the standard scenario (below).
+constexpr double kStopAtS = 35.0;
+
+// The figures the demo reaches on the standard scenario up to kStopAtS, in
+// its summary.json: 3-D accuracy (eval::scoreTargets through
+// panoptes_report; after its 2 s warm-up), the expected events matched,
+// frames dropped by the trackers.
+//
+// Measured in 5 runs of this test on a shared 2-core machine at load 6-9.5
+// (a whole run of the scenario beside them: RMSE 0.101 m, MODA 0.885,
+// recall 0.952, 8 of 8 events, 18 of 3269 frames dropped):
+//   steps 460-494, RMSE 0.107-0.146 m, MODA 0.78-0.88 (precision
+//   0.85-0.92), recall 0.95-0.97, every walker found; 6 of 6 events
+//   matched, no extra alarm; 0-25 of ~1900 frames dropped (0-1.3 %).
+// Tolerances: load costs precision (false targets when a tracker lags) and
+// drops, so MODA and drops get the widest room; recall and RMSE barely
+// move. A Hungarian matching in eval::scoreTargets instead of the greedy
+// one can only add matches: recall and MODA rise a little, RMSE may rise
+// a little (a match a little farther away), so its bound has room upward.
+//   RMSE < 0.20 m (a ground truth misaligned in time or space gives chance
+//   matches near 0.35 m), MODA > 0.65, recall > 0.88, all walkers found;
+//   the 6 events, at most one missed (tracker output is not ground truth,
+//   as in tests/e2e/pipeline_test.cpp) and at most 2 extra alarms (an
+//   identity switch re-raises one; tests/e2e/fault_test.cpp saw one);
+//   at most 5 % of the frames dropped or lost; over 300 steps scored
+//   (fusion up by 15 s of the scenario).
+void expectStandardFigures(const Struct& s, const std::string& dir) {
+  const double rmse = number(s, "accuracy.rmse_m"), moda = number(s, "accuracy.moda");
+  const double recall = number(s, "accuracy.recall"), precision = number(s, "accuracy.precision");
+  const int events = integer(s, "alarms.expected.events"), matched = integer(s, "alarms.expected.matched");
+  const int missed = integer(s, "alarms.expected.missed"), extra = integer(s, "alarms.expected.extra");
+  const int dropped = integer(s, "frames_dropped_total");
+  int received = 0;
+  if (const Value* t = at(s, "trackers"))
+    for (const auto& v : t->list_value().values()) received += std::max(0, integer(v.struct_value(), "frames_received"));
+  std::printf("demo figures: %d steps, RMSE %.3f m, MODA %.3f, recall %.3f, precision %.3f, %d of %d walkers; events "
+              "%d: %d matched, %d missed, %d extra; frames %d received, %d dropped or lost\n",
+              integer(s, "accuracy.steps"), rmse, moda, recall, precision, integer(s, "accuracy.walkers_found"),
+              integer(s, "accuracy.walkers_present"), events, matched, missed, extra, received, dropped);
+  EXPECT_GT(integer(s, "accuracy.steps"), 300) << "fusion steps scored; logs in " << dir;
+  EXPECT_GT(rmse, 0.0);
+  EXPECT_LT(rmse, 0.20);
+  EXPECT_GT(moda, 0.65);
+  EXPECT_GT(recall, 0.88);
+  EXPECT_LE(recall, 1.0);
+  EXPECT_GT(integer(s, "accuracy.walkers_present"), 0);
+  EXPECT_EQ(integer(s, "accuracy.walkers_found"), integer(s, "accuracy.walkers_present"));
+  EXPECT_EQ(events, 6) << "the expected events up to the loitering at 31.7 s";
+  EXPECT_EQ(matched + missed, events);
+  EXPECT_GE(matched, events - 1);
+  EXPECT_GE(extra, 0);
+  EXPECT_LE(extra, 2);
+  EXPECT_GE(dropped, 0);
+  EXPECT_GT(received, 0);
+  EXPECT_LE(dropped, received / 20) << "frames dropped or lost by the trackers; logs in " << dir;
+}
+
 // Ctrl-C in the middle of the standard scenario: every process the demo
 // started is gone within a few seconds, and the script still writes the
-// mosaic, the map and the summary of what ran, with the ground truth.
+// mosaic, the map and the summary of what ran, with the ground truth and
+// the figures the demo reaches up to there (expectStandardFigures).
 TEST(Demo, CtrlCStopsEveryProcessAndTheReportIsStillWritten) {
   const std::string dir = freshDir("ctrlc");
+  // In a process group of its own, as from a terminal (and killed with all
+  // it started should the test fail midway).
   testing::Process script({"/bin/bash", kScript, "--build-dir", BUILD_DIR, "--out", dir, "--seconds", "90"}, demoEnv(),
-                          dir + "/script.log");
-  // Run until fusion has published ~14 s of steps (the nodes' start-up is
-  // slower on a loaded machine; the bound keeps the test within its timeout).
-  // The report counts an expected event only when the run lasted 3 s past it
-  // (the alarm's matching window): the zone entries at 9.3 s need 12.3 s.
-  auto steps = [&] {
-    std::ifstream in(dir + "/record.jsonl");
-    std::string line;
-    int n = 0;
-    while (std::getline(in, line)) n += line.rfind("{\"targets3d\"", 0) == 0;
-    return n;
-  };
+                          dir + "/script.log", true);
+  // Run until fusion has stepped to kStopAtS of the scenario (the bound
+  // keeps the test within its timeout on a slow machine). The report counts
+  // an expected event only when the run lasted 3 s past it (the alarm's
+  // matching window): by 35 s, six of the scenario's eight (up to the
+  // loitering at 31.7 s; the next is at 40.5 s).
   const bool ran = testing::waitUntil(
-      [&] { return !script.running() || steps() >= 210; }, 90s);
+      [&] { return !script.running() || scenarioSecondsRecorded(dir) >= kStopAtS; }, 75s, 200ms);
   ASSERT_TRUE(script.running()) << "the demo ended early:\n" << slurp(dir + "/script.log");
-  ASSERT_TRUE(ran) << "fewer than 210 fusion steps after 90 s:\n" << slurp(dir + "/script.log");
+  ASSERT_TRUE(ran) << "fusion had not stepped to " << kStopAtS << " s of the scenario after 75 s (at "
+                   << scenarioSecondsRecorded(dir) << " s):\n" << slurp(dir + "/script.log");
   const auto before = processesMentioning(dir, script.pid());
   ASSERT_GE(before.size(), 12u) << "4 cameras, 4 trackers, fusion, alarm, monitor, recorder:" << join(before);
 
-  script.signal(SIGINT);
+  // Ctrl-C as a terminal sends it: SIGINT to the script's process group.
+  // The script runs its nodes in the background, so they ignore it and the
+  // script stops them. (SIGINT to the script's pid alone is lost when it
+  // comes while bash waits for a foreground command that does not die of
+  // it, a `cut` or `date` of its loop: bash then runs no trap.)
+  script.signalGroup(SIGINT);
   const auto t0 = std::chrono::steady_clock::now();
   // The nodes exit within about a second of SIGTERM; the script kills what
-  // is left after 5 s, so 8 s is the bound of a working script.
-  const bool gone = testing::waitUntil([&] { return processesMentioning(dir, script.pid()).empty(); }, 8s);
+  // is left after 5 s, so 8 s is the bound of a working script. Then it
+  // writes the report (panoptes_report write, tens of seconds of video).
+  const std::string kReport = "panoptes_report write";
+  const bool gone = testing::waitUntil([&] { return processesMentioning(dir, script.pid(), kReport).empty(); }, 8s);
   const double stop_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  ASSERT_TRUE(gone) << "still running 8 s after SIGINT:" << join(processesMentioning(dir, script.pid()));
+  ASSERT_TRUE(gone) << "still running 8 s after SIGINT:" << join(processesMentioning(dir, script.pid(), kReport));
   std::printf("demo: every process stopped %.2f s after SIGINT\n", stop_s);
   const auto code = script.wait(90s);
   ASSERT_TRUE(code.has_value()) << "the script did not finish the report within 90 s";
@@ -199,25 +298,11 @@ TEST(Demo, CtrlCStopsEveryProcessAndTheReportIsStillWritten) {
   auto summary = readJson(dir + "/summary.json");
   ASSERT_TRUE(summary) << "summary.json does not parse:\n" << slurp(dir + "/summary.json");
   const Struct& s = *summary;
-  EXPECT_EQ(map.size, cv::Size(static_cast<int>(number(s, "videos.map.width")), static_cast<int>(number(s, "videos.map.height"))));
-  EXPECT_EQ(mosaic.frames, static_cast<int>(number(s, "videos.mosaic.frames")));
+  EXPECT_EQ(map.size, cv::Size(integer(s, "videos.map.width"), integer(s, "videos.map.height")));
+  EXPECT_EQ(mosaic.frames, integer(s, "videos.mosaic.frames"));
   ASSERT_TRUE(at(s, "ground_truth") && at(s, "ground_truth")->bool_value()) << "the standard scenario has a ground truth";
-  expectCommonSummary(s, dir);
-  // Accuracy against the ground truth: present and consistent. tests/e2e
-  // holds the accuracy thresholds; here what must fail is a ground truth
-  // misaligned in time or space, whose chance matches within 0.5 m would
-  // have an RMSE near 0.35 m (uniform in the disc) instead of the ~0.2 m
-  // measured; a loaded machine lowers recall, not the RMSE of matches.
-  EXPECT_GT(number(s, "accuracy.steps"), 100);
-  EXPECT_GT(number(s, "accuracy.recall"), 0.0);
-  EXPECT_LE(number(s, "accuracy.recall"), 1.0);
-  EXPECT_GT(number(s, "accuracy.rmse_m"), 0.0);
-  EXPECT_LT(number(s, "accuracy.rmse_m"), 0.3);
-  EXPECT_GE(number(s, "accuracy.walkers_found"), 1);
-  // The first expected events (gate crossing at 7.9 s, restricted zone at 9.3 s).
-  const double events = number(s, "alarms.expected.events");
-  EXPECT_GE(events, 2);
-  EXPECT_EQ(number(s, "alarms.expected.matched") + number(s, "alarms.expected.missed"), events);
+  ASSERT_NO_FATAL_FAILURE(expectCommonSummary(s, dir));
+  expectStandardFigures(s, dir);
   EXPECT_TRUE(fs::exists(dir + "/summary.txt"));
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);  // ~100 MB of video; kept when a check failed
 }
@@ -236,7 +321,7 @@ TEST(Demo, RunsOnVideoFilesAndCopesWithMissingOrTruncatedVideos) {
   ASSERT_TRUE(fs::exists(dir + "/data/cam1/video.avi"));
   const std::string site = dir + "/data/site.pbtxt";
   testing::Process script({"/bin/bash", kScript, "--build-dir", BUILD_DIR, "--out", dir + "/run", "--config", site},
-                          demoEnv(), dir + "/script.log");
+                          demoEnv(), dir + "/script.log", true);
   const auto code = script.wait(100s);
   ASSERT_TRUE(code.has_value()) << "the demo did not stop at the end of its files:\n" << slurp(dir + "/script.log");
   EXPECT_EQ(*code, 0) << slurp(dir + "/script.log");
@@ -252,7 +337,7 @@ TEST(Demo, RunsOnVideoFilesAndCopesWithMissingOrTruncatedVideos) {
   ASSERT_TRUE(at(s, "accuracy"));
   EXPECT_EQ(at(s, "accuracy")->kind_case(), Value::kNullValue);
   EXPECT_EQ(at(s, "alarms.expected"), nullptr);
-  expectCommonSummary(s, dir);
+  ASSERT_NO_FATAL_FAILURE(expectCommonSummary(s, dir));
   const Video mosaic = readVideo(dir + "/run/mosaic.avi");
   EXPECT_GT(mosaic.frames, 30);
   EXPECT_EQ(mosaic.size, cv::Size(1280, 960));
@@ -267,7 +352,11 @@ TEST(Demo, RunsOnVideoFilesAndCopesWithMissingOrTruncatedVideos) {
   const std::string gone = by_length[0].second, cut_short = by_length[1].second;
   fs::remove(dir + "/run/" + gone + ".annotated.avi");
   const std::string cut_file = dir + "/run/" + cut_short + ".annotated.avi";
-  fs::resize_file(cut_file, fs::file_size(cut_file) / 3);
+  std::error_code ec;
+  const auto cut_size = fs::file_size(cut_file, ec);
+  ASSERT_FALSE(ec) << cut_file << ": " << ec.message();
+  fs::resize_file(cut_file, cut_size / 3, ec);
+  ASSERT_FALSE(ec) << cut_file << ": " << ec.message();
   {
     testing::Process again({std::string(BIN_DIR) + "/panoptes_report", "write", "--run", dir + "/run", "--config", site}, {},
                            dir + "/report.log");

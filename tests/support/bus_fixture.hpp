@@ -53,13 +53,15 @@ inline std::unique_ptr<bus::Participant> openParticipant(bus::Vendor v, const st
   return bus::Participant::open(o);
 }
 
-// Waits until `pred` holds, up to `timeout`; returns whether it held.
+// Waits until `pred` holds, up to `timeout`, trying it every `poll`;
+// returns whether it held.
 template <class Pred>
-bool waitUntil(Pred pred, std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
+bool waitUntil(Pred pred, std::chrono::milliseconds timeout = std::chrono::seconds(10),
+               std::chrono::milliseconds poll = std::chrono::milliseconds(10)) {
   const auto end = std::chrono::steady_clock::now() + timeout;
   while (std::chrono::steady_clock::now() < end) {
     if (pred()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    std::this_thread::sleep_for(poll);
   }
   return pred();
 }
