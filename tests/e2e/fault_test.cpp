@@ -362,8 +362,8 @@ Kept keptAcross(const sim::World& world, Nanos start, const msg::Targets3D& a, c
   return k;
 }
 
-std::unique_ptr<sim::World> standardWorld() {
-  std::string error;
+// The standard scenario's world, or nullptr with the reason in `error`.
+std::unique_ptr<sim::World> standardWorld(std::string& error) {
   auto w = sim::World::create(sim::standardScenario(), &error);
   if (!w) return nullptr;
   return std::make_unique<sim::World>(std::move(*w));
@@ -411,8 +411,9 @@ TEST(Faults, CorruptedMessagesThenTrackerRestart) {
   e2e::Observer observer(r.partition, true);
   e2e::Pipeline pipeline(r.dir, r.site, r.partition);
   pipeline.startAll();
-  auto world = standardWorld();
-  ASSERT_TRUE(world);
+  std::string error;
+  auto world = standardWorld(error);
+  ASSERT_TRUE(world) << error;
 
   // The injector: raw writers on the observer's participant (Cyclone DDS;
   // the nodes that read these topics run Fast DDS, cameras aside). Frames
@@ -653,8 +654,9 @@ TEST(Faults, CameraStops) {
   e2e::Observer observer(r.partition, false);
   e2e::Pipeline pipeline(r.dir, r.site, r.partition);
   pipeline.startAll();
-  auto world = standardWorld();
-  ASSERT_TRUE(world);
+  std::string error;
+  auto world = standardWorld(error);
+  ASSERT_TRUE(world) << error;
   std::string why;
   ASSERT_TRUE(e2e::waitReady(observer, 10, 60s, &why)) << "the pipeline did not come up within 60 s (" << why
                                                        << "); logs in " << r.dir;

@@ -156,7 +156,7 @@ TEST_P(BusPair, FullFramesAt30HzDeliverAtLeast99Percent) {
     if (s.msg.data().size() != 921'600 || s.msg.width() != 640) intact = false;
     ++got;
   });
-  connect(pub, sub);
+  ASSERT_NO_FATAL_FAILURE(connect(pub, sub));  // else 90 frames to nobody and three failures that say less
   constexpr int kFrames = 90;
   const auto period = std::chrono::nanoseconds(1'000'000'000 / 30);
   auto next = std::chrono::steady_clock::now();
