@@ -195,11 +195,12 @@ constexpr double kStopAtS = 35.0;
 // frames dropped by the trackers.
 //
 // Measured in 5 runs of this test on a shared 2-core machine at load 6-9.5
-// (a whole run of the scenario beside them: RMSE 0.101 m, MODA 0.885,
-// recall 0.952, 8 of 8 events, 18 of 3269 frames dropped):
+// (for comparison, one whole 60 s run of the demo: RMSE 0.101 m, MODA
+// 0.885, recall 0.952, 8 of 8 events, 18 of 3269 frames dropped):
 //   steps 460-494, RMSE 0.107-0.146 m, MODA 0.78-0.88 (precision
-//   0.85-0.92), recall 0.95-0.97, every walker found; 6 of 6 events
-//   matched, no extra alarm; 0-25 of ~1900 frames dropped (0-1.3 %).
+//   0.85-0.92), recall 0.95-0.97, 8 of 8 walkers found (in the runs that
+//   printed it); 6 of 6 events matched, no extra alarm; 0-25 of ~1900
+//   frames dropped (0-1.3 %).
 // Tolerances: load costs precision (false targets when a tracker lags) and
 // drops, so MODA and drops get the widest room; recall and RMSE barely
 // move. A Hungarian matching in eval::scoreTargets instead of the greedy
