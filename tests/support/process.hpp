@@ -36,10 +36,15 @@ class Process {
           dup2(fd, 2);
         }
       }
-      // Children must not inherit blocked signals from a test that blocked them.
+      // Children must not inherit blocked signals from a test that blocked
+      // them, nor a SIGINT or SIGTERM ignored by whatever started the test
+      // (a shell starts its background commands so): the nodes leave an
+      // ignored SIGINT ignored, and tests signal them.
       sigset_t none;
       sigemptyset(&none);
       sigprocmask(SIG_SETMASK, &none, nullptr);
+      std::signal(SIGINT, SIG_DFL);
+      std::signal(SIGTERM, SIG_DFL);
       std::vector<char*> args;
       for (auto& a : argv) args.push_back(a.data());
       args.push_back(nullptr);
