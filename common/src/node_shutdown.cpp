@@ -12,14 +12,7 @@ ShutdownSignal& ShutdownSignal::install() {
     auto* s = new ShutdownSignal();  // lives for the process: the waiter thread uses it
     sigset_t set;
     sigemptyset(&set);
-    // SIGINT ignored on entry stays ignored: a shell without job control
-    // starts its background commands so (deploy/run-local.sh's nodes), for
-    // a terminal's Ctrl-C is the script's to handle. A blocked signal is
-    // never discarded, so sigwait would take it although ignored, and the
-    // script's SIGTERM would then be a second signal: an exit without the
-    // last STOPPING status.
-    struct sigaction previous {};
-    if (sigaction(SIGINT, nullptr, &previous) != 0 || previous.sa_handler != SIG_IGN) sigaddset(&set, SIGINT);
+    sigaddset(&set, SIGINT);
     sigaddset(&set, SIGTERM);
     pthread_sigmask(SIG_BLOCK, &set, nullptr);
     std::thread([s, set] {

@@ -12,8 +12,6 @@ namespace panoptes {
 // A stop requested by SIGINT/SIGTERM (or in code). Signals are blocked in
 // every thread and taken by a dedicated sigwait thread, which sets the flag
 // and notifies the condition variable: safe, unlike doing it in a handler.
-// A SIGINT ignored when the process started (a background command of a
-// script) stays ignored; SIGTERM always stops.
 class ShutdownSignal {
  public:
   // Blocks SIGINT and SIGTERM in the calling thread (call before creating
