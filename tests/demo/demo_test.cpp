@@ -199,18 +199,19 @@ constexpr double kStopAtS = 35.0;
 // panoptes_report; after its 2 s warm-up), the expected events matched,
 // frames dropped by the trackers.
 //
-// Measured in 9 runs of this test on a shared 2-core machine at load 6-11
+// Measured in 10 runs of this test on a shared 2-core machine at load 6-14
 // (for comparison, one whole 60 s run of the demo: RMSE 0.101 m, MODA
 // 0.885, recall 0.952, 8 of 8 events, 18 of 3269 frames dropped):
 //   6 runs: steps 460-497, RMSE 0.107-0.146 m, MODA 0.78-0.88 (precision
 //   0.85-0.92), recall 0.95-0.97, 8 of 8 walkers found (where printed),
 //   6 of 6 events matched, no extra alarm, 0-25 of ~1950 frames dropped
 //   (0-1.3 %);
-//   3 runs beside other engineers' test runs (trackers' processing p99 up
+//   4 runs beside other engineers' test runs (trackers' processing p99 up
 //   to 600 ms, 6-9 identity switches): steps 382-477, RMSE 0.108-0.171 m,
-//   MODA 0.684-0.742, recall 0.828-0.842, 7 or 8 of 8 walkers, 4 of 6
-//   events (both of the runner's missed: walker 6, lost or its speed alarm
-//   late), up to 1 extra alarm, 1.6-8.3 % of frames dropped.
+//   MODA 0.684-0.756, recall 0.828-0.860, 7 or 8 of 8 walkers, 4 or 5 of
+//   6 events (the runner's two missed: walker 6, lost or its speed alarm
+//   late), up to 1 extra alarm, 1.6-10 % of frames dropped (10 % at load
+//   10-14).
 // Tolerances: load costs recall, precision, identities (a tracker that
 // lags loses the runner) and frames, and raises RMSE a little; the bounds
 // take the worst run with room, and still fail a broken stage (no or few
@@ -223,7 +224,7 @@ constexpr double kStopAtS = 35.0;
 //   matches near 0.35 m), MODA > 0.55, recall > 0.70, at most one walker
 //   never found; the 6 events, at most 2 missed (one walker's two) and at
 //   most 2 extra alarms (an identity switch re-raises one;
-//   tests/e2e/fault_test.cpp saw one); at most 15 % of the frames dropped
+//   tests/e2e/fault_test.cpp saw one); at most 20 % of the frames dropped
 //   or lost; over 300 steps scored (fusion up by 15 s of the scenario).
 void expectStandardFigures(const Struct& s, const std::string& dir) {
   const double rmse = number(s, "accuracy.rmse_m"), moda = number(s, "accuracy.moda");
@@ -253,7 +254,7 @@ void expectStandardFigures(const Struct& s, const std::string& dir) {
   EXPECT_LE(extra, 2);
   EXPECT_GE(dropped, 0);
   EXPECT_GT(received, 0);
-  EXPECT_LE(dropped, received * 15 / 100) << "frames dropped or lost by the trackers; logs in " << dir;
+  EXPECT_LE(dropped, received / 5) << "frames dropped or lost by the trackers; logs in " << dir;
 }
 
 // Ctrl-C in the middle of the standard scenario: every process the demo
@@ -262,8 +263,8 @@ void expectStandardFigures(const Struct& s, const std::string& dir) {
 // the figures the demo reaches up to there (expectStandardFigures).
 TEST(Demo, CtrlCStopsEveryProcessAndTheReportIsStillWritten) {
   const std::string dir = freshDir("ctrlc");
-  // In a process group of its own, as from a terminal (and killed with all
-  // it started should the test fail midway).
+  // In a process group of its own, so that a test that fails midway kills
+  // all it started.
   testing::Process script({"/bin/bash", kScript, "--build-dir", BUILD_DIR, "--out", dir, "--seconds", "90"}, demoEnv(),
                           dir + "/script.log", true);
   // Run until fusion has stepped to kStopAtS of the scenario (the bound
@@ -279,13 +280,18 @@ TEST(Demo, CtrlCStopsEveryProcessAndTheReportIsStillWritten) {
   const auto before = processesMentioning(dir, script.pid());
   ASSERT_GE(before.size(), 12u) << "4 cameras, 4 trackers, fusion, alarm, monitor, recorder:" << join(before);
 
-  // Ctrl-C as a terminal sends it: SIGINT to the script's process group.
-  // The script runs its nodes in the background, so they ignore it and the
-  // script stops them. (SIGINT to the script's pid alone is lost when it
-  // comes while bash waits for a foreground command that does not die of
-  // it, a `cut` or `date` of its loop: bash then runs no trap.)
-  script.signalGroup(SIGINT);
+  // Ctrl-C: SIGINT to the script, again until it says it was interrupted.
+  // bash drops a SIGINT that comes while it waits for a foreground command
+  // that does not die of it (a `cut` or `date` of its loop): no trap runs.
+  // A terminal sends it to its whole foreground group, those commands too;
+  // the test does not, for the group also holds the nodes, which take a
+  // SIGINT although it is ignored in a script's background commands (they
+  // take it by sigwait, with it blocked), and the script's SIGTERM after it
+  // is then a second signal: they exit without their last status.
   const auto t0 = std::chrono::steady_clock::now();
+  auto interrupted = [&] { return slurp(dir + "/script.log").find("==> interrupted") != std::string::npos; };
+  script.signal(SIGINT);
+  for (int i = 0; i < 10 && !testing::waitUntil(interrupted, 300ms, 50ms); ++i) script.signal(SIGINT);
   // The nodes exit within about a second of SIGTERM; the script kills what
   // is left after 5 s, so 8 s is the bound of a working script. Then it
   // writes the report (panoptes_report write, tens of seconds of video).

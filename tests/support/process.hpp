@@ -18,9 +18,8 @@ class Process {
  public:
   // Starts `argv[0]` with `argv`; `env` entries ("K=V") are added to ours.
   // stdout and stderr go to `log_file` when given. With `own_group` the
-  // child leads a process group of its own, as a command started from a
-  // terminal does: signalGroup() reaches it and everything it started, and
-  // the destructor kills them all (no strays when a test fails midway).
+  // child leads a process group of its own, and the destructor kills it and
+  // everything it started (no strays when a test fails midway).
   // When fork fails the process counts as exited with code 127.
   Process(std::vector<std::string> argv, std::vector<std::string> env = {}, const std::string& log_file = "",
           bool own_group = false)
@@ -38,8 +37,8 @@ class Process {
       }
       // Children must not inherit blocked signals from a test that blocked
       // them, nor a SIGINT or SIGTERM ignored by whatever started the test
-      // (a shell starts its background commands so): the nodes leave an
-      // ignored SIGINT ignored, and tests signal them.
+      // (a shell starts its background commands with SIGINT ignored): what
+      // a test starts and signals has the defaults.
       sigset_t none;
       sigemptyset(&none);
       sigprocmask(SIG_SETMASK, &none, nullptr);
@@ -57,7 +56,7 @@ class Process {
       code_ = 127;
       return;
     }
-    if (own_group) setpgid(pid_, pid_);  // also here: the group exists before any signalGroup()
+    if (own_group) setpgid(pid_, pid_);  // also here: the group exists when the constructor returns
   }
   ~Process() {
     if (pid_ <= 0) return;
@@ -81,9 +80,6 @@ class Process {
     return true;
   }
   void signal(int sig) { if (running()) kill(pid_, sig); }
-  // The signal to the child's whole process group (own_group only), as a
-  // terminal's Ctrl-C sends SIGINT to its foreground group.
-  void signalGroup(int sig) { if (own_group_ && pid_ > 0) kill(-pid_, sig); }
   // Waits up to `timeout` for the exit; the exit code (128+signal when
   // killed by a signal), or nullopt if still running.
   std::optional<int> wait(std::chrono::milliseconds timeout) {
