@@ -17,10 +17,16 @@ namespace panoptes::testing {
 class Process {
  public:
   // Starts `argv[0]` with `argv`; `env` entries ("K=V") are added to ours.
-  // stdout and stderr go to `log_file` when given.
-  Process(std::vector<std::string> argv, std::vector<std::string> env = {}, const std::string& log_file = "") {
+  // stdout and stderr go to `log_file` when given. With `own_group` the
+  // child leads a process group of its own, and the destructor kills it and
+  // everything it started (no strays when a test fails midway).
+  // When fork fails the process counts as exited with code 127.
+  Process(std::vector<std::string> argv, std::vector<std::string> env = {}, const std::string& log_file = "",
+          bool own_group = false)
+      : own_group_(own_group) {
     pid_ = fork();
     if (pid_ == 0) {
+      if (own_group) setpgid(0, 0);
       for (auto& e : env) putenv(e.data());
       if (!log_file.empty()) {
         const int fd = open(log_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
@@ -29,18 +35,32 @@ class Process {
           dup2(fd, 2);
         }
       }
-      // Children must not inherit blocked signals from a test that blocked them.
+      // Children must not inherit blocked signals from a test that blocked
+      // them, nor a SIGINT or SIGTERM ignored by whatever started the test
+      // (a shell starts its background commands with SIGINT ignored): what
+      // a test starts and signals has the defaults.
       sigset_t none;
       sigemptyset(&none);
       sigprocmask(SIG_SETMASK, &none, nullptr);
+      std::signal(SIGINT, SIG_DFL);
+      std::signal(SIGTERM, SIG_DFL);
       std::vector<char*> args;
       for (auto& a : argv) args.push_back(a.data());
       args.push_back(nullptr);
       execv(args[0], args.data());
       _exit(127);
     }
+    if (pid_ < 0) {
+      // Never a pid of -1 to kill() or waitpid(): that is every process.
+      exited_ = true;
+      code_ = 127;
+      return;
+    }
+    if (own_group) setpgid(pid_, pid_);  // also here: the group exists when the constructor returns
   }
   ~Process() {
+    if (pid_ <= 0) return;
+    if (own_group_) kill(-pid_, SIGKILL);  // what it started too, even once it has exited
     if (running()) {
       kill(pid_, SIGKILL);
       waitpid(pid_, nullptr, 0);
@@ -76,6 +96,7 @@ class Process {
     exited_ = true;
     code_ = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   }
+  bool own_group_ = false;
   pid_t pid_ = -1;
   bool exited_ = false;
   int code_ = -1;
