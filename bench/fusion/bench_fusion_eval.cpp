@@ -16,6 +16,11 @@
 //       settings per camera) run live on the rendered frames of each camera.
 //   In all, boxes touching the image border are dropped: their bottom is
 //   not the foot.
+//   --record PATTERN writes each frame's fusion input (every field of the
+//   2-D tracks) to a file, --replay PATTERN reads it back instead of (a) or
+//   (b) ({scenario} in PATTERN: the scenario's name; with --tracker the
+//   replayed input is scored as the tracker's): the tracker runs once,
+//   fusion changes are then measured on its output in seconds.
 //
 // Prints 3-D RMSE of matched targets, MODA and MODP on the ground plane
 // (match threshold 0.5 m, Hungarian matching per frame), ID switches of the
@@ -62,6 +67,7 @@ struct Options {
   bool verbose = false;
   std::string fusion_overrides;  // text-format FusionConfig fields over the site's
   std::vector<std::string> scenarios;  // "standard" or files; default the standard one
+  std::string record, replay;          // fusion input files, {scenario} replaced
 };
 
 Options parse(int argc, char** argv) {
@@ -86,11 +92,14 @@ Options parse(int argc, char** argv) {
     else if (a == "--verbose") o.verbose = true;
     else if (a == "--fusion") o.fusion_overrides = next();
     else if (a == "--scenario") o.scenarios.push_back(next());
+    else if (a == "--record") o.record = next();
+    else if (a == "--replay") o.replay = next();
     else {
       std::fprintf(stderr,
                    "usage: bench_fusion_eval [--scenario standard|FILE]... [--seconds S] [--noise-px P]\n"
                    "                         [--min-visibility V] [--mot PATTERN] [--tracker] [--confirm-min-cameras N]\n"
-                   "                         [--confirmed-only] [--check] [--verbose] [--fusion 'FusionConfig fields']\n");
+                   "                         [--confirmed-only] [--check] [--verbose] [--fusion 'FusionConfig fields']\n"
+                   "                         [--record PATTERN | --replay PATTERN]\n");
       std::exit(2);
     }
   }
@@ -135,6 +144,121 @@ std::map<int, std::vector<Track2D>> readMot(const std::string& file, double min_
   return rows;
 }
 
+// Fusion input of a run, frame after frame, in a binary file of this
+// machine (the bench's own cache: not a format to exchange).
+std::string withScenario(const std::string& pattern, const std::string& scenario) {
+  const auto at = pattern.find("{scenario}");
+  return at == std::string::npos ? pattern : pattern.substr(0, at) + scenario + pattern.substr(at + 10);
+}
+
+template <typename T>
+void put(std::ostream& out, const T& v) {
+  out.write(reinterpret_cast<const char*>(&v), sizeof v);
+}
+template <typename T>
+bool get(std::istream& in, T* v) {
+  return static_cast<bool>(in.read(reinterpret_cast<char*>(v), sizeof *v));
+}
+void putFloats(std::ostream& out, const std::vector<float>& v) {
+  put(out, static_cast<std::uint32_t>(v.size()));
+  out.write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(v.size() * sizeof(float)));
+}
+bool getFloats(std::istream& in, std::vector<float>* v) {
+  std::uint32_t n = 0;
+  if (!get(in, &n)) return false;
+  v->resize(n);
+  return static_cast<bool>(in.read(reinterpret_cast<char*>(v->data()), static_cast<std::streamsize>(n * sizeof(float))));
+}
+
+void writeFrame(std::ostream& out, const Observations& obs) {
+  put(out, static_cast<std::uint32_t>(obs.size()));
+  for (const CameraTracks& f : obs) {
+    put(out, static_cast<std::uint32_t>(f.camera_id.size()));
+    out.write(f.camera_id.data(), static_cast<std::streamsize>(f.camera_id.size()));
+    put(out, f.frame_seq);
+    put(out, f.capture_time_ns);
+    put(out, static_cast<std::uint32_t>(f.tracks.size()));
+    for (const Track2D& t : f.tracks) {
+      put(out, t.id);
+      for (double v : {t.box.x, t.box.y, t.box.width, t.box.height, t.foot.x, t.foot.y, t.velocity.x, t.velocity.y,
+                       t.score})
+        put(out, v);
+      put(out, static_cast<int>(t.state));
+      putFloats(out, t.appearance.upper);
+      putFloats(out, t.appearance.lower);
+      put(out, t.appearance.weight);
+    }
+  }
+}
+
+std::optional<Observations> readFrame(std::istream& in) {
+  std::uint32_t cameras = 0;
+  if (!get(in, &cameras)) return std::nullopt;
+  Observations obs(cameras);
+  for (CameraTracks& f : obs) {
+    std::uint32_t n = 0, tracks = 0;
+    if (!get(in, &n)) return std::nullopt;
+    f.camera_id.resize(n);
+    in.read(f.camera_id.data(), n);
+    if (!get(in, &f.frame_seq) || !get(in, &f.capture_time_ns) || !get(in, &tracks)) return std::nullopt;
+    f.tracks.resize(tracks);
+    for (Track2D& t : f.tracks) {
+      int state = 0;
+      bool ok = get(in, &t.id);
+      for (double* v : {&t.box.x, &t.box.y, &t.box.width, &t.box.height, &t.foot.x, &t.foot.y, &t.velocity.x,
+                        &t.velocity.y, &t.score})
+        ok = ok && get(in, v);
+      ok = ok && get(in, &state) && getFloats(in, &t.appearance.upper) && getFloats(in, &t.appearance.lower) &&
+           get(in, &t.appearance.weight);
+      if (!ok) return std::nullopt;
+      t.state = static_cast<TrackState>(state);
+    }
+  }
+  return obs;
+}
+
+// The 2-D tracks a target is made of, each with the walker whose
+// ground-truth box it overlaps most and that overlap (IoU): where a false
+// target comes from ("cam2:17=w5/0.81 cam3:4=-").
+std::string evidence(const Targets& out, std::uint64_t global_id, const Observations& obs,
+                     const sim::GroundTruthFrame& gt, const std::vector<geometry::CameraModel>& cameras) {
+  std::string text;
+  for (const Target& t : out.targets) {
+    if (t.global_id != global_id) continue;
+    for (const TrackRef& ref : t.tracks) {
+      std::size_t c = 0;
+      while (c < obs.size() && obs[c].camera_id != ref.camera_id) ++c;
+      if (c == obs.size()) continue;
+      const Track2D* track = nullptr;
+      for (const Track2D& x : obs[c].tracks)
+        if (x.id == ref.track_id) track = &x;
+      if (track == nullptr) continue;
+      std::size_t cam = 0;
+      while (cam < cameras.size() && cameras[cam].id() != ref.camera_id) ++cam;
+      double best = 0;
+      std::uint32_t walker = 0;
+      if (cam < gt.boxes.size())
+        for (const auto& b : gt.boxes[cam]) {
+          const cv::Rect2d r(b.x, b.y, b.w, b.h);
+          const double inter = (r & track->box).area();
+          const double iou = inter / (r.area() + track->box.area() - inter);
+          if (iou > best) {
+            best = iou;
+            walker = b.walker_id;
+          }
+        }
+      char buf[96];
+      if (walker != 0)
+        std::snprintf(buf, sizeof buf, " %s:%lu=w%u/%.2f", ref.camera_id.c_str(),
+                      static_cast<unsigned long>(ref.track_id), walker, best);
+      else
+        std::snprintf(buf, sizeof buf, " %s:%lu=-", ref.camera_id.c_str(), static_cast<unsigned long>(ref.track_id));
+      text += buf;
+    }
+  }
+  return text;
+}
+
 struct Result {
   std::string scenario;
   eval::Accuracy accuracy;
@@ -172,7 +296,24 @@ std::optional<Result> evaluate(const config::Scenario& scenario, const Options& 
   // Ground-truth boxes with noise or the live tracker (shared with
   // bench_alarm_eval); MOT files are read here.
   std::optional<bench::ObservationSource> source;
-  if (opt.mot_dir.empty()) {
+  std::ifstream replay;
+  std::ofstream record;
+  if (!opt.replay.empty()) {
+    const std::string file = withScenario(opt.replay, scenario.name());
+    replay.open(file, std::ios::binary);
+    if (!replay) {
+      std::fprintf(stderr, "%s: cannot open\n", file.c_str());
+      return std::nullopt;
+    }
+  } else if (!opt.record.empty()) {
+    const std::string file = withScenario(opt.record, scenario.name());
+    record.open(file, std::ios::binary);
+    if (!record) {
+      std::fprintf(stderr, "%s: cannot write\n", file.c_str());
+      return std::nullopt;
+    }
+  }
+  if (opt.mot_dir.empty() && opt.replay.empty()) {
     std::string source_error;
     source = bench::ObservationSource::create(
         *world, opt.tracker ? bench::FusionInput::Tracker : bench::FusionInput::GroundTruthBoxes,
@@ -192,8 +333,16 @@ std::optional<Result> evaluate(const config::Scenario& scenario, const Options& 
   for (int f = 0; f < frames; ++f) {
     const sim::GroundTruthFrame gt = world->groundTruth(f);
     Observations obs;
-    if (source) {
+    if (replay.is_open()) {
+      auto frame = readFrame(replay);
+      if (!frame) {
+        std::fprintf(stderr, "%s: ends at frame %d of %d\n", opt.replay.c_str(), f, frames);
+        return std::nullopt;
+      }
+      obs = std::move(*frame);
+    } else if (source) {
       obs = source->observe(f);
+      if (record.is_open()) writeFrame(record, obs);
     } else {
       for (std::size_t c = 0; c < cameras.size(); ++c) {
         if (world->inOutage(c, f)) continue;
@@ -219,8 +368,8 @@ std::optional<Result> evaluate(const config::Scenario& scenario, const Options& 
     scorer.add(f, reported, opt.verbose ? &trace : nullptr);
     for (std::uint32_t w : trace.misses) std::printf("t=%.2f miss walker %u\n", f / world->fps(), w);
     for (const auto& g : trace.false_targets)
-      std::printf("t=%.2f false target %lu at (%.2f, %.2f)\n", f / world->fps(), static_cast<unsigned long>(g.global_id),
-                  g.x, g.y);
+      std::printf("t=%.2f false target %lu at (%.2f, %.2f)%s\n", f / world->fps(),
+                  static_cast<unsigned long>(g.global_id), g.x, g.y, evidence(out, g.global_id, obs, gt, cameras).c_str());
     for (const auto& [w, before, now] : trace.switches)
       std::printf("t=%.2f walker %u: id %lu -> %lu\n", f / world->fps(), w, static_cast<unsigned long>(before),
                   static_cast<unsigned long>(now));
@@ -230,7 +379,8 @@ std::optional<Result> evaluate(const config::Scenario& scenario, const Options& 
   const double rmse = acc.rmse_m, moda = acc.moda;
   std::printf("bench_fusion_eval: scenario '%s', %d frames (%.1f s), %zu cameras, input %s\n",
               scenario.name().c_str(), frames, frames / world->fps(), cameras.size(),
-              opt.tracker ? "2-D tracker on rendered frames"
+              !opt.replay.empty() ? ("replayed " + withScenario(opt.replay, scenario.name())).c_str()
+              : opt.tracker ? "2-D tracker on rendered frames"
               : opt.mot_dir.empty() ? "ground-truth boxes + noise" : ("MOT files " + opt.mot_dir).c_str());
   if (opt.mot_dir.empty() && !opt.tracker)
     std::printf("  box noise %.2f px per edge, boxes with visibility < %.2f dropped\n", opt.noise_px,
