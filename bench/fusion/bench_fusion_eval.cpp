@@ -259,6 +259,41 @@ std::string evidence(const Targets& out, std::uint64_t global_id, const Observat
   return text;
 }
 
+// The 2-D tracks on a walker: per camera the track whose box overlaps its
+// ground-truth box most (IoU >= 0.3) and that track's state ("cam2:17/0.81c";
+// c confirmed, t tentative, o coasting): why a walker was missed.
+std::string seenBy(std::uint32_t walker, const Observations& obs, const sim::GroundTruthFrame& gt,
+                   const std::vector<geometry::CameraModel>& cameras) {
+  std::string text;
+  for (const CameraTracks& frame : obs) {
+    std::size_t cam = 0;
+    while (cam < cameras.size() && cameras[cam].id() != frame.camera_id) ++cam;
+    if (cam >= gt.boxes.size()) continue;
+    for (const auto& b : gt.boxes[cam]) {
+      if (b.walker_id != walker) continue;
+      const cv::Rect2d r(b.x, b.y, b.w, b.h);
+      double best = 0.3;
+      const Track2D* on = nullptr;
+      for (const Track2D& x : frame.tracks) {
+        const double inter = (r & x.box).area();
+        const double iou = inter / (r.area() + x.box.area() - inter);
+        if (iou > best) {
+          best = iou;
+          on = &x;
+        }
+      }
+      char buf[96];
+      const char* state = !on ? "" : on->state == TrackState::kConfirmed ? "c" : on->state == TrackState::kTentative ? "t" : "o";
+      if (on)
+        std::snprintf(buf, sizeof buf, " %s:%lu/%.2f%s", frame.camera_id.c_str(), static_cast<unsigned long>(on->id), best, state);
+      else
+        std::snprintf(buf, sizeof buf, " %s:-(v%.2f)", frame.camera_id.c_str(), b.visibility);
+      text += buf;
+    }
+  }
+  return text;
+}
+
 struct Result {
   std::string scenario;
   eval::Accuracy accuracy;
@@ -366,7 +401,8 @@ std::optional<Result> evaluate(const config::Scenario& scenario, const Options& 
         reported.push_back({t.global_id, t.position.x, t.position.y});
     eval::TargetScorer::Trace trace;
     scorer.add(f, reported, opt.verbose ? &trace : nullptr);
-    for (std::uint32_t w : trace.misses) std::printf("t=%.2f miss walker %u\n", f / world->fps(), w);
+    for (std::uint32_t w : trace.misses)
+      std::printf("t=%.2f miss walker %u%s\n", f / world->fps(), w, seenBy(w, obs, gt, cameras).c_str());
     for (const auto& g : trace.false_targets)
       std::printf("t=%.2f false target %lu at (%.2f, %.2f)%s\n", f / world->fps(),
                   static_cast<unsigned long>(g.global_id), g.x, g.y, evidence(out, g.global_id, obs, gt, cameras).c_str());

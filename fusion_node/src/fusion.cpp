@@ -24,6 +24,11 @@ constexpr double kGateSigmas = 3.0;
 // Height estimate: running mean over the first kHeightSamples, then an
 // exponential average with that window.
 constexpr double kHeightSamples = 15;
+// A 2-D track already known to belong to a target keeps it within gates
+// this many times wider: its tracker's identity is evidence of its own, and
+// a target pulled off by one camera's bad box is brought back by the
+// others' remembered views (measure drops the bad one).
+constexpr double kRememberedWiden = 1.5;
 
 using CameraMask = std::uint64_t;
 
@@ -59,6 +64,12 @@ struct Track3D {
   int max_cameras = 0;  // most cameras that saw it in one step
   cv::Vec2d z;      // measurement this step
   cv::Matx22d R;
+  // Evidence of the cameras this step (weighEvidence): cameras whose clear
+  // view of it holds one of its 2-D tracks, and cameras whose clear view
+  // holds no box there at all.
+  int seen = 0, contradicted = 0, clear = 0;  // clear: cameras with a clear view of it
+  bool strong = false;  // seen once by as many cameras as confirmation asks
+  Nanos weak_since = -1;  // first step of the current run of contradicted steps, -1: none
 };
 
 struct Memory {
@@ -74,9 +85,12 @@ Expected<bool> checkConfig(const config::FusionConfig& c) {
   if (!positive(c.sync_window_s())) return Error{"fusion.sync_window_s must be > 0"};
   if (!positive(c.camera_timeout_s())) return Error{"fusion.camera_timeout_s must be > 0"};
   if (!positive(c.gate_ground_m())) return Error{"fusion.gate_ground_m must be > 0"};
-  if (!positive(c.gate_reprojection_px())) return Error{"fusion.gate_reprojection_px must be > 0"};
+  if (!(c.gate_reprojection_px() >= 0)) return Error{"fusion.gate_reprojection_px must be >= 0"};
+  if (c.gate_reprojection_px() == 0 && !positive(c.gate_reprojection_height()))
+    return Error{"fusion.gate_reprojection_height must be > 0"};
   if (c.confirm_hits() < 1) return Error{"fusion.confirm_hits must be >= 1"};
-  if (c.confirm_min_cameras() < 1) return Error{"fusion.confirm_min_cameras must be >= 1"};
+  if (c.confirm_min_cameras() < 0) return Error{"fusion.confirm_min_cameras must be >= 0"};
+  if (!(c.contradicted_max_s() >= 0)) return Error{"fusion.contradicted_max_s must be >= 0"};
   if (!(c.max_coast_s() >= 0)) return Error{"fusion.max_coast_s must be >= 0"};
   if (!(c.tentative_max_coast_s() >= 0)) return Error{"fusion.tentative_max_coast_s must be >= 0"};
   if (!positive(c.process_noise())) return Error{"fusion.process_noise must be > 0"};
@@ -108,7 +122,7 @@ struct Fusion::State {
 
   // Per-step scratch, kept to avoid allocations.
   std::vector<Observation> observations;
-  std::vector<cv::Point2d> pixels, normalized;
+  std::vector<cv::Point2d> pixels, normalized, feet;
   std::vector<int> unassigned;
   std::vector<double> costs;
   std::vector<int> assignment;
@@ -116,17 +130,28 @@ struct Fusion::State {
   std::unordered_map<std::uint64_t, int> target_of_id;
   std::vector<PointView> views;
   BodyModel body;
+  // Per camera this step: used (a frame in the sync window) and the boxes
+  // of all its 2-D tracks but deleted ones (coasting, tentative and cut ones
+  // too: the tracker believes someone is there).
+  std::vector<char> camera_used;
+  std::vector<std::vector<cv::Rect2d>> boxes;
+  std::vector<cv::Rect2d> expected;  // scratch: per target, its body's box in one camera
 
   Targets fuse(const Observations& arrived, Nanos step_ns);
   void buffer(const Observations& arrived);
   void align(Nanos step_ns, Targets* out);
   void predict(Nanos step_ns);
-  bool gateAndCost(const Observation& o, const Track3D& t, double* cost) const;
+  bool gateAndCost(const Observation& o, const Track3D& t, double* cost, double widen = 1) const;
+  double pixelGate(const geometry::CameraModel& camera, const cv::Point2d& ground) const;
+  std::optional<PointEstimate> footOnGround(std::span<PointView> of, std::span<const cv::Point2d> bottoms,
+                                            double height) const;
   void assignRemembered();
   void assignByHungarian();
   void startTargets(Nanos step_ns);
   void updateTargets(Nanos step_ns);
+  void weighEvidence(Nanos step_ns);
   void mergeDuplicates();
+  bool inseparable(const Track3D& a, const Track3D& b) const;
   bool measure(Track3D& t, cv::Vec2d* z, cv::Matx22d* R);
   void rememberAndPrune(Nanos step_ns);
   void report(Targets* out);
@@ -171,6 +196,7 @@ Targets Fusion::State::fuse(const Observations& arrived, Nanos step_ns) {
   assignByHungarian();
   startTargets(step_ns);
   updateTargets(step_ns);
+  weighEvidence(step_ns);
   mergeDuplicates();
   rememberAndPrune(step_ns);
   report(&out);
@@ -211,12 +237,16 @@ void Fusion::State::align(Nanos step_ns, Targets* out) {
   const Nanos timeout = fromSeconds(config.camera_timeout_s());
   observations.clear();
   out->cameras.resize(cameras.size());
+  camera_used.assign(cameras.size(), 0);
+  boxes.resize(cameras.size());
+  for (auto& b : boxes) b.clear();
   for (std::size_t c = 0; c < cameras.size(); ++c) {
     CameraBuffer& buf = buffers[c];
     CameraTiming& timing = out->cameras[c];
     if (buf.silent(step_ns, timeout)) memory[c].clear();  // its trackers' ids may not come back
     const CameraTracks* frame = buf.nearest(step_ns, window, &timing);
     if (frame != nullptr) {
+      camera_used[c] = 1;
       if (out->oldest_capture_ns == 0 || frame->capture_time_ns < out->oldest_capture_ns)
         out->oldest_capture_ns = frame->capture_time_ns;
       const double dt = toSeconds(step_ns - frame->capture_time_ns);
@@ -227,6 +257,7 @@ void Fusion::State::align(Nanos step_ns, Targets* out) {
           memory[c].erase(track.id);
           continue;
         }
+        boxes[c].push_back(predictTrack(track, dt).box);
         // A coasting 2-D track's box is its tracker's prediction, not a
         // measurement; its memory entry is kept. A tentative one is often
         // a passing blob (shadow, noise) its tracker has not confirmed.
@@ -285,18 +316,60 @@ void Fusion::State::predict(Nanos step_ns) {
   }
 }
 
+// The reprojection gate at a ground point of one camera, pixels: a share
+// (gate_reprojection_height) of the image height of a person standing
+// there, or gate_reprojection_px when set. A 2-D tracker's box errs in
+// proportion to the person's size in the image, so a fixed pixel gate is
+// loose far from a camera and cuts real views near it.
+double Fusion::State::pixelGate(const geometry::CameraModel& camera, const cv::Point2d& ground) const {
+  if (config.gate_reprojection_px() > 0) return config.gate_reprojection_px();
+  const auto foot = camera.projectNormalized({ground.x, ground.y, 0});
+  const auto head = camera.projectNormalized({ground.x, ground.y, config.default_height_m()});
+  if (!foot || !head) return 0;
+  return config.gate_reprojection_height() * distance(*foot, *head) * camera.focalPx();
+}
+
+// The ground point of a body whose box bottoms are `feet` (normalized, one
+// per view): triangulated, then the body model's offset between box bottom
+// and ground point removed at that point and triangulated again (the offset
+// changes by ~r/distance per metre: two rounds reach ~1 mm). `views` holds
+// the corrected points on return.
+std::optional<PointEstimate> Fusion::State::footOnGround(std::span<PointView> of, std::span<const cv::Point2d> bottoms,
+                                                         double height) const {
+  for (std::size_t k = 0; k < of.size(); ++k) of[k].normalized = bottoms[k];
+  auto foot = triangulateOnGround(of);
+  if (body.empty()) return foot;
+  for (int round = 0; round < 2 && foot; ++round) {
+    const cv::Point2d at(foot->point.x, foot->point.y);
+    for (std::size_t k = 0; k < of.size(); ++k)
+      of[k].normalized = bottoms[k] - footOffsetNormalized(*of[k].camera, at, height, body);
+    foot = triangulateOnGround(of);
+  }
+  return foot;
+}
+
 // Gates: foot point on the ground within the target's gate, and the target's
 // predicted foot reprojected into the camera within the pixel gate (scaled
 // like the ground gate for an uncertain target).
-bool Fusion::State::gateAndCost(const Observation& o, const Track3D& t, double* cost) const {
-  const double ground = distance(o.ground.point, t.predicted);
-  if (ground > t.gate_m) return false;
-  const auto projected = cameras[static_cast<std::size_t>(o.camera)].project({t.predicted.x, t.predicted.y, 0});
+bool Fusion::State::gateAndCost(const Observation& o, const Track3D& t, double* cost, double widen) const {
+  // Cheap test first: the body-model offset moves a foot point by well
+  // under a metre.
+  const double gate_m = t.gate_m * widen;
+  if (distance(o.ground.point, t.predicted) > gate_m + 1.0) return false;
+  const geometry::CameraModel& camera = cameras[static_cast<std::size_t>(o.camera)];
+  const auto projected = camera.projectNormalized({t.predicted.x, t.predicted.y, 0});
   if (!projected) return false;
-  const double px = distance(*projected, o.foot_px);
-  const double gate_px = config.gate_reprojection_px() * t.gate_m / config.gate_ground_m();
+  // The box bottom the target would make here, against the observed one.
+  const double height = t.height_samples > 0 ? t.height_m : config.default_height_m();
+  const cv::Point2d foot_n = o.foot_n - footOffsetNormalized(camera, t.predicted, height, body);
+  const auto hit = camera.groundHitNormalized(foot_n);
+  if (!hit) return false;
+  const double ground = distance(hit->point, t.predicted);
+  if (ground > gate_m) return false;
+  const double px = distance(*projected, foot_n) * camera.focalPx();
+  const double gate_px = pixelGate(camera, t.predicted) * gate_m / config.gate_ground_m();
   if (px > gate_px) return false;
-  *cost = (ground / t.gate_m) * (ground / t.gate_m) + (px / gate_px) * (px / gate_px);
+  *cost = (ground / gate_m) * (ground / gate_m) + (px / gate_px) * (px / gate_px);
   return true;
 }
 
@@ -310,7 +383,7 @@ void Fusion::State::assignRemembered() {
     if (t == target_of_id.end()) continue;
     Track3D& target = targets[static_cast<std::size_t>(t->second)];
     double cost = 0;
-    if (!gateAndCost(o, target, &cost)) continue;
+    if (!gateAndCost(o, target, &cost, kRememberedWiden)) continue;
     const CameraMask bit = CameraMask{1} << o.camera;
     if (target.cameras & bit) {
       // Two tracks of one camera remembered for the same target (the
@@ -396,19 +469,25 @@ void Fusion::State::startTargets(Nanos step_ns) {
       if (oa.camera == ob.camera) continue;
       const double ground = distance(oa.ground.point, ob.ground.point);
       if (ground > config.gate_ground_m()) continue;
-      const PointView pair[2] = {{&cameras[static_cast<std::size_t>(oa.camera)], oa.foot_n},
-                                 {&cameras[static_cast<std::size_t>(ob.camera)], ob.foot_n}};
-      const auto point = triangulateOnGround(pair);
+      PointView pair[2] = {{&cameras[static_cast<std::size_t>(oa.camera)], {}},
+                           {&cameras[static_cast<std::size_t>(ob.camera)], {}}};
+      const cv::Point2d bottoms[2] = {oa.foot_n, ob.foot_n};
+      const auto point = footOnGround(pair, bottoms, config.default_height_m());
       if (!point) continue;
       // rms of two views <= gate means neither is far beyond it; check both.
+      const cv::Point2d at(point->point.x, point->point.y);
       bool within = true;
+      double cost = ground / config.gate_ground_m();
       for (const auto& v : pair) {
         const auto p = v.camera->projectNormalized(point->point);
-        within = within && p && distance(*p, v.normalized) * v.camera->focalPx() <= config.gate_reprojection_px();
+        const double gate_px = pixelGate(*v.camera, at);
+        const double px = p ? distance(*p, v.normalized) * v.camera->focalPx() : 1e9;
+        within = within && px <= gate_px;
+        cost += px / gate_px / 2;
       }
       if (!within) continue;
       compatible[a * n + b] = compatible[b * n + a] = 1;
-      edges.push_back({ground / config.gate_ground_m() + point->rms_px / config.gate_reprojection_px(), a, b});
+      edges.push_back({cost, a, b});
     }
   }
   std::sort(edges.begin(), edges.end(), [](const Edge& x, const Edge& y) { return x.cost < y.cost; });
@@ -460,39 +539,29 @@ void Fusion::State::startTargets(Nanos step_ns) {
 bool Fusion::State::measure(Track3D& t, cv::Vec2d* z, cv::Matx22d* R) {
   while (!t.observations.empty()) {
     views.clear();
+    feet.clear();
     for (int oi : t.observations) {
       const Observation& o = observations[static_cast<std::size_t>(oi)];
-      views.push_back({&cameras[static_cast<std::size_t>(o.camera)], o.foot_n});
+      views.push_back({&cameras[static_cast<std::size_t>(o.camera)], {}});
+      feet.push_back(o.foot_n);
     }
-    auto foot = triangulateOnGround(views);
+    const auto foot = footOnGround(views, feet, t.height_samples > 0 ? t.height_m : config.default_height_m());
     if (!foot) return false;
-    if (!body.empty()) {
-      // The box's foot point is offset from the ground point's projection
-      // by the body's shape in perspective; the offset depends on where the
-      // target stands, so estimate, remove, re-triangulate (the offset
-      // changes by ~r/distance per metre: two rounds reach ~1 mm).
-      const double height = t.height_samples > 0 ? t.height_m : config.default_height_m();
-      for (int round = 0; round < 2 && foot; ++round) {
-        const cv::Point2d at(foot->point.x, foot->point.y);
-        for (std::size_t k = 0; k < views.size(); ++k)
-          views[k].normalized = observations[static_cast<std::size_t>(t.observations[k])].foot_n -
-                                footOffsetNormalized(*views[k].camera, at, height, body);
-        foot = triangulateOnGround(views);
-      }
-      if (!foot) return false;
-    }
+    // The view furthest beyond its gate goes first.
+    const cv::Point2d at(foot->point.x, foot->point.y);
     double worst = -1;
     std::size_t worst_k = 0;
     for (std::size_t k = 0; k < views.size(); ++k) {
       Observation& o = observations[static_cast<std::size_t>(t.observations[k])];
       const auto p = views[k].camera->projectNormalized(foot->point);
       o.reprojection_px = p ? distance(*p, views[k].normalized) * views[k].camera->focalPx() : 1e9;
-      if (o.reprojection_px > worst) {
-        worst = o.reprojection_px;
+      const double excess = o.reprojection_px / pixelGate(*views[k].camera, at);
+      if (excess > worst) {
+        worst = excess;
         worst_k = k;
       }
     }
-    if (views.size() > 1 && worst > config.gate_reprojection_px()) {
+    if (views.size() > 1 && worst > 1) {
       observations[static_cast<std::size_t>(t.observations[worst_k])].target = -1;
       t.observations.erase(t.observations.begin() + static_cast<std::ptrdiff_t>(worst_k));
       continue;
@@ -549,9 +618,7 @@ void Fusion::State::updateTargets(Nanos step_ns) {
       ++t.hits;
       t.last_seen_ns = step_ns;
       t.max_cameras = std::max(t.max_cameras, std::popcount(t.cameras));
-      if (t.state == TargetState::kCoasting ||
-          (t.hits >= config.confirm_hits() && t.max_cameras >= config.confirm_min_cameras()))
-        t.state = TargetState::kConfirmed;
+      if (t.state == TargetState::kCoasting) t.state = TargetState::kConfirmed;
       continue;
     }
     t.cameras = 0;
@@ -564,6 +631,115 @@ void Fusion::State::updateTargets(Nanos step_ns) {
     else if (t.state == TargetState::kConfirmed)
       t.state = TargetState::kCoasting;
   }
+}
+
+namespace {
+
+// The box lies in the image, clear of its edges (a camera sees the whole body).
+bool insideImage(const cv::Rect2d& box, cv::Size image) {
+  return box.x > kEdgePx && box.y > kEdgePx && box.x + box.width < image.width - kEdgePx &&
+         box.y + box.height < image.height - kEdgePx;
+}
+
+// Share of `box` that `other` covers.
+double covered(const cv::Rect2d& box, const cv::Rect2d& other) {
+  return box.area() > 0 ? (box & other).area() / box.area() : 0;
+}
+
+// A body's box covered this much by a nearer one is hidden; a box of the
+// camera's covering this much of it is someone there.
+constexpr double kHiddenShare = 0.5;
+constexpr double kThereShare = 0.3;
+// Two bodies' boxes overlapping this much (IoU) are one box to a tracker.
+constexpr double kSameBoxIoU = 0.3;
+
+}  // namespace
+
+// What the cameras say about each target: a camera used this step whose
+// image holds the target's whole body (a person of default_height_m at its
+// position), not hidden behind a nearer target, either saw it (one of its
+// 2-D tracks is the target's) or contradicts it (no box of that camera, of
+// any track state, covers where the body would be). A target seen by one
+// camera while another contradicts it, or by fewer cameras than contradict
+// it, is weak; weak for longer than contradicted_max_s it is deleted (a
+// wrong cross-camera cluster, one camera's false track, a target that lost
+// its person). Confirmation asks for confirm_hits steps and one step seen
+// by confirm_min_cameras cameras, or (0) by two where two cameras can say.
+void Fusion::State::weighEvidence(Nanos step_ns) {
+  for (std::size_t c = 0; c < cameras.size(); ++c) {
+    if (!camera_used[c]) continue;
+    const geometry::CameraModel& camera = cameras[c];
+    const CameraMask bit = CameraMask{1} << c;
+    expected.assign(targets.size(), cv::Rect2d());
+    for (std::size_t i = 0; i < targets.size(); ++i) {
+      const Track3D& t = targets[i];
+      if (t.state == TargetState::kDeleted || t.hits == 0) continue;
+      const cv::Point2d at = t.measured ? cv::Point2d(t.z[0], t.z[1]) : t.predicted;
+      if (const auto box = bodyBox(camera, at, config.default_height_m(), body)) expected[i] = *box;
+    }
+    for (std::size_t i = 0; i < targets.size(); ++i) {
+      Track3D& t = targets[i];
+      if (t.state == TargetState::kDeleted || t.hits == 0) continue;
+      if (t.cameras & bit) {
+        ++t.seen;
+        ++t.clear;
+        continue;
+      }
+      const cv::Rect2d& e = expected[i];
+      if (e.area() <= 0 || !insideImage(e, camera.imageSize())) continue;
+      const cv::Point2d at = t.measured ? cv::Point2d(t.z[0], t.z[1]) : t.predicted;
+      const double depth = camera.toCamera({at.x, at.y, 0})[2];
+      bool hidden = false;
+      for (std::size_t j = 0; j < targets.size() && !hidden; ++j) {
+        if (j == i || expected[j].area() <= 0) continue;
+        const Track3D& u = targets[j];
+        const cv::Point2d uat = u.measured ? cv::Point2d(u.z[0], u.z[1]) : u.predicted;
+        hidden = camera.toCamera({uat.x, uat.y, 0})[2] < depth && covered(e, expected[j]) > kHiddenShare;
+      }
+      if (hidden) continue;
+      ++t.clear;
+      bool there = false;
+      for (const cv::Rect2d& b : boxes[c]) there = there || covered(e, b) > kThereShare;
+      if (!there) ++t.contradicted;
+    }
+  }
+  for (Track3D& t : targets) {
+    if (t.state == TargetState::kDeleted || t.hits == 0) continue;
+    const int asked = config.confirm_min_cameras() > 0 ? config.confirm_min_cameras()
+                                                       : std::clamp(t.clear, 1, 2);
+    t.strong = t.strong || (t.measured && t.seen >= asked);
+    const bool weak = t.contradicted > 0 && (t.seen < 2 || t.contradicted > t.seen);
+    if (!weak)
+      t.weak_since = -1;
+    else if (t.weak_since < 0)
+      t.weak_since = step_ns;
+    if (weak && toSeconds(step_ns - t.weak_since) >= config.contradicted_max_s()) {
+      t.state = TargetState::kDeleted;
+    } else if (t.state == TargetState::kTentative && t.measured && t.hits >= config.confirm_hits() && t.strong &&
+               !weak) {
+      t.state = TargetState::kConfirmed;
+    }
+    t.seen = t.contradicted = t.clear = 0;
+  }
+}
+
+// No camera that sees either of two targets would show them apart: their
+// bodies' boxes overlap there (IoU above kSameBoxIoU). Two people standing
+// close together make two boxes in the cameras that see them side by side,
+// so however close they stand they are not one target; a target made twice
+// (its views split into two clusters) is the same box in every camera.
+bool Fusion::State::inseparable(const Track3D& a, const Track3D& b) const {
+  const CameraMask both = a.cameras | b.cameras;
+  const cv::Point2d pa(a.z[0], a.z[1]), pb(b.z[0], b.z[1]);
+  for (std::size_t c = 0; c < cameras.size(); ++c) {
+    if (!(both & (CameraMask{1} << c))) continue;
+    const auto ea = bodyBox(cameras[c], pa, config.default_height_m(), body);
+    const auto eb = bodyBox(cameras[c], pb, config.default_height_m(), body);
+    if (!ea || !eb) continue;
+    const double inter = (*ea & *eb).area();
+    if (inter < kSameBoxIoU * (ea->area() + eb->area() - inter)) return false;
+  }
+  return true;
 }
 
 void Fusion::State::mergeDuplicates() {
@@ -579,6 +755,7 @@ void Fusion::State::mergeDuplicates() {
       const bool keep_a = a.hits > b.hits || (a.hits == b.hits && a.id < b.id);
       Track3D& keep = keep_a ? a : b;
       Track3D& drop = keep_a ? b : a;
+      if (!inseparable(a, b)) continue;
       // The dropped target's measurement is a second, independent one of
       // the kept target's state.
       if (keep.hits > 1) keep.filter.update(drop.z, drop.R);

@@ -121,25 +121,29 @@ TEST(FusionTracking, StandingTargetIsExactAndConfirmed) {
 }
 
 TEST(FusionTracking, BoxCutByTheImageEdgeIsNoGroundPoint) {
-  // One camera sees the walker whole; a second sees only its upper part
-  // (its box reaches the bottom of the image; the feet are out of view).
-  // That box's bottom centre is no foot: were it taken, the walker would
-  // be placed nearer that camera or get a second target there.
+  // One camera sees the walker whole; a second, 4.6 m away, sees all but
+  // its feet (they are below its image, the box reaches the bottom row). That box's bottom centre is no foot: were it taken, the walker
+  // would be placed nearer that camera or get a second target there.
   auto rig = ringRig(2);
   Fusion fusion = makeFusion(rig);
-  const cv::Point2d at(1.5, -2);
+  const cv::Vec3d eye = rig[1].center();
+  const cv::Vec2d towards = cv::normalize(cv::Vec2d(-eye[0], -eye[1]));
+  const cv::Point2d at(eye[0] + 4.6 * towards[0], eye[1] + 4.6 * towards[1]);
   const cv::Size image = rig[1].imageSize();
+  const auto body = bodyBox(rig[1], at, 1.7, testing::defaultBody());
+  ASSERT_TRUE(body);
+  ASSERT_GT(body->br().y, image.height) << "the feet are out of view";
+  ASSERT_LT(body->y, image.height - 150) << "most of the body is in view";
   for (int k = 0; k < 15; ++k) {
     const double s = k / 15.0;
     Observations obs;
     auto whole = observe(rig[0], at, 1);
     ASSERT_TRUE(whole);
     obs.push_back({rig[0].id(), 0, atSeconds(s), {*whole}});
-    auto seen = observe(rig[1], at, 2);
-    ASSERT_TRUE(seen);
-    Track2D cut = *seen;
-    cut.box.height = image.height - cut.box.y;  // reaches the bottom row
-    cut.foot.y = image.height;
+    Track2D cut;
+    cut.id = 2;
+    cut.box = *body & cv::Rect2d(0, 0, image.width, image.height);
+    cut.foot = {cut.box.x + cut.box.width / 2, cut.box.br().y};
     obs.push_back({rig[1].id(), 0, atSeconds(s), {cut}});
     const Targets out = fusion.fuse(obs, atSeconds(s));
     if (k < 3) continue;
@@ -178,14 +182,17 @@ TEST(FusionTracking, SingleCameraFallbackHasLargerCovariance) {
   const cv::Point2d at(0.5, 0.5);
   const std::vector<Walker> walkers = {{[at](double) { return at; }}};
   Fusion many = makeFusion(rig);
-  Fusion one = makeFusion(rig);
+  // The site of one camera (with more, the others' clear views of the
+  // walker would contradict it).
+  const std::vector<geometry::CameraModel> first = {rig[0]};
+  Fusion one = makeFusion(first);
   std::vector<Targets> a, b;
   run(many, rig, walkers, alwaysSeen, 1.0, 15, 0.2, 0.3, &a);
-  run(one, rig, walkers, [](std::size_t c, std::size_t w, double s) { return c == 0 ? alwaysSeen(c, w, s) : 0; },
-      1.0, 15, 0.2, 0.3, &b);
+  run(one, first, walkers, alwaysSeen, 1.0, 15, 0.2, 0.3, &b);
   const Target& m = a.back().targets.at(0);
   const Target& s = b.back().targets.at(0);
   EXPECT_EQ(s.cameras, std::vector<std::string>{"cam1"});
+  EXPECT_EQ(s.state, TargetState::kConfirmed) << "one camera can see the point: one confirms it";
   // Exact pixels: even one camera puts the target on its ray's ground point.
   EXPECT_NEAR(s.position.x, at.x, 1e-3);
   EXPECT_NEAR(s.position.y, at.y, 1e-3);
@@ -201,9 +208,18 @@ TEST(FusionTracking, CoastsThenDeletedOnceAfterMaxCoast) {
   Fusion fusion = makeFusion(rig, cfg);
   const std::vector<Walker> walkers = {{[](double s) { return cv::Point2d(-1 + 0.5 * s, 0); }}};
   std::vector<Targets> all;
-  // Seen for 1 s, then nobody sees it.
-  run(fusion, rig, walkers, [](std::size_t c, std::size_t w, double s) { return s < 1.0 ? alwaysSeen(c, w, s) : 0; },
-      2.0, 10, 10, 0.3, &all);
+  // Seen for 1 s, then hidden: its 2-D trackers coast it (their boxes are
+  // predictions, no measurement, but the cameras do not contradict it).
+  for (int k = 0; k < 20; ++k) {
+    const double s = k / 10.0;
+    Observations obs;
+    for (std::size_t c = 0; c < rig.size(); ++c) {
+      obs.push_back(frameOf(rig, c, walkers, s, alwaysSeen));
+      if (s >= 1.0)
+        for (Track2D& t : obs.back().tracks) t.state = TrackState::kCoasting;
+    }
+    all.push_back(fusion.fuse(obs, atSeconds(s)));
+  }
   int deleted = 0;
   for (std::size_t k = 0; k < all.size(); ++k) {
     const double s = k / 10.0;
@@ -284,19 +300,33 @@ TEST(FusionAssociation, MeetAndTurnBackKeepsIdsThroughTrackMemory) {
   for (const auto& out : all) EXPECT_LE(live(out), 2u);
 }
 
+// Two narrow cameras 6 m high, side by side looking north at x = -centre
+// and x = +centre: along y = 1 each sees a whole body within 1.13 m of its
+// centre line and nothing of the other's side.
+std::vector<geometry::CameraModel> adjacentRig(double centre) {
+  const cv::Matx33d K(2400, 0, 640, 0, 2400, 360, 0, 0, 1);
+  std::vector<geometry::CameraModel> rig;
+  for (double x : {-centre, centre}) {
+    auto cam = geometry::cameraLookingAt("cam" + std::to_string(rig.size() + 1), K, {}, {x, -1.5, 6}, {x, 1, 0.85},
+                                         {1280, 720});
+    EXPECT_TRUE(cam.ok()) << cam.error().str();
+    rig.push_back(*cam);
+  }
+  return rig;
+}
+
 TEST(FusionAssociation, GlobalIdSurvivesHandOverBetweenCameras) {
-  // Camera 1 sees x < 0.5, camera 2 sees x >= 0.5 (adjacent views, no
-  // overlap): the walker leaves one view as it enters the other.
-  auto rig = ringRig(2);
+  // Camera 1 sees x < 0, camera 2 sees x > 0 (adjacent views, no overlap):
+  // the walker leaves one view as it enters the other.
+  auto rig = adjacentRig(1.13);
+  ASSERT_TRUE(observe(rig[0], {-0.1, 1}, 1) && !observe(rig[1], {-0.1, 1}, 1));
+  ASSERT_TRUE(observe(rig[1], {0.1, 1}, 1) && !observe(rig[0], {0.1, 1}, 1));
   Fusion fusion = makeFusion(rig);
-  const std::vector<Walker> walkers = {{[](double s) { return cv::Point2d(-4 + 1.5 * s, 1); }}};
-  const auto& walk = walkers[0];
-  const Visibility visible = [&walk](std::size_t c, std::size_t w, double s) -> std::uint64_t {
-    const bool left = walk.at(s).x < 0.5;
-    return (c == 0) == left ? alwaysSeen(c, w, s) : 0;
-  };
+  const std::vector<Walker> walkers = {{[](double s) { return cv::Point2d(-2 + 0.8 * s, 1); }}};
   std::vector<Targets> all;
-  const auto ids = run(fusion, rig, walkers, visible, 5.5, 15, 0.3, 0.5, &all);
+  // Where its whole body is in neither view (its boxes cut by the edges)
+  // it may be missed for a few steps.
+  const auto ids = run(fusion, rig, walkers, alwaysSeen, 5.0, 15, 0.3, 0.5, &all);
   EXPECT_EQ(ids[0].size(), 1u);
   bool seen_by_first = false, seen_by_second = false;
   for (const auto& out : all)
@@ -308,20 +338,21 @@ TEST(FusionAssociation, GlobalIdSurvivesHandOverBetweenCameras) {
 }
 
 TEST(FusionAssociation, GlobalIdSurvivesHandOverAcrossABlindGap) {
-  // Nobody sees the walker for 0.6 s between the two views (< max_coast_s):
-  // it coasts and camera 2's new track joins it.
-  auto rig = ringRig(2);
+  // Nobody sees the walker for 1.2 s between the two views (x from -0.47
+  // to 0.47, < max_coast_s): it coasts and camera 2's new track joins it.
+  auto rig = adjacentRig(1.6);
+  ASSERT_FALSE(observe(rig[0], {-0.4, 1}, 1) || observe(rig[1], {-0.4, 1}, 1) || observe(rig[0], {0.4, 1}, 1) ||
+               observe(rig[1], {0.4, 1}, 1));
   Fusion fusion = makeFusion(rig);
-  const std::vector<Walker> walkers = {{[](double s) { return cv::Point2d(-4 + 1.5 * s, 1); }}};
-  const auto& walk = walkers[0];
-  const Visibility visible = [&walk](std::size_t c, std::size_t w, double s) -> std::uint64_t {
-    const double x = walk.at(s).x;
-    if (c == 0 && x < 0) return alwaysSeen(c, w, s);
-    if (c == 1 && x > 0.9) return alwaysSeen(c, w, s);
-    return 0;
-  };
-  const auto ids = run(fusion, rig, walkers,
-                       visible, 5.5, 15, 0.3, 0.5);
+  const std::vector<Walker> walkers = {{[](double s) { return cv::Point2d(-2.5 + 0.8 * s, 1); }}};
+  std::vector<std::set<std::uint64_t>> ids(1);
+  for (int k = 0; k < 75; ++k) {
+    const double s = k / 15.0;
+    Observations obs;
+    for (std::size_t c = 0; c < rig.size(); ++c) obs.push_back(frameOf(rig, c, walkers, s, alwaysSeen));
+    const Targets out = fusion.fuse(obs, atSeconds(s));
+    if (const Target* t = nearest(out, walkers[0].at(s), 0.5)) ids[0].insert(t->global_id);
+  }
   EXPECT_EQ(ids[0].size(), 1u);
 }
 
@@ -344,6 +375,108 @@ TEST(FusionAssociation, GlobalIdSurvivesOneCameraLosingTheTarget) {
   const auto ids = run(fusion, rig, walkers, visible, 5.0);
   EXPECT_EQ(ids[0].size(), 1u);
   EXPECT_EQ(ids[1].size(), 1u);
+}
+
+TEST(FusionAssociation, WalkerNearACameraStaysOneTarget) {
+  // A walker passing 3.5 m from a low camera (2.5 m high; its box about
+  // 400 px high): its box bottom is the near edge of the feet and the gate
+  // compares it with the box bottom the target's body would make there.
+  // Compared with the projection of the ground point under a fixed 25 px
+  // gate, the remembered view fell out of its gate every step and started
+  // a duplicate.
+  auto rig = ringRig(3);
+  auto low = geometry::cameraLookingAt("cam4", testing::defaultK(), {}, {0, -4.5, 2.5}, {0, 0, 0.8}, {1280, 720});
+  ASSERT_TRUE(low.ok());
+  rig.push_back(*low);
+  Fusion fusion = makeFusion(rig);
+  const std::vector<Walker> walkers = {{[](double s) { return cv::Point2d(-1 + 0.7 * s, -1); }}};
+  ASSERT_TRUE(observe(rig[3], walkers[0].at(0), 1) && observe(rig[3], walkers[0].at(3), 1));
+  std::vector<Targets> all;
+  const auto ids = run(fusion, rig, walkers, alwaysSeen, 3.0, 15, 0.3, 0.2, &all);
+  EXPECT_EQ(ids[0].size(), 1u);
+  for (std::size_t k = 0; k < all.size(); ++k) EXPECT_EQ(all[k].targets.size(), 1u) << "step " << k;
+}
+
+TEST(FusionAssociation, TwoPeopleStandingCloseAreNotMerged) {
+  // Two people stand 0.45 m apart on the line from camera 2 to camera 4:
+  // each of those cameras sees only the nearer one (the other is behind
+  // it), cameras 1 and 3 see them side by side. Twice a second for two
+  // steps cameras 1 and 3 miss the second one: the two targets are then
+  // seen by disjoint cameras, closer than merge_distance_m, yet camera 1
+  // would show them apart. They stay two targets with their ids.
+  auto rig = ringRig(4);
+  Fusion fusion = makeFusion(rig);
+  const cv::Vec3d eye = rig[1].center();
+  const cv::Point2d u = cv::Point2d(eye[0], eye[1]) / std::hypot(eye[0], eye[1]);
+  const std::vector<Walker> walkers = {{[u](double) { return u * 0.225; }}, {[u](double) { return u * -0.225; }}};
+  const Visibility visible = [](std::size_t c, std::size_t w, double s) -> std::uint64_t {
+    if (c == 1 && w == 1) return 0;  // hidden behind walker 0
+    if (c == 3 && w == 0) return 0;  // hidden behind walker 1
+    const int step = static_cast<int>(std::lround(s * 15));
+    if ((c == 0 || c == 2) && w == 1 && step % 8 >= 6) return 0;  // missed
+    return alwaysSeen(c, w, s);
+  };
+  const auto ids = run(fusion, rig, walkers, visible, 4.0, 15, 0.5, 0.2);
+  EXPECT_EQ(ids[0].size(), 1u);
+  EXPECT_EQ(ids[1].size(), 1u);
+  EXPECT_NE(*ids[0].begin(), *ids[1].begin());
+}
+
+TEST(FusionAssociation, RememberedViewsHaveAWiderGate) {
+  // A standing walker's boxes in every camera jump by 0.55 m (a sidestep
+  // between two steps, or the trackers re-fitting their boxes): beyond the
+  // pixel gate of the target in the cameras that see the step from the
+  // side, within the wider gate of views already known to be the target's.
+  // No duplicate target starts from them.
+  auto rig = ringRig(4);
+  Fusion fusion = makeFusion(rig);
+  const cv::Vec3d eye = rig[0].center();
+  const cv::Point2d aside = cv::Point2d(-eye[1], eye[0]) / std::hypot(eye[0], eye[1]);  // across camera 1's view
+  const std::vector<Walker> walkers = {{[aside](double s) { return s < 1.0 ? cv::Point2d(0, 0) : aside * 0.55; }}};
+  std::vector<Targets> all;
+  run(fusion, rig, walkers, alwaysSeen, 2.0, 15, 10, 0.2, &all);
+  for (std::size_t k = 0; k < all.size(); ++k) EXPECT_EQ(all[k].targets.size(), 1u) << "step " << k;
+}
+
+TEST(FusionEvidence, OneCamerasFalseTrackIsNeverConfirmed) {
+  // Camera 1 tracks someone at (1, 1) for 2 s; cameras 2 and 3 look at
+  // that point, clear, and see nobody: it never becomes a target.
+  auto rig = ringRig(3);
+  Fusion fusion = makeFusion(rig);
+  const std::vector<Walker> walkers = {{[](double) { return cv::Point2d(1, 1); }}};
+  for (int k = 0; k < 30; ++k) {
+    const double s = k / 15.0;
+    Observations obs;
+    for (std::size_t c = 0; c < rig.size(); ++c)
+      obs.push_back(frameOf(rig, c, walkers, s, [](std::size_t cam, std::size_t w, double t) {
+        return cam == 0 ? alwaysSeen(cam, w, t) : 0;
+      }));
+    EXPECT_EQ(live(fusion.fuse(obs, atSeconds(s))), 0u) << s;
+  }
+}
+
+TEST(FusionEvidence, ContradictedTargetIsDeletedBeforeMaxCoast) {
+  // Seen by three cameras for 1 s, then none of them, clear, sees anything
+  // there: the target is gone after contradicted_max_s (0.3 s), not
+  // coasting for max_coast_s (1.5 s) as a hidden one would.
+  auto rig = ringRig(3);
+  Fusion fusion = makeFusion(rig);
+  const std::vector<Walker> walkers = {{[](double) { return cv::Point2d(1, 1); }}};
+  for (int k = 0; k < 40; ++k) {
+    const double s = k / 15.0;
+    Observations obs;
+    for (std::size_t c = 0; c < rig.size(); ++c)
+      obs.push_back(frameOf(rig, c, walkers, s, [](std::size_t cam, std::size_t w, double t) {
+        return t < 1.0 ? alwaysSeen(cam, w, t) : 0;
+      }));
+    const Targets out = fusion.fuse(obs, atSeconds(s));
+    if (s > 0.5 && s < 1.0) {
+      EXPECT_EQ(live(out), 1u) << s;
+    }
+    if (s > 1.0 + 0.3 + 1.5 / 15) {
+      EXPECT_TRUE(out.targets.empty()) << s;
+    }
+  }
 }
 
 TEST(FusionTimeAlignment, CamerasAt15And10FpsWithADroppedFrame) {
