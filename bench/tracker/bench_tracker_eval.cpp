@@ -70,14 +70,6 @@ std::vector<Variant> variants() {
   return v;
 }
 
-// What a MOTChallenge result file of this tracker holds: tracks measured
-// in this frame, and coasting ones for a short while (a target hidden for
-// a moment is still reported where it is predicted to be).
-bool reported(const tr::Track& t, double max_coast_report_s) {
-  if (t.state == tr::TrackState::kConfirmed) return true;
-  return t.state == tr::TrackState::kCoasting && t.coast_s <= max_coast_report_s;
-}
-
 int usage() {
   std::fprintf(stderr,
                "usage: bench_tracker_eval [--scenario standard|FILE]... [--seconds S | --frames N] [--check]\n"
@@ -189,7 +181,7 @@ std::optional<Summary> runScenario(const panoptes::config::Scenario& scenario, c
         const tr::Tracks tracks = trackers[v].update(bgr, t_ns);
         busy_s[v] += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         for (const auto& t : tracks) {
-          if (reported(t, coast_report_s)) results[v].push_back({f + 1, static_cast<long>(t.id), t.box, t.score, 1, 1});
+          if (tr::inResults(t, coast_report_s)) results[v].push_back({f + 1, static_cast<long>(t.id), t.box, t.score, 1, 1});
         }
       }
       ++processed;

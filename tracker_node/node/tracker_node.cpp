@@ -61,6 +61,13 @@ int threadCount(const Flags& flags) {
   return static_cast<int>(*n);
 }
 
+double motCoastSeconds(const Flags& flags) {
+  std::ostringstream err;
+  auto s = flags.getDouble("mot-coast", err);
+  if (!s || !(*s >= 0) || *s > 3600) throw std::runtime_error("--mot-coast must be seconds within 0..3600");
+  return *s;
+}
+
 // Large blocks (the core's models, 921,600-byte images and their float
 // copies) stay in the heap once freed instead of going back to the system:
 // glibc maps each new block of more than 128 kB afresh and unmaps it on
@@ -82,7 +89,10 @@ void keepFreedMemory() {
 // 3-9 per tracker.
 void addFlags(Flags& flags) {
   flags.option("annotate", "FILE", "write an annotated video (boxes, ids, paths) of this camera to FILE (.avi, MJPG)")
-      .option("mot", "FILE", "write this camera's tracks as a MOTChallenge result file")
+      .option("mot", "FILE", "write this camera's tracks as a MOTChallenge result file (the boxes measured in each frame)")
+      .option("mot-coast", "S",
+              "also write coasting tracks' predicted boxes to the --mot file, for up to S seconds after their last measurement",
+              "0")
       .option("queue", "N", "frames waiting to be processed; when full the oldest is dropped and counted", "8")
       .option("threads", "N", "OpenCV worker threads (0: one per core); a tracker per camera already keeps the cores busy",
               "1");
@@ -110,6 +120,7 @@ TrackerNode::TrackerNode(NodeContext& ctx)
   if (const std::string mot = ctx.flags.get("mot"); !mot.empty()) {
     mot_.open(mot);
     if (!mot_) throw std::runtime_error("--mot: cannot write '" + mot + "'");
+    mot_coast_s_ = motCoastSeconds(ctx.flags);
   }
   annotate_path_ = ctx.flags.get("annotate");
 }
@@ -203,7 +214,7 @@ void TrackerNode::process(const bus::Sample<msg::Frame>& s) {
 
   if (mot_.is_open())
     for (const auto& t : tracks)
-      if (t.state == tracker::TrackState::kConfirmed || t.state == tracker::TrackState::kCoasting)
+      if (tracker::inResults(t, mot_coast_s_))
         mot_ << eval::motResultLine(static_cast<int>(s.msg.seq()), t.id, t.box, t.score) << '\n';
   if (!annotate_path_.empty()) annotate(image, tracks);
 

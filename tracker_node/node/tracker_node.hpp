@@ -62,6 +62,7 @@ class TrackerNode final : public Node {
   std::string last_error_;
 
   std::ofstream mot_;
+  double mot_coast_s_ = 0;
   std::string annotate_path_;
   std::unique_ptr<cv::VideoWriter> video_;
 };

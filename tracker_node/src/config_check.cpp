@@ -82,6 +82,7 @@ std::optional<Error> checkConfig(const config::TrackerConfig& c) {
       range("reanchor_frames", c.reanchor_frames(), 1, 1e6),
       range("color_blend", c.color_blend(), 0, 1),
       range("color_learn_hits", c.color_learn_hits(), 1, 1e6),
+      range("hold_margin", c.hold_margin(), 0, 10),
   };
   for (const auto& e : checks) {
     if (e) return e;

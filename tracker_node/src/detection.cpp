@@ -9,6 +9,14 @@
 namespace panoptes::tracker {
 namespace {
 
+// Brightness changes of the whole frame within this share are left to the
+// background model (its noise margin covers them).
+constexpr double kGainTolerance = 0.02;
+// The model's background image is read again every this many frames: it
+// moves by the learning rate per frame (0.5 % by default), and reading it
+// costs about a third of the model's own update.
+constexpr long kBackgroundEvery = 5;
+
 // Splits component `label` (box `b` in mask pixels) into `parts` columns,
 // each cut moved to the thinnest column of the mask near its even place
 // (within `slack` of a part's width); each part's box is then fitted to
@@ -134,7 +142,9 @@ ForegroundDetector::ForegroundDetector(const config::TrackerConfig& config, Pers
   if (config.background() == config::BG_KNN) {
     model_ = cv::createBackgroundSubtractorKNN(config.history(), config.var_threshold(), config.detect_shadows());
   } else {
-    model_ = cv::createBackgroundSubtractorMOG2(config.history(), config.var_threshold(), config.detect_shadows());
+    auto mog2 = cv::createBackgroundSubtractorMOG2(config.history(), config.var_threshold(), config.detect_shadows());
+    min_variance_ = mog2->getVarMin();
+    model_ = mog2;
   }
   // Kernels are sized in image pixels; the mask may be smaller. They stay
   // odd: an even kernel has no centre and shifts the mask by half a pixel
@@ -151,7 +161,60 @@ ForegroundDetector::~ForegroundDetector() = default;
 ForegroundDetector::ForegroundDetector(ForegroundDetector&&) noexcept = default;
 ForegroundDetector& ForegroundDetector::operator=(ForegroundDetector&&) noexcept = default;
 
-std::vector<Blob> ForegroundDetector::detect(const cv::Mat& image) {
+void ForegroundDetector::compareWithBackground(const cv::Mat& input) {
+  // Every 4th row and column outside the held regions: the frame's
+  // brightness against the background model's (the median ratio: the
+  // people in view are few of these pixels), then the noise of the frame
+  // so compensated (median absolute difference / 0.6745).
+  ratios_.clear();
+  diffs_.clear();
+  const int channels = input.channels();
+  for (int y = 0; y < input.rows; y += 4) {
+    const uchar* in = input.ptr<uchar>(y);
+    const uchar* bg = background_.ptr<uchar>(y);
+    const uchar* h = hold_mask_.empty() ? nullptr : hold_mask_.ptr<uchar>(y);
+    for (int x = 0; x < input.cols; x += 4) {
+      if (h != nullptr && h[x] != 0) continue;
+      for (int c = 0; c < channels; ++c) {
+        const int i = x * channels + c;
+        ratios_.push_back((in[i] + 1.0f) / (bg[i] + 1.0f));
+        diffs_.push_back(static_cast<float>(in[i]));  // made differences below, once the gain is known
+        backgrounds_.push_back(static_cast<float>(bg[i]));
+      }
+    }
+  }
+  if (ratios_.size() < 64) {  // nearly all held: keep the last estimates
+    backgrounds_.clear();
+    return;
+  }
+  auto median = [](std::vector<float>& v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return static_cast<double>(v[v.size() / 2]);
+  };
+  gain_ = median(ratios_);
+  const float inverse = static_cast<float>(1.0 / gain_);
+  for (std::size_t i = 0; i < diffs_.size(); ++i) diffs_[i] = std::abs(diffs_[i] * inverse - backgrounds_[i]);
+  backgrounds_.clear();
+  // Not below the model's own floor on a pixel's variance (MOG2's varMin).
+  sigma_ = std::max(std::sqrt(min_variance_), median(diffs_) / 0.6745);
+}
+
+void ForegroundDetector::heldForeground(const cv::Mat& compensated) {
+  // MOG2 and KNN call a pixel foreground beyond sqrt(var_threshold) sigmas;
+  // only inside the held rectangles (the model's mask stands elsewhere).
+  const double threshold = std::sqrt(config_.var_threshold()) * sigma_;
+  for (const cv::Rect& r : hold_rects_) {
+    cv::absdiff(compensated(r), background_(r), difference_);
+    if (compensated.channels() > 1) {
+      cv::Mat per_channel = difference_.reshape(1, r.width * r.height);
+      cv::reduce(per_channel, reduced_, 1, cv::REDUCE_MAX);
+      difference_ = reduced_.reshape(1, r.height);
+    }
+    cv::threshold(difference_, raw_mask_(r), threshold, 255, cv::THRESH_BINARY);
+  }
+}
+
+std::vector<Blob> ForegroundDetector::detect(const cv::Mat& image, const std::vector<cv::Rect2d>& hold) {
   // Downscale first (area averaging), then blur at the small size with the
   // kernel scaled alike: the same smoothing for a quarter of the work.
   const cv::Mat* input = &image;
@@ -169,7 +232,44 @@ std::vector<Blob> ForegroundDetector::detect(const cv::Mat& image) {
   }
   // During the warm-up the model learns at its automatic rate (1/frames),
   // so that it settles fast; then at the configured one.
-  model_->apply(*input, raw_mask_, frames_ < config_.warmup_frames() ? -1.0 : config_.learning_rate());
+  if (frames_ < config_.warmup_frames()) {
+    model_->apply(*input, raw_mask_, -1.0);
+  } else {
+    // Held regions: where targets are tracked (see detect()).
+    hold_mask_.create(input->size(), CV_8U);
+    hold_mask_.setTo(0);
+    hold_rects_.clear();
+    const cv::Rect frame(0, 0, input->cols, input->rows);
+    for (const auto& b : hold) {
+      const cv::Rect r = cv::Rect(cv::Point(static_cast<int>(std::floor(b.x * scale_)), static_cast<int>(std::floor(b.y * scale_))),
+                                  cv::Point(static_cast<int>(std::ceil((b.x + b.width) * scale_)),
+                                            static_cast<int>(std::ceil((b.y + b.height) * scale_)))) &
+                         frame;
+      if (r.empty()) continue;
+      hold_mask_(r).setTo(255);
+      hold_rects_.push_back(r);
+    }
+    // The model sees the frame at the background's brightness: a scene
+    // that darkens or brightens as a whole (clouds, lights) is not all
+    // foreground while the model learns it.
+    if (background_.empty() || (frames_ - config_.warmup_frames()) % kBackgroundEvery == 0)
+      model_->getBackgroundImage(background_);
+    compareWithBackground(*input);
+    if (config_.compensate_brightness() && std::abs(gain_ - 1.0) > kGainTolerance) {
+      input->convertTo(compensated_, -1, 1.0 / gain_, 0);
+      input = &compensated_;
+    }
+    if (hold.empty()) {
+      model_->apply(*input, raw_mask_, config_.learning_rate());
+    } else {
+      // The background goes in where targets are tracked, so the model does
+      // not learn them; there the foreground is the difference from it.
+      input->copyTo(composite_);
+      for (const cv::Rect& r : hold_rects_) background_(r).copyTo(composite_(r));
+      model_->apply(composite_, raw_mask_, config_.learning_rate());
+      heldForeground(*input);
+    }
+  }
   // Shadows are marked 127 by both models: the threshold drops them.
   cv::threshold(raw_mask_, mask_, config_.foreground_threshold() - 1, 255, cv::THRESH_BINARY);
   if (config_.ignore_size() > 0) {

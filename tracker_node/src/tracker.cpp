@@ -95,7 +95,16 @@ const cv::Mat& Tracker::Impl::blurredBgr(const cv::Mat& frame) {
 
 std::vector<Blob> Tracker::Impl::detect(const cv::Mat& frame) {
   if (!detector) return {};
-  return detector->detect(config.detect_in_color() && frame.channels() == 3 ? frame : gray);
+  hold.clear();
+  if (config.hold_tracked()) {
+    const double m = config.hold_margin();
+    for (const auto& t : tracks) {
+      if (t->out.state != TrackState::kConfirmed && t->out.state != TrackState::kCoasting) continue;
+      const cv::Rect2d& b = t->out.box;
+      hold.emplace_back(b.x - m * b.width / 2, b.y - m * b.height / 2, b.width * (1 + m), b.height * (1 + m));
+    }
+  }
+  return detector->detect(config.detect_in_color() && frame.channels() == 3 ? frame : gray, hold);
 }
 
 cv::Mat Tracker::Impl::cut(const cv::Mat& image, const cv::Rect2d& box) const {

@@ -71,6 +71,7 @@ struct Tracker::Impl {
   std::optional<ForegroundDetector> detector;
   PersonSize person_size;
   std::vector<std::unique_ptr<TrackData>> tracks;
+  std::vector<cv::Rect2d> hold;  // this frame: where the background is not learnt
   std::uint64_t next_id = 1;
   std::int64_t frames = 0;
   std::int64_t last_ns = 0;

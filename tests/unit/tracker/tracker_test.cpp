@@ -110,6 +110,39 @@ TEST(TrackerLifecycle, HiddenForASecondPickedUpWithSameId) {
   EXPECT_GE(coasting_frames, 8) << "it must have been hidden (coasting) for a while";
 }
 
+TEST(TrackerResults, CoastingBoxesAreInResultsOnlyWhenAsked) {
+  // The same hidden walker: its coasting frames are predictions. A result
+  // file holds them only with a coasting allowance, and only that long.
+  SyntheticScene scene;
+  scene.add({{20, 90}, {3, 0}, {24, 60}, {200, 80, 40}, 1.0, kEnter});
+  scene.addOccluder(cv::Rect(140, 60, 70, 120));
+  auto tracker = make();
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
+  const Recording r = record(*tracker, scene, kEnter + 85);
+  int coasting = 0, by_default = 0, within_half_s = 0, longer = 0;
+  for (const auto& frame : r.frames)
+    for (const auto& t : frame) {
+      if (t.state != TrackState::kCoasting) continue;
+      ++coasting;
+      if (inResults(t)) ++by_default;
+      if (inResults(t, 0.5)) ++within_half_s;
+      if (t.coast_s > 0.5) ++longer;
+    }
+  ASSERT_GE(coasting, 8) << "it must have been hidden (coasting) for a while";
+  EXPECT_EQ(by_default, 0);
+  EXPECT_EQ(within_half_s, coasting - longer);
+  EXPECT_GT(longer, 0);
+  for (const auto& frame : r.frames)
+    for (const auto& t : frame) {
+      if (t.state == TrackState::kConfirmed) {
+        EXPECT_TRUE(inResults(t));
+      }
+      if (t.state == TrackState::kTentative || t.state == TrackState::kDeleted) {
+        EXPECT_FALSE(inResults(t, 10));
+      }
+    }
+}
+
 TEST(TrackerLifecycle, TwoCrossingWalkersKeepTheirIds) {
   SyntheticScene scene;
   scene.add({{20, 80}, {4, 0.3}, {24, 60}, {40, 40, 210}, 1.0, kEnter});
@@ -183,6 +216,9 @@ TEST(TrackerLifecycle, LoneTargetIsReportedAtItsDetection) {
   scene.add({{120, 40}, {1.5, 0.5}, {16, 40}, {180, 60, 160}, 1.02, kEnter});
   config::TrackerConfig c;
   c.set_max_area(100000);
+  // The detector beside the tracker learns everywhere: so must the tracker's
+  // for the boxes to be the same (held regions are TrackerDetection's).
+  c.set_hold_tracked(false);
   auto tracker = make(c);
   ASSERT_TRUE(tracker.ok()) << tracker.error().str();
   ForegroundDetector detector(c);
@@ -206,6 +242,85 @@ TEST(TrackerLifecycle, LoneTargetIsReportedAtItsDetection) {
     ++compared;
   }
   EXPECT_GE(compared, 20);
+}
+
+// A person who walks in and then stands still for 16 s: at the learning
+// rate the background model absorbs a still person in about 4 s, unless it
+// is kept from learning under the tracked target (hold_tracked).
+bool stillTracked(bool hold) {
+  SyntheticScene scene;
+  scene.add({{150, 90}, {0, 0}, {24, 60}, {40, 120, 200}, 1.0, kEnter});
+  config::TrackerConfig c;
+  c.set_hold_tracked(hold);
+  auto tracker = make(c);
+  EXPECT_TRUE(tracker.ok()) << tracker.error().str();
+  if (!tracker.ok()) return false;
+  cv::Mat image;
+  const int frames = kEnter + 16 * 15;
+  Tracks tracks;
+  std::vector<TruthBox> truth;
+  for (int f = 0; f < frames; ++f) {
+    scene.render(f, image, &truth);
+    tracks = tracker->update(image, f * kFrameNs);
+  }
+  const Track* t = truth.empty() ? nullptr : bestTrack(tracks, truth[0].box, 0.5);
+  return t != nullptr && t->state == TrackState::kConfirmed;
+}
+
+TEST(TrackerDetection, APersonStandingStillStaysTracked) {
+  EXPECT_TRUE(stillTracked(true)) << "held: the person stays foreground and tracked";
+  EXPECT_FALSE(stillTracked(false)) << "without holding, the model learns the person into the background";
+}
+
+// The whole scene darkens by a quarter over 3 s (a cloud, lights dimmed)
+// while a person walks through: counts the frames from the start of the
+// change in which a confirmed track covers nobody, and those in which the
+// person is tracked.
+struct DimmingRun {
+  int false_frames = 0;
+  int tracked_frames = 0;
+  int frames = 0;
+};
+DimmingRun dimming(bool compensate) {
+  SyntheticScene scene;
+  scene.add({{10, 90}, {2, 0}, {24, 60}, {40, 120, 200}, 1.0, kEnter});
+  config::TrackerConfig c;
+  c.set_compensate_brightness(compensate);
+  auto tracker = make(c);
+  EXPECT_TRUE(tracker.ok()) << tracker.error().str();
+  DimmingRun run;
+  if (!tracker.ok()) return run;
+  const int dim_start = kEnter + 30, dim_frames = 45, end = dim_start + 90;
+  cv::Mat image;
+  std::vector<TruthBox> truth;
+  for (int f = 0; f < end; ++f) {
+    scene.render(f, image, &truth);
+    const double gain = 1.0 - 0.25 * std::clamp((f - dim_start) / static_cast<double>(dim_frames), 0.0, 1.0);
+    image.convertTo(image, -1, gain, 0);
+    const Tracks tracks = tracker->update(image, f * kFrameNs);
+    if (f < dim_start) continue;
+    ++run.frames;
+    bool false_track = false;
+    for (const auto& t : tracks) {
+      if (t.state != TrackState::kConfirmed) continue;
+      bool covers = false;
+      for (const auto& b : truth) covers = covers || iou(t.box, b.box) > 0.3;
+      false_track = false_track || !covers;
+    }
+    if (false_track) ++run.false_frames;
+    if (!truth.empty() && bestTrack(tracks, truth[0].box, 0.5) != nullptr) ++run.tracked_frames;
+  }
+  return run;
+}
+
+TEST(TrackerDetection, ASceneThatDarkensAsAWholeIsNotForeground) {
+  const DimmingRun on = dimming(true), off = dimming(false);
+  EXPECT_LE(on.false_frames, on.frames / 20) << "compensated: " << on.false_frames << " of " << on.frames << " frames with a false track";
+  EXPECT_GE(on.tracked_frames, on.frames * 9 / 10) << on.tracked_frames << " of " << on.frames;
+  // Without the compensation the same change costs: the check that the
+  // scene is hard enough for the test to mean something.
+  EXPECT_GT(off.false_frames + (off.frames - off.tracked_frames), 3 * (on.false_frames + (on.frames - on.tracked_frames)) + 5)
+      << "uncompensated: " << off.false_frames << " false, " << off.tracked_frames << " tracked of " << off.frames;
 }
 
 TEST(TrackerLifecycle, TargetPassingBehindAnotherCoastsAndKeepsItsId) {

@@ -69,8 +69,14 @@ class ForegroundDetector {
 
   // `image`: the frame (gray or BGR), blurred here after downscaling.
   // Learns the background and returns the blobs; empty during the warm-up
-  // frames.
-  std::vector<Blob> detect(const cv::Mat& image);
+  // frames. The frame is scaled to the background's overall brightness
+  // first (the median ratio of the two), so a scene that darkens or
+  // brightens as a whole is not foreground. `hold` (image pixels): where
+  // tracked targets are. The background is not learnt there, so that a
+  // person who stands still stays foreground (and leaves no ghost when they
+  // go); there the foreground is the frame's difference from the background
+  // model, beyond the model's own threshold on the frame's noise.
+  std::vector<Blob> detect(const cv::Mat& image, const std::vector<cv::Rect2d>& hold = {});
   const cv::Mat& mask() const { return mask_; }
   double scale() const { return scale_; }
 
@@ -80,6 +86,16 @@ class ForegroundDetector {
   double scale_ = 1;
   cv::Ptr<cv::BackgroundSubtractor> model_;
   cv::Mat small_, blurred_, raw_mask_, mask_, open_kernel_, close_kernel_, ignore_mask_;
+  cv::Mat background_, composite_, compensated_, hold_mask_, difference_, reduced_;
+  std::vector<cv::Rect> hold_rects_;               // this frame's held regions, mask pixels
+  std::vector<float> ratios_, diffs_, backgrounds_;  // compareWithBackground()'s samples
+  double min_variance_ = 4;  // the model's floor on a pixel's variance (grey levels^2)
+  double gain_ = 1;          // this frame's brightness / the background's
+  double sigma_ = 2;         // this frame's noise against the background, grey levels
+  // gain_ and sigma_ of this frame (see detect()).
+  void compareWithBackground(const cv::Mat& input);
+  // Foreground of the held regions.
+  void heldForeground(const cv::Mat& compensated);
   cv::Mat labels_, stats_, centroids_;
   long frames_ = 0;
 };

@@ -54,4 +54,14 @@ struct Track {
 };
 using Tracks = std::vector<Track>;
 
+// What a MOTChallenge result file of this tracker holds: the tracks measured
+// in this frame and, only when asked (max_coast_s > 0), coasting ones for up
+// to max_coast_s (a target hidden for a moment, reported where it is
+// predicted). A coasting box is a prediction, not a result: an outside
+// evaluator counts the ones that missed as false positives.
+inline bool inResults(const Track& t, double max_coast_s = 0) {
+  if (t.state == TrackState::kConfirmed) return true;
+  return max_coast_s > 0 && t.state == TrackState::kCoasting && t.coast_s <= max_coast_s;
+}
+
 }  // namespace panoptes::tracker
