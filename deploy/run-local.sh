@@ -1,6 +1,6 @@
 #!/bin/bash
 # Runs the whole system locally as separate processes on the built-in
-# synthetic scenario (or your own site file): one camera node and one
+# synthetic scenario (or a scenario file, or your own site file): one camera node and one
 # tracker per camera, fusion, alarms. The cameras speak Cyclone DDS and the
 # rest Fast DDS, to show that they mix. Prints alarms as they happen and a
 # one-line status every second. Stops at the end of the scenario (or of the
@@ -10,10 +10,12 @@
 # (targets, alarms, accuracy against the ground truth, latency, CPU, drops).
 # The operator's console runs too: open the address it prints in a browser
 # (live map, camera grid, alarms with snapshots, nodes; docs/console.md).
-#   deploy/run-local.sh [--seconds N] [--config SITE] [--out DIR] [--build-dir DIR]
+#   deploy/run-local.sh [--seconds N] [--scenario FILE | --config SITE] [--out DIR] [--build-dir DIR]
 #                       [--camera-dds VENDOR] [--dds VENDOR] [--no-videos] [--start-in S]
 #                       [--console-port PORT] [--no-console]
-# (--start-in: the built-in scenario's frame 0 is captured S seconds after
+# (--scenario: a scenario file such as deploy/scenarios/courtyard.pbtxt,
+# rendered live with its ground truth in the summary. --start-in: the
+# scenario's frame 0 is captured S seconds after
 # the start, default 4; give more on a slow or busy machine. --console-port:
 # default 8080 on 127.0.0.1, 0 for any free port.)
 set -uo pipefail
@@ -21,6 +23,7 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build="$root/build"
 seconds=""
 config=""
+scenario=""
 out="$root/build/demo"
 camera_dds=cyclonedds
 rest_dds=fastdds
@@ -30,7 +33,7 @@ console_port=""   # default: 8080 for the built-in scenario, the site's console.
 no_console=""
 while [ $# -gt 0 ]; do
   case "$1" in
-    --seconds|--config|--out|--build-dir|--camera-dds|--dds|--start-in|--console-port)
+    --seconds|--config|--scenario|--out|--build-dir|--camera-dds|--dds|--start-in|--console-port)
       [ $# -ge 2 ] || { echo "run-local.sh: $1 needs a value" >&2; exit 2; } ;;
   esac
   case "$1" in
@@ -44,7 +47,8 @@ while [ $# -gt 0 ]; do
     --console-port) console_port=$2; shift ;;
     --no-videos) no_videos=1 ;;
     --no-console) no_console=1 ;;
-    -h|--help) sed -n '2,18p' "$0"; exit 0 ;;
+    --scenario) scenario=$2; shift ;;
+    -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
     *) echo "run-local.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -55,6 +59,14 @@ for v in "$seconds" "$start_in"; do
     exit 2
   fi
 done
+if [ -n "$scenario" ] && [ -n "$config" ]; then
+  echo "run-local.sh: --scenario and --config exclude each other (a site file names its own scenario)" >&2
+  exit 2
+fi
+if [ -n "$scenario" ] && [ ! -r "$scenario" ]; then
+  echo "run-local.sh: --scenario: cannot read '$scenario'" >&2
+  exit 2
+fi
 if [ -n "$console_port" ] && { ! [[ "$console_port" =~ ^[0-9]+$ ]] || [ "$console_port" -gt 65535 ]; }; then
   echo "run-local.sh: --console-port takes a TCP port (0..65535), not '$console_port'" >&2
   exit 2
@@ -76,12 +88,25 @@ if [ -z "$config" ]; then
   config="$out/site.pbtxt"
   # Frame 0 of the scenario is captured $start_in s from now, on every camera.
   # Alarms carry a snapshot of their target, for the console's review.
-  "$bin/panoptes_site" --standard --out "$config" --start-in "$start_in" --sink-jsonl "$out/alarms.jsonl" \
+  if [ -n "$scenario" ]; then
+    scenario=$(cd "$(dirname "$scenario")" && pwd)/$(basename "$scenario")
+    source_args=(--scenario "$scenario")
+  else
+    source_args=(--standard)
+  fi
+  "$bin/panoptes_site" "${source_args[@]}" --out "$config" --start-in "$start_in" --sink-jsonl "$out/alarms.jsonl" \
     --snapshots || exit 1
   # The console listens on loopback only (no login needed there).
   printf 'console {\n  listen_address: "127.0.0.1"\n  port: %s\n}\n' "${console_port:-8080}" >>"$config"
   console_port=""
-  [ -n "$seconds" ] || seconds=$(awk "BEGIN{print $start_in + 62}")
+  if [ -z "$seconds" ]; then
+    duration=62
+    if [ -n "$scenario" ]; then
+      # Its duration_s (proto default 60) and 2 s for the last frames.
+      duration=$(awk '/^duration_s:/ {print $2 + 2; found=1; exit} END {if (!found) print 62}' "$scenario")
+    fi
+    seconds=$(awk "BEGIN{print $start_in + $duration}")
+  fi
 fi
 "$bin/panoptes" config check "$config" || exit 2
 cameras=$("$bin/panoptes" config cameras "$config") || exit 2
