@@ -162,7 +162,9 @@ std::vector<std::string> demoEnv() {
 void expectCommonSummary(const Struct& s, const std::string& dir) {
   const Value* nodes = at(s, "nodes");
   ASSERT_TRUE(nodes && nodes->kind_case() == Value::kListValue) << "summary.json has no nodes list";
-  EXPECT_EQ(nodes->list_value().values_size(), 10) << "nodes seen by the recorder";
+  // Four cameras and their trackers, fusion, alarms and the console (on a
+  // free port: the two demo tests may run side by side).
+  EXPECT_EQ(nodes->list_value().values_size(), 11) << "nodes seen by the recorder";
   for (const auto& n : nodes->list_value().values()) {
     const double cpu = number(n.struct_value(), "cpu_percent_mean");
     EXPECT_GE(cpu, 0.0);
@@ -265,7 +267,7 @@ TEST(Demo, CtrlCStopsEveryProcessAndTheReportIsStillWritten) {
   const std::string dir = freshDir("ctrlc");
   // In a process group of its own, so that a test that fails midway kills
   // all it started.
-  testing::Process script({"/bin/bash", kScript, "--build-dir", BUILD_DIR, "--out", dir, "--seconds", "90"}, demoEnv(),
+  testing::Process script({"/bin/bash", kScript, "--build-dir", BUILD_DIR, "--out", dir, "--seconds", "90", "--console-port", "0"}, demoEnv(),
                           dir + "/script.log", true);
   // Run until fusion has stepped to kStopAtS of the scenario (the bound
   // keeps the test within its timeout on a slow machine). The report counts
@@ -339,7 +341,8 @@ TEST(Demo, RunsOnVideoFilesAndCopesWithMissingOrTruncatedVideos) {
   }
   ASSERT_TRUE(fs::exists(dir + "/data/cam1/video.avi"));
   const std::string site = dir + "/data/site.pbtxt";
-  testing::Process script({"/bin/bash", kScript, "--build-dir", BUILD_DIR, "--out", dir + "/run", "--config", site},
+  testing::Process script({"/bin/bash", kScript, "--build-dir", BUILD_DIR, "--out", dir + "/run", "--config", site,
+                           "--console-port", "0"},
                           demoEnv(), dir + "/script.log", true);
   const auto code = script.wait(100s);
   ASSERT_TRUE(code.has_value()) << "the demo did not stop at the end of its files:\n" << slurp(dir + "/script.log");
