@@ -13,7 +13,6 @@ pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)
 
 add_library(panoptes_alarm STATIC
   src/engine.cpp
-  src/geometry.cpp
   src/lifecycle.cpp
   src/schedule.cpp
   src/slots.cpp
@@ -26,7 +25,7 @@ add_library(panoptes_alarm STATIC
   src/rules/target_lost.cpp
   src/rules/camera_health.cpp)
 target_include_directories(panoptes_alarm PUBLIC include PRIVATE src)
-target_link_libraries(panoptes_alarm PUBLIC panoptes_proto panoptes_util PRIVATE panoptes_config)
+target_link_libraries(panoptes_alarm PUBLIC panoptes_proto panoptes_util panoptes_geometry PRIVATE panoptes_config)
 target_compile_features(panoptes_alarm PUBLIC cxx_std_20)
 panoptes_warnings(panoptes_alarm)
 

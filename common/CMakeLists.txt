@@ -2,7 +2,8 @@
 #   panoptes_util    time, percentiles, the assignment solver, Expected/Error
 #                    (no DDS, no logging; cores may use it)
 #   panoptes_geometry the camera model (intrinsics, distortion, pose, project,
-#                    unproject, rays, ground hits) and chessboard calibration
+#                    unproject, rays, ground hits), chessboard calibration,
+#                    ground polygons and segments (zones, tripwires)
 #   panoptes_config  site/scenario loading and checks (no DDS; cores may use it)
 #   panoptes_logging the one spdlog format
 #   panoptes_bus     the bus API with the Fast DDS and Cyclone DDS backends
@@ -13,7 +14,7 @@ target_include_directories(panoptes_util PUBLIC include)
 target_compile_features(panoptes_util PUBLIC cxx_std_20)
 panoptes_warnings(panoptes_util)
 
-add_library(panoptes_geometry STATIC src/geometry/camera_model.cpp src/geometry/chessboard.cpp)
+add_library(panoptes_geometry STATIC src/geometry/camera_model.cpp src/geometry/chessboard.cpp src/geometry/ground.cpp)
 target_include_directories(panoptes_geometry PUBLIC include)
 target_link_libraries(panoptes_geometry
   PUBLIC panoptes_proto panoptes_util opencv_core

@@ -1,10 +1,10 @@
-#include "panoptes/alarm/geometry.hpp"
+#include "panoptes/geometry/ground.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
-namespace panoptes::alarm {
+namespace panoptes::geometry {
 namespace {
 
 double cross(Vec2 o, Vec2 a, Vec2 b) { return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x); }
@@ -90,4 +90,4 @@ bool Segment::intersects(Vec2 p, Vec2 q) const {
 
 double Segment::length() const { return std::hypot(b.x - a.x, b.y - a.y); }
 
-}  // namespace panoptes::alarm
+}  // namespace panoptes::geometry

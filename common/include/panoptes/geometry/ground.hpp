@@ -1,10 +1,11 @@
 #pragma once
-// Ground-plane geometry for the rules: world metres, x and y on the ground,
+// Ground-plane geometry (zones, tripwires; the alarm rules and the
+// simulator's expected events): world metres, x and y on the ground,
 // z up (docs/architecture.md, Geometry), so "left of a->b" is the counter-clockwise side.
 
 #include <vector>
 
-namespace panoptes::alarm {
+namespace panoptes::geometry {
 
 struct Vec2 {
   double x = 0;
@@ -47,4 +48,4 @@ struct Segment {
   double length() const;
 };
 
-}  // namespace panoptes::alarm
+}  // namespace panoptes::geometry
