@@ -1,4 +1,4 @@
-// The alarm core on the standard scenario, compared with the simulator's
+// The alarm core on a scenario (the standard one by default), compared with the simulator's
 // expected events: precision and recall per rule, and the delay from each
 // event to its alarm (p50, max), for three inputs:
 //   gt       the ground-truth 3-D tracks (target id = walker id)
@@ -14,7 +14,9 @@
 // precision and recall >= 0.95 (the delay is reported: it includes fusion's
 // confirmation time).
 //
-//   bench_alarm_eval [--input gt,boxes,tracker] [--check] [--noise-m S] [--verbose]
+//   bench_alarm_eval [--scenario standard|FILE]... [--input gt,boxes,tracker] [--check] [--noise-m S] [--verbose]
+//   --scenario the built-in standard scenario or a scenario file; repeatable
+//              (a table per scenario and input, then a line each)
 //   --input    which inputs, comma-separated (default all three)
 //   --check    exit 1 when a target is missed
 //   --noise-m  gt input: add Gaussian noise of S metres to every position
@@ -111,6 +113,7 @@ alarm::Targets alarmTargets(const fusion::Targets& fused) {
 
 struct Result {
   std::map<std::string, Channel> channels;  // key: rule_id + "/" + what
+  std::size_t events = 0, alarms = 0, matched = 0;  // over every rule and kind
   bool met = true;
   double seconds = 0;  // wall time of the run
 };
@@ -293,6 +296,9 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
         delays.push_back(alarms[static_cast<std::size_t>(answer_of[static_cast<std::size_t>(e)])].time_s -
                          events[static_cast<std::size_t>(e)].time_s);
     const auto tp = static_cast<double>(delays.size());
+    result.events += c.events.size();
+    result.alarms += c.answers.size();
+    result.matched += delays.size();
     const double precision = c.answers.empty() ? 1.0 : tp / static_cast<double>(c.answers.size());
     const double recall = c.events.empty() ? 1.0 : tp / static_cast<double>(c.events.size());
     const double dmax = delays.empty() ? 0 : *std::max_element(delays.begin(), delays.end());
@@ -339,6 +345,7 @@ int main(int argc, char** argv) {
   double noise_m = 0;
   std::set<std::uint64_t> trace;
   std::vector<Input> inputs = {Input::GroundTruth, Input::Boxes, Input::Tracker};
+  std::vector<std::string> scenarios;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--check") == 0) {
       check = true;
@@ -346,6 +353,8 @@ int main(int argc, char** argv) {
       raw = true;
     } else if (std::strcmp(argv[i], "--verbose") == 0) {
       verbose = true;
+    } else if (std::strcmp(argv[i], "--scenario") == 0 && i + 1 < argc) {
+      scenarios.emplace_back(argv[++i]);
     } else if (std::strcmp(argv[i], "--noise-m") == 0 && i + 1 < argc) {
       noise_m = std::atof(argv[++i]);
     } else if (std::strcmp(argv[i], "--trace") == 0 && i + 1 < argc) {
@@ -365,23 +374,44 @@ int main(int argc, char** argv) {
       }
     } else {
       std::fprintf(stderr,
-                   "usage: bench_alarm_eval [--input gt,boxes,tracker] [--check] [--noise-m S] [--raw] [--verbose]\n"
-                   "                        [--trace ID,ID...]\n");
+                   "usage: bench_alarm_eval [--scenario standard|FILE]... [--input gt,boxes,tracker] [--check]\n"
+                   "                        [--noise-m S] [--raw] [--verbose] [--trace ID,ID...]\n");
       return 2;
     }
   }
-  std::string error;
-  auto world = sim::World::create(sim::standardScenario(), &error);
-  if (!world) {
-    std::fprintf(stderr, "standard scenario: %s\n", error.c_str());
-    return 1;
-  }
-  std::printf("bench_alarm_eval: standard scenario, rules of its site (gt noise %.3f m)\n", noise_m);
+  if (scenarios.empty()) scenarios.emplace_back("standard");
+  struct Line {
+    std::string scenario;
+    Input input;
+    Result result;
+  };
+  std::vector<Line> lines;
   bool all_met = true;
-  for (const Input in : inputs) {
-    const auto r = evaluate(*world, in, noise_m, verbose, trace, raw);
-    if (!r) return 1;
-    all_met = all_met && r->met;
+  for (const std::string& name : scenarios) {
+    std::string error;
+    const auto scenario = sim::scenarioFrom(name, &error);
+    auto world = scenario ? sim::World::create(*scenario, &error) : std::nullopt;
+    if (!world) {
+      std::fprintf(stderr, "--scenario %s: %s\n", name.c_str(), error.c_str());
+      return 2;
+    }
+    std::printf("bench_alarm_eval: scenario '%s' (%zu cameras, %d frames), rules of its site (gt noise %.3f m)\n",
+                world->site().name().c_str(), world->cameras().size(), world->frameCount(), noise_m);
+    for (const Input in : inputs) {
+      auto r = evaluate(*world, in, noise_m, verbose, trace, raw);
+      if (!r) return 1;
+      all_met = all_met && r->met;
+      lines.push_back({world->site().name(), in, std::move(*r)});
+    }
+    std::printf("\n");
+  }
+  std::printf("summary: %-14s %-42s %6s %6s %7s %9s %6s\n", "scenario", "input", "events", "alarms", "matched",
+              "precision", "recall");
+  for (const Line& l : lines) {
+    const double precision = l.result.alarms == 0 ? 1.0 : static_cast<double>(l.result.matched) / l.result.alarms;
+    const double recall = l.result.events == 0 ? 1.0 : static_cast<double>(l.result.matched) / l.result.events;
+    std::printf("         %-14s %-42s %6zu %6zu %7zu %9.3f %6.3f  %s\n", l.scenario.c_str(), inputName(l.input),
+                l.result.events, l.result.alarms, l.result.matched, precision, recall, l.result.met ? "met" : "NOT met");
   }
   std::printf("\n  all targets: %s\n", all_met ? "met" : "NOT met");
   return check && !all_met ? 1 : 0;

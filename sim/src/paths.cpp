@@ -5,6 +5,7 @@
 #include <map>
 #include <set>
 
+#include "panoptes/geometry/ground.hpp"
 #include "world_impl.hpp"
 
 namespace panoptes::sim {
@@ -183,17 +184,10 @@ bool buildTracks(const config::Scenario& s, int frames, double fps, std::vector<
 
 namespace {
 
-bool insidePolygon(const config::Zone& z, const cv::Point2d& p) {
-  bool in = false;
-  const int n = z.points_size();
-  for (int i = 0, j = n - 1; i < n; j = i++) {
-    const auto& a = z.points(i);
-    const auto& b = z.points(j);
-    if ((a.y() > p.y) != (b.y() > p.y) &&
-        p.x < (b.x() - a.x()) * (p.y - a.y()) / (b.y() - a.y()) + a.x())
-      in = !in;
-  }
-  return in;
+geometry::Polygon polygonOf(const config::Zone& z) {
+  std::vector<geometry::Vec2> points;
+  for (const auto& p : z.points()) points.push_back({p.x(), p.y()});
+  return geometry::Polygon(std::move(points));
 }
 
 double side(const config::Tripwire& w, const cv::Point2d& p) {
@@ -239,29 +233,56 @@ std::vector<ExpectedEvent> computeEvents(const config::Site& site, const std::ve
     }
     return std::string();
   };
+  auto ruleById = [&site](const std::string& id) -> const config::Rule* {
+    if (id.empty()) return nullptr;
+    for (const auto& r : site.rules())
+      if (r.id() == id) return &r;
+    return nullptr;
+  };
 
   for (const auto& t : tracks) {
     const std::size_t n = t.position.size();
     // Zones: entry / exit on the first frame inside / outside; loitering when
     // a stay reaches the rule's dwell time.
     for (const auto& z : site.zones()) {
+      const geometry::Polygon zone = polygonOf(z);
+      // In when inside the polygon; out when beyond its edge by the zone
+      // rule's hysteresis (as the rule decides it), or gone.
+      const std::string zone_rule = ruleFor(config::RULE_ZONE_INTRUSION, z.id(), 0);
+      const config::Rule* rule = ruleById(zone_rule);
+      double hysteresis = 0;
+      for (const auto& r : site.rules())
+        if (r.zone() == z.id()) {
+          hysteresis = (rule != nullptr ? *rule : r).hysteresis();
+          break;
+        }
       bool inside = false;
       double entered = 0;
       bool loiter_reported = false;
+      std::size_t entered_at = 0;  // into out: this stay's zone_enter
       for (std::size_t f = 0; f < n; ++f) {
         const double time = static_cast<double>(f) / fps;
-        const bool now_in = t.active[f] && insidePolygon(z, t.position[f]);
+        const geometry::Vec2 p{t.position[f].x, t.position[f].y};
+        const bool now_in = t.active[f] && (zone.contains(p) || (inside && zone.distanceToEdge(p) <= hysteresis));
         if (now_in && !inside) {
           auto e = event(time, "zone_enter", t, f);
           e.where = z.id();
-          e.rule_id = ruleFor(config::RULE_ZONE_INTRUSION, z.id(), 0);
+          e.rule_id = zone_rule;
+          entered_at = out.size();
           out.push_back(e);
           entered = time;
           loiter_reported = false;
         } else if (!now_in && inside) {
           auto e = event(time, "zone_exit", t, t.active[f] ? f : f - 1);
           e.where = z.id();
-          e.rule_id = ruleFor(config::RULE_ZONE_INTRUSION, z.id(), 0);
+          e.rule_id = zone_rule;
+          // A stay shorter than the rule's debounce raises nothing: neither
+          // its entry nor its exit is an alarm (a corner cut in 0.2 s).
+          // (The last frame inside was one frame ago.)
+          if (rule != nullptr && time - 1.0 / fps - entered < rule->debounce_s() - 1e-9) {
+            e.rule_id.clear();
+            out[entered_at].rule_id.clear();
+          }
           out.push_back(e);
         }
         inside = now_in;

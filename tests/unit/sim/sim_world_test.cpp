@@ -276,7 +276,8 @@ TEST(SimWorld, ExpectedEventsOfAScriptedWalk) {
   // A walker at 1 m/s along y = 1 from x = -2 to x = 8: enters the zone
   // [2,4]x[0,2] at x = 2 (t = 4 s), leaves at x = 4 (t = 6 s), crosses the
   // tripwire x = 6 (a = (6,0) -> b = (6,2)) left to right at t = 8 s; a
-  // second one runs at 4 m/s.
+  // second one runs at 4 m/s; a third cuts the zone's corner, in for less
+  // than the rule's debounce (0.5 s), so no alarm is expected of it.
   const Scenario s = parse(R"(
     name: "scripted" duration_s: 12 fps: 10
     site {
@@ -291,6 +292,8 @@ TEST(SimWorld, ExpectedEventsOfAScriptedWalk) {
     camera_poses { camera: "c" position { x: 3 y: -6 z: 4 } look_at { x: 3 y: 1 z: 0 } }
     walkers { id: 1 waypoints { x: -2 y: 1 } waypoints { x: 8 y: 1 speed_mps: 1 } }
     walkers { id: 2 start_s: 1 waypoints { x: 9 y: 4 } waypoints { x: -2 y: 4 speed_mps: 4 } }
+    walkers { id: 3 waypoints { x: 2.3 y: -1 } waypoints { x: 2.6 y: 0.1 speed_mps: 1 }
+              waypoints { x: 2.9 y: -1 speed_mps: 1 } }
   )");
   const World w = makeWorld(s);
   const auto ev = w.expectedEvents();
@@ -308,7 +311,8 @@ TEST(SimWorld, ExpectedEventsOfAScriptedWalk) {
   EXPECT_NEAR(enter->time_s, 4.0, 0.1 + 1e-9);
   EXPECT_EQ(enter->rule_id, "in");
   EXPECT_EQ(enter->where, "z");
-  EXPECT_NEAR(exit->time_s, 6.0, 0.1 + 1e-9);
+  // Out once 0.1 m beyond the edge (the rule's hysteresis), as the rule says.
+  EXPECT_NEAR(exit->time_s, 6.1, 0.1 + 1e-9);
   EXPECT_NEAR(cross->time_s, 8.0, 0.1 + 1e-9);
   EXPECT_EQ(cross->direction, "a_to_b");
   EXPECT_EQ(cross->rule_id, "cross");
@@ -316,7 +320,13 @@ TEST(SimWorld, ExpectedEventsOfAScriptedWalk) {
   EXPECT_EQ(run->rule_id, "fast");
   EXPECT_EQ(find("running", 1), nullptr);
   EXPECT_EQ(find("zone_enter", 2), nullptr);
-  EXPECT_EQ(ev.size(), 4u);
+  const auto* corner_in = find("zone_enter", 3);
+  const auto* corner_out = find("zone_exit", 3);
+  ASSERT_TRUE(corner_in && corner_out) << "walker 3 must enter and leave the zone";
+  EXPECT_LT(corner_out->time_s - corner_in->time_s, 0.5);
+  EXPECT_EQ(corner_in->rule_id, "") << "a stay shorter than the debounce raises nothing";
+  EXPECT_EQ(corner_out->rule_id, "");
+  EXPECT_EQ(ev.size(), 6u);
 }
 
 TEST(SimWorld, BadScenarioIsAnErrorValue) {
