@@ -274,9 +274,13 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
   // same walker (or camera) and direction, from the event time to 2 s after
   // it (a window much wider than the budget, so a late alarm shows as a
   // delay over the budget rather than as a miss): eval::matchEvents.
-  constexpr double kWindowS = 2.0;
-  const eval::EventReport report =
-      eval::matchEvents(events, alarms, &world, {.early_s = 1e-9, .late_s = kWindowS});
+  // Ground truth answers no event early. Fusion's positions are off by
+  // 0.1-0.15 m (its RMSE): at walking speed an alarm may come up to 0.3 s
+  // before its event (a zone left 0.1 m beyond its edge: standard walker 4
+  // cleared 0.13 s before).
+  constexpr double kWindowS = 2.0, kFusedEarlyS = 0.3;
+  const eval::EventReport report = eval::matchEvents(
+      events, alarms, &world, {.early_s = input == Input::GroundTruth ? 1e-9 : kFusedEarlyS, .late_s = kWindowS});
   std::vector<int> answer_of(events.size(), -1);  // event -> alarm
   std::vector<char> answered(alarms.size(), 0);
   for (const auto& r : report.expected) {

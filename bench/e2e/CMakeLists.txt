@@ -3,7 +3,7 @@
 # CI runs it briefly (15 s of scenario); the full run is 60 s (bench/README.md).
 add_executable(bench_e2e bench_e2e.cpp)
 target_include_directories(bench_e2e PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(bench_e2e PRIVATE panoptes_bus panoptes_node panoptes_proto)
+target_link_libraries(bench_e2e PRIVATE panoptes_bus panoptes_node panoptes_proto panoptes_sim)
 target_compile_definitions(bench_e2e PRIVATE BUILD_DIR="${PROJECT_BINARY_DIR}" SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(bench_e2e camera_node tracker_node fusion_node alarm_node panoptes panoptes_site panoptes_report)
 panoptes_warnings(bench_e2e)

@@ -2,7 +2,8 @@
 // alarm (p50, p99), CPU per node and frames dropped, with the whole system
 // running as the demo runs it (deploy/run-local.sh: four camera nodes of
 // 640x480 at 15 fps on Cyclone DDS, four trackers, fusion and alarms on Fast
-// DDS, each its own process) on the standard scenario. The site gets one
+// DDS, each its own process) on the standard scenario or any scenario file
+// (--scenario, as many cameras as it has). The site gets one
 // extra rule, a zone over the whole area, so that every target raises an
 // alarm that is updated each second: enough alarm messages for a p99.
 //
@@ -12,7 +13,7 @@
 // target: capture -> alarm p50 <= 40 ms and p99 <= 100 ms, no frame dropped
 // by any tracker.
 //
-//   bench_e2e [--seconds S] [--out DIR] [--strict]
+//   bench_e2e [--scenario FILE] [--seconds S] [--out DIR] [--strict]
 #include <google/protobuf/struct.pb.h>
 #include <google/protobuf/util/json_util.h>
 
@@ -21,6 +22,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <vector>
 
@@ -28,6 +30,7 @@
 #include "panoptes/common/flags.hpp"
 #include "panoptes/common/time.hpp"
 #include "panoptes/frame.pb.h"
+#include "panoptes/sim/world.hpp"
 #include "support/process.hpp"
 
 using namespace panoptes;
@@ -133,7 +136,8 @@ const char* verdict(bool ok) { return ok ? "PASS" : "FAIL"; }
 
 int main(int argc, char** argv) {
   Flags flags("bench_e2e", "End-to-end latency (capture to 3-D target and to alarm), CPU per node, dropped frames.");
-  flags.option("seconds", "S", "seconds of the standard scenario to run (it lasts 60)", "60")
+  flags.option("seconds", "S", "seconds of the scenario to run (default: all of it; the standard one lasts 60)")
+      .option("scenario", "FILE", "a scenario file (default: the built-in standard scenario)")
       .option("out", "DIR", "run folder to keep (default: a temporary one, removed)")
       .flag("strict", "exit 1 when a target is missed (default: only when nothing could be measured)");
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
@@ -141,11 +145,21 @@ int main(int argc, char** argv) {
     case Flags::Outcome::Error: return 2;
     case Flags::Outcome::Ok: break;
   }
-  const auto seconds = flags.getDouble("seconds", std::cerr);
-  if (!seconds || *seconds < 5 || *seconds > 60) {
-    std::cerr << "bench_e2e: --seconds must be within 5..60\n";
+  const std::string scenario_file = flags.get("scenario");
+  std::string error;
+  const auto scenario = sim::scenarioFrom(scenario_file.empty() ? "standard" : scenario_file, &error);
+  if (!scenario) {
+    std::cerr << "bench_e2e: --scenario " << scenario_file << ": " << error << "\n";
     return 2;
   }
+  const double duration = scenario->duration_s();
+  std::optional<double> seconds = duration;
+  if (flags.isSet("seconds")) seconds = flags.getDouble("seconds", std::cerr);
+  if (!seconds || *seconds < 5 || *seconds > duration) {
+    std::cerr << "bench_e2e: --seconds must be within 5.." << duration << " (the scenario's length)\n";
+    return 2;
+  }
+  const int cameras = scenario->site().cameras_size();
   const bool keep = flags.isSet("out");
   const fs::path dir = keep ? fs::path(flags.get("out")) : fs::temp_directory_path() / ("bench-e2e-" + std::to_string(getpid()));
   fs::create_directories(dir);
@@ -160,20 +174,27 @@ int main(int argc, char** argv) {
   const double hop50 = percentile(hop, 50), hop99 = percentile(hop, 99);
   const double period_ms = 1000.0 / 15;
 
-  // The site: the standard scenario's, starting kStartInS from now, plus a zone
-  // over the whole area whose intrusion rule fires for every target.
+  // The site: the scenario's, starting kStartInS from now, plus a zone over
+  // the whole area (and 1 m around it) whose intrusion rule fires for every
+  // target.
   const std::string site = (dir / "site.pbtxt").string();
   {
-    testing::Process p({bin + "/panoptes_site", "--standard", "--out", site, "--start-in", std::to_string(kStartInS), "--no-log-sink"}, {},
-                       (dir / "site.log").string());
+    std::vector<std::string> source = {"--standard"};
+    if (!scenario_file.empty()) source = {"--scenario", fs::absolute(scenario_file).string()};
+    std::vector<std::string> args = {bin + "/panoptes_site"};
+    args.insert(args.end(), source.begin(), source.end());
+    args.insert(args.end(), {"--out", site, "--start-in", std::to_string(kStartInS), "--no-log-sink"});
+    testing::Process p(args, {}, (dir / "site.log").string());
     if (p.wait(std::chrono::seconds(30)) != 0) {
       std::cerr << "bench_e2e: panoptes_site failed:\n" << slurp(dir / "site.log");
       return 1;
     }
+    const config::Site& a = scenario->site();
     std::ofstream(site, std::ios::app)
         << "\n# bench_e2e: every target in the area raises an alarm, updated each second.\n"
-           "zones { id: \"bench_all\" name: \"whole area\" points { x: -1 y: -1 } points { x: 13 y: -1 }"
-           " points { x: 13 y: 9 } points { x: -1 y: 9 } }\n"
+        << "zones { id: \"bench_all\" name: \"whole area\" points { x: " << a.area_min_x() - 1 << " y: " << a.area_min_y() - 1
+        << " } points { x: " << a.area_max_x() + 1 << " y: " << a.area_min_y() - 1 << " } points { x: " << a.area_max_x() + 1
+        << " y: " << a.area_max_y() + 1 << " } points { x: " << a.area_min_x() - 1 << " y: " << a.area_max_y() + 1 << " } }\n"
            "rules { id: \"r_bench_all\" kind: RULE_ZONE_INTRUSION zone: \"bench_all\" }\n";
   }
   const std::string run_dir = (dir / "run").string();
@@ -202,9 +223,9 @@ int main(int argc, char** argv) {
   const int an = static_cast<int>(num(s, "latency.capture_to_alarm_any_state_ms.count"));
   const int rn = static_cast<int>(num(s, "latency.capture_to_alarm_ms.count"));
 
-  std::printf("bench_e2e: 4 cameras 640x480 at 15 fps (standard scenario, %.0f s), cameras on Cyclone DDS, trackers,\n"
+  std::printf("bench_e2e: %d cameras at %.0f fps (scenario '%s', %.0f s), cameras on Cyclone DDS, trackers,\n"
               "fusion and alarms on Fast DDS; latency from capture to a listener's receipt, after a 2 s warm-up\n",
-              *seconds);
+              cameras, scenario->fps(), scenario->name().c_str(), *seconds);
   std::printf("baselines: one bus hop of a 640x480 frame (Cyclone -> Fast, 15 Hz, %zu frames) p50 %.2f ms, p99 %.2f ms;"
               " frame period %.1f ms\n\n",
               hop.size(), hop50, hop99, period_ms);
@@ -240,13 +261,24 @@ int main(int argc, char** argv) {
       lost += num(v.struct_value(), "lost_frames");
       received += num(v.struct_value(), "frames_received");
     }
-  const double expected_frames = 4 * 15 * *seconds;
+  const double expected_frames = cameras * scenario->fps() * *seconds;
   const bool keeps_up = dropped == 0 && lost == 0 && received > 0;
-  std::printf("\nframes at the trackers: %.0f received (%.2f of 4 x 15 fps x %.0f s), %.0f dropped (queue full), %.0f lost"
+  std::printf("\nframes at the trackers: %.0f received (%.2f of %d x %.0f fps x %.0f s), %.0f dropped (queue full), %.0f lost"
               " on the bus   target 0 dropped  %s\n",
-              received, received / expected_frames, *seconds, dropped, lost, verdict(keeps_up));
-  std::printf("3-D accuracy on the same run: RMSE %.3f m, MODA %.3f, recall %.3f\n", num(s, "accuracy.rmse_m"),
-              num(s, "accuracy.moda"), num(s, "accuracy.recall"));
+              received, received / expected_frames, cameras, scenario->fps(), *seconds, dropped, lost, verdict(keeps_up));
+  if (const Value* t = at(s, "trackers"))
+    for (const auto& v : t->list_value().values()) {
+      const auto& x = v.struct_value();
+      const Value* id = at(x, "camera");
+      std::printf("  %-8s %5.0f received, %3.0f dropped, %3.0f lost\n", id ? id->string_value().c_str() : "?",
+                  num(x, "frames_received"), num(x, "dropped_frames"), num(x, "lost_frames"));
+    }
+  std::printf("3-D accuracy on the same run: RMSE %.3f m, MODA %.3f, recall %.3f, precision %.3f, %.0f id switches\n",
+              num(s, "accuracy.rmse_m"), num(s, "accuracy.moda"), num(s, "accuracy.recall"), num(s, "accuracy.precision"),
+              num(s, "accuracy.id_switches"));
+  std::printf("expected events (the scenario's rules; the bench's whole-area rule is not among them): %.0f, %.0f matched,"
+              " %.0f missed\n",
+              num(s, "alarms.expected.events"), num(s, "alarms.expected.matched"), num(s, "alarms.expected.missed"));
   if (keep) std::printf("run folder: %s\n", run_dir.c_str());
   else fs::remove_all(dir);
   if (tn == 0 || an == 0) {
