@@ -5,19 +5,10 @@
 #include <gtest/gtest.h>
 
 #include "panoptes/eval/events.hpp"
+#include "standard_world.hpp"
 
 namespace panoptes::eval {
 namespace {
-
-const sim::World& world() {
-  static const sim::World w = [] {
-    std::string error;
-    auto made = sim::World::create(sim::standardScenario(), &error);
-    if (!made) throw std::runtime_error(error);
-    return std::move(*made);
-  }();
-  return w;
-}
 
 ReportedAlarm answerTo(const ExpectedAlarm& e, double delay_s, std::uint32_t walker = 0) {
   ReportedAlarm a;

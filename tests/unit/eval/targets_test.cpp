@@ -6,19 +6,10 @@
 
 #include "panoptes/common/time.hpp"
 #include "panoptes/eval/targets.hpp"
+#include "standard_world.hpp"
 
 namespace panoptes::eval {
 namespace {
-
-const sim::World& world() {
-  static const sim::World w = [] {
-    std::string error;
-    auto made = sim::World::create(sim::standardScenario(), &error);
-    if (!made) throw std::runtime_error(error);
-    return std::move(*made);
-  }();
-  return w;
-}
 
 std::vector<GroundTarget> truthAsTargets(int frame, double dx = 0, std::uint64_t id_offset = 0) {
   std::vector<GroundTarget> out;

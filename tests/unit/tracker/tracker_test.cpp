@@ -84,15 +84,19 @@ TEST(TrackerLifecycle, SingleWalkerConfirmedAndFollowed) {
   EXPECT_TRUE(isTemplateMethod(last->method) || last->method == MatchMethod::kDetection) << name(last->method);
 }
 
-TEST(TrackerLifecycle, HiddenForASecondPickedUpWithSameId) {
-  // 3 px/frame behind a 70 px wide occluder: fully hidden while its left
-  // edge goes from 140 to 186, i.e. about 15 frames = 1 s at 15 frames/s.
+// 3 px/frame behind a 70 px wide occluder: fully hidden while its left
+// edge goes from 140 to 186, i.e. about 15 frames = 1 s at 15 frames/s.
+SyntheticScene hiddenForASecond() {
   SyntheticScene scene;
   scene.add({{20, 90}, {3, 0}, {24, 60}, {200, 80, 40}, 1.0, kEnter});
   scene.addOccluder(cv::Rect(140, 60, 70, 120));
+  return scene;
+}
+
+TEST(TrackerLifecycle, HiddenForASecondPickedUpWithSameId) {
   auto tracker = make();
   ASSERT_TRUE(tracker.ok()) << tracker.error().str();
-  const Recording r = record(*tracker, scene, kEnter + 85);
+  const Recording r = record(*tracker, hiddenForASecond(), kEnter + 85);
   std::uint64_t before = 0, after = 0;
   int coasting_frames = 0;
   for (int f = kEnter; f < kEnter + 85; ++f) {
@@ -113,12 +117,9 @@ TEST(TrackerLifecycle, HiddenForASecondPickedUpWithSameId) {
 TEST(TrackerResults, CoastingBoxesAreInResultsOnlyWhenAsked) {
   // The same hidden walker: its coasting frames are predictions. A result
   // file holds them only with a coasting allowance, and only that long.
-  SyntheticScene scene;
-  scene.add({{20, 90}, {3, 0}, {24, 60}, {200, 80, 40}, 1.0, kEnter});
-  scene.addOccluder(cv::Rect(140, 60, 70, 120));
   auto tracker = make();
   ASSERT_TRUE(tracker.ok()) << tracker.error().str();
-  const Recording r = record(*tracker, scene, kEnter + 85);
+  const Recording r = record(*tracker, hiddenForASecond(), kEnter + 85);
   int coasting = 0, by_default = 0, within_half_s = 0, longer = 0;
   for (const auto& frame : r.frames)
     for (const auto& t : frame) {
