@@ -9,7 +9,7 @@
 //     the full frame at the same 3 scales, for the same 8 templates. Target
 //     ratio >= 20.
 //
-//   bench_tracker_speed [--frames N] [--repeat R] [--max-template-area A]
+//   bench_tracker_speed [--frames N] [--repeat R] [--max-template-area A] [--config 'TrackerConfig fields']
 
 #include <chrono>
 #include <cmath>
@@ -17,6 +17,8 @@
 #include <cstdlib>
 #include <string_view>
 #include <vector>
+
+#include <google/protobuf/text_format.h>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -54,16 +56,22 @@ int main(int argc, char** argv) {
   int frames = 150;
   int repeat = 3;
   double max_template_area = -1;  // -1: the schema's default
+  panoptes::config::TrackerConfig base;  // --config: fields over the defaults
   for (int i = 1; i < argc; ++i) {
     const std::string_view a = argv[i];
     if (a == "--frames" && i + 1 < argc) {
       frames = std::max(kEnter + 10, std::atoi(argv[++i]));
     } else if (a == "--max-template-area" && i + 1 < argc) {
       max_template_area = std::atof(argv[++i]);
+    } else if (a == "--config" && i + 1 < argc) {
+      if (!google::protobuf::TextFormat::MergeFromString(argv[++i], &base)) {
+        std::fprintf(stderr, "--config: not TrackerConfig fields in text format: %s\n", argv[i]);
+        return 2;
+      }
     } else if (a == "--repeat" && i + 1 < argc) {
       repeat = std::max(1, std::atoi(argv[++i]));
     } else {
-      std::fprintf(stderr, "usage: bench_tracker_speed [--frames N] [--repeat R]\n");
+      std::fprintf(stderr, "usage: bench_tracker_speed [--frames N] [--repeat R] [--max-template-area A] [--config TEXT]\n");
       return 2;
     }
   }
@@ -77,7 +85,7 @@ int main(int argc, char** argv) {
   double best_pipeline = 1e30;
   std::size_t confirmed = 0;
   for (int r = 0; r < repeat; ++r) {
-    panoptes::config::TrackerConfig config;
+    panoptes::config::TrackerConfig config = base;
     if (max_template_area >= 0) config.set_max_template_area(max_template_area);
     auto tracker = tr::Tracker::create(config);
     if (!tracker.ok()) return 2;
