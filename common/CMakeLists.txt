@@ -4,6 +4,8 @@
 #   panoptes_geometry the camera model (intrinsics, distortion, pose, project,
 #                    unproject, rays, ground hits), chessboard calibration,
 #                    ground polygons and segments (zones, tripwires)
+#   panoptes_appearance a person's look (upper and lower body hue-saturation
+#                    histograms): measured by the tracker, compared by fusion
 #   panoptes_config  site/scenario loading and checks (no DDS; cores may use it)
 #   panoptes_logging the one spdlog format
 #   panoptes_bus     the bus API with the Fast DDS and Cyclone DDS backends
@@ -13,6 +15,12 @@ add_library(panoptes_util STATIC src/time.cpp src/assignment.cpp)
 target_include_directories(panoptes_util PUBLIC include)
 target_compile_features(panoptes_util PUBLIC cxx_std_20)
 panoptes_warnings(panoptes_util)
+
+add_library(panoptes_appearance STATIC src/appearance/appearance.cpp)
+target_include_directories(panoptes_appearance PUBLIC include)
+target_link_libraries(panoptes_appearance PUBLIC opencv_core PRIVATE opencv_imgproc)
+target_compile_features(panoptes_appearance PUBLIC cxx_std_20)
+panoptes_warnings(panoptes_appearance)
 
 add_library(panoptes_geometry STATIC src/geometry/camera_model.cpp src/geometry/chessboard.cpp src/geometry/ground.cpp)
 target_include_directories(panoptes_geometry PUBLIC include)

@@ -9,7 +9,7 @@ add_library(panoptes_fusion STATIC
   src/triangulation.cpp)
 target_include_directories(panoptes_fusion PUBLIC include PRIVATE src)
 target_link_libraries(panoptes_fusion
-  PUBLIC panoptes_proto panoptes_geometry panoptes_util opencv_core
+  PUBLIC panoptes_proto panoptes_geometry panoptes_appearance panoptes_util opencv_core
   PRIVATE opencv_calib3d opencv_imgproc)
 target_compile_features(panoptes_fusion PUBLIC cxx_std_20)
 panoptes_warnings(panoptes_fusion)

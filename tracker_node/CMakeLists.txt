@@ -16,7 +16,7 @@ add_library(panoptes_tracker STATIC
 target_include_directories(panoptes_tracker PUBLIC include PRIVATE src)
 target_compile_features(panoptes_tracker PUBLIC cxx_std_20)
 target_link_libraries(panoptes_tracker
-  PUBLIC panoptes_proto panoptes_geometry panoptes_util opencv_core
+  PUBLIC panoptes_proto panoptes_geometry panoptes_appearance panoptes_util opencv_core
   PRIVATE opencv_imgproc opencv_video)
 panoptes_warnings(panoptes_tracker)
 add_library(panoptes::tracker ALIAS panoptes_tracker)

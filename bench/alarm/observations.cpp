@@ -64,6 +64,7 @@ fusion::Observations ObservationSource::observe(int f) {
         x.velocity = t.velocity;
         x.score = t.score;
         x.state = static_cast<fusion::TrackState>(t.state);  // same numbers (tracks2d.proto)
+        x.appearance = t.look;  // as tracker_node publishes it
         frame.tracks.push_back(x);
       }
     } else {

@@ -9,6 +9,7 @@
 #include <unordered_set>
 
 #include "ground_kalman.hpp"
+#include "panoptes/appearance/appearance.hpp"
 #include "panoptes/common/assignment.hpp"
 #include "panoptes/fusion/time_alignment.hpp"
 #include "panoptes/fusion/triangulation.hpp"
@@ -29,6 +30,13 @@ constexpr double kHeightSamples = 15;
 // a target pulled off by one camera's bad box is brought back by the
 // others' remembered views (measure drops the bad one).
 constexpr double kRememberedWiden = 1.5;
+// Appearance (panoptes/appearance/appearance.hpp distances, 0..1): the
+// config's look_gate, look_cost and reidentify_distance (fusion.proto). A
+// target's look blends about kLookWindow views.
+constexpr float kLookWindow = 30;
+// Re-identification: a new target takes a lost one's id within walking
+// reach (metres per second since lost).
+constexpr double kReachSpeed = 2.0;
 
 using CameraMask = std::uint64_t;
 
@@ -42,6 +50,7 @@ struct Observation {
   int target = -1;  // index into targets_ once assigned
   double cost = 0;  // association cost with that target
   double reprojection_px = 0;
+  const Appearance* look = nullptr;  // its track's, in the camera's buffered frame (valid for the step)
 };
 
 struct Track3D {
@@ -62,6 +71,9 @@ struct Track3D {
   double residual_px = 0;
   bool measured = false;
   int max_cameras = 0;  // most cameras that saw it in one step
+  Appearance look;       // blended from its views' appearances (appearance.hpp)
+  float look_weight = 0;
+  bool ever_confirmed = false, just_confirmed = false, merged = false;
   cv::Vec2d z;      // measurement this step
   cv::Matx22d R;
   // Evidence of the cameras this step (weighEvidence): cameras whose clear
@@ -70,6 +82,14 @@ struct Track3D {
   int seen = 0, contradicted = 0, clear = 0;  // clear: cameras with a clear view of it
   bool strong = false;  // seen once by as many cameras as confirmation asks
   Nanos weak_since = -1;  // first step of the current run of contradicted steps, -1: none
+};
+
+// A confirmed target that was deleted, for reidentify().
+struct Lost {
+  std::uint64_t id = 0;
+  Nanos first_seen_ns = 0, lost_ns = 0;
+  cv::Point2d position;
+  Appearance look;
 };
 
 struct Memory {
@@ -91,6 +111,11 @@ Expected<bool> checkConfig(const config::FusionConfig& c) {
   if (c.confirm_hits() < 1) return Error{"fusion.confirm_hits must be >= 1"};
   if (c.confirm_min_cameras() < 0) return Error{"fusion.confirm_min_cameras must be >= 0"};
   if (!(c.contradicted_max_s() >= 0)) return Error{"fusion.contradicted_max_s must be >= 0"};
+  if (!(c.reidentify_s() >= 0)) return Error{"fusion.reidentify_s must be >= 0"};
+  if (!(c.look_gate() >= 0 && c.look_gate() <= 1)) return Error{"fusion.look_gate must be within 0..1"};
+  if (!(c.look_cost() >= 0)) return Error{"fusion.look_cost must be >= 0"};
+  if (!(c.reidentify_distance() >= 0 && c.reidentify_distance() <= 1))
+    return Error{"fusion.reidentify_distance must be within 0..1"};
   if (!(c.max_coast_s() >= 0)) return Error{"fusion.max_coast_s must be >= 0"};
   if (!(c.tentative_max_coast_s() >= 0)) return Error{"fusion.tentative_max_coast_s must be >= 0"};
   if (!positive(c.process_noise())) return Error{"fusion.process_noise must be > 0"};
@@ -114,6 +139,7 @@ struct Fusion::State {
   std::unordered_map<std::string, int> camera_index;
   std::vector<std::unordered_map<std::uint64_t, Memory>> memory;  // per camera: 2-D track id -> target
   std::vector<Track3D> targets;
+  std::vector<Lost> lost;
   std::uint64_t next_id = 1;
   std::uint64_t step = 0;
   Nanos last_step_ns = std::numeric_limits<Nanos>::min();
@@ -153,6 +179,7 @@ struct Fusion::State {
   void mergeDuplicates();
   bool inseparable(const Track3D& a, const Track3D& b) const;
   bool measure(Track3D& t, cv::Vec2d* z, cv::Matx22d* R);
+  void reidentify(Nanos step_ns);
   void rememberAndPrune(Nanos step_ns);
   void report(Targets* out);
 };
@@ -198,6 +225,7 @@ Targets Fusion::State::fuse(const Observations& arrived, Nanos step_ns) {
   updateTargets(step_ns);
   weighEvidence(step_ns);
   mergeDuplicates();
+  reidentify(step_ns);
   rememberAndPrune(step_ns);
   report(&out);
   last_step_ns = step_ns;
@@ -274,6 +302,7 @@ void Fusion::State::align(Nanos step_ns, Targets* out) {
         o.track_id = track.id;
         o.foot_px = moved.foot;
         o.head_px = {moved.box.x + moved.box.width / 2, moved.box.y};
+        o.look = &track.appearance;
         observations.push_back(o);
         pixels.push_back(o.foot_px);
         pixels.push_back(o.head_px);
@@ -370,6 +399,13 @@ bool Fusion::State::gateAndCost(const Observation& o, const Track3D& t, double* 
   const double gate_px = pixelGate(camera, t.predicted) * gate_m / config.gate_ground_m();
   if (px > gate_px) return false;
   *cost = (ground / gate_m) * (ground / gate_m) + (px / gate_px) * (px / gate_px);
+  // A look unlike the target's: costlier, and no match at all beyond
+  // look_gate (a remembered track keeps its target whatever it looks like
+  // now: its tracker vouches for it).
+  if (const auto d = appearance::distance(*o.look, t.look)) {
+    if (widen == 1 && *d > config.look_gate()) return false;
+    *cost += config.look_cost() * *d * *d;
+  }
   return true;
 }
 
@@ -484,6 +520,10 @@ void Fusion::State::startTargets(Nanos step_ns) {
         const double px = p ? distance(*p, v.normalized) * v.camera->focalPx() : 1e9;
         within = within && px <= gate_px;
         cost += px / gate_px / 2;
+      }
+      if (const auto d = appearance::distance(*oa.look, *ob.look)) {
+        within = within && *d <= config.look_gate();
+        cost += config.look_cost() * *d;
       }
       if (!within) continue;
       compatible[a * n + b] = compatible[b * n + a] = 1;
@@ -617,6 +657,8 @@ void Fusion::State::updateTargets(Nanos step_ns) {
         t.filter.update(z, R);
       ++t.hits;
       t.last_seen_ns = step_ns;
+      for (int oi : t.observations)
+        appearance::blend(&t.look, &t.look_weight, *observations[static_cast<std::size_t>(oi)].look, kLookWindow);
       t.max_cameras = std::max(t.max_cameras, std::popcount(t.cameras));
       if (t.state == TargetState::kCoasting) t.state = TargetState::kConfirmed;
       continue;
@@ -718,6 +760,7 @@ void Fusion::State::weighEvidence(Nanos step_ns) {
     } else if (t.state == TargetState::kTentative && t.measured && t.hits >= config.confirm_hits() && t.strong &&
                !weak) {
       t.state = TargetState::kConfirmed;
+      t.ever_confirmed = t.just_confirmed = true;
     }
     t.seen = t.contradicted = t.clear = 0;
   }
@@ -769,8 +812,46 @@ void Fusion::State::mergeDuplicates() {
       drop.cameras = 0;
       drop.measured = false;
       drop.state = TargetState::kDeleted;
+      drop.merged = true;
     }
   }
+}
+
+// Re-identification after an occlusion: a confirmed target deleted (lost
+// for max_coast_s, or contradicted) leaves its look and place for
+// reidentify_s; a target confirmed later within walking reach of it
+// (gate_ground_m + kReachSpeed per second since) whose look is within
+// reidentify_distance of it, the nearest such look, takes its global id.
+// Nothing happens without appearances.
+void Fusion::State::reidentify(Nanos step_ns) {
+  const Nanos keep = fromSeconds(config.reidentify_s());
+  std::erase_if(lost, [&](const Lost& l) { return step_ns - l.lost_ns > keep; });
+  for (Track3D& t : targets) {
+    if (!t.just_confirmed) continue;
+    t.just_confirmed = false;
+    if (!appearance::usable(t.look)) continue;
+    const cv::Point2d at(t.z[0], t.z[1]);
+    auto best = lost.end();
+    double best_d = config.reidentify_distance();
+    for (auto l = lost.begin(); l != lost.end(); ++l) {
+      const double reach = config.gate_ground_m() + kReachSpeed * toSeconds(step_ns - l->lost_ns);
+      if (l->lost_ns >= step_ns || distance(l->position, at) > reach) continue;
+      const auto d = appearance::distance(t.look, l->look);
+      if (d && *d <= best_d) {
+        best_d = *d;
+        best = l;
+      }
+    }
+    if (best == lost.end()) continue;
+    t.id = best->id;
+    t.first_seen_ns = best->first_seen_ns;
+    lost.erase(best);
+  }
+  for (const Track3D& t : targets)
+    if (t.state == TargetState::kDeleted && t.ever_confirmed && !t.merged && appearance::usable(t.look)) {
+      const cv::Vec2d p = t.filter.position();
+      lost.push_back({t.id, t.first_seen_ns, step_ns, {p[0], p[1]}, t.look});
+    }
 }
 
 void Fusion::State::rememberAndPrune(Nanos step_ns) {

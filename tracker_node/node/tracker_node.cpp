@@ -206,6 +206,12 @@ void TrackerNode::process(const bus::Sample<msg::Frame>& s) {
     m->set_hits(t.hits);
     m->set_age(t.age);
     m->set_coast_s(t.coast_s);
+    if (appearance::usable(t.look)) {
+      auto* look = m->mutable_appearance();
+      look->mutable_upper()->Assign(t.look.upper.begin(), t.look.upper.end());
+      look->mutable_lower()->Assign(t.look.lower.begin(), t.look.lower.end());
+      look->set_weight(t.look.weight);
+    }
     if (t.state != tracker::TrackState::kDeleted) ++live;
   }
   const Nanos t1 = steadyNs();

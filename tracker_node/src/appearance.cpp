@@ -1,4 +1,5 @@
-// Learning a track's look: its template (and anchor) and its hue histogram.
+// Learning a track's look: its template (and anchor), its hue histogram,
+// and the upper and lower body colours it reports (appearance.hpp).
 #include "tracker_impl.hpp"
 
 namespace panoptes::tracker {
@@ -30,6 +31,14 @@ void Tracker::Impl::learnAppearance(TrackData& t, const Measurement& z) {
       t.templ.anchorHere();
     }
     t.clean_unmatched = 0;
+  }
+  // The reported look: from clean detections only (the target alone in its
+  // box, seen as foreground), every look_learn_hits hits.
+  if (z.clean && z.detection != nullptr && bgr->channels() == 3 && config.look_learn_hits() > 0 &&
+      t.out.hits % static_cast<std::uint32_t>(config.look_learn_hits()) == 0) {
+    const appearance::Appearance seen =
+        appearance::measure(*bgr, z.detection->box, detector ? detector->mask() : cv::Mat());
+    appearance::blend(&t.out.look, &t.look_weight, seen, static_cast<float>(config.look_window()));
   }
   if ((confident || z.clean) && bgr->channels() == 3 && (colorMode() || config.color_fallback()) &&
       t.out.hits % static_cast<std::uint32_t>(config.color_learn_hits()) == 0) {

@@ -83,6 +83,8 @@ std::optional<Error> checkConfig(const config::TrackerConfig& c) {
       range("color_blend", c.color_blend(), 0, 1),
       range("color_learn_hits", c.color_learn_hits(), 1, 1e6),
       range("hold_margin", c.hold_margin(), 0, 10),
+      range("look_learn_hits", c.look_learn_hits(), 0, 1e6),
+      range("look_window", c.look_window(), 1, 1e6),
   };
   for (const auto& e : checks) {
     if (e) return e;

@@ -51,6 +51,7 @@ struct TrackData {
   // clean detection of the target.
   std::optional<cv::Rect2d> detected_box;
   int clean_unmatched = 0;  // consecutive frames held by a clean detection while its template found nothing
+  float look_weight = 0;   // accumulated weight of out.look (appearance::blend)
   cv::Mat small_templ;     // the template at appearance_size
   std::uint32_t small_templ_source = ~0u;
 };

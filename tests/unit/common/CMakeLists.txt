@@ -1,11 +1,12 @@
 # common/ unit tests: config, flags, time, assignment, geometry (no DDS).
 add_executable(common_unit_tests
+  appearance_test.cpp
   assignment_test.cpp
   camera_model_test.cpp
   chessboard_test.cpp
   config_test.cpp
   flags_test.cpp)
-target_link_libraries(common_unit_tests PRIVATE panoptes_config panoptes_node panoptes_geometry
+target_link_libraries(common_unit_tests PRIVATE panoptes_config panoptes_node panoptes_geometry panoptes_appearance
   opencv_calib3d opencv_imgproc opencv_imgcodecs GTest::gtest_main)
 panoptes_warnings(common_unit_tests)
 gtest_discover_tests(common_unit_tests PROPERTIES LABELS unit)

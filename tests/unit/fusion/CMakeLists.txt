@@ -1,5 +1,6 @@
 # fusion tests: the fusion core in memory (suites Fusion*, Calib*)
 add_executable(fusion_unit_tests
+  appearance_test.cpp
   fusion_test.cpp
   triangulation_test.cpp)
 target_link_libraries(fusion_unit_tests PRIVATE panoptes_fusion opencv_calib3d opencv_imgproc opencv_imgcodecs

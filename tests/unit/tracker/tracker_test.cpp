@@ -144,6 +144,31 @@ TEST(TrackerResults, CoastingBoxesAreInResultsOnlyWhenAsked) {
     }
 }
 
+TEST(TrackerResults, EachTrackReportsItsOwnLook) {
+  // Two walkers far apart in other colours: each confirmed track's look is
+  // measured from its clean detections, and the two differ.
+  SyntheticScene scene;
+  scene.add({{20, 60}, {2, 0}, {24, 60}, {40, 40, 210}, 1.0, kEnter});
+  scene.add({{280, 150}, {-2, 0}, {24, 60}, {200, 160, 30}, 1.0, kEnter});
+  auto tracker = make();
+  ASSERT_TRUE(tracker.ok()) << tracker.error().str();
+  const Recording r = record(*tracker, scene, kEnter + 40);
+  std::vector<const Track*> confirmed;
+  for (const auto& t : r.frames.back())
+    if (t.state == TrackState::kConfirmed) confirmed.push_back(&t);
+  ASSERT_EQ(confirmed.size(), 2u);
+  ASSERT_TRUE(appearance::usable(confirmed[0]->look));
+  ASSERT_TRUE(appearance::usable(confirmed[1]->look));
+  EXPECT_GT(*appearance::distance(confirmed[0]->look, confirmed[1]->look), 0.5);
+  // The look of a track changes little while its walker looks the same.
+  const Track* earlier = nullptr;
+  for (const auto& t : r.frames[r.frames.size() - 15])
+    if (t.id == confirmed[0]->id) earlier = &t;
+  ASSERT_NE(earlier, nullptr);
+  ASSERT_TRUE(appearance::usable(earlier->look));
+  EXPECT_LT(*appearance::distance(earlier->look, confirmed[0]->look), 0.2);
+}
+
 TEST(TrackerLifecycle, TwoCrossingWalkersKeepTheirIds) {
   SyntheticScene scene;
   scene.add({{20, 80}, {4, 0.3}, {24, 60}, {40, 40, 210}, 1.0, kEnter});

@@ -11,6 +11,8 @@
 
 #include <opencv2/core/types.hpp>
 
+#include "panoptes/appearance/appearance.hpp"
+
 namespace panoptes::fusion {
 
 using Nanos = std::int64_t;  // ns since the epoch on the capture-time clock
@@ -18,13 +20,8 @@ using Nanos = std::int64_t;  // ns since the epoch on the capture-time clock
 // panoptes.msg.TrackState (same numbers).
 enum class TrackState : int { kUnspecified = 0, kTentative = 1, kConfirmed = 2, kCoasting = 3, kDeleted = 4 };
 
-// panoptes.msg.Appearance: hue-saturation histograms of the upper and lower
-// body (each empty or summing to 1) and how much of the body they saw.
-struct Appearance {
-  std::vector<float> upper, lower;
-  float weight = 0;
-  bool known() const { return weight > 0 && !upper.empty() && upper.size() == lower.size(); }
-};
+// panoptes.msg.Appearance: a person's look as the tracker measured it.
+using Appearance = appearance::Appearance;
 
 // panoptes.msg.Track2D.
 struct Track2D {

@@ -12,6 +12,7 @@
 
 #include <opencv2/core/types.hpp>
 
+#include "panoptes/appearance/appearance.hpp"
 #include "panoptes/common/expected.hpp"
 
 namespace panoptes::tracker {
@@ -51,6 +52,9 @@ struct Track {
   std::uint32_t age = 0;            // frames since the track was created
   double coast_s = 0;               // seconds since the last measurement
   std::vector<cv::Point2d> path;    // foot points, oldest first, at most max_path
+  // Its look (upper and lower body colours), blended from the frames in
+  // which its detection was its alone; not usable until it was measured.
+  appearance::Appearance look;
 };
 using Tracks = std::vector<Track>;
 
