@@ -85,6 +85,9 @@ void CameraNode::run() {
     while (!stop_ && frames_pub_.matchedReaders() == 0 && wallNs() < until) sleepUntilWall(wallNs() + 10 * kNsPerMs);
   }
   sources::SourceState last_state = sources::SourceState::kOk;
+  std::string last_message;
+  Nanos last_frame_ns = 0;   // wall clock of the latest frame
+  bool outage = false;       // frames stopped (offline) since the latest frame
   while (!stop_) {
     if (auto due = source_->nextDueNs(); due && *due > wallNs()) {
       sleepUntilWall(*due);
@@ -92,15 +95,30 @@ void CameraNode::run() {
     }
     auto frame = source_->next(wallNs());
     const sources::SourceState st = source_->state();
-    if (st != last_state) {
+    // Every retry of an offline source is logged (its backoff shows), a
+    // frozen one once.
+    if (st != last_state || (st == sources::SourceState::kOffline && source_->message() != last_message)) {
       if (st == sources::SourceState::kOk) spdlog::info("source back: {}", source_->describe());
       else spdlog::warn("source {}: {}", sources::toString(st), source_->message());
       last_state = st;
+      last_message = source_->message();
     }
+    if (st == sources::SourceState::kOffline && last_frame_ns > 0) outage = true;
     {
       std::lock_guard lock(mutex_);
       state_ = st;
       message_ = source_->message();
+      reconnects_ = source_->reconnects();
+      if (frame) {
+        const Nanos now = wallNs();
+        if (outage) {
+          ++gaps_;
+          last_gap_s_ = toSeconds(now - last_frame_ns);
+          spdlog::info("frames again after a gap of {:.2f} s (gap {}, reconnect {})", last_gap_s_, gaps_, reconnects_);
+        }
+        outage = false;
+        last_frame_ns = now;
+      }
     }
     if (frame) {
       publish(*frame);
@@ -152,10 +170,17 @@ void CameraNode::fillStatus(msg::NodeStatus& status) {
   m["nominal_fps"] = nominal_fps_;
   m["frames"] = static_cast<double>(seq_);
   m["encode_errors"] = static_cast<double>(encode_errors_);
+  m["reconnects"] = static_cast<double>(reconnects_);  // re-opens of a stream after the first
+  m["gaps"] = static_cast<double>(gaps_);              // outages after which frames came again
+  m["last_gap_s"] = last_gap_s_;                       // the latest one, last frame to next frame, seconds
   switch (state_) {
     case sources::SourceState::kOk:
       status.set_state(msg::RUNNING);
       status.set_detail(describe_);
+      break;
+    case sources::SourceState::kFrozen:  // frames go on, but they show nothing new
+      status.set_state(msg::DEGRADED);
+      status.set_detail(std::string(sources::toString(state_)) + ": " + message_);
       break;
     case sources::SourceState::kOffline:
     case sources::SourceState::kEnded:

@@ -46,6 +46,9 @@ class CameraNode final : public Node {
   RateMeter rate_{2.0};
   std::uint64_t seq_ = 0;
   std::uint64_t encode_errors_ = 0;
+  int reconnects_ = 0;
+  std::uint64_t gaps_ = 0;
+  double last_gap_s_ = 0;
   sources::SourceState state_ = sources::SourceState::kOk;
   std::string message_;
   msg::Frame frame_;  // reused: its data buffer keeps its capacity

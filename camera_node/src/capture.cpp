@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "panoptes/sources/source.hpp"
@@ -24,9 +25,56 @@ std::string seconds(double s) {
   return buf;
 }
 
+// A URL with a scheme ("rtsp://", "http://"): a network stream.
+bool isStreamUrl(const std::string& s) { return s.find("://") != std::string::npos; }
+
 }  // namespace
 
-CaptureSource::CaptureSource(Options options) : options_(std::move(options)) {
+std::string maskCredentials(const std::string& url) {
+  const auto scheme = url.find("://");
+  if (scheme == std::string::npos) return url;
+  const auto start = scheme + 3;
+  const auto end = url.find_first_of("/?#", start);  // the authority ends here
+  const auto at = url.rfind('@', end == std::string::npos ? std::string::npos : end);
+  if (at == std::string::npos || at < start) return url;
+  const auto colon = url.find(':', start);
+  if (colon == std::string::npos || colon > at) return url;  // a user without a password
+  return url.substr(0, colon + 1) + "***" + url.substr(at);
+}
+
+double FreezeDetector::update(const cv::Mat& bgr, std::int64_t now_ns) {
+  cv::cvtColor(bgr, grey_, cv::COLOR_BGR2GRAY);
+  // Nearest, not area: averaging would hide a live scene's small changes.
+  cv::resize(grey_, small_, cv::Size(160, 120), 0, 0, cv::INTER_NEAREST);
+  double difference = -1;
+  if (!last_.empty()) {
+    cv::absdiff(small_, last_, grey_);
+    difference = cv::mean(grey_)[0];
+  }
+  if (difference >= 0 && difference <= max_difference_) {
+    if (!same_since_ns_) same_since_ns_ = now_ns;
+  } else {
+    same_since_ns_.reset();
+  }
+  std::swap(last_, small_);
+  return difference;
+}
+
+void FreezeDetector::reset() {
+  last_.release();
+  same_since_ns_.reset();
+}
+
+double FreezeDetector::sameForS(std::int64_t now_ns) const {
+  return same_since_ns_ ? toSeconds(now_ns - *same_since_ns_) : 0.0;
+}
+
+bool FreezeDetector::frozen(std::int64_t now_ns) const {
+  return after_s_ > 0 && same_since_ns_ && sameForS(now_ns) >= after_s_;
+}
+
+CaptureSource::CaptureSource(Options options)
+    : options_(std::move(options)), freeze_(options_.frozen_after_s, options_.frozen_max_difference) {
   backoff_s_ = std::max(0.001, options_.reconnect_initial_s);
   if (options_.url.empty()) setState(SourceState::kError, "capture source has no url");
   if (options_.reconnect_max_s < options_.reconnect_initial_s) options_.reconnect_max_s = options_.reconnect_initial_s;
@@ -34,7 +82,7 @@ CaptureSource::CaptureSource(Options options) : options_(std::move(options)) {
 
 CaptureSource::~CaptureSource() = default;
 
-std::string CaptureSource::describe() const { return "capture '" + options_.url + "'"; }
+std::string CaptureSource::describe() const { return "capture '" + maskCredentials(options_.url) + "'"; }
 
 std::optional<std::int64_t> CaptureSource::nextDueNs() const { return retry_at_ns_; }
 
@@ -56,14 +104,18 @@ std::optional<SourceFrame> CaptureSource::next(std::int64_t now_ns) {
       if (allDigits(options_.url))
         ok = cap->open(std::stoi(options_.url), cv::CAP_ANY,
                        {cv::CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv::CAP_PROP_READ_TIMEOUT_MSEC, ms});
-      else
-        ok = cap->open(options_.url, cv::CAP_ANY,
+      else  // A stream through FFmpeg alone: with CAP_ANY a failed open went on to GStreamer (no
+            // timeout: 20 s on a silent server) and CAP_IMAGES (which logs the URL, password and all).
+        ok = cap->open(options_.url, isStreamUrl(options_.url) ? cv::CAP_FFMPEG : cv::CAP_ANY,
                        {cv::CAP_PROP_OPEN_TIMEOUT_MSEC, ms, cv::CAP_PROP_READ_TIMEOUT_MSEC, ms});
     } catch (const cv::Exception&) {
       ok = false;
     }
     if (!ok || !cap->isOpened()) {
-      scheduleRetry(now_ns, "cannot open");
+      scheduleRetry(now_ns, isStreamUrl(options_.url)
+                                ? "cannot open (no server, wrong path or credentials, or no answer within " +
+                                      seconds(options_.read_timeout_s) + ")"
+                                : "cannot open");
       return std::nullopt;
     }
     capture_ = std::move(cap);
@@ -73,6 +125,7 @@ std::optional<SourceFrame> CaptureSource::next(std::int64_t now_ns) {
     opened_once_ = true;
     frames_this_connection_ = 0;
     retry_at_ns_.reset();
+    freeze_.reset();
   }
   SourceFrame f;
   bool ok = false;
@@ -91,7 +144,12 @@ std::optional<SourceFrame> CaptureSource::next(std::int64_t now_ns) {
   }
   backoff_s_ = std::max(0.001, options_.reconnect_initial_s);
   ++frames_this_connection_;
-  return deliver(std::move(f), next_index_++, now_ns, fps_);
+  freeze_.update(f.bgr, now_ns);
+  auto out = deliver(std::move(f), next_index_++, now_ns, fps_);
+  if (freeze_.frozen(now_ns))
+    setState(SourceState::kFrozen, describe() + ": the same picture for " + seconds(freeze_.sameForS(now_ns)) +
+                                       " (frozen_after_s " + seconds(options_.frozen_after_s) + ")");
+  return out;
 }
 
 }  // namespace panoptes::sources

@@ -21,6 +21,7 @@ const char* toString(SourceState s) {
     case SourceState::kEnded: return "ended";
     case SourceState::kOffline: return "offline";
     case SourceState::kError: return "error";
+    case SourceState::kFrozen: return "frozen";
   }
   return "?";
 }

@@ -70,6 +70,8 @@ MadeSource makeSource(const config::Camera& cam, const config::LoadedSite& site)
       o.reconnect_initial_s = cam.capture().reconnect_initial_s();
       o.reconnect_max_s = cam.capture().reconnect_max_s();
       o.read_timeout_s = cam.capture().read_timeout_s();
+      o.frozen_after_s = cam.capture().frozen_after_s();
+      o.frozen_max_difference = cam.capture().frozen_max_difference();
       m.source = std::make_unique<CaptureSource>(o);
       break;
     }

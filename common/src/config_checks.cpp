@@ -148,6 +148,8 @@ void checkCamera(Checker& c, const std::string& p, const Camera& cam, bool requi
       if (cam.capture().reconnect_max_s() < cam.capture().reconnect_initial_s())
         c.error(p + ".capture.reconnect_max_s", "must not be less than reconnect_initial_s");
       c.positive(p + ".capture.read_timeout_s", cam.capture().read_timeout_s());
+      c.finiteNonNegative(p + ".capture.frozen_after_s", cam.capture().frozen_after_s());
+      c.finiteNonNegative(p + ".capture.frozen_max_difference", cam.capture().frozen_max_difference());
       break;
     case Camera::kSynthetic:
       if (cam.synthetic().has_fps()) c.positive(p + ".synthetic.fps", cam.synthetic().fps());

@@ -384,3 +384,44 @@ TEST(SourcesMakeSource, BuildsEachKindOrSaysWhy) {
   EXPECT_NE(made.error.find("no source"), std::string::npos) << made.error;
   fs::remove_all(dir);
 }
+
+namespace panoptes::sources {
+namespace {
+
+TEST(SourcesCapture, CredentialsAreMaskedInEveryDescription) {
+  EXPECT_EQ(maskCredentials("rtsp://bob:s3cret@127.0.0.1:8554/cam"), "rtsp://bob:***@127.0.0.1:8554/cam");
+  EXPECT_EQ(maskCredentials("rtsp://bob:p@ss:w@127.0.0.1/cam"), "rtsp://bob:***@127.0.0.1/cam");
+  EXPECT_EQ(maskCredentials("rtsp://bob@127.0.0.1/cam"), "rtsp://bob@127.0.0.1/cam");
+  EXPECT_EQ(maskCredentials("rtsp://127.0.0.1:8554/a@b"), "rtsp://127.0.0.1:8554/a@b");
+  EXPECT_EQ(maskCredentials("/dev/video0"), "/dev/video0");
+  CaptureSource::Options o;
+  o.url = "rtsp://bob:s3cret@127.0.0.1:9/none";
+  o.read_timeout_s = 0.2;
+  CaptureSource src(o);
+  EXPECT_EQ(src.describe().find("s3cret"), std::string::npos) << src.describe();
+  EXPECT_FALSE(src.next(0));
+  EXPECT_EQ(src.state(), SourceState::kOffline);
+  EXPECT_EQ(src.message().find("s3cret"), std::string::npos) << src.message();
+  EXPECT_NE(src.message().find("bob:***@"), std::string::npos) << src.message();
+}
+
+TEST(SourcesCapture, FreezeDetectorNeedsTheSamePictureForItsTime) {
+  FreezeDetector d(2.0, 0.05);
+  cv::Mat a(240, 320, CV_8UC3, cv::Scalar(40, 80, 120));
+  cv::Mat b = a.clone();
+  cv::circle(b, cv::Point(100, 100), 10, cv::Scalar(255, 255, 255), -1);
+  EXPECT_LT(d.update(a, 0), 0);  // the first frame has nothing to compare with
+  EXPECT_DOUBLE_EQ(d.update(a, kSecond), 0.0);
+  EXPECT_FALSE(d.frozen(2 * kSecond));  // the same since 1 s: 1 s < 2 s
+  d.update(a, 3 * kSecond);
+  EXPECT_TRUE(d.frozen(3 * kSecond));
+  EXPECT_GT(d.update(b, 4 * kSecond), 0.05);  // a change thaws it at once
+  EXPECT_FALSE(d.frozen(4 * kSecond));
+  FreezeDetector off(0, 0.05);
+  off.update(a, 0);
+  off.update(a, 100 * kSecond);
+  EXPECT_FALSE(off.frozen(100 * kSecond));
+}
+
+}  // namespace
+}  // namespace panoptes::sources

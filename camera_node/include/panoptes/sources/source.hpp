@@ -34,6 +34,7 @@ enum class SourceState {
   kEnded,    // no more frames (end of file or folder, scenario end without loop)
   kOffline,  // temporarily without frames (stream dropped, camera outage); retrying
   kError,    // cannot deliver at all (missing file, unreadable video)
+  kFrozen,   // delivering, but the same picture for longer than allowed (capture)
 };
 const char* toString(SourceState s);
 
@@ -63,6 +64,8 @@ class FrameSource {
   const std::string& message() const { return message_; }
   std::uint64_t delivered() const { return delivered_; }
   bool finished() const { return state_ == SourceState::kEnded || state_ == SourceState::kError; }
+  // Successful re-opens of a stream after its first (capture sources).
+  virtual int reconnects() const { return 0; }
 
  protected:
   FrameSource() = default;
@@ -143,10 +146,36 @@ class ImageFolderSource final : public FrameSource {
   std::optional<std::int64_t> pace_start_ns_;
 };
 
+// `url` with the password of its user info masked: "rtsp://u:***@host/x".
+// Every message and description of a capture source goes through it.
+std::string maskCredentials(const std::string& url);
+
+// Compares each frame with the one before on a small grey copy: a camera
+// that repeats one picture (a stuck encoder, a frozen stream) is frozen
+// once the frames have stayed the same for `after_s`. Time passed in.
+class FreezeDetector {
+ public:
+  FreezeDetector(double after_s, double max_difference) : after_s_(after_s), max_difference_(max_difference) {}
+  // Feeds a frame (CV_8UC3) seen at `now_ns`; returns the mean absolute
+  // difference to the previous one (grey levels; -1 for the first).
+  double update(const cv::Mat& bgr, std::int64_t now_ns);
+  void reset();  // a new connection: compare from its first frame
+  bool frozen(std::int64_t now_ns) const;
+  double sameForS(std::int64_t now_ns) const;  // seconds the picture has stayed the same, 0 if it changed
+
+ private:
+  double after_s_, max_difference_;
+  cv::Mat last_, grey_, small_;
+  std::optional<std::int64_t> same_since_ns_;
+};
+
 // A device ("/dev/video0", "0") or URL (rtsp://, http://, a file) through
-// cv::VideoCapture. When it cannot be opened or stops, kOffline and a
-// reconnect after a backoff that doubles from reconnect_initial_s up to
-// reconnect_max_s (reset by a delivered frame). Capture time: now_ns.
+// cv::VideoCapture (a URL with a scheme through the FFmpeg backend only:
+// the other backends ignore the timeouts and print the URL). When it cannot
+// be opened or stops, kOffline and a reconnect after a backoff that doubles
+// from reconnect_initial_s up to reconnect_max_s (reset by a delivered
+// frame). The same picture for frozen_after_s: kFrozen while it lasts.
+// Capture time: now_ns.
 class CaptureSource final : public FrameSource {
  public:
   struct Options {
@@ -154,6 +183,8 @@ class CaptureSource final : public FrameSource {
     double reconnect_initial_s = 0.5;
     double reconnect_max_s = 10;
     double read_timeout_s = 5;
+    double frozen_after_s = 10;         // 0: never frozen
+    double frozen_max_difference = 0.05;
   };
   explicit CaptureSource(Options options);
   ~CaptureSource() override;
@@ -161,7 +192,7 @@ class CaptureSource final : public FrameSource {
   std::optional<std::int64_t> nextDueNs() const override;
   double nominalFps() const override { return fps_; }
   std::string describe() const override;
-  int reconnects() const { return reconnects_; }     // successful re-opens after the first
+  int reconnects() const override { return reconnects_; }  // successful re-opens after the first
   double backoffS() const { return backoff_s_; }     // the wait that follows the next failure
 
  private:
@@ -175,6 +206,7 @@ class CaptureSource final : public FrameSource {
   std::uint64_t frames_this_connection_ = 0;
   bool opened_once_ = false;
   int reconnects_ = 0;
+  FreezeDetector freeze_;
 };
 
 // A camera of a sim::World rendered live: frame k has capture time
