@@ -32,9 +32,12 @@ packages=(
   iproute2 procps docker-compose
 )
 # What only the tests need (deploy/test.sh passes --tests): a real browser
-# and a real Prometheus server for the console's tests. The demo and the
+# and a real Prometheus server for the console's tests; a real RTSP server
+# for the capture tests (tests/rtsp: gst-rtsp-server, appsrc and videoconvert
+# from -base, rtph264pay from -good, x264enc from -ugly). The demo and the
 # image's build stage go without them.
-test_packages=(chromium chromium-driver python3-selenium prometheus)
+test_packages=(chromium chromium-driver python3-selenium prometheus
+  libgstrtspserver-1.0-dev gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-plugins-ugly)
 [ "$with_tests" = 1 ] && packages+=("${test_packages[@]}")
 
 if [ "$install" = 1 ]; then

@@ -3,6 +3,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -89,7 +90,9 @@ std::optional<std::int64_t> CaptureSource::nextDueNs() const { return retry_at_n
 void CaptureSource::scheduleRetry(std::int64_t now_ns, const std::string& why) {
   capture_.reset();
   retry_at_ns_ = now_ns + fromSeconds(backoff_s_);
-  setState(SourceState::kOffline, describe() + ": " + why + "; reconnecting in " + seconds(backoff_s_));
+  ++failures_;  // the attempt number makes each retry's message (and log line) its own
+  setState(SourceState::kOffline, describe() + ": " + why + "; reconnecting in " + seconds(backoff_s_) + " (attempt " +
+                                      std::to_string(failures_) + ")");
   backoff_s_ = std::min(options_.reconnect_max_s, backoff_s_ * 2);
 }
 
@@ -97,6 +100,13 @@ std::optional<SourceFrame> CaptureSource::next(std::int64_t now_ns) {
   if (finished()) return std::nullopt;
   if (!capture_) {
     if (retry_at_ns_ && now_ns < *retry_at_ns_) return std::nullopt;
+    // FFmpeg probes a live stream for up to 5 s by default (measured 1.9 s
+    // of an H.264 RTSP stream at 15 fps): the open timeout cuts that short
+    // and leaves a capture that reads nothing, and what was probed comes
+    // out as a burst of stale frames. Half a second finds the stream's
+    // parameters (0.76 s to the first frame); OPENCV_FFMPEG_CAPTURE_OPTIONS
+    // set by the user wins.
+    if (isStreamUrl(options_.url)) setenv("OPENCV_FFMPEG_CAPTURE_OPTIONS", "analyzeduration;500000", 0);
     auto cap = std::make_unique<cv::VideoCapture>();
     const int ms = static_cast<int>(std::lround(std::max(0.1, options_.read_timeout_s) * 1000));
     bool ok = false;
@@ -143,6 +153,7 @@ std::optional<SourceFrame> CaptureSource::next(std::int64_t now_ns) {
     return std::nullopt;
   }
   backoff_s_ = std::max(0.001, options_.reconnect_initial_s);
+  failures_ = 0;
   ++frames_this_connection_;
   freeze_.update(f.bgr, now_ns);
   auto out = deliver(std::move(f), next_index_++, now_ns, fps_);

@@ -206,6 +206,7 @@ class CaptureSource final : public FrameSource {
   std::uint64_t frames_this_connection_ = 0;
   bool opened_once_ = false;
   int reconnects_ = 0;
+  int failures_ = 0;  // failed attempts since the latest frame
   FreezeDetector freeze_;
 };
 
