@@ -16,6 +16,7 @@
 
 #include "panoptes/bus/typed.hpp"
 #include "panoptes/common/time.hpp"
+#include "panoptes/alarm.pb.h"
 #include "panoptes/frame.pb.h"
 #include "panoptes/status.pb.h"
 #include "support/bus_fixture.hpp"
@@ -115,7 +116,7 @@ class CameraRtsp : public ::testing::Test {
                                            const std::string& capture_extra = "") {
     const std::string site = dir_ + "/site-" + id + ".pbtxt";
     std::ofstream out(site);
-    out << "require_calibration: false\n";
+    out << "require_calibration: false\n" << site_extra_;
     for (const auto& [cid, url] : cams)
       out << "cameras { id: \"" << cid << "\" capture { url: \"" << url
           << "\" read_timeout_s: 2 reconnect_initial_s: 0.5 reconnect_max_s: 2 " << capture_extra << " } }\n";
@@ -148,6 +149,7 @@ class CameraRtsp : public ::testing::Test {
   std::string last(const std::string& id) { return seen_.count(id) ? seen_[id].ShortDebugString() : "(no status)"; }
 
   std::string dir_, partition_, clip_;
+  std::string site_extra_;  // rules, sinks: appended to every site written
   std::unique_ptr<bus::Participant> sub_;
   std::unique_ptr<bus::Subscriber<msg::NodeStatus>> status_;
   std::map<std::string, msg::NodeStatus> seen_;
@@ -155,25 +157,46 @@ class CameraRtsp : public ::testing::Test {
 
 // The server stops for 5 s and comes back on its port: the node goes
 // OFFLINE, retries with its backoff (at most reconnect_max_s = 2 s apart),
-// reconnects, frames flow again, the gap is counted; no crash.
+// reconnects, frames flow again, the gap is counted; no crash. A real
+// alarm_node (Fast DDS) with a camera_health rule of 2 s raises once during
+// the outage and clears once after it.
 TEST_F(CameraRtsp, ServerStoppedFor5sAndRestartedReconnects) {
   auto srv = std::make_unique<RtspServer>(server("rtsp1"), std::vector<std::string>{"--file", clip_});
   ASSERT_GT(srv->port(), 0) << slurp(server("rtsp1"));
   const int port = srv->port();
+  site_extra_ = "rules { id: \"r_health\" kind: RULE_CAMERA_HEALTH camera: \"cam1\" timeout_s: 2 debounce_s: 0 "
+                "cooldown_s: 0 }\nsinks { id: \"log\" log {} }\n";
   bus::Subscriber<msg::Frame> frames(*sub_, bus::Topic::Frames, {}, 256, bus::Channels::one("cam1"));
+  bus::Subscriber<msg::Alarm> alarms(*sub_, bus::Topic::Alarms);
   auto cam = camera("cam1", {{"cam1", "rtsp://127.0.0.1:" + std::to_string(port) + "/stream"}});
   auto up = statusUntil("cam1", [](const msg::NodeStatus& s) { return s.state() == msg::RUNNING && metric(s, "frames") > 15; }, 20s);
   ASSERT_TRUE(up) << last("cam1") << "\n" << slurp(log("cam1"));
   EXPECT_EQ(metric(*up, "reconnects"), 0);
+  // The alarm node once the camera delivers (a camera never seen counts as
+  // silent from the alarm node's first step).
+  testing::Process alarm_node({bin("alarm_node"), "--config", dir_ + "/site-cam1.pbtxt", "--dds", "fastdds", "--domain",
+                               std::to_string(testing::testDomain()), "--partition", partition_},
+                              {}, dir_ + "/alarm.log");
+  std::vector<std::pair<msg::AlarmState, double>> health;  // r_health's messages: state, seconds since the stop
+  Clock::time_point stopped_at{};
+  auto drainAlarms = [&] {
+    while (auto a = alarms.wait(0ms))
+      if (a->msg.rule_id() == "r_health")
+        health.emplace_back(a->msg.state(), stopped_at == Clock::time_point{} ? -1.0 : since(stopped_at));
+  };
+  (void)statusUntil("cam1", [&](const msg::NodeStatus&) { drainAlarms(); return false; }, 4s);
+  EXPECT_TRUE(health.empty()) << "camera health raised while frames flowed";
 
   srv->stop();
   const auto stopped = Clock::now();
+  stopped_at = stopped;
   auto offline = statusUntil("cam1", [](const msg::NodeStatus& s) { return s.state() == msg::OFFLINE; }, 6s);
   ASSERT_TRUE(offline) << last("cam1");
   const double to_offline = since(stopped);
   EXPECT_NE(offline->detail().find("reconnecting in"), std::string::npos) << offline->detail();
   while (since(stopped) < 5.0) {
     (void)frames.wait(50ms);
+    drainAlarms();
   }
   while (frames.wait(0ms)) {
   }
@@ -200,6 +223,28 @@ TEST_F(CameraRtsp, ServerStoppedFor5sAndRestartedReconnects) {
   ASSERT_FALSE(backoffs.empty());
   for (double b : backoffs) EXPECT_LE(b, 2.0);
   EXPECT_DOUBLE_EQ(backoffs.front(), 0.5);
+  // Cleared once frames are seen again (the alarm node ticks at 1 Hz).
+  const auto wait_clear = Clock::now();
+  while (since(wait_clear) < 5.0 && (health.empty() || health.back().first != msg::CLEARED)) {
+    std::this_thread::sleep_for(100ms);
+    drainAlarms();
+  }
+  std::this_thread::sleep_for(2s);
+  drainAlarms();
+  std::ostringstream seq;
+  for (const auto& [state, t] : health) seq << msg::AlarmState_Name(state) << "@" << t << "s ";
+  std::cout << "[ measured ] camera_health (timeout 2 s), seconds after the stop: " << seq.str() << "\n";
+  const auto count = [&](msg::AlarmState st) {
+    return std::count_if(health.begin(), health.end(), [&](const auto& h) { return h.first == st; });
+  };
+  EXPECT_EQ(count(msg::RAISED), 1) << seq.str();
+  EXPECT_EQ(count(msg::CLEARED), 1) << seq.str();
+  if (!health.empty()) {
+    EXPECT_EQ(health.back().first, msg::CLEARED) << seq.str();
+  }
+  EXPECT_TRUE(alarm_node.running()) << slurp(dir_ + "/alarm.log");
+  alarm_node.signal(SIGTERM);
+  EXPECT_EQ(alarm_node.wait(5s), 0);
   EXPECT_TRUE(cam->running()) << "camera_node died";
   cam->signal(SIGTERM);
   EXPECT_EQ(cam->wait(5s), 0);
