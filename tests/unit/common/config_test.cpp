@@ -101,6 +101,15 @@ TEST(Config, DuplicateCameraId) {
   expectError(replace(kGood, "id: \"cam2\"", "id: \"cam1\""), "cameras[1].id", 12, "duplicate camera id 'cam1'");
 }
 
+TEST(Config, CaptureFrozenSettingsMustNotBeNegative) {
+  const std::string capture = "capture { url: \"rtsp://127.0.0.1:8554/x\" frozen_after_s: 0 frozen_max_difference: 0.2 }";
+  EXPECT_TRUE(parse(replace(kGood, "synthetic {}", capture)).ok()) << "0 (never frozen) is allowed";
+  expectError(replace(kGood, "synthetic {}", "capture { url: \"rtsp://127.0.0.1:8554/x\" frozen_after_s: -1 }"),
+              "cameras[1].capture.frozen_after_s", 13, "must not be negative");
+  expectError(replace(kGood, "synthetic {}", "capture { url: \"rtsp://127.0.0.1:8554/x\" frozen_max_difference: -0.1 }"),
+              "cameras[1].capture.frozen_max_difference", 13, "must not be negative");
+}
+
 TEST(Config, ZoneWithTwoPoints) {
   expectError(replace(kGood, " points { x: 12 y: 8 } points { x: 6 y: 8 }", ""), "zones[0].points", 20, "at least 3 points");
 }
