@@ -145,7 +145,10 @@ std::optional<SourceFrame> CaptureSource::next(std::int64_t now_ns) {
     ok = false;
   }
   if (!ok) {
-    scheduleRetry(now_ns, "stream stopped after " + std::to_string(frames_this_connection_) + " frames");
+    scheduleRetry(now_ns, "stream stopped after " + std::to_string(frames_this_connection_) + " frames" +
+                              (isStreamUrl(options_.url)
+                                   ? " (ended, or no frame within " + seconds(options_.read_timeout_s) + ")"
+                                   : std::string()));
     return std::nullopt;
   }
   if (f.bgr.type() != CV_8UC3) {

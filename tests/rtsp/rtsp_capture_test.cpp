@@ -311,6 +311,36 @@ TEST_F(CameraRtsp, SilentServerTimesOutAndRetriesWithBackoff) {
   EXPECT_LT(since(t), 3.0);
 }
 
+// A server that sets the session up and sends no frame (but the one it
+// needs to describe the stream, before PLAY): no hang,
+// OFFLINE, retries with a doubling backoff.
+TEST_F(CameraRtsp, ServerWithoutMediaTimesOutAndRetriesWithBackoff) {
+  RtspServer srv(server("rtsp3b"), {"--file", clip_, "--no-media"});
+  ASSERT_GT(srv.port(), 0) << slurp(server("rtsp3b"));
+  auto cam = camera("cam1", {{"cam1", "rtsp://127.0.0.1:" + std::to_string(srv.port()) + "/stream"}});
+  auto offline = statusUntil("cam1", [](const msg::NodeStatus& s) { return s.state() == msg::OFFLINE; }, 10s);
+  ASSERT_TRUE(offline) << last("cam1") << "\n" << slurp(log("cam1"));
+  std::cout << "[ measured ] without media: " << offline->detail() << "\n";
+  // FFmpeg opens it (DESCRIBE, SETUP, PLAY are answered) and then reads
+  // nothing; on a loaded machine its probe may give up first.
+  EXPECT_TRUE(offline->detail().find("stream stopped after 0 frames (ended, or no frame within 2.00 s)") !=
+                  std::string::npos ||
+              offline->detail().find("cannot open") != std::string::npos)
+      << offline->detail();
+  std::this_thread::sleep_for(9s);
+  const auto backoffs = backoffsIn(slurp(log("cam1")));
+  std::cout << "[ measured ] backoffs logged against a server without media in ~11 s: " << joined(backoffs) << "\n";
+  ASSERT_GE(backoffs.size(), 3u) << slurp(log("cam1"));
+  EXPECT_DOUBLE_EQ(backoffs[0], 0.5);
+  EXPECT_DOUBLE_EQ(backoffs[1], 1.0);
+  EXPECT_DOUBLE_EQ(backoffs[2], 2.0);
+  EXPECT_TRUE(cam->running());
+  const auto t = Clock::now();
+  cam->signal(SIGTERM);
+  EXPECT_EQ(cam->wait(5s), 0) << "camera_node hung on a server without media";
+  EXPECT_LT(since(t), 3.0);
+}
+
 // Wrong credentials and a wrong path: OFFLINE, retries with backoff, and
 // the password is in no log and no status (user:***@); the right ones work.
 TEST_F(CameraRtsp, WrongPathAndCredentialsAreClearAndNeverShowThePassword) {

@@ -4,11 +4,13 @@
 // 127.0.0.1 only. Prints "port N" on stdout once it listens.
 //
 //   panoptes_test_rtsp --file F [--port N] [--path /stream] [--fps R]
-//                      [--frozen] [--user U --password P]
+//                      [--frozen | --no-media] [--user U --password P]
 //   panoptes_test_rtsp --silent [--port N]
 //
 //   --port N     TCP port (0, the default: any free one, printed)
 //   --frozen     serve the file's first frame over and over
+//   --no-media   answer RTSP (DESCRIBE, SETUP, PLAY) but send no frame after the
+//                one the server needs to describe the stream (its caps)
 //   --user/--password  basic authentication (gst_rtsp_auth); others get 401
 //   --silent     no RTSP at all: accept TCP connections and never answer
 //
@@ -40,6 +42,7 @@ struct Options {
   std::string path = "/stream";
   double fps = 0;
   bool frozen = false;
+  bool no_media = false;
   bool silent = false;
   std::string user, password;
 };
@@ -48,6 +51,7 @@ struct Clip {
   std::vector<cv::Mat> frames;  // BGR
   double fps = 15;
   bool frozen = false;
+  bool no_media = false;
 };
 
 [[noreturn]] void usage(const char* why) {
@@ -69,6 +73,7 @@ Options parse(int argc, char** argv) {
     else if (a == "--fps") o.fps = std::atof(value().c_str());
     else if (a == "--frozen") o.frozen = true;
     else if (a == "--silent") o.silent = true;
+    else if (a == "--no-media") o.no_media = true;
     else if (a == "--user") o.user = value();
     else if (a == "--password") o.password = value();
     else usage(("unknown option " + a).c_str());
@@ -114,6 +119,7 @@ Clip loadClip(const Options& o) {
   }
   if (clip.frames.empty()) usage(("no frames in " + o.file).c_str());
   clip.frozen = o.frozen;
+  clip.no_media = o.no_media;
   return clip;
 }
 
@@ -125,6 +131,9 @@ struct Feed {
 void needData(GstElement* appsrc, guint, gpointer user) {
   auto* feed = static_cast<Feed*>(user);
   const Clip& clip = *feed->clip;
+  // The first frame gives the pipeline its caps, which DESCRIBE needs (without
+  // it the server never answers); then the session stays up and nothing comes.
+  if (clip.no_media && feed->index >= 1) return;
   const cv::Mat& f = clip.frames[clip.frozen ? 0 : feed->index % clip.frames.size()];
   const gsize size = f.total() * f.elemSize();
   GstBuffer* buf = gst_buffer_new_allocate(nullptr, size, nullptr);
