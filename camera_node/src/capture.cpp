@@ -77,6 +77,13 @@ bool FreezeDetector::frozen(std::int64_t now_ns) const {
 CaptureSource::CaptureSource(Options options)
     : options_(std::move(options)), freeze_(options_.frozen_after_s, options_.frozen_max_difference) {
   backoff_s_ = std::max(0.001, options_.reconnect_initial_s);
+  // FFmpeg probes a live stream for up to 5 s by default (measured 1.9 s
+  // of an H.264 RTSP stream at 15 fps): the open timeout cuts that short
+  // and leaves a capture that reads nothing, and what was probed comes out
+  // as a burst of stale frames. Half a second finds the stream's parameters
+  // (0.76 s to the first frame); OPENCV_FFMPEG_CAPTURE_OPTIONS set by the
+  // user wins. Set once, here, not at every open.
+  if (isStreamUrl(options_.url)) setenv("OPENCV_FFMPEG_CAPTURE_OPTIONS", "analyzeduration;500000", 0);
   if (options_.url.empty()) setState(SourceState::kError, "capture source has no url");
   if (options_.reconnect_max_s < options_.reconnect_initial_s) options_.reconnect_max_s = options_.reconnect_initial_s;
 }
@@ -100,13 +107,6 @@ std::optional<SourceFrame> CaptureSource::next(std::int64_t now_ns) {
   if (finished()) return std::nullopt;
   if (!capture_) {
     if (retry_at_ns_ && now_ns < *retry_at_ns_) return std::nullopt;
-    // FFmpeg probes a live stream for up to 5 s by default (measured 1.9 s
-    // of an H.264 RTSP stream at 15 fps): the open timeout cuts that short
-    // and leaves a capture that reads nothing, and what was probed comes
-    // out as a burst of stale frames. Half a second finds the stream's
-    // parameters (0.76 s to the first frame); OPENCV_FFMPEG_CAPTURE_OPTIONS
-    // set by the user wins.
-    if (isStreamUrl(options_.url)) setenv("OPENCV_FFMPEG_CAPTURE_OPTIONS", "analyzeduration;500000", 0);
     auto cap = std::make_unique<cv::VideoCapture>();
     const int ms = static_cast<int>(std::lround(std::max(0.1, options_.read_timeout_s) * 1000));
     bool ok = false;
