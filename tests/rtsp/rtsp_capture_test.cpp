@@ -128,6 +128,24 @@ class CameraRtsp : public ::testing::Test {
         std::vector<std::string>{}, log(id));
   }
   std::string log(const std::string& id) const { return dir_ + "/camera-" + id + ".log"; }
+  // After a failed open: about 11 s of retries logged at 0.5, 1 and 2 s
+  // (reconnect_max_s), the node still running, and a SIGTERM that stops it
+  // within 3 s.
+  void expectBackoffThenCleanStop(testing::Process& cam, const std::string& against) {
+    std::this_thread::sleep_for(9s);
+    const std::string camera_log = slurp(log("cam1"));
+    const auto backoffs = backoffsIn(camera_log);
+    std::cout << "[ measured ] backoffs logged against " << against << " in ~11 s: " << joined(backoffs) << "\n";
+    ASSERT_GE(backoffs.size(), 3u) << camera_log;
+    EXPECT_DOUBLE_EQ(backoffs[0], 0.5);
+    EXPECT_DOUBLE_EQ(backoffs[1], 1.0);
+    EXPECT_DOUBLE_EQ(backoffs[2], 2.0);
+    EXPECT_TRUE(cam.running());
+    const auto t = Clock::now();
+    cam.signal(SIGTERM);
+    EXPECT_EQ(cam.wait(5s), 0) << "camera_node hung on " << against;
+    EXPECT_LT(since(t), 3.0);
+  }
 
   // Statuses of camera `id` until `pred` holds or `timeout`; the last one.
   template <class Pred>
@@ -297,18 +315,7 @@ TEST_F(CameraRtsp, SilentServerTimesOutAndRetriesWithBackoff) {
   ASSERT_TRUE(offline) << last("cam1") << "\n" << slurp(log("cam1"));
   EXPECT_NE(offline->detail().find("cannot open"), std::string::npos) << offline->detail();
   EXPECT_NE(offline->detail().find("no answer within 2.00 s"), std::string::npos) << offline->detail();
-  std::this_thread::sleep_for(9s);
-  const auto backoffs = backoffsIn(slurp(log("cam1")));
-  std::cout << "[ measured ] backoffs logged against a silent server in ~11 s: " << joined(backoffs) << "\n";
-  ASSERT_GE(backoffs.size(), 3u) << slurp(log("cam1"));
-  EXPECT_DOUBLE_EQ(backoffs[0], 0.5);
-  EXPECT_DOUBLE_EQ(backoffs[1], 1.0);
-  EXPECT_DOUBLE_EQ(backoffs[2], 2.0);
-  EXPECT_TRUE(cam->running());
-  const auto t = Clock::now();
-  cam->signal(SIGTERM);
-  EXPECT_EQ(cam->wait(5s), 0) << "camera_node hung on a silent server";
-  EXPECT_LT(since(t), 3.0);
+  expectBackoffThenCleanStop(*cam, "a silent server");
 }
 
 // A server that sets the session up and sends no frame (but the one it
@@ -327,18 +334,7 @@ TEST_F(CameraRtsp, ServerWithoutMediaTimesOutAndRetriesWithBackoff) {
                   std::string::npos ||
               offline->detail().find("cannot open") != std::string::npos)
       << offline->detail();
-  std::this_thread::sleep_for(9s);
-  const auto backoffs = backoffsIn(slurp(log("cam1")));
-  std::cout << "[ measured ] backoffs logged against a server without media in ~11 s: " << joined(backoffs) << "\n";
-  ASSERT_GE(backoffs.size(), 3u) << slurp(log("cam1"));
-  EXPECT_DOUBLE_EQ(backoffs[0], 0.5);
-  EXPECT_DOUBLE_EQ(backoffs[1], 1.0);
-  EXPECT_DOUBLE_EQ(backoffs[2], 2.0);
-  EXPECT_TRUE(cam->running());
-  const auto t = Clock::now();
-  cam->signal(SIGTERM);
-  EXPECT_EQ(cam->wait(5s), 0) << "camera_node hung on a server without media";
-  EXPECT_LT(since(t), 3.0);
+  expectBackoffThenCleanStop(*cam, "a server without media");
 }
 
 // Wrong credentials and a wrong path: OFFLINE, retries with backoff, and

@@ -8,5 +8,6 @@ add_executable(common_unit_tests
   flags_test.cpp)
 target_link_libraries(common_unit_tests PRIVATE panoptes_config panoptes_node panoptes_geometry panoptes_appearance
   opencv_calib3d opencv_imgproc opencv_imgcodecs GTest::gtest_main)
+target_include_directories(common_unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 panoptes_warnings(common_unit_tests)
 gtest_discover_tests(common_unit_tests PROPERTIES LABELS unit)

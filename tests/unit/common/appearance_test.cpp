@@ -7,20 +7,12 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "support/looks.hpp"
+
 namespace panoptes::appearance {
 namespace {
 
-// A look of one colour: all of the upper body in hue bin `upper_hue`, all of
-// the lower in `lower_hue`, saturation bin 3.
-Appearance look(int upper_hue, int lower_hue, float weight = 1) {
-  Appearance a;
-  a.upper.assign(kBins, 0);
-  a.lower.assign(kBins, 0);
-  a.upper[static_cast<std::size_t>(upper_hue * kSatBins + 3)] = 1;
-  a.lower[static_cast<std::size_t>(lower_hue * kSatBins + 3)] = 1;
-  a.weight = weight;
-  return a;
-}
+using panoptes::testing::look;
 
 // A person 30 x 80 px at (x, 20) on a grey image: `shirt` above the
 // middle, `trousers` below (BGR), plus sensor noise.

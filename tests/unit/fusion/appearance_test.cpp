@@ -8,27 +8,15 @@
 #include "panoptes/appearance/appearance.hpp"
 #include "panoptes/fusion/fusion.hpp"
 #include "scene.hpp"
+#include "support/looks.hpp"
 
 namespace panoptes::fusion {
 namespace {
 
-using appearance::kBins;
-using appearance::kSatBins;
+using panoptes::testing::look;
 using testing::atSeconds;
 using testing::observe;
 using testing::ringRig;
-
-// A look of one colour: all of the upper body in hue bin `upper_hue`, all of
-// the lower in `lower_hue`, saturation bin 3.
-Appearance look(int upper_hue, int lower_hue, float weight = 1) {
-  Appearance a;
-  a.upper.assign(kBins, 0);
-  a.lower.assign(kBins, 0);
-  a.upper[static_cast<std::size_t>(upper_hue * kSatBins + 3)] = 1;
-  a.lower[static_cast<std::size_t>(lower_hue * kSatBins + 3)] = 1;
-  a.weight = weight;
-  return a;
-}
 
 Fusion makeFusion(std::vector<geometry::CameraModel> rig) {
   auto f = Fusion::create({}, std::move(rig));
