@@ -3,11 +3,15 @@
 #include <google/protobuf/util/json_util.h>
 #include <pthread.h>
 #include <signal.h>
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <condition_variable>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <deque>
 #include <exception>
 #include <mutex>
@@ -205,38 +209,60 @@ class LogOutput final : public AlarmOutput {
 
 // Appends and flushes one line per alarm. When the file is moved away or
 // deleted (log rotation), the next alarm opens a new one at the path.
+// One alarm per line, appended with one write() and synced (fdatasync)
+// before it counts as sent: a crash right after leaves it on disk. A write
+// that could not finish (a full disk, a file size limit) is cut back to
+// where it began, so no half line stays for the next one to be glued to,
+// and counts as failed. A file rotated away (renamed or removed) is opened
+// again under its name.
 class JsonlOutput final : public AlarmOutput {
  public:
-  JsonlOutput(std::string path, std::FILE* file) : path_(std::move(path)), file_(file) {
-    remember();
-  }
+  JsonlOutput(std::string path, int fd) : path_(std::move(path)), fd_(fd) { remember(); }
   ~JsonlOutput() override {
-    if (file_) std::fclose(file_);
+    if (fd_ >= 0) ::close(fd_);
   }
   bool deliver(const msg::Alarm&, const std::string& json) override {
     struct stat now {};
-    if (!file_ || stat(path_.c_str(), &now) != 0 || now.st_ino != ino_ || now.st_dev != dev_) {
-      if (file_) std::fclose(file_);
-      file_ = std::fopen(path_.c_str(), "ae");
-      if (!file_) return false;
+    if (fd_ < 0 || stat(path_.c_str(), &now) != 0 || now.st_ino != ino_ || now.st_dev != dev_) {
+      if (fd_ >= 0) ::close(fd_);
+      fd_ = openForAppend(path_);
+      if (fd_ < 0) return false;
       remember();
     }
-    const bool written = std::fwrite(json.data(), 1, json.size(), file_) == json.size() &&
-                         std::fputc('\n', file_) != EOF;
-    return std::fflush(file_) == 0 && written;
+    line_.assign(json);
+    line_.push_back('\n');
+    struct stat before {};
+    if (fstat(fd_, &before) != 0) return false;
+    std::size_t done = 0;
+    while (done < line_.size()) {
+      const ssize_t n = ::write(fd_, line_.data() + done, line_.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) {
+        // Not all of it: back to the line's start (O_APPEND wrote at the end).
+        if (done > 0 && ::ftruncate(fd_, before.st_size) != 0) return false;
+        return false;
+      }
+      done += static_cast<std::size_t>(n);
+    }
+    return ::fdatasync(fd_) == 0;
+  }
+
+  static int openForAppend(const std::string& path) {
+    return ::open(path.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
   }
 
  private:
   void remember() {
     struct stat st {};
-    if (fstat(fileno(file_), &st) == 0) {
+    if (fstat(fd_, &st) == 0) {
       ino_ = st.st_ino;
       dev_ = st.st_dev;
     }
   }
 
   const std::string path_;
-  std::FILE* file_;
+  int fd_;
+  std::string line_;
   ino_t ino_ = 0;
   dev_t dev_ = 0;
 };
@@ -253,12 +279,12 @@ std::unique_ptr<AlarmOutput> makeJsonlOutput(const std::string& path, std::strin
     *error = "path: a JSON-lines sink needs a file";
     return nullptr;
   }
-  std::FILE* f = std::fopen(path.c_str(), "ae");
-  if (!f) {
-    *error = "path: cannot open '" + path + "' for appending";
+  const int fd = JsonlOutput::openForAppend(path);
+  if (fd < 0) {
+    *error = "path: cannot open '" + path + "' for appending: " + std::strerror(errno);
     return nullptr;
   }
-  return std::make_unique<JsonlOutput>(path, f);
+  return std::make_unique<JsonlOutput>(path, fd);
 }
 
 SinkSetOrErrors SinkSet::create(const google::protobuf::RepeatedPtrField<config::Sink>& sinks,

@@ -4,6 +4,8 @@
 #include <fcntl.h>
 #include <google/protobuf/text_format.h>
 #include <google/protobuf/util/json_util.h>
+#include <sys/resource.h>
+#include <csignal>
 #include <gtest/gtest.h>
 #include <mosquitto.h>
 #include <netinet/in.h>
@@ -274,6 +276,46 @@ TEST(SinkJsonl, StartsANewFileWhenTheOldOneIsRotatedAway) {
   const std::string fresh = readAll(file);
   EXPECT_EQ(fresh.find("\"first\""), std::string::npos);
   EXPECT_NE(fresh.find("\"second\""), std::string::npos);
+}
+
+TEST(SinkJsonl, AWriteThatCannotFinishLeavesNoHalfLine) {
+  // A file size limit just past the first line stands in for a full disk:
+  // the second alarm cannot be written whole. It counts as failed and the
+  // file keeps whole lines only, so the third (after the limit is lifted)
+  // starts a line of its own.
+  TempDir dir;
+  const fs::path file = dir.path / "alarms.jsonl";
+  auto set = sinks("sinks { jsonl { path: \"" + file.string() + "\" } }");
+  ASSERT_TRUE(set);
+  set->publish(alarm("first"));
+  ASSERT_TRUE(set->waitIdle(milliseconds(2000)));
+  const auto size = fs::file_size(file);
+  ASSERT_GT(size, 0u);
+  struct rlimit old {};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
+  const auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  struct rlimit limit = old;
+  limit.rlim_cur = size + 20;  // the next line is longer than 20 bytes
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &limit), 0);
+  set->publish(alarm("second"));
+  const bool idle = set->waitIdle(milliseconds(2000));
+  setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, old_handler);
+  ASSERT_TRUE(idle);
+  EXPECT_EQ(fs::file_size(file), size) << "the cut line was not taken back";
+  set->publish(alarm("third"));
+  ASSERT_TRUE(set->waitIdle(milliseconds(2000)));
+  std::istringstream lines(readAll(file));
+  std::vector<std::string> ids;
+  for (std::string line; std::getline(lines, line);) {
+    msg::Alarm back;
+    ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(line, &back).ok()) << "not a whole alarm: " << line;
+    ids.push_back(back.alarm_id());
+  }
+  EXPECT_EQ(ids, (std::vector<std::string>{"first", "third"}));
+  const auto c = set->counters();
+  EXPECT_EQ(c[0].sent, 2u);
+  EXPECT_GE(c[0].failed, 1u);
 }
 
 TEST(SinkSet, ReportsEveryConfigError) {
