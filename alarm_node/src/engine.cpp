@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <map>
+#include <set>
 
 #include "panoptes/common/config.hpp"
 #include "rules/rule.hpp"
@@ -96,7 +97,9 @@ struct Engine::Impl {
   EngineOptions options;
   std::vector<std::unique_ptr<Rule>> rules;
   SlotTable slots;
-  std::map<std::string, Nanos> camera_last_seen;
+  std::map<std::string, Nanos> camera_last_seen;  // cameras of the site only (below)
+  std::set<std::string> site_cameras;             // empty: the site names none, any is taken
+  std::uint64_t foreign_cameras = 0;
   Nanos first_step_ns = kNever;
 };
 
@@ -106,6 +109,7 @@ Engine& Engine::operator=(Engine&&) noexcept = default;
 Engine::~Engine() = default;
 
 std::size_t Engine::ruleCount() const { return impl_->rules.size(); }
+std::uint64_t Engine::foreignCameras() const { return impl_->foreign_cameras; }
 
 Expected<Engine> Engine::create(const config::Site& site, EngineOptions options) {
   config::Diagnostics problems;
@@ -119,6 +123,7 @@ Expected<Engine> Engine::create(const config::Site& site, EngineOptions options)
   // From here on the site is as checkAlarmRules wants it: every id a rule
   // names exists, every setting is in range.
   auto impl = std::make_unique<Impl>(options);
+  for (const auto& c : site.cameras()) impl->site_cameras.insert(c.id());
   const Places places = placesOf(site);
   for (int i = 0; i < site.rules_size(); ++i) {
     const config::Rule& rule = site.rules(i);
@@ -166,6 +171,13 @@ std::vector<Alarm> Engine::Impl::run(const Targets* targets, Nanos t, const Step
   const LocalTime local = localTime(t, context.utc_offset_s);
   for (auto& rule : rules) add(rule->schedule(local, t));
   for (const CameraSeen& c : context.cameras) {
+    // A camera the site does not name is no camera of this site: it is
+    // neither watched (no health alarm for invented ids) nor remembered
+    // (the map stays as large as the site).
+    if (!site_cameras.empty() && site_cameras.count(c.camera_id) == 0) {
+      ++foreign_cameras;
+      continue;
+    }
     auto [it, fresh] = camera_last_seen.emplace(c.camera_id, c.last_seen_ns);
     if (!fresh) it->second = std::max(it->second, c.last_seen_ns);
   }

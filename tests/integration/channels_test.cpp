@@ -161,7 +161,12 @@ TEST_P(Channels, DeploymentPartitionsStillIsolate) {
   EXPECT_GE(b_all.got("cam1", kThere), kMost);
   EXPECT_EQ(a_one.got("cam1", kThere) + a_all.got("cam1", kThere), 0) << "A's readers got B's frames";
   EXPECT_EQ(b_one.got("cam1", kHere) + b_all.got("cam1", kHere), 0) << "B's readers got A's frames";
-  EXPECT_EQ(d_all.total(), 0) << "a reader of all channels without a partition got a partitioned deployment's frames";
+  // Only this test's frames (channel cam1, from A or B) count: other tests
+  // running beside this one publish without a partition on the same domain
+  // (WorkWithoutADeploymentPartition, on channels of their own), and a
+  // reader of all channels in the default partition rightly gets theirs.
+  EXPECT_EQ(d_all.got("cam1", kHere) + d_all.got("cam1", kThere), 0)
+      << "a reader of all channels without a partition got a partitioned deployment's frames";
 }
 
 // Without a deployment partition, channels work the same way (partitions

@@ -1,7 +1,9 @@
 // Checks of parsed payloads: what protobuf cannot tell (a frame whose
 // declared size disagrees with its bytes, a coordinate that is NaN).
+#include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include <google/protobuf/message.h>
 
@@ -98,18 +100,44 @@ void reportMalformed(std::string_view topic, std::string_view key, std::uint64_t
 
 std::int64_t wallNs() { return panoptes::wallNs(); }
 
-std::uint64_t SequenceTracker::observe(std::string_view key, std::uint64_t writer, std::uint64_t seq, bool* restarted) {
+std::uint64_t SequenceTracker::observe(std::string_view key, std::uint64_t writer, std::uint64_t seq, bool* restarted,
+                                       std::int64_t now_ns) {
   if (restarted) *restarted = false;
-  auto [it, first] = last_.try_emplace({std::string(key), writer}, seq);
+  if (now_ns < 0) now_ns = panoptes::steadyNs();
+  if (now_ns >= next_prune_ns_ || last_.size() >= max_entries_) prune(now_ns);
+  auto [it, first] = last_.try_emplace({std::string(key), writer}, Entry{seq, now_ns});
   if (first) return 0;  // the first sample seen of a key from this writer: what came before is not ours to count
   std::uint64_t gap = 0;
-  if (seq > it->second) {
-    gap = seq - it->second - 1;
+  if (seq > it->second.seq) {
+    gap = seq - it->second.seq - 1;
   } else if (restarted) {
     *restarted = true;
   }
-  it->second = seq;
+  it->second = {seq, now_ns};
   return gap;
+}
+
+// Once a second (and whenever full): what was silent too long goes; if
+// still full, the longest silent go until there is room for one more.
+void SequenceTracker::prune(std::int64_t now_ns) {
+  next_prune_ns_ = now_ns + 1'000'000'000;
+  std::erase_if(last_, [&](const auto& e) { return now_ns - e.second.seen_ns > forget_after_ns_; });
+  if (last_.size() < max_entries_) return;
+  std::vector<std::int64_t> seen;
+  seen.reserve(last_.size());
+  for (const auto& e : last_) seen.push_back(e.second.seen_ns);
+  const std::size_t drop = last_.size() - max_entries_ + 1;
+  std::nth_element(seen.begin(), seen.begin() + static_cast<std::ptrdiff_t>(drop - 1), seen.end());
+  const std::int64_t cutoff = seen[drop - 1];
+  std::size_t dropped = 0;
+  for (auto it = last_.begin(); it != last_.end() && dropped < drop;) {
+    if (it->second.seen_ns <= cutoff) {
+      it = last_.erase(it);
+      ++dropped;
+    } else {
+      ++it;
+    }
+  }
 }
 
 void SequenceTracker::forget(std::string_view key) {

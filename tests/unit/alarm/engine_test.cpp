@@ -386,6 +386,29 @@ TEST(AlarmCameraHealth, ACameraGoesSilentAndComesBack) {
   EXPECT_FALSE(withState(all, AlarmState::Updated).empty());
 }
 
+TEST(AlarmCameraHealth, CamerasTheSiteDoesNotNameAreNeitherWatchedNorKept) {
+  // 500 invented camera ids, each reported once by a rogue status: none
+  // raises a health alarm when it goes silent, none is remembered; the
+  // site's own camera is still watched.
+  config::Site s = site(R"(rules { id: "health" kind: RULE_CAMERA_HEALTH timeout_s: 1 debounce_s: 0 })");
+  s.add_cameras()->set_id("cam1");
+  auto e = Engine::create(s);
+  ASSERT_TRUE(built(e));
+  std::vector<Alarm> all;
+  for (int k = 0; k < 40; ++k) {
+    const std::int64_t t = kT0 + k * kStep;
+    StepContext ctx;
+    if (k < 10) ctx.cameras.push_back({"cam1", t});
+    if (k == 0)
+      for (int i = 0; i < 500; ++i) ctx.cameras.push_back({"fake" + std::to_string(i), t});
+    for (auto& a : e->step({}, t, ctx)) all.push_back(a);
+  }
+  const auto raised = withState(all, AlarmState::Raised);
+  ASSERT_EQ(raised.size(), 1u);
+  EXPECT_EQ(raised[0].evidence.cameras, std::vector<std::string>{"cam1"});
+  EXPECT_EQ(e->foreignCameras(), 500u);
+}
+
 TEST(AlarmCameraHealth, TickReportsASilentCameraWithoutLosingTheTargets) {
   config::Site s = site(R"(
     rules { id: "health" kind: RULE_CAMERA_HEALTH camera: "cam1" timeout_s: 2 debounce_s: 0 }

@@ -5,8 +5,9 @@ add_executable(common_unit_tests
   camera_model_test.cpp
   chessboard_test.cpp
   config_test.cpp
-  flags_test.cpp)
-target_link_libraries(common_unit_tests PRIVATE panoptes_config panoptes_node panoptes_geometry panoptes_appearance
+  flags_test.cpp
+  sequence_tracker_test.cpp)
+target_link_libraries(common_unit_tests PRIVATE panoptes_config panoptes_bus panoptes_node panoptes_geometry panoptes_appearance
   opencv_calib3d opencv_imgproc opencv_imgcodecs GTest::gtest_main)
 target_include_directories(common_unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 panoptes_warnings(common_unit_tests)

@@ -117,6 +117,9 @@ class Engine {
   // The latest message of every active alarm.
   std::vector<Alarm> activeAlarms() const;
   std::size_t ruleCount() const;
+  // Camera reports (StepContext::cameras) ignored because the site does
+  // not name that camera; a site that names no camera takes any.
+  std::uint64_t foreignCameras() const;
 
  private:
   struct Impl;

@@ -70,17 +70,36 @@ struct SubscriberStats {
 
 // Counts sequence gaps per key and writer (RawSample::writer): what came
 // before a writer's first sample seen here is not counted (it went out
-// before discovery matched us). Not thread-safe; used under the
+// before discovery matched us). Bounded: a (key, writer) silent for
+// forget_after_ns is forgotten (its next sample counts as a first), and at
+// most max_entries are kept (the longest silent go first), so keys and
+// writers that come and go (alarm ids, restarted nodes, a rogue writer
+// inventing keys) cost no memory for ever. Not thread-safe; used under the
 // subscriber's lock.
 class SequenceTracker {
  public:
+  static constexpr std::int64_t kForgetAfterNs = 120'000'000'000;  // 2 min
+  static constexpr std::size_t kMaxEntries = 16384;
+  explicit SequenceTracker(std::int64_t forget_after_ns = kForgetAfterNs, std::size_t max_entries = kMaxEntries)
+      : forget_after_ns_(forget_after_ns), max_entries_(std::max<std::size_t>(1, max_entries)) {}
   // Returns how many samples were skipped before `seq` (0 when in order).
   // A sequence that goes back is a restart of the publisher, not a drop.
-  std::uint64_t observe(std::string_view key, std::uint64_t writer, std::uint64_t seq, bool* restarted = nullptr);
+  // `now_ns`: a steady clock (default: this process's).
+  std::uint64_t observe(std::string_view key, std::uint64_t writer, std::uint64_t seq, bool* restarted = nullptr,
+                        std::int64_t now_ns = -1);
   void forget(std::string_view key);  // every writer of the key
+  std::size_t size() const { return last_.size(); }
 
  private:
-  std::map<std::pair<std::string, std::uint64_t>, std::uint64_t> last_;
+  struct Entry {
+    std::uint64_t seq = 0;
+    std::int64_t seen_ns = 0;
+  };
+  void prune(std::int64_t now_ns);
+  std::int64_t forget_after_ns_;
+  std::size_t max_entries_;
+  std::int64_t next_prune_ns_ = 0;
+  std::map<std::pair<std::string, std::uint64_t>, Entry> last_;
 };
 
 template <class Msg>
