@@ -236,6 +236,19 @@ TEST(SinkLog, AWriterThatThrowsCountsAsFailed) {
   EXPECT_EQ(set->counters()[0].failed, 2u);
 }
 
+// Every line of a JSON-lines file as an alarm; a line that is not one
+// fails the test.
+std::vector<msg::Alarm> alarmsIn(const fs::path& file) {
+  std::vector<msg::Alarm> out;
+  std::istringstream lines(readAll(file));
+  for (std::string line; std::getline(lines, line);) {
+    msg::Alarm back;
+    EXPECT_TRUE(google::protobuf::util::JsonStringToMessage(line, &back).ok()) << "not a whole alarm: " << line;
+    out.push_back(back);
+  }
+  return out;
+}
+
 TEST(SinkJsonl, AppendsOneParsableLinePerAlarm) {
   TempDir dir;
   const fs::path file = dir.path / "alarms.jsonl";
@@ -245,17 +258,12 @@ TEST(SinkJsonl, AppendsOneParsableLinePerAlarm) {
   ASSERT_TRUE(set);
   for (int i = 0; i < 3; ++i) set->publish(alarm("r1/t7/" + std::to_string(i)));
   ASSERT_TRUE(set->waitIdle(milliseconds(2000)));
-  std::istringstream lines(readAll(file));
-  std::string line;
-  int n = 0;
-  while (std::getline(lines, line)) {
-    msg::Alarm back;
-    ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(line, &back).ok()) << line;
-    EXPECT_EQ(back.alarm_id(), "r1/t7/" + std::to_string(n));
-    EXPECT_EQ(back.raised_time_ns(), 1'765'000'000'000'000'000);
-    ++n;
+  const std::vector<msg::Alarm> back = alarmsIn(file);
+  ASSERT_EQ(back.size(), 3u);
+  for (std::size_t n = 0; n < back.size(); ++n) {
+    EXPECT_EQ(back[n].alarm_id(), "r1/t7/" + std::to_string(n));
+    EXPECT_EQ(back[n].raised_time_ns(), 1'765'000'000'000'000'000);
   }
-  EXPECT_EQ(n, 3);
   const auto c = set->counters();
   EXPECT_EQ(c[0].id, "jsonl#0");
   EXPECT_EQ(c[0].kind, "jsonl");
@@ -305,13 +313,9 @@ TEST(SinkJsonl, AWriteThatCannotFinishLeavesNoHalfLine) {
   EXPECT_EQ(fs::file_size(file), size) << "the cut line was not taken back";
   set->publish(alarm("third"));
   ASSERT_TRUE(set->waitIdle(milliseconds(2000)));
-  std::istringstream lines(readAll(file));
+  const std::vector<msg::Alarm> back = alarmsIn(file);
   std::vector<std::string> ids;
-  for (std::string line; std::getline(lines, line);) {
-    msg::Alarm back;
-    ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(line, &back).ok()) << "not a whole alarm: " << line;
-    ids.push_back(back.alarm_id());
-  }
+  for (const auto& a : back) ids.push_back(a.alarm_id());
   EXPECT_EQ(ids, (std::vector<std::string>{"first", "third"}));
   const auto c = set->counters();
   EXPECT_EQ(c[0].sent, 2u);
