@@ -231,15 +231,16 @@ class JsonlOutput final : public AlarmOutput {
     }
     line_.assign(json);
     line_.push_back('\n');
-    struct stat before {};
-    if (fstat(fd_, &before) != 0) return false;
     std::size_t done = 0;
     while (done < line_.size()) {
       const ssize_t n = ::write(fd_, line_.data() + done, line_.size() - done);
       if (n < 0 && errno == EINTR) continue;
       if (n <= 0) {
-        // Not all of it: back to the line's start (O_APPEND wrote at the end).
-        if (done > 0 && ::ftruncate(fd_, before.st_size) != 0) return false;
+        // Not all of it: back to the line's start (O_APPEND wrote its part
+        // at the end, so the line began `done` bytes before the end).
+        struct stat now_size {};
+        if (done > 0 && fstat(fd_, &now_size) == 0)
+          (void)::ftruncate(fd_, now_size.st_size - static_cast<off_t>(done));
         return false;
       }
       done += static_cast<std::size_t>(n);

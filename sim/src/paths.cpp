@@ -250,12 +250,11 @@ std::vector<ExpectedEvent> computeEvents(const config::Site& site, const std::ve
       // rule's hysteresis (as the rule decides it), or gone.
       const std::string zone_rule = ruleFor(config::RULE_ZONE_INTRUSION, z.id(), 0);
       const config::Rule* rule = ruleById(zone_rule);
-      double hysteresis = 0;
+      // (Without an intrusion rule: the first rule on the zone's.)
+      const config::Rule* shaping = rule;
       for (const auto& r : site.rules())
-        if (r.zone() == z.id()) {
-          hysteresis = (rule != nullptr ? *rule : r).hysteresis();
-          break;
-        }
+        if (shaping == nullptr && r.zone() == z.id()) shaping = &r;
+      const double hysteresis = shaping != nullptr ? shaping->hysteresis() : 0.0;
       bool inside = false;
       double entered = 0;
       bool loiter_reported = false;

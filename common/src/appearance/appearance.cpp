@@ -88,7 +88,7 @@ Appearance measure(const cv::Mat& bgr, const cv::Rect2d& box, const cv::Mat& for
     return a;  // cut by the image's edge: not a whole look
   cv::Mat hsv;
   cv::cvtColor(bgr(all), hsv, cv::COLOR_BGR2HSV);
-  const cv::Mat fg = foreground.empty() ? cv::Mat() : foreground;
+  const cv::Mat& fg = foreground;
   const double sx = fg.empty() ? 0 : static_cast<double>(fg.cols) / bgr.cols;
   const double sy = fg.empty() ? 0 : static_cast<double>(fg.rows) / bgr.rows;
   // Offsets into hsv (a copy of `all`); the mask is read in image pixels.
