@@ -1,6 +1,7 @@
 # tracker_node
 #   panoptes_tracker   the 2-D detection and tracking core (no DDS, no logging)
-#   tracker_node       the node (main.cpp, node/)
+#   panoptes_tracker_node the node's adapter (node/)
+#   tracker_node       the executable (main.cpp)
 
 add_library(panoptes_tracker STATIC
   src/appearance.cpp
@@ -21,7 +22,15 @@ target_link_libraries(panoptes_tracker
 panoptes_warnings(panoptes_tracker)
 add_library(panoptes::tracker ALIAS panoptes_tracker)
 
-add_executable(tracker_node main.cpp node/tracker_node.cpp)
-target_include_directories(tracker_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(tracker_node PRIVATE panoptes_node panoptes_tracker panoptes_eval panoptes_frame_codec opencv_videoio opencv_imgcodecs opencv_imgproc)
+# The adapter is a library of its own so that bench_tracker_profile runs the
+# node's real frame path in its process.
+add_library(panoptes_tracker_node STATIC node/tracker_node.cpp)
+target_include_directories(panoptes_tracker_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(panoptes_tracker_node
+  PUBLIC panoptes_node panoptes_tracker opencv_videoio
+  PRIVATE panoptes_eval panoptes_frame_codec opencv_imgcodecs opencv_imgproc)
+panoptes_warnings(panoptes_tracker_node)
+
+add_executable(tracker_node main.cpp)
+target_link_libraries(tracker_node PRIVATE panoptes_tracker_node)
 panoptes_warnings(tracker_node)

@@ -1,9 +1,11 @@
 # tracker benchmarks
 #   bench_tracker_eval   the tracker on the standard scenario's four cameras (panoptes_sim), MOTA/IDF1 per method
 #   bench_tracker_speed  per-frame pipeline at 640x480 with 8 targets; windowed vs full-frame search
+#   bench_tracker_profile the node's frame path stage by stage (bus hop, parse, cv::Mat, tracking,
+#                        publish, drawing, video encoding) beside the core alone
 if(TARGET panoptes_sim)
   add_executable(bench_tracker_eval bench_tracker_eval.cpp)
-  target_link_libraries(bench_tracker_eval PRIVATE panoptes_tracker panoptes_sim panoptes_eval)
+  target_link_libraries(bench_tracker_eval PRIVATE panoptes_tracker panoptes_sim panoptes_eval panoptes_frame_codec)
   panoptes_warnings(bench_tracker_eval)
   if(BUILD_TESTING)
     # A smoke run of every method on 8 s: passes when it ran and scored;
@@ -39,4 +41,20 @@ if(BUILD_TESTING)
   # search ratios to their baselines are printed, not checked.
   add_test(NAME TrackerBench.SpeedSmoke COMMAND bench_tracker_speed --frames 40 --repeat 1)
   set_tests_properties(TrackerBench.SpeedSmoke PROPERTIES LABELS "bench;smoke" TIMEOUT 300)
+endif()
+
+if(TARGET panoptes_sim)
+  add_executable(bench_tracker_profile bench_tracker_profile.cpp)
+  target_link_libraries(bench_tracker_profile PRIVATE panoptes_tracker_node panoptes_sim panoptes_frame_codec)
+  panoptes_warnings(bench_tracker_profile)
+  if(BUILD_TESTING)
+    # Smoke runs, without and with the annotated video, raw and JPEG:
+    # pass when frames came through the node; the stage figures and their
+    # ratio to the core alone are printed, not checked.
+    add_test(NAME TrackerBench.ProfileSmoke COMMAND bench_tracker_profile --frames 30 --warmup 10 --fps 30)
+    add_test(NAME TrackerBench.ProfileAnnotateSmoke
+             COMMAND bench_tracker_profile --frames 30 --warmup 10 --fps 30 --annotate --encoding jpeg)
+    set_tests_properties(TrackerBench.ProfileSmoke TrackerBench.ProfileAnnotateSmoke
+                         PROPERTIES LABELS "bench;smoke" TIMEOUT 120)
+  endif()
 endif()

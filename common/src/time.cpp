@@ -66,4 +66,34 @@ double percentile(std::vector<double> values, double p) {
 
 double Percentiles::percentile(double p) const { return panoptes::percentile(values_, p); }
 
+StageProfile::StageProfile(std::vector<std::string> names, std::size_t capacity)
+    : names_(std::move(names)),
+      us_(names_.size(), Percentiles(capacity)),
+      sum_us_(names_.size(), 0.0),
+      count_(names_.size(), 0) {}
+
+void StageProfile::add(std::size_t stage, Nanos ns) {
+  if (stage >= names_.size()) return;
+  const double us = static_cast<double>(ns) * 1e-3;
+  us_[stage].add(us);
+  sum_us_[stage] += us;
+  ++count_[stage];
+}
+
+std::vector<StageProfile::Figures> StageProfile::figures() const {
+  std::vector<Figures> out;
+  out.reserve(names_.size());
+  for (std::size_t i = 0; i < names_.size(); ++i) {
+    out.push_back({names_[i], count_[i], count_[i] ? sum_us_[i] / static_cast<double>(count_[i]) : 0.0,
+                   us_[i].percentile(50), us_[i].percentile(99)});
+  }
+  return out;
+}
+
+void StageProfile::reset() {
+  for (auto& p : us_) p.reset();
+  std::fill(sum_us_.begin(), sum_us_.end(), 0.0);
+  std::fill(count_.begin(), count_.end(), 0);
+}
+
 }  // namespace panoptes

@@ -106,7 +106,8 @@ TrackerNode::TrackerNode(NodeContext& ctx)
       // Only this camera's channel crosses the bus to us; the key filter
       // stays as a defence (a writer on the channel under another key).
       frames_(ctx.participant, bus::Topic::Frames, {}, queueSize(ctx.flags), bus::Channels::one(camera_id_)),
-      tracks_pub_(ctx.participant, bus::Topic::Tracks2D) {
+      tracks_pub_(ctx.participant, bus::Topic::Tracks2D),
+      stages_({"receive", "parse", "queue", "decode", "track", "publish", "mot", "draw", "encode", "frame"}) {
   frames_.setKeyFilter(camera_id_);
   // One thread by default: with a tracker per camera on a host, each one's
   // OpenCV pool competes with the others' for the same cores (bench_e2e:
@@ -170,8 +171,15 @@ void TrackerNode::process(const bus::Sample<msg::Frame>& s) {
     in_rate_.tick(t0);
     last_frame_wall_ns_ = wallNs();
   }
+  // Each stage's time, kept once the frame is through (below).
+  Nanos took[kFrame + 1] = {};
+  took[kReceive] = s.info.receive_ns - s.info.sent_ns;
+  took[kParse] = s.info.parse_ns;
+  took[kQueue] = t0 - s.info.queued_steady_ns;
   std::string error;
   cv::Mat image = decodeFrame(s.msg, &error);
+  Nanos t = steadyNs();
+  took[kDecode] = t - t0;
   if (image.empty()) {
     std::lock_guard lock(mutex_);
     ++decode_errors_;
@@ -179,6 +187,8 @@ void TrackerNode::process(const bus::Sample<msg::Frame>& s) {
     return;
   }
   const tracker::Tracks tracks = tracker_.update(image, s.msg.capture_time_ns());
+  const Nanos tracked = steadyNs();
+  took[kTrack] = tracked - t;
 
   msg::Tracks2D out;
   out.set_camera_id(camera_id_);
@@ -188,50 +198,60 @@ void TrackerNode::process(const bus::Sample<msg::Frame>& s) {
   out.set_height(s.msg.height());
   out.set_tracker_id(ctx_.node_id);
   std::size_t live = 0;
-  for (const auto& t : tracks) {
+  for (const auto& tr : tracks) {
     auto* m = out.add_tracks();
-    m->set_id(t.id);
-    m->mutable_box()->set_x(t.box.x);
-    m->mutable_box()->set_y(t.box.y);
-    m->mutable_box()->set_w(t.box.width);
-    m->mutable_box()->set_h(t.box.height);
-    m->mutable_foot()->set_x(t.foot.x);
-    m->mutable_foot()->set_y(t.foot.y);
-    m->set_score(t.score);
-    m->mutable_velocity()->set_x(t.velocity.x);
-    m->mutable_velocity()->set_y(t.velocity.y);
+    m->set_id(tr.id);
+    m->mutable_box()->set_x(tr.box.x);
+    m->mutable_box()->set_y(tr.box.y);
+    m->mutable_box()->set_w(tr.box.width);
+    m->mutable_box()->set_h(tr.box.height);
+    m->mutable_foot()->set_x(tr.foot.x);
+    m->mutable_foot()->set_y(tr.foot.y);
+    m->set_score(tr.score);
+    m->mutable_velocity()->set_x(tr.velocity.x);
+    m->mutable_velocity()->set_y(tr.velocity.y);
     // Same numbers on both sides (track.hpp).
-    m->set_state(static_cast<msg::TrackState>(t.state));
-    m->set_method(static_cast<msg::MatchMethod>(t.method));
-    m->set_hits(t.hits);
-    m->set_age(t.age);
-    m->set_coast_s(t.coast_s);
-    if (appearance::usable(t.look)) {
+    m->set_state(static_cast<msg::TrackState>(tr.state));
+    m->set_method(static_cast<msg::MatchMethod>(tr.method));
+    m->set_hits(tr.hits);
+    m->set_age(tr.age);
+    m->set_coast_s(tr.coast_s);
+    if (appearance::usable(tr.look)) {
       auto* look = m->mutable_appearance();
-      look->mutable_upper()->Assign(t.look.upper.begin(), t.look.upper.end());
-      look->mutable_lower()->Assign(t.look.lower.begin(), t.look.lower.end());
-      look->set_weight(t.look.weight);
+      look->mutable_upper()->Assign(tr.look.upper.begin(), tr.look.upper.end());
+      look->mutable_lower()->Assign(tr.look.lower.begin(), tr.look.lower.end());
+      look->set_weight(tr.look.weight);
     }
-    if (t.state != tracker::TrackState::kDeleted) ++live;
+    if (tr.state != tracker::TrackState::kDeleted) ++live;
   }
   const Nanos t1 = steadyNs();
   out.set_processing_ns(t1 - t0);
   tracks_pub_.publish(out, camera_id_, s.msg.capture_time_ns());
+  t = steadyNs();
+  took[kPublish] = t - tracked;
 
-  if (mot_.is_open())
-    for (const auto& t : tracks)
-      if (tracker::inResults(t, mot_coast_s_))
-        mot_ << eval::motResultLine(static_cast<int>(s.msg.seq()), t.id, t.box, t.score) << '\n';
-  if (!annotate_path_.empty()) annotate(image, tracks);
+  if (mot_.is_open()) {
+    for (const auto& tr : tracks)
+      if (tracker::inResults(tr, mot_coast_s_))
+        mot_ << eval::motResultLine(static_cast<int>(s.msg.seq()), tr.id, tr.box, tr.score) << '\n';
+    const Nanos now = steadyNs();
+    took[kMot] = now - t;
+    t = now;
+  }
+  if (!annotate_path_.empty()) annotate(image, tracks, took);
+  took[kFrame] = wallNs() - s.info.sent_ns;
 
   std::lock_guard lock(mutex_);
   out_rate_.tick(t1);
   processing_ms_.add(toMs(t1 - t0));
   latency_ms_.add(toMs(wallNs() - s.msg.capture_time_ns()));
   live_tracks_ = live;
+  for (std::size_t i = 0; i <= kFrame; ++i)
+    if ((i != kMot || mot_.is_open()) && ((i != kDraw && i != kEncode) || video_)) stages_.add(i, took[i]);
 }
 
-void TrackerNode::annotate(const cv::Mat& image, const tracker::Tracks& tracks) {
+void TrackerNode::annotate(const cv::Mat& image, const tracker::Tracks& tracks, Nanos* took) {
+  const Nanos t0 = steadyNs();
   cv::Mat canvas;
   if (image.channels() == 1) cv::cvtColor(image, canvas, cv::COLOR_GRAY2BGR);
   else canvas = image.clone();
@@ -254,7 +274,15 @@ void TrackerNode::annotate(const cv::Mat& image, const tracker::Tracks& tracks) 
     cv::putText(canvas, std::to_string(t.id) + " " + tracker::name(t.method), t.box.tl() + cv::Point2d(0, -3),
                 cv::FONT_HERSHEY_SIMPLEX, 0.4, colour, 1);
   }
+  const Nanos drawn = steadyNs();
   video_->write(canvas);
+  took[kDraw] = drawn - t0;
+  took[kEncode] = steadyNs() - drawn;
+}
+
+std::vector<StageProfile::Figures> TrackerNode::profile() const {
+  std::lock_guard lock(mutex_);
+  return stages_.figures();
 }
 
 void TrackerNode::fillStatus(msg::NodeStatus& status) {
@@ -277,6 +305,14 @@ void TrackerNode::fillStatus(msg::NodeStatus& status) {
   m["lost_frames"] = static_cast<double>(fs.drops);
   m["decode_errors"] = static_cast<double>(decode_errors_);
   m["refused_frames"] = static_cast<double>(refused_);
+  // Per stage of a frame, over the period: stage_<name>_mean_ms, _p99_ms
+  // (stages not run, --mot or --annotate off, are left out).
+  for (const auto& f : stages_.figures()) {
+    if (f.count == 0) continue;
+    m["stage_" + f.name + "_mean_ms"] = f.mean_us / 1000;
+    m["stage_" + f.name + "_p99_ms"] = f.p99_us / 1000;
+  }
+  stages_.reset();
   const double silent_s = last_frame_wall_ns_ ? toSeconds(wallNs() - last_frame_wall_ns_) : -1;
   const std::uint64_t dropped_now = fs.overflow - overflow_reported_;
   overflow_reported_ = fs.overflow;

@@ -33,10 +33,21 @@ class TrackerNode final : public Node {
   void stop() override;
   void fillStatus(msg::NodeStatus& status) override;
 
+  // Where a frame's time went, stage by stage (kStages), since the last
+  // status (or since start when no status was asked for: a bench's view).
+  std::vector<StageProfile::Figures> profile() const;
+  // The stages of a frame, in order: the bus hop (the camera's write to
+  // delivery here), the payload's parse and checks, the wait in the queue,
+  // the cv::Mat of the frame (a wrap of raw bytes, or a JPEG decode), the
+  // core's update, building and publishing Tracks2D, the --mot lines, and
+  // with --annotate drawing on a copy and writing it to the video; "frame"
+  // is the whole, from the camera's write to the end of the last stage.
+  enum Stage : std::size_t { kReceive, kParse, kQueue, kDecode, kTrack, kPublish, kMot, kDraw, kEncode, kFrame };
+
  private:
   void run();
   void process(const bus::Sample<msg::Frame>& frame);
-  void annotate(const cv::Mat& image, const tracker::Tracks& tracks);
+  void annotate(const cv::Mat& image, const tracker::Tracks& tracks, Nanos* took);
 
   NodeContext& ctx_;
   std::string camera_id_;
@@ -47,11 +58,12 @@ class TrackerNode final : public Node {
   std::thread thread_;
   std::atomic<bool> stop_{false};
 
-  std::mutex mutex_;  // the figures below, read by the status thread
+  mutable std::mutex mutex_;  // the figures below, read by the status thread
   RateMeter in_rate_{2.0};
   RateMeter out_rate_{2.0};
   Percentiles processing_ms_{512};
   Percentiles latency_ms_{512};
+  StageProfile stages_;
   std::size_t live_tracks_ = 0;
   std::uint64_t decode_errors_ = 0;
   // Frames refused after parsing: another camera's id under this camera's

@@ -56,5 +56,21 @@ TEST(Time, PercentilesAndRate) {
   EXPECT_EQ(formatIso(0), "1970-01-01T00:00:00.000Z");
 }
 
+TEST(Time, StageProfile) {
+  StageProfile p({"a", "b"}, 4);
+  for (int i = 1; i <= 8; ++i) p.add(0, i * 1000);  // 1..8 us; the last 4 kept for percentiles
+  p.add(7, 1);                                      // no such stage: ignored
+  auto f = p.figures();
+  ASSERT_EQ(f.size(), 2u);
+  EXPECT_EQ(f[0].name, "a");
+  EXPECT_EQ(f[0].count, 8u);
+  EXPECT_NEAR(f[0].mean_us, 4.5, 1e-9);  // over every lap
+  EXPECT_NEAR(f[0].p50_us, 6.5, 1e-9);   // over the last 4: 5..8
+  EXPECT_EQ(f[1].count, 0u);
+  EXPECT_EQ(f[1].mean_us, 0.0);
+  p.reset();
+  EXPECT_EQ(p.figures()[0].count, 0u);
+}
+
 }  // namespace
 }  // namespace panoptes

@@ -28,6 +28,7 @@
 #include <google/protobuf/message_lite.h>
 
 #include "panoptes/bus/bus.hpp"
+#include "panoptes/common/time.hpp"
 
 namespace google::protobuf {
 class Message;
@@ -52,6 +53,12 @@ struct SampleInfo {
   std::int64_t stamp_ns = 0;    // capture time (Envelope.stamp_ns)
   std::int64_t sent_ns = 0;     // publisher's send time
   std::int64_t receive_ns = 0;  // wall clock at delivery
+  // Where a subscriber's time went before the sample reached its user
+  // (steady clock): parsing and checking the payload, and the instant the
+  // sample was queued or handed to the callback (a consumer's wait is its
+  // pop time less this).
+  std::int64_t parse_ns = 0;
+  std::int64_t queued_steady_ns = 0;
 };
 
 template <class Msg>
@@ -201,9 +208,11 @@ class Subscriber {
       std::lock_guard lock(mutex_);
       if (!key_filter_.empty() && raw.key != key_filter_) return;
     }
+    const std::int64_t parse_start = panoptes::steadyNs();
     Sample<Msg> s;
     bool parsed = s.msg.ParseFromArray(raw.payload.data(), static_cast<int>(raw.payload.size()));
     std::string why = parsed ? checkPayload(s.msg) : std::string("payload does not parse as ") + s.msg.GetTypeName();
+    const std::int64_t parsed_at = panoptes::steadyNs();
     {
       std::unique_lock lock(mutex_);
       if (!why.empty()) {
@@ -216,7 +225,8 @@ class Subscriber {
       stats_.drops += seq_.observe(raw.key, raw.writer, raw.seq, &restarted);
       if (restarted) ++stats_.restarts;
       ++stats_.received;
-      s.info = SampleInfo{std::string(raw.key), raw.seq, raw.stamp_ns, raw.sent_ns, raw.receive_ns};
+      s.info = SampleInfo{std::string(raw.key), raw.seq, raw.stamp_ns, raw.sent_ns, raw.receive_ns,
+                          parsed_at - parse_start, parsed_at};
       if (!callback_) {
         if (queue_.size() >= capacity_) {
           queue_.pop_front();

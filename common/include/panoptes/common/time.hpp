@@ -64,4 +64,30 @@ class Percentiles {
   std::vector<double> values_;
 };
 
+// Where a loop's time goes: for each named stage the durations it took
+// (steady clock): the mean over every lap since the last reset, p50 and p99
+// over the last `capacity`. Cheap enough for a node's frame path (a store
+// per stage); not thread-safe.
+//   StageProfile p({"decode", "track"});
+//   const Nanos t0 = steadyNs(); ...; p.add(0, steadyNs() - t0);
+class StageProfile {
+ public:
+  struct Figures {
+    std::string name;
+    std::size_t count = 0;  // laps measured since the last reset
+    double mean_us = 0, p50_us = 0, p99_us = 0;
+  };
+  explicit StageProfile(std::vector<std::string> names, std::size_t capacity = 4096);
+  void add(std::size_t stage, Nanos ns);
+  std::vector<Figures> figures() const;  // one per stage, in the order named
+  const std::vector<std::string>& names() const { return names_; }
+  void reset();
+
+ private:
+  std::vector<std::string> names_;
+  std::vector<Percentiles> us_;
+  std::vector<double> sum_us_;
+  std::vector<std::size_t> count_;
+};
+
 }  // namespace panoptes
