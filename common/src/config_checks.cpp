@@ -158,6 +158,10 @@ void checkCamera(Checker& c, const std::string& p, const Camera& cam, bool requi
       if (cam.enabled()) c.error(p, "camera '" + cam.id() + "' has no source (file, folder, capture or synthetic)");
       break;
   }
+  if (cam.encoding() == FRAME_ENCODING_UNSPECIFIED)
+    c.error(p + ".encoding", "camera '" + cam.id() +
+                                 "': say how its frames travel: FRAME_BGR8 (raw, on its host), FRAME_GRAY8 or "
+                                 "FRAME_JPEG (compressed, with jpeg_quality, where frames cross hosts)");
   if (cam.jpeg_quality() < 1 || cam.jpeg_quality() > 100)
     c.error(p + ".jpeg_quality", "must be within 1..100 (is " + std::to_string(cam.jpeg_quality()) + ")");
   if ((cam.resize_width() == 0) != (cam.resize_height() == 0))

@@ -7,6 +7,47 @@
 
 namespace panoptes {
 
+namespace {
+
+unsigned byteAt(std::string_view d, std::size_t i) { return static_cast<unsigned char>(d[i]); }
+
+}  // namespace
+
+std::optional<cv::Size> jpegSize(std::string_view d) {
+  if (d.size() < 4 || byteAt(d, 0) != 0xFF || byteAt(d, 1) != 0xD8) return std::nullopt;
+  std::size_t i = 2;
+  while (i + 4 <= d.size()) {
+    if (byteAt(d, i) != 0xFF) return std::nullopt;  // a segment must start here
+    const unsigned marker = byteAt(d, i + 1);
+    if (marker == 0xFF) {  // fill byte
+      ++i;
+      continue;
+    }
+    if (marker == 0x01 || (marker >= 0xD0 && marker <= 0xD8)) {  // no length
+      i += 2;
+      continue;
+    }
+    if (marker == 0xD9 || marker == 0xDA) return std::nullopt;  // end, or a scan before any frame header
+    const std::size_t length = (byteAt(d, i + 2) << 8) | byteAt(d, i + 3);
+    if (length < 2 || i + 2 + length > d.size()) return std::nullopt;
+    const bool frame_header = marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
+    if (frame_header) {
+      if (length < 7) return std::nullopt;
+      const int h = static_cast<int>((byteAt(d, i + 5) << 8) | byteAt(d, i + 6));
+      const int w = static_cast<int>((byteAt(d, i + 7) << 8) | byteAt(d, i + 8));
+      return cv::Size(w, h);
+    }
+    i += 2 + length;
+  }
+  return std::nullopt;
+}
+
+bool jpegEnds(std::string_view d) {
+  std::size_t n = d.size();
+  while (n > 0 && d[n - 1] == '\0') --n;  // some encoders pad with zeros
+  return n >= 4 && byteAt(d, n - 2) == 0xFF && byteAt(d, n - 1) == 0xD9;
+}
+
 bool encodeFrame(const cv::Mat& image, msg::Encoding encoding, int jpeg_quality, msg::Frame* out, std::string* error) {
   if (image.empty() || image.depth() != CV_8U || (image.channels() != 3 && image.channels() != 1)) {
     if (error) *error = "frame image must be 8-bit BGR or gray";
@@ -60,8 +101,26 @@ cv::Mat decodeFrame(const msg::Frame& frame, std::string* error) {
       return cv::Mat(h, w, type, data, step);
     }
     case msg::JPEG: {
-      cv::Mat img = cv::imdecode(cv::Mat(1, static_cast<int>(frame.data().size()), CV_8UC1, data), cv::IMREAD_COLOR);
-      if (img.empty() && error) *error = "JPEG frame does not decode";
+      // The declared size is checked against the JPEG's own header before
+      // decoding (a frame that lies about its size is refused, not decoded
+      // into a surprise), and a JPEG cut short is refused too: libjpeg
+      // would fill its missing rows with grey and only warn.
+      const std::string_view bytes = frame.data();
+      const auto size = jpegSize(bytes);
+      auto fail = [&](const std::string& why) {
+        if (error) *error = why + " (" + std::to_string(bytes.size()) + " bytes)";
+        return cv::Mat();
+      };
+      if (!size) return fail("JPEG frame is corrupt: no frame header before its data");
+      if (size->width != w || size->height != h)
+        return fail("JPEG frame says " + std::to_string(w) + "x" + std::to_string(h) + " but its JPEG header says " +
+                    std::to_string(size->width) + "x" + std::to_string(size->height));
+      if (!jpegEnds(bytes)) return fail("JPEG frame is truncated: no end-of-image marker");
+      cv::Mat img = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1, data), cv::IMREAD_COLOR);
+      if (img.empty()) return fail("JPEG frame does not decode");
+      if (img.cols != w || img.rows != h)
+        return fail("JPEG frame says " + std::to_string(w) + "x" + std::to_string(h) + " but decodes to " +
+                    std::to_string(img.cols) + "x" + std::to_string(img.rows));
       return img;
     }
     default:

@@ -1,4 +1,4 @@
-# common/ unit tests: config, flags, time, assignment, geometry (no DDS).
+# common/ unit tests: config, flags, time, assignment, geometry, frame codec (no DDS).
 add_executable(common_unit_tests
   appearance_test.cpp
   assignment_test.cpp
@@ -6,8 +6,10 @@ add_executable(common_unit_tests
   chessboard_test.cpp
   config_test.cpp
   flags_test.cpp
+  frame_codec_test.cpp
   sequence_tracker_test.cpp)
 target_link_libraries(common_unit_tests PRIVATE panoptes_config panoptes_bus panoptes_node panoptes_geometry panoptes_appearance
+  panoptes_frame_codec
   opencv_calib3d opencv_imgproc opencv_imgcodecs GTest::gtest_main)
 target_include_directories(common_unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 panoptes_warnings(common_unit_tests)

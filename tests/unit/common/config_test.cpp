@@ -101,6 +101,16 @@ TEST(Config, DuplicateCameraId) {
   expectError(replace(kGood, "id: \"cam2\"", "id: \"cam1\""), "cameras[1].id", 12, "duplicate camera id 'cam1'");
 }
 
+TEST(Config, FrameEncodingPerCamera) {
+  // JPEG with its quality, chosen per camera; a quality out of range or
+  // an encoding left unspecified is named with its line.
+  EXPECT_TRUE(parse(replace(kGood, "synthetic {}", "synthetic {} encoding: FRAME_JPEG jpeg_quality: 85")).ok());
+  expectError(replace(kGood, "synthetic {}", "synthetic {}\n  encoding: FRAME_JPEG jpeg_quality: 0"),
+              "cameras[1].jpeg_quality", 14, "must be within 1..100 (is 0)");
+  expectError(replace(kGood, "synthetic {}", "synthetic {}\n  encoding: FRAME_ENCODING_UNSPECIFIED"),
+              "cameras[1].encoding", 14, "FRAME_JPEG");
+}
+
 TEST(Config, CaptureFrozenSettingsMustNotBeNegative) {
   const std::string capture = "capture { url: \"rtsp://127.0.0.1:8554/x\" frozen_after_s: 0 frozen_max_difference: 0.2 }";
   EXPECT_TRUE(parse(replace(kGood, "synthetic {}", capture)).ok()) << "0 (never frozen) is allowed";

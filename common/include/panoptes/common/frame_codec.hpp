@@ -2,6 +2,7 @@
 // Frames between cv::Mat and panoptes.msg.Frame: raw BGR8/GRAY8 or JPEG.
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include <opencv2/core/mat.hpp>
 
@@ -16,8 +17,18 @@ bool encodeFrame(const cv::Mat& image, msg::Encoding encoding, int jpeg_quality,
                  std::string* error = nullptr);
 
 // The image of a frame. Raw encodings are wrapped without a copy (the Mat
-// points into `frame`, which must outlive it); JPEG is decoded. Empty Mat
-// and `error` set when the frame cannot be decoded.
+// points into `frame`, which must outlive it); JPEG is decoded (always to
+// BGR). Empty Mat and `error` set when the frame cannot be decoded: data
+// short of its size, a JPEG whose header's size is not the frame's, one
+// without a frame header or cut short (no end-of-image marker), one that
+// does not decode.
 cv::Mat decodeFrame(const msg::Frame& frame, std::string* error = nullptr);
+
+// The size a JPEG's frame header (SOFn) gives, read without decoding;
+// nullopt when `data` is not a JPEG or has no frame header before its scan.
+std::optional<cv::Size> jpegSize(std::string_view data);
+// Whether `data` ends with JPEG's end-of-image marker (trailing zero bytes
+// allowed).
+bool jpegEnds(std::string_view data);
 
 }  // namespace panoptes
