@@ -147,7 +147,7 @@ void TrackerNode::run() {
   }
 }
 
-void TrackerNode::process(const bus::Sample<msg::Frame>& s) {
+void TrackerNode::process(bus::Sample<msg::Frame>& s) {
   const Nanos t0 = steadyNs();
   // The key filter passes this camera's key; a payload naming another
   // camera lies about where it comes from, and a capture time far ahead of
@@ -250,11 +250,17 @@ void TrackerNode::process(const bus::Sample<msg::Frame>& s) {
     if ((i != kMot || mot_.is_open()) && ((i != kDraw && i != kEncode) || video_)) stages_.add(i, took[i]);
 }
 
-void TrackerNode::annotate(const cv::Mat& image, const tracker::Tracks& tracks, Nanos* took) {
+// Draws on the frame itself: the sample is this thread's, the core reads a
+// frame only during its update (tracker.hpp) and the tracks are out, so a
+// copy of 921,600 bytes a frame bought nothing. A gray frame is converted
+// into a canvas kept from frame to frame.
+void TrackerNode::annotate(cv::Mat& image, const tracker::Tracks& tracks, Nanos* took) {
   const Nanos t0 = steadyNs();
-  cv::Mat canvas;
-  if (image.channels() == 1) cv::cvtColor(image, canvas, cv::COLOR_GRAY2BGR);
-  else canvas = image.clone();
+  cv::Mat canvas = image;
+  if (image.channels() == 1) {
+    cv::cvtColor(image, canvas_, cv::COLOR_GRAY2BGR);
+    canvas = canvas_;
+  }
   if (!video_) {
     video_ = std::make_unique<cv::VideoWriter>(annotate_path_, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 15.0,
                                                canvas.size());

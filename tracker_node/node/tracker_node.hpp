@@ -3,7 +3,7 @@
 // tracker::Tracker (the core), which does all detection and tracking; the
 // adapter decodes each frame for it, publishes its tracks, writes them to
 // the --mot file and, with --annotate, draws them (boxes, ids, methods,
-// paths) on a copy of the frame for the annotated video.
+// paths) on the frame for the annotated video.
 #include <atomic>
 #include <fstream>
 #include <memory>
@@ -40,14 +40,14 @@ class TrackerNode final : public Node {
   // delivery here), the payload's parse and checks, the wait in the queue,
   // the cv::Mat of the frame (a wrap of raw bytes, or a JPEG decode), the
   // core's update, building and publishing Tracks2D, the --mot lines, and
-  // with --annotate drawing on a copy and writing it to the video; "frame"
+  // with --annotate drawing on the frame and writing it to the video; "frame"
   // is the whole, from the camera's write to the end of the last stage.
   enum Stage : std::size_t { kReceive, kParse, kQueue, kDecode, kTrack, kPublish, kMot, kDraw, kEncode, kFrame };
 
  private:
   void run();
-  void process(const bus::Sample<msg::Frame>& frame);
-  void annotate(const cv::Mat& image, const tracker::Tracks& tracks, Nanos* took);
+  void process(bus::Sample<msg::Frame>& frame);  // may draw on the frame (--annotate)
+  void annotate(cv::Mat& image, const tracker::Tracks& tracks, Nanos* took);
 
   NodeContext& ctx_;
   std::string camera_id_;
@@ -77,6 +77,7 @@ class TrackerNode final : public Node {
   double mot_coast_s_ = 0;
   std::string annotate_path_;
   std::unique_ptr<cv::VideoWriter> video_;
+  cv::Mat canvas_;  // a gray frame's BGR copy, for drawing
 };
 
 }  // namespace panoptes::tracker_node

@@ -46,7 +46,8 @@ class Tracker {
   // at capture_time_ns (any monotonic clock, ns). Returns the live tracks of
   // this frame (tentative, confirmed, coasting) and, once, those that ended.
   // Frames must all have the same size; a frame of another size restarts the
-  // tracker (tracks are dropped, ids keep counting).
+  // tracker (tracks are dropped, ids keep counting). The frame is read
+  // during the call only: the caller may draw on it or free it afterwards.
   Tracks update(const cv::Mat& frame, std::int64_t capture_time_ns);
 
   // The foreground mask of the last frame after thresholding and morphology,
