@@ -1,5 +1,6 @@
 # tracker benchmarks
-#   bench_tracker_eval   the tracker on the standard scenario's four cameras (panoptes_sim), MOTA/IDF1 per method
+#   bench_tracker_eval   the tracker on the standard scenario's four cameras (panoptes_sim), MOTA/IDF1 per method;
+#                        --encodings raw,jpegQ: bytes/s per camera and the figures with JPEG frames against raw
 #   bench_tracker_speed  per-frame pipeline at 640x480 with 8 targets; windowed vs full-frame search
 #   bench_tracker_profile the node's frame path stage by stage (bus hop, parse, cv::Mat, tracking,
 #                        publish, drawing, video encoding) beside the core alone
@@ -17,6 +18,13 @@ if(TARGET panoptes_sim)
     # scenario (60 s, four cameras; about 20 s of one core).
     add_test(NAME TrackerBench.DefaultMeetsTargets COMMAND bench_tracker_eval --only default --check)
     set_tests_properties(TrackerBench.DefaultMeetsTargets PROPERTIES LABELS bench TIMEOUT 600)
+    # Frames as JPEG of quality 85 (a camera whose frames cross hosts)
+    # against raw in the same run, on the whole standard scenario: mean MOTA
+    # within 0.02 of raw's and the targets above kept (bench/README.md,
+    # Compressed frames, gives the figures). About 60 s of one core.
+    add_test(NAME TrackerBench.JpegKeepsTracking
+             COMMAND bench_tracker_eval --only default --encodings raw,jpeg85 --check --max-mota-loss 0.02)
+    set_tests_properties(TrackerBench.JpegKeepsTracking PROPERTIES LABELS bench TIMEOUT 600)
     # The four sites it was not first tuned on (lobby held out), at the
     # figures reached there less 0.03 (measured: mean MOTA 0.519-0.659,
     # IDF1 0.485-0.645, worst camera MOTA 0.374; bench/README.md, New

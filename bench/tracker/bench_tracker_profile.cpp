@@ -215,13 +215,20 @@ int main(int argc, char** argv) {
               o->annotate ? "on" : "off");
   std::printf("frame data %.0f B mean; %llu Tracks2D answered of %d frames sent\n",
               static_cast<double>(bytes) / total, static_cast<unsigned long long>(answered.load()), total);
-  std::printf("%-10s %7s %10s %10s %10s %8s\n", "stage", "frames", "mean us", "p50 us", "p99 us", "share");
+  // "work": the stages this process spends CPU on for the frame (parse,
+  // then the node's thread); the bus hop and the queue are waits.
+  auto isWork = [](const std::string& name) { return name != "receive" && name != "queue" && name != "frame"; };
   double work = 0;
+  for (const auto& f : figures)
+    if (isWork(f.name)) work += f.mean_us;
+  std::printf("%-10s %7s %10s %10s %10s %9s %8s\n", "stage", "frames", "mean us", "p50 us", "p99 us", "of frame",
+              "of work");
   for (const auto& f : figures) {
     if (f.count == 0) continue;
-    std::printf("%-10s %7zu %10.1f %10.1f %10.1f %7.1f%%\n", f.name.c_str(), f.count, f.mean_us, f.p50_us, f.p99_us,
+    std::printf("%-10s %7zu %10.1f %10.1f %10.1f %8.1f%%", f.name.c_str(), f.count, f.mean_us, f.p50_us, f.p99_us,
                 frame.mean_us > 0 ? 100 * f.mean_us / frame.mean_us : 0);
-    if (f.name != "receive" && f.name != "queue" && f.name != "frame") work += f.mean_us;
+    if (isWork(f.name) && work > 0) std::printf(" %7.1f%%", 100 * f.mean_us / work);
+    std::printf("\n");
   }
   std::printf("%-10s %7zu %10.1f %10.1f %10.1f   (baseline: Tracker::update alone, same frames, this run)\n",
               "core alone", baseline.count, baseline.mean_us, baseline.p50_us, baseline.p99_us);
