@@ -3,7 +3,10 @@
 #                         engine.cpp (build, step), lifecycle, slots (the slot table),
 #                         rules/ (one evaluator per rule kind)
 #   panoptes_alarm_snapshot  JPEG crops of a target from the latest frames (no DDS)
-#   panoptes_alarm_sinks  log, JSON lines, webhook (libcurl), MQTT (libmosquitto), command hook
+#   panoptes_alarm_outbox a sink's outbox on disk: CRC'd records in segments, a delivery cursor
+#                         (no DDS, no alarm types)
+#   panoptes_alarm_sinks  log, JSON lines, webhook (libcurl), MQTT (libmosquitto), command hook;
+#                         a worker per sink over its outbox
 #   panoptes_alarm_messages  the node adapter's conversions: Targets3D to the core's targets,
 #                         the core's alarms to msg::Alarm (no DDS; unit-tested)
 #   alarm_node            the executable (node adapter over panoptes_node)
@@ -37,6 +40,13 @@ target_link_libraries(panoptes_alarm_snapshot
   PRIVATE panoptes_frame_codec opencv_imgcodecs)
 panoptes_warnings(panoptes_alarm_snapshot)
 
+find_package(ZLIB REQUIRED)
+add_library(panoptes_alarm_outbox STATIC src/outbox.cpp)
+target_include_directories(panoptes_alarm_outbox PUBLIC include)
+target_link_libraries(panoptes_alarm_outbox PRIVATE ZLIB::ZLIB)
+target_compile_features(panoptes_alarm_outbox PUBLIC cxx_std_17)
+panoptes_warnings(panoptes_alarm_outbox)
+
 add_library(panoptes_alarm_sinks STATIC
   src/sink_set.cpp
   src/outputs/webhook_output.cpp
@@ -44,7 +54,7 @@ add_library(panoptes_alarm_sinks STATIC
   src/outputs/command_output.cpp)
 target_include_directories(panoptes_alarm_sinks PUBLIC include)
 target_link_libraries(panoptes_alarm_sinks
-  PUBLIC panoptes_proto Threads::Threads
+  PUBLIC panoptes_proto panoptes_alarm_outbox Threads::Threads
   PRIVATE CURL::libcurl PkgConfig::MOSQUITTO)
 panoptes_warnings(panoptes_alarm_sinks)
 

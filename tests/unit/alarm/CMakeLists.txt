@@ -1,6 +1,7 @@
 # alarm tests: the core on scripted tracks (Alarm*), the node adapter's
-# message conversions (AlarmMessages), the sinks against real servers on
-# 127.0.0.1 (Sink*).
+# message conversions (AlarmMessages), the outbox on real files
+# (AlarmOutbox*), the sinks against real servers on 127.0.0.1 (Sink*),
+# outages of those servers included (SinkOutage*).
 add_executable(alarm_engine_test engine_test.cpp)
 target_link_libraries(alarm_engine_test PRIVATE panoptes_alarm GTest::gtest_main)
 panoptes_warnings(alarm_engine_test)
@@ -11,13 +12,19 @@ target_link_libraries(alarm_messages_test PRIVATE panoptes_alarm_messages GTest:
 panoptes_warnings(alarm_messages_test)
 gtest_discover_tests(alarm_messages_test PROPERTIES LABELS unit)
 
+add_executable(alarm_outbox_test outbox_test.cpp)
+target_link_libraries(alarm_outbox_test PRIVATE panoptes_alarm_outbox GTest::gtest_main)
+panoptes_warnings(alarm_outbox_test)
+gtest_discover_tests(alarm_outbox_test PROPERTIES LABELS unit)
+
 find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB_ALARM_TEST REQUIRED IMPORTED_TARGET cpp-httplib)
 pkg_check_modules(MOSQUITTO_TEST REQUIRED IMPORTED_TARGET libmosquitto)
 add_executable(alarm_sinks_test sinks_test.cpp)
 target_link_libraries(alarm_sinks_test PRIVATE panoptes_alarm_sinks PkgConfig::MOSQUITTO_TEST
-  GTest::gtest_main)
+  PkgConfig::HTTPLIB_ALARM_TEST GTest::gtest_main)
 panoptes_warnings(alarm_sinks_test)
-gtest_discover_tests(alarm_sinks_test PROPERTIES LABELS unit)
+gtest_discover_tests(alarm_sinks_test PROPERTIES LABELS unit TIMEOUT 60)
 
 # Snapshots: crops of rendered frames of the standard scenario.
 add_executable(alarm_snapshot_test snapshot_test.cpp)
