@@ -1,6 +1,7 @@
 #include "alarm_node.hpp"
 
 #include <ctime>
+#include <filesystem>
 
 #include <spdlog/spdlog.h>
 
@@ -31,7 +32,11 @@ AlarmNode::AlarmNode(NodeContext& ctx) : ctx_(ctx), alarms_pub_(ctx.participant,
   };
   const config::LoadedSite* site = &*ctx.site;
   env.resolve_path = [site](const std::string& p) { return site->resolve(p).string(); };
+  env.problem = [](const std::string& line) { spdlog::warn("sinks: {}", line); };
+  env.data_dir = ctx.site->site.data_dir().empty() ? std::filesystem::current_path()
+                                                   : ctx.site->resolve(ctx.site->site.data_dir());
   auto sinks = alarm::SinkSet::create(ctx.site->site.sinks(), env);
+  for (const auto& w : sinks.warnings) spdlog::warn("{}: {}", ctx.site->file.string(), w);
   if (!sinks.ok()) {
     std::string all;
     for (const auto& e : sinks.errors) all += "\n  " + e;
@@ -275,16 +280,28 @@ void AlarmNode::fillStatus(msg::NodeStatus& status) {
     m["snapshots_missing"] = static_cast<double>(snapshots_missing_);  // no recent frame showed the target
     m["snapshots_skipped"] = static_cast<double>(snapshots_skipped_);  // output behind: sent without
   }
-  std::string failing;
+  std::string failing, waiting;
   for (const auto& c : sinks_->counters()) {
-    m["sink." + c.id + ".sent"] = static_cast<double>(c.sent);
-    m["sink." + c.id + ".failed"] = static_cast<double>(c.failed);
-    m["sink." + c.id + ".dropped"] = static_cast<double>(c.dropped);
-    if (c.failed + c.dropped > 0) failing += (failing.empty() ? "" : ", ") + c.id;
+    const std::string k = "sink." + c.id + ".";
+    m[k + "sent"] = static_cast<double>(c.sent);
+    m[k + "failed"] = static_cast<double>(c.failed);
+    m[k + "dropped"] = static_cast<double>(c.dropped);
+    m[k + "expired"] = static_cast<double>(c.expired);
+    m[k + "corrupt"] = static_cast<double>(c.corrupt);
+    m[k + "retries"] = static_cast<double>(c.retries);
+    m[k + "pending"] = static_cast<double>(c.queue_depth);
+    m[k + "outbox_bytes"] = static_cast<double>(c.outbox_bytes);
+    m[k + "replayed"] = static_cast<double>(c.replayed);
+    if (c.failed + c.dropped + c.expired + c.corrupt > 0) failing += (failing.empty() ? "" : ", ") + c.id;
+    if (c.retrying)
+      waiting += (waiting.empty() ? "" : ", ") + c.id + " (" + std::to_string(c.queue_depth) + " waiting)";
   }
-  if (!failing.empty()) {
+  if (!failing.empty() || !waiting.empty()) {
     status.set_state(msg::DEGRADED);
-    status.set_detail("sink(s) failing or dropping: " + failing);
+    std::string detail;
+    if (!failing.empty()) detail = "sink(s) failing or dropping: " + failing;
+    if (!waiting.empty()) detail += (detail.empty() ? "" : "; ") + std::string("sink(s) unreachable: ") + waiting;
+    status.set_detail(detail);
   }
   step_ms_.reset();
   latency_ms_.reset();

@@ -15,6 +15,7 @@
 #include <deque>
 #include <exception>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <thread>
 
@@ -28,6 +29,12 @@ std::string alarmJson(const msg::Alarm& alarm) {
   std::string json;
   if (!google::protobuf::util::MessageToJsonString(alarm, &json, options).ok()) return "{}";
   return json;
+}
+
+std::string idempotencyKey(const msg::Alarm& alarm) {
+  std::string key = alarm.alarm_id() + "/" + msg::AlarmState_Name(alarm.state());
+  if (alarm.state() == msg::UPDATED) key += "/" + std::to_string(alarm.update_count());
+  return key;
 }
 
 std::string alarmLogLine(const msg::Alarm& alarm) {
@@ -46,18 +53,140 @@ std::string alarmLogLine(const msg::Alarm& alarm) {
   return line + ": " + alarm.message();
 }
 
+// --- queues -------------------------------------------------------------------
+
+namespace {
+
+// Where a sink's alarms wait for its worker: an outbox on disk or a bounded
+// queue in memory. Thread-safe: offer() comes from publish(), the rest
+// from the worker (and counters() from the status).
+class SinkQueue {
+ public:
+  struct Item {
+    std::uint64_t seq = 0;
+    std::shared_ptr<const msg::Alarm> alarm;
+  };
+  virtual ~SinkQueue() = default;
+  virtual void offer(const std::vector<std::shared_ptr<const msg::Alarm>>& alarms) = 0;
+  virtual std::optional<Item> front() = 0;  // the oldest still waiting
+  virtual void done(std::uint64_t seq) = 0;  // delivered or given up on
+  virtual bool empty() const = 0;
+  virtual void fill(SinkCounters& c) const = 0;
+  virtual void shutdown() {}  // the worker has stopped
+};
+
+class MemoryQueue final : public SinkQueue {
+ public:
+  explicit MemoryQueue(std::size_t capacity) : capacity_(capacity) {}
+  void offer(const std::vector<std::shared_ptr<const msg::Alarm>>& alarms) override {
+    std::lock_guard lock(mutex_);
+    for (const auto& a : alarms) {
+      if (items_.size() >= capacity_) {
+        ++dropped_;
+        continue;
+      }
+      items_.push_back({next_++, a});
+    }
+  }
+  std::optional<Item> front() override {
+    std::lock_guard lock(mutex_);
+    if (items_.empty()) return std::nullopt;
+    return items_.front();
+  }
+  void done(std::uint64_t seq) override {
+    std::lock_guard lock(mutex_);
+    while (!items_.empty() && items_.front().seq <= seq) items_.pop_front();
+  }
+  bool empty() const override {
+    std::lock_guard lock(mutex_);
+    return items_.empty();
+  }
+  void fill(SinkCounters& c) const override {
+    std::lock_guard lock(mutex_);
+    c.dropped = dropped_;
+    c.queue_depth = items_.size();
+  }
+  void shutdown() override {
+    std::lock_guard lock(mutex_);
+    dropped_ += items_.size();
+    items_.clear();
+  }
+
+ private:
+  const std::size_t capacity_;
+  mutable std::mutex mutex_;
+  std::deque<Item> items_;
+  std::uint64_t next_ = 1;
+  std::uint64_t dropped_ = 0;
+};
+
+// Alarms as serialized msg::Alarm records of an Outbox.
+class OutboxQueue final : public SinkQueue {
+ public:
+  explicit OutboxQueue(std::unique_ptr<Outbox> outbox) : outbox_(std::move(outbox)) {}
+  void offer(const std::vector<std::shared_ptr<const msg::Alarm>>& alarms) override {
+    std::vector<std::string> records(alarms.size());
+    std::vector<std::string_view> views;
+    for (std::size_t i = 0; i < alarms.size(); ++i) {
+      alarms[i]->SerializeToString(&records[i]);
+      views.push_back(records[i]);
+    }
+    outbox_->append(views);  // a failure is logged and counted by the outbox
+  }
+  std::optional<Item> front() override {
+    for (;;) {
+      auto e = outbox_->front();
+      if (!e) return std::nullopt;
+      auto a = std::make_shared<msg::Alarm>();
+      if (a->ParseFromString(e->payload)) return Item{e->seq, std::move(a)};
+      // Its CRC held, so it was written like this: not an alarm (another
+      // program's file?). Skipped, counted as corrupt.
+      ++unreadable_;
+      outbox_->ack(e->seq);
+    }
+  }
+  void done(std::uint64_t seq) override { outbox_->ack(seq); }
+  bool empty() const override { return outbox_->empty(); }
+  void fill(SinkCounters& c) const override {
+    const OutboxStats st = outbox_->stats();
+    c.dropped = st.dropped_full + st.dropped_write;
+    c.expired = st.expired;
+    c.corrupt = st.corrupt + unreadable_;
+    c.queue_depth = st.pending;
+    c.outbox_bytes = st.bytes;
+    c.replayed = st.replayed;
+  }
+
+ private:
+  std::unique_ptr<Outbox> outbox_;
+  std::atomic<std::uint64_t> unreadable_{0};
+};
+
+}  // namespace
+
 // --- worker ------------------------------------------------------------------
 
 class SinkSet::Worker {
  public:
-  Worker(std::string id, std::string kind, std::unique_ptr<AlarmOutput> output,
-         std::size_t capacity, std::vector<std::string> rules)
+  Worker(std::string id, std::string kind, std::unique_ptr<AlarmOutput> output, Options options)
       : id_(std::move(id)),
         kind_(std::move(kind)),
         output_(std::move(output)),
-        capacity_(capacity),
-        rules_(rules.begin(), rules.end()),
-        thread_([this] { run(); }) {}
+        queue_(options.outbox ? std::unique_ptr<SinkQueue>(std::make_unique<OutboxQueue>(std::move(options.outbox)))
+                              : std::make_unique<MemoryQueue>(options.queue_size)),
+        rules_(options.rules.begin(), options.rules.end()),
+        retry_s_(options.retry_s),
+        retry_max_s_(std::max(options.retry_s, options.retry_max_s)),
+        problem_(std::move(options.problem)) {
+    output_->onReady([this] {
+      {
+        std::lock_guard lock(mutex_);
+        ready_ = true;
+      }
+      wake_.notify_all();
+    });
+    thread_ = std::thread([this] { run(); });
+  }
 
   ~Worker() {
     {
@@ -67,40 +196,39 @@ class SinkSet::Worker {
     wake_.notify_all();
     output_->cancel();
     thread_.join();
-    dropped_ += queue_.size();
+    queue_->shutdown();
   }
 
   bool accepts(const std::string& rule_id) const { return rules_.empty() || rules_.count(rule_id); }
 
-  void offer(const std::shared_ptr<const msg::Alarm>& alarm,
-             const std::shared_ptr<const std::string>& json) {
+  void offer(const std::vector<std::shared_ptr<const msg::Alarm>>& alarms) {
+    queue_->offer(alarms);
     {
       std::lock_guard lock(mutex_);
-      if (queue_.size() >= capacity_) {
-        ++dropped_;
-        return;
-      }
-      queue_.push_back({alarm, json});
+      queued_ = true;
     }
-    wake_.notify_one();
+    wake_.notify_all();
   }
 
   SinkCounters counters() const {
+    SinkCounters c;
+    queue_->fill(c);
     std::lock_guard lock(mutex_);
-    return {id_, kind_, sent_, failed_, dropped_, output_->retries(), queue_.size()};
+    c.id = id_;
+    c.kind = kind_;
+    c.sent = sent_;
+    c.failed = failed_;
+    c.retries = retries_;
+    c.retrying = retrying_;
+    return c;
   }
 
   bool waitIdle(std::chrono::steady_clock::time_point deadline) const {
     std::unique_lock lock(mutex_);
-    return idle_.wait_until(lock, deadline, [&] { return queue_.empty() && !busy_; });
+    return idle_.wait_until(lock, deadline, [&] { return !busy_ && queue_->empty(); });
   }
 
  private:
-  struct Item {
-    std::shared_ptr<const msg::Alarm> alarm;
-    std::shared_ptr<const std::string> json;
-  };
-
   void run() {
     // A hook that exits before reading its input would raise SIGPIPE on
     // this thread; keep it blocked here (outputs handle EPIPE themselves).
@@ -108,42 +236,80 @@ class SinkSet::Worker {
     sigemptyset(&pipe);
     sigaddset(&pipe, SIGPIPE);
     pthread_sigmask(SIG_BLOCK, &pipe, nullptr);
+    double wait_s = retry_s_;
     std::unique_lock lock(mutex_);
-    while (true) {
-      wake_.wait(lock, [&] { return stop_ || !queue_.empty(); });
-      if (stop_) return;
-      Item item = std::move(queue_.front());
-      queue_.pop_front();
+    while (!stop_) {
+      queued_ = false;
+      lock.unlock();
+      std::optional<SinkQueue::Item> item = queue_->front();
+      lock.lock();
+      if (!item) {
+        idle_.notify_all();
+        wake_.wait(lock, [&] { return stop_ || queued_; });
+        continue;
+      }
       busy_ = true;
       lock.unlock();
-      bool ok = false;
+      Delivery result = Delivery::Retry;
       try {
-        ok = output_->deliver(*item.alarm, *item.json);
-      } catch (const std::exception&) {
-        ok = false;  // e.g. an injected log writer that throws: a failed delivery
+        result = output_->deliver(*item->alarm, alarmJson(*item->alarm));
+      } catch (const std::exception& e) {
+        // e.g. an injected log writer that throws: refused
+        result = Delivery::Rejected;
+      }
+      if (result == Delivery::Rejected && problem_) {
+        problem_("sink " + id_ + ": alarm " + item->alarm->idempotency_key() + " refused, not sent again");
       }
       lock.lock();
       busy_ = false;
-      ++(ok ? sent_ : failed_);
+      if (result != Delivery::Retry) {
+        ++(result == Delivery::Sent ? sent_ : failed_);
+        if (retrying_ && problem_) problem_("sink " + id_ + ": delivering again");
+        retrying_ = false;
+        wait_s = retry_s_;
+        lock.unlock();
+        queue_->done(item->seq);
+        lock.lock();
+        idle_.notify_all();
+        continue;
+      }
+      // The receiver is down or slow: the same alarm again after a wait
+      // (doubled each time up to the ceiling), unless the receiver says it
+      // is back first. The others wait in the queue.
+      ++retries_;
+      if (!retrying_ && problem_) {
+        problem_("sink " + id_ + ": cannot deliver (" + item->alarm->idempotency_key() +
+                 "); trying again every " + std::to_string(retry_s_) + " .. " + std::to_string(retry_max_s_) +
+                 " s, alarms wait in the " + (dynamic_cast<OutboxQueue*>(queue_.get()) ? "outbox" : "queue"));
+      }
+      retrying_ = true;
+      ready_ = false;
       idle_.notify_all();
+      wake_.wait_for(lock, std::chrono::duration<double>(wait_s), [&] { return stop_ || ready_; });
+      wait_s = ready_ ? retry_s_ : std::min(wait_s * 2, retry_max_s_);
     }
   }
 
   const std::string id_;
   const std::string kind_;
   std::unique_ptr<AlarmOutput> output_;
-  const std::size_t capacity_;
+  std::unique_ptr<SinkQueue> queue_;
   const std::set<std::string> rules_;
+  const double retry_s_;
+  const double retry_max_s_;
+  const std::function<void(const std::string&)> problem_;
   mutable std::mutex mutex_;
   std::condition_variable wake_;
   mutable std::condition_variable idle_;
-  std::deque<Item> queue_;
   bool busy_ = false;
   bool stop_ = false;
+  bool queued_ = false;   // offer() since the worker last looked
+  bool ready_ = false;    // the output says its receiver is back
+  bool retrying_ = false;
   std::uint64_t sent_ = 0;
   std::uint64_t failed_ = 0;
-  std::uint64_t dropped_ = 0;
-  std::thread thread_;  // last: starts once everything above exists
+  std::uint64_t retries_ = 0;
+  std::thread thread_;  // started last, in the constructor's body
 };
 
 // --- set ---------------------------------------------------------------------
@@ -151,27 +317,28 @@ class SinkSet::Worker {
 SinkSet::SinkSet() = default;
 SinkSet::~SinkSet() = default;
 
-void SinkSet::add(std::string id, std::string kind, std::unique_ptr<AlarmOutput> output,
-                  std::size_t queue_size, std::vector<std::string> rules) {
-  workers_.push_back(std::make_unique<Worker>(std::move(id), std::move(kind), std::move(output),
-                                              queue_size, std::move(rules)));
+void SinkSet::add(std::string id, std::string kind, std::unique_ptr<AlarmOutput> output, Options options) {
+  workers_.push_back(
+      std::make_unique<Worker>(std::move(id), std::move(kind), std::move(output), std::move(options)));
 }
 
-void SinkSet::publish(const msg::Alarm& alarm) {
-  std::shared_ptr<const msg::Alarm> shared;
-  std::shared_ptr<const std::string> json;
-  for (auto& w : workers_) {
-    if (!w->accepts(alarm.rule_id())) continue;
-    if (!shared) {
-      shared = std::make_shared<const msg::Alarm>(alarm);
-      json = std::make_shared<const std::string>(alarmJson(alarm));
-    }
-    w->offer(shared, json);
-  }
-}
+void SinkSet::publish(const msg::Alarm& alarm) { publish(std::vector<msg::Alarm>{alarm}); }
 
 void SinkSet::publish(const std::vector<msg::Alarm>& alarms) {
-  for (const msg::Alarm& a : alarms) publish(a);
+  std::vector<std::shared_ptr<const msg::Alarm>> keyed;
+  for (const msg::Alarm& a : alarms) {
+    auto k = std::make_shared<msg::Alarm>(a);
+    k->set_idempotency_key(idempotencyKey(a));
+    keyed.push_back(std::move(k));
+  }
+  // One offer per sink per step: an outbox syncs once for all of them.
+  std::vector<std::shared_ptr<const msg::Alarm>> mine;
+  for (auto& w : workers_) {
+    mine.clear();
+    for (const auto& a : keyed)
+      if (w->accepts(a->rule_id())) mine.push_back(a);
+    if (!mine.empty()) w->offer(mine);
+  }
 }
 
 std::vector<SinkCounters> SinkSet::counters() const {
@@ -198,22 +365,20 @@ class LogOutput final : public AlarmOutput {
  public:
   explicit LogOutput(std::function<void(const msg::Alarm&, const std::string&)> writer)
       : writer_(std::move(writer)) {}
-  bool deliver(const msg::Alarm& alarm, const std::string&) override {
+  Delivery deliver(const msg::Alarm& alarm, const std::string&) override {
     writer_(alarm, alarmLogLine(alarm));
-    return true;
+    return Delivery::Sent;
   }
 
  private:
   std::function<void(const msg::Alarm&, const std::string&)> writer_;
 };
 
-// Appends and flushes one line per alarm. When the file is moved away or
-// deleted (log rotation), the next alarm opens a new one at the path.
 // One alarm per line, appended with one write() and synced (fdatasync)
 // before it counts as sent: a crash right after leaves it on disk. A write
 // that could not finish (a full disk, a file size limit) is cut back to
 // where it began, so no half line stays for the next one to be glued to,
-// and counts as failed. A file rotated away (renamed or removed) is opened
+// and is tried again (from the outbox). A file rotated away (renamed or removed) is opened
 // again under its name.
 class JsonlOutput final : public AlarmOutput {
  public:
@@ -221,12 +386,12 @@ class JsonlOutput final : public AlarmOutput {
   ~JsonlOutput() override {
     if (fd_ >= 0) ::close(fd_);
   }
-  bool deliver(const msg::Alarm&, const std::string& json) override {
+  Delivery deliver(const msg::Alarm&, const std::string& json) override {
     struct stat now {};
     if (fd_ < 0 || stat(path_.c_str(), &now) != 0 || now.st_ino != ino_ || now.st_dev != dev_) {
       if (fd_ >= 0) ::close(fd_);
       fd_ = openForAppend(path_);
-      if (fd_ < 0) return false;
+      if (fd_ < 0) return Delivery::Retry;
       remember();
     }
     line_.assign(json);
@@ -241,11 +406,11 @@ class JsonlOutput final : public AlarmOutput {
         struct stat now_size {};
         if (done > 0 && fstat(fd_, &now_size) == 0)
           (void)::ftruncate(fd_, now_size.st_size - static_cast<off_t>(done));
-        return false;
+        return Delivery::Retry;
       }
       done += static_cast<std::size_t>(n);
     }
-    return ::fdatasync(fd_) == 0;
+    return ::fdatasync(fd_) == 0 ? Delivery::Sent : Delivery::Retry;
   }
 
   static int openForAppend(const std::string& path) {
@@ -288,17 +453,35 @@ std::unique_ptr<AlarmOutput> makeJsonlOutput(const std::string& path, std::strin
   return std::make_unique<JsonlOutput>(path, fd);
 }
 
+namespace {
+
+std::string hostName() {
+  char name[256] = {};
+  if (gethostname(name, sizeof name - 1) != 0 || !name[0]) return "host";
+  return name;
+}
+
+std::filesystem::path outboxDir(const config::Sink& s, const std::string& id, const SinkEnvironment& env) {
+  const std::filesystem::path dir = s.outbox().dir();
+  if (dir.is_absolute()) return dir;
+  return env.data_dir / (dir.empty() ? std::filesystem::path("outbox") / id : dir);
+}
+
+}  // namespace
+
 SinkSetOrErrors SinkSet::create(const google::protobuf::RepeatedPtrField<config::Sink>& sinks,
                                 const SinkEnvironment& env) {
   SinkSetOrErrors result;
   auto set = std::make_unique<SinkSet>();
   std::set<std::string> ids;
+  std::set<std::filesystem::path> dirs;
   for (int i = 0; i < sinks.size(); ++i) {
     const config::Sink& s = sinks.Get(i);
     const std::string field = "sinks[" + std::to_string(i) + "]";
     std::string kind;
     std::string error;
     std::unique_ptr<AlarmOutput> output;
+    const std::string id_or_index = s.id().empty() ? std::to_string(i) : s.id();
     switch (s.kind_case()) {
       case config::Sink::kLog:
         kind = "log";
@@ -316,11 +499,18 @@ SinkSetOrErrors SinkSet::create(const google::protobuf::RepeatedPtrField<config:
       case config::Sink::kWebhook:
         kind = "webhook";
         output = makeWebhookOutput(s.webhook(), &error);
+        if (s.webhook().has_retries() || s.webhook().has_backoff_s()) {
+          result.warnings.push_back(field + ".webhook: retries and backoff_s are no longer used: the outbox "
+                                    "tries again until delivered (outbox.retry_s, outbox.retry_max_s)");
+        }
         break;
-      case config::Sink::kMqtt:
+      case config::Sink::kMqtt: {
         kind = "mqtt";
-        output = makeMqttOutput(s.mqtt(), &error);
+        config::MqttSink mqtt = s.mqtt();
+        if (mqtt.client_id().empty()) mqtt.set_client_id("panoptes-" + hostName() + "-" + id_or_index);
+        output = makeMqttOutput(mqtt, &error);
         break;
+      }
       case config::Sink::kCommand:
         kind = "command";
         output = makeCommandOutput(s.command(), &error);
@@ -338,10 +528,41 @@ SinkSetOrErrors SinkSet::create(const google::protobuf::RepeatedPtrField<config:
       result.errors.push_back(field + (kind.empty() ? "" : "." + kind) + ": " + error);
       continue;
     }
-    if (result.errors.empty()) {
-      set->add(id, kind, std::move(output), s.queue_size(),
-               std::vector<std::string>(s.rules().begin(), s.rules().end()));
+    Options options;
+    options.rules.assign(s.rules().begin(), s.rules().end());
+    options.queue_size = s.queue_size();
+    options.problem = env.problem;
+    const config::SinkOutbox& ob = s.outbox();
+    options.retry_s = ob.retry_s();
+    options.retry_max_s = ob.retry_max_s();
+    if (!(ob.retry_s() > 0) || ob.retry_max_s() < ob.retry_s()) {
+      result.errors.push_back(field + ".outbox.retry_s: must be > 0 and at most retry_max_s");
+      continue;
     }
+    if (kind != "log") {
+      if (env.data_dir.empty() && !std::filesystem::path(ob.dir()).is_absolute()) {
+        result.errors.push_back(field + ".outbox.dir: no data folder to put the outbox in");
+        continue;
+      }
+      const std::filesystem::path dir = outboxDir(s, id, env).lexically_normal();
+      if (!dirs.insert(dir).second) {
+        result.errors.push_back(field + ".outbox.dir: '" + dir.string() + "' is another sink's outbox too");
+        continue;
+      }
+      if (!result.errors.empty()) continue;  // nothing opened once the config is bad
+      OutboxOptions o;
+      o.dir = dir;
+      o.max_bytes = ob.max_bytes();
+      o.max_age_s = ob.max_age_s();
+      o.log = env.problem;
+      std::string why;
+      options.outbox = Outbox::open(std::move(o), &why);
+      if (!options.outbox) {
+        result.errors.push_back(field + ".outbox: " + why);
+        continue;
+      }
+    }
+    if (result.errors.empty()) set->add(id, kind, std::move(output), std::move(options));
   }
   if (result.errors.empty()) result.sinks = std::move(set);
   return result;

@@ -341,9 +341,29 @@ void checkAlarmRules(const Site& site, const Locations& where, Diagnostics* erro
   }
 }
 
+// A sink's outbox (rules.proto, SinkOutbox); the folder itself is opened,
+// and refused with its reason, when the alarm node starts.
+void checkSinkOutbox(Checker& c, const std::string& p, const Sink& s, std::set<std::string>& dirs) {
+  if (!s.has_outbox()) return;
+  const std::string o = p + ".outbox";
+  if (s.kind_case() == Sink::kLog) {
+    c.error(o, "a log sink has no outbox (it writes to the node's log at once)");
+    return;
+  }
+  const SinkOutbox& ob = s.outbox();
+  if (ob.max_bytes() < 4096) c.error(o + ".max_bytes", "must be at least 4096 (is " + std::to_string(ob.max_bytes()) + ")");
+  c.finiteNonNegative(o + ".max_age_s", ob.max_age_s());
+  c.finitePositive(o + ".retry_s", ob.retry_s());
+  c.finitePositive(o + ".retry_max_s", ob.retry_max_s());
+  if (ob.retry_max_s() < ob.retry_s())
+    c.error(o + ".retry_max_s", "must be at least retry_s (" + Checker::fmt(ob.retry_s()) + ")");
+  if (!ob.dir().empty() && !dirs.insert(ob.dir()).second)
+    c.error(o + ".dir", "'" + ob.dir() + "' is another sink's outbox too");
+}
+
 void checkSite(const Site& site, const Locations& where, Diagnostics* errors) {
   Checker c(where, errors);
-  std::set<std::string> cam_ids, sink_ids;
+  std::set<std::string> cam_ids, sink_ids, outbox_dirs;
 
   if (site.has_area_min_x() || site.has_area_max_x()) {
     if (!(site.area_max_x() > site.area_min_x())) c.error("area_max_x", "must be greater than area_min_x");
@@ -392,6 +412,7 @@ void checkSite(const Site& site, const Locations& where, Diagnostics* errors) {
         break;
     }
     if (s.queue_size() == 0) c.error(p + ".queue_size", "must be at least 1");
+    checkSinkOutbox(c, p, s, outbox_dirs);
     for (int k = 0; k < s.rules_size(); ++k)
       if (!rule_ids.count(s.rules(k))) c.error(idx(p + ".rules", k), "unknown rule '" + s.rules(k) + "'");
   }

@@ -1,6 +1,8 @@
 // Command hook: runs argv with the alarm JSON on its standard input, its
 // standard output to /dev/null; killed (its whole process group) once
 // timeout_s has passed, so a hanging hook costs at most timeout_s.
+// Exit 0: delivered; exit 75 (EX_TEMPFAIL), killed or timed out: tried
+// again; any other exit, or a program that does not start: refused.
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -29,15 +31,15 @@ class CommandOutput final : public AlarmOutput {
         timeout_(std::chrono::duration_cast<Clock::duration>(
             std::chrono::duration<double>(config.timeout_s()))) {}
 
-  bool deliver(const msg::Alarm&, const std::string& json) override {
+  Delivery deliver(const msg::Alarm&, const std::string& json) override {
     const auto deadline = Clock::now() + timeout_;
     int in[2];
-    if (pipe2(in, O_CLOEXEC) != 0) return false;
+    if (pipe2(in, O_CLOEXEC) != 0) return Delivery::Retry;
     const pid_t pid = spawn(in[0]);
     close(in[0]);
     if (pid <= 0) {
       close(in[1]);
-      return false;
+      return Delivery::Rejected;
     }
     feed(in[1], json, deadline);
     close(in[1]);
@@ -105,20 +107,26 @@ class CommandOutput final : public AlarmOutput {
   }
 
   // Waits for the hook until the deadline, then kills its process group.
-  bool reap(pid_t pid, Clock::time_point deadline) const {
+  Delivery reap(pid_t pid, Clock::time_point deadline) const {
     int status = 0;
     while (true) {
       const pid_t r = waitpid(pid, &status, WNOHANG);
-      if (r == pid) return WIFEXITED(status) && WEXITSTATUS(status) == 0;
-      if (r < 0 && errno != EINTR) return false;
+      if (r == pid) {
+        if (!WIFEXITED(status)) return Delivery::Retry;  // a signal
+        if (WEXITSTATUS(status) == 0) return Delivery::Sent;
+        return WEXITSTATUS(status) == kTempFail ? Delivery::Retry : Delivery::Rejected;
+      }
+      if (r < 0 && errno != EINTR) return Delivery::Retry;
       if (Clock::now() >= deadline || cancelled_) break;
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
     kill(-pid, SIGKILL);
     while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
     }
-    return false;
+    return Delivery::Retry;
   }
+
+  static constexpr int kTempFail = 75;  // EX_TEMPFAIL
 
   std::vector<std::string> argv_;
   const Clock::duration timeout_;

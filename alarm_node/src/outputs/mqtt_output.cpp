@@ -1,7 +1,10 @@
 // MQTT with libmosquitto: one topic per rule, <topic_prefix>/<rule_id>. A
 // network thread keeps the connection and reconnects with backoff; a
 // delivery waits (up to timeout_s) for a connection and for the broker's
-// acknowledgement of the message.
+// acknowledgement of the message, else it is tried again from the outbox.
+// A persistent session (clean_session false, a fixed client id) and a
+// retained status: "online" once connected, "offline" as the last will
+// and at a clean stop.
 #include <mosquitto.h>
 #include <pthread.h>
 #include <signal.h>
@@ -19,8 +22,12 @@ namespace {
 
 class MqttOutput final : public AlarmOutput {
  public:
-  MqttOutput(const config::MqttSink& config, mosquitto* client) : config_(config), client_(client) {
+  MqttOutput(const config::MqttSink& config, mosquitto* client)
+      : config_(config),
+        client_(client),
+        status_topic_(config.status_topic().empty() ? config.topic_prefix() + "/status" : config.status_topic()) {
     mosquitto_user_data_set(client_, this);
+    mosquitto_will_set(client_, status_topic_.c_str(), 7, "offline", 1, true);
     mosquitto_connect_callback_set(client_, &MqttOutput::onConnect);
     mosquitto_disconnect_callback_set(client_, &MqttOutput::onDisconnect);
     mosquitto_publish_callback_set(client_, &MqttOutput::onPublish);
@@ -30,29 +37,55 @@ class MqttOutput final : public AlarmOutput {
   ~MqttOutput() override {
     cancel();
     network_.join();
+    // A clean stop: "offline" (retained) before the disconnect, which the
+    // broker does not answer with the will. Up to 0.5 s.
+    bool connected = false;
+    {
+      std::lock_guard lock(mutex_);
+      connected = connected_;
+    }
+    int mid = 0;
+    if (connected && mosquitto_publish(client_, &mid, status_topic_.c_str(), 7, "offline", 1, true) ==
+                         MOSQ_ERR_SUCCESS) {
+      const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(500);
+      while (std::chrono::steady_clock::now() < until && mosquitto_loop(client_, 50, 1) == MOSQ_ERR_SUCCESS) {
+        std::lock_guard lock(mutex_);
+        if (acked_.count(mid)) break;
+      }
+    }
     mosquitto_disconnect(client_);
+    mosquitto_loop(client_, 50, 1);
     mosquitto_destroy(client_);
   }
 
-  bool deliver(const msg::Alarm& alarm, const std::string& json) override {
+  Delivery deliver(const msg::Alarm& alarm, const std::string& json) override {
     const auto deadline = std::chrono::steady_clock::now() +
                           std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                               std::chrono::duration<double>(config_.timeout_s()));
     std::unique_lock lock(mutex_);
     if (!wake_.wait_until(lock, deadline, [&] { return connected_ || cancelled_; }) || cancelled_) {
-      return false;
+      return Delivery::Retry;
     }
     lock.unlock();
     const std::string topic = config_.topic_prefix() + "/" + alarm.rule_id();
     int mid = 0;
     const int rc = mosquitto_publish(client_, &mid, topic.c_str(), static_cast<int>(json.size()),
                                      json.data(), static_cast<int>(config_.qos()), config_.retain());
-    if (rc != MOSQ_ERR_SUCCESS) return false;
+    // A topic or payload the broker can never take; anything else (no
+    // connection, out of memory) may pass later.
+    if (rc == MOSQ_ERR_PAYLOAD_SIZE || rc == MOSQ_ERR_INVAL || rc == MOSQ_ERR_MALFORMED_UTF8) {
+      return Delivery::Rejected;
+    }
+    if (rc != MOSQ_ERR_SUCCESS) return Delivery::Retry;
     lock.lock();
     // Acknowledged (qos 1, 2) or written to the socket (qos 0).
-    const bool done = wake_.wait_until(lock, deadline, [&] { return acked_.count(mid) || cancelled_; });
-    const bool acked = acked_.erase(mid) > 0;
-    return done && acked;
+    wake_.wait_until(lock, deadline, [&] { return acked_.count(mid) || cancelled_; });
+    return acked_.erase(mid) > 0 ? Delivery::Sent : Delivery::Retry;
+  }
+
+  void onReady(std::function<void()> ready) override {
+    std::lock_guard lock(mutex_);
+    ready_ = std::move(ready);
   }
 
   void cancel() override {
@@ -100,13 +133,17 @@ class MqttOutput final : public AlarmOutput {
     }
   }
 
-  static void onConnect(mosquitto*, void* self, int rc) {
+  static void onConnect(mosquitto* client, void* self, int rc) {
     auto* me = static_cast<MqttOutput*>(self);
+    if (rc == 0) mosquitto_publish(client, nullptr, me->status_topic_.c_str(), 6, "online", 1, true);
+    std::function<void()> ready;
     {
       std::lock_guard lock(me->mutex_);
       me->connected_ = rc == 0;
+      if (rc == 0) ready = me->ready_;
     }
     me->wake_.notify_all();
+    if (ready) ready();  // the sink's worker: try now, not after its backoff
   }
   static void onDisconnect(mosquitto*, void* self, int) {
     auto* me = static_cast<MqttOutput*>(self);
@@ -124,6 +161,8 @@ class MqttOutput final : public AlarmOutput {
 
   const config::MqttSink config_;
   mosquitto* client_;
+  const std::string status_topic_;
+  std::function<void()> ready_;
   std::mutex mutex_;
   std::condition_variable wake_;
   bool connected_ = false;
@@ -152,8 +191,12 @@ std::unique_ptr<AlarmOutput> makeMqttOutput(const config::MqttSink& config, std:
     *error = "libmosquitto initialisation failed";
     return nullptr;
   }
-  mosquitto* client =
-      mosquitto_new(config.client_id().empty() ? nullptr : config.client_id().c_str(), true, nullptr);
+  if (!config.clean_session() && config.client_id().empty()) {
+    *error = "client_id: a persistent session (clean_session: false) needs a client id";
+    return nullptr;
+  }
+  mosquitto* client = mosquitto_new(config.client_id().empty() ? nullptr : config.client_id().c_str(),
+                                    config.clean_session(), nullptr);
   if (!client) {
     *error = "cannot create an MQTT client";
     return nullptr;

@@ -1,11 +1,10 @@
-// HTTP webhook: POST of the alarm JSON with libcurl, a timeout per attempt
-// and retries with exponential backoff (backoff_s, doubled each retry).
+// HTTP webhook: one POST of the alarm JSON per attempt with libcurl, its
+// idempotency key in the Idempotency-Key header, a timeout per attempt.
+// The sink's worker tries again (backoff, from the outbox).
 #include <curl/curl.h>
 
 #include <atomic>
 #include <cmath>
-#include <condition_variable>
-#include <mutex>
 
 #include "panoptes/alarm/sinks.hpp"
 
@@ -16,50 +15,37 @@ class WebhookOutput final : public AlarmOutput {
  public:
   explicit WebhookOutput(const config::WebhookSink& config) : config_(config) {}
 
-  // Retries connection errors, timeouts and 5xx; a 4xx other than 408 and
-  // 429 says the request itself is refused, so it is not repeated.
-  bool deliver(const msg::Alarm&, const std::string& json) override {
-    double backoff_s = config_.backoff_s();
-    for (std::uint32_t attempt = 0;; ++attempt) {
-      const long status = post(json);
-      if (status >= 200 && status < 300) return true;
-      const bool refused = status >= 400 && status < 500 && status != 408 && status != 429;
-      if (refused || attempt >= config_.retries() || sleepUnlessCancelled(backoff_s)) return false;
-      backoff_s *= 2;
-      ++retries_;
-    }
+  // Connection errors, timeouts, 408, 429 and 5xx are worth another
+  // attempt; another 4xx says the request itself is refused.
+  Delivery deliver(const msg::Alarm& alarm, const std::string& json) override {
+    const long status = post(alarm.idempotency_key(), json);
+    if (status >= 200 && status < 300) return Delivery::Sent;
+    const bool refused = status >= 400 && status < 500 && status != 408 && status != 429;
+    return refused ? Delivery::Rejected : Delivery::Retry;
   }
 
-  void cancel() override {
-    {
-      std::lock_guard lock(mutex_);
-      cancelled_ = true;
-    }
-    cancelled_flag_ = true;
-    wake_.notify_all();
-  }
-
-  std::uint64_t retries() const override { return retries_; }
+  void cancel() override { cancelled_ = true; }
 
  private:
-  // True when cancelled during the sleep.
-  bool sleepUnlessCancelled(double seconds) {
-    std::unique_lock lock(mutex_);
-    return wake_.wait_for(lock, std::chrono::duration<double>(seconds), [&] { return cancelled_; });
-  }
-
   static std::size_t discard(char*, std::size_t size, std::size_t n, void*) { return size * n; }
 
   // Aborts a transfer in progress when cancelled.
   static int progress(void* self, curl_off_t, curl_off_t, curl_off_t, curl_off_t) {
-    return static_cast<WebhookOutput*>(self)->cancelled_flag_.load() ? 1 : 0;
+    return static_cast<WebhookOutput*>(self)->cancelled_.load() ? 1 : 0;
   }
 
   // The HTTP status, or 0 when no response came (refused, timeout, cancel).
-  long post(const std::string& json) {
+  long post(const std::string& key, const std::string& json) {
+    if (cancelled_) return 0;
     CURL* curl = curl_easy_init();
     if (!curl) return 0;
     curl_slist* headers = curl_slist_append(nullptr, "Content-Type: application/json");
+    if (!key.empty()) {
+      std::string header = "Idempotency-Key: " + key;
+      for (char& c : header)  // no control character can end or split the header
+        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '_';
+      headers = curl_slist_append(headers, header.c_str());
+    }
     const long timeout_ms = std::lround(config_.timeout_s() * 1000);
     curl_easy_setopt(curl, CURLOPT_URL, config_.url().c_str());
     curl_easy_setopt(curl, CURLOPT_HTTPHEADER, headers);
@@ -82,11 +68,7 @@ class WebhookOutput final : public AlarmOutput {
   }
 
   const config::WebhookSink config_;
-  std::mutex mutex_;
-  std::condition_variable wake_;
-  bool cancelled_ = false;
-  std::atomic<bool> cancelled_flag_{false};
-  std::atomic<std::uint64_t> retries_{0};
+  std::atomic<bool> cancelled_{false};
 };
 
 }  // namespace
@@ -98,8 +80,8 @@ std::unique_ptr<AlarmOutput> makeWebhookOutput(const config::WebhookSink& config
     *error = "url: must start with http:// or https:// (got '" + url + "')";
     return nullptr;
   }
-  if (config.timeout_s() <= 0 || config.backoff_s() < 0) {
-    *error = "timeout_s must be > 0 and backoff_s >= 0";
+  if (config.timeout_s() <= 0) {
+    *error = "timeout_s: must be > 0";
     return nullptr;
   }
   static const CURLcode init = curl_global_init(CURL_GLOBAL_DEFAULT);

@@ -1,5 +1,6 @@
-// The sinks against real things on 127.0.0.1: an HTTP server written here,
-// a mosquitto broker started here, real processes for the command hook.
+// The sinks against real things on 127.0.0.1: an HTTP server written here
+// and cpp-httplib's, a mosquitto broker started (and restarted) here, real
+// processes for the command hook, a real full disk (a tmpfs, as root).
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <google/protobuf/text_format.h>
@@ -7,6 +8,7 @@
 #include <sys/resource.h>
 #include <csignal>
 #include <gtest/gtest.h>
+#include <httplib.h>
 #include <mosquitto.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -16,8 +18,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
+#include <map>
+#include <set>
 #include <condition_variable>
 #include <filesystem>
 #include <fstream>
@@ -88,9 +94,18 @@ int freePort() {
   return ntohs(addr.sin_port);
 }
 
-std::unique_ptr<SinkSet> sinks(const std::string& text, const SinkEnvironment& env = {}) {
+// A data folder for the outboxes of sinks made without one, kept until the
+// test program ends.
+fs::path scratchDataDir() {
+  static std::vector<std::unique_ptr<TempDir>> dirs;
+  dirs.push_back(std::make_unique<TempDir>());
+  return dirs.back()->path;
+}
+
+std::unique_ptr<SinkSet> sinks(const std::string& text, SinkEnvironment env = {}) {
   config::Site site;
   EXPECT_TRUE(google::protobuf::TextFormat::ParseFromString(text, &site)) << text;
+  if (env.data_dir.empty()) env.data_dir = scratchDataDir();
   auto made = SinkSet::create(site.sinks(), env);
   for (const auto& e : made.errors) ADD_FAILURE() << e;
   return std::move(made.sinks);
@@ -286,14 +301,24 @@ TEST(SinkJsonl, StartsANewFileWhenTheOldOneIsRotatedAway) {
   EXPECT_NE(fresh.find("\"second\""), std::string::npos);
 }
 
-TEST(SinkJsonl, AWriteThatCannotFinishLeavesNoHalfLine) {
+// Polls `done` every 10 ms for up to `ms`.
+template <class F>
+bool eventually(F done, int ms = 3000) {
+  for (int i = 0; i < ms / 10; ++i) {
+    if (done()) return true;
+    std::this_thread::sleep_for(milliseconds(10));
+  }
+  return done();
+}
+
+TEST(SinkJsonl, AWriteThatCannotFinishLeavesNoHalfLineAndIsTriedAgain) {
   // A file size limit just past the first line stands in for a full disk:
-  // the second alarm cannot be written whole. It counts as failed and the
-  // file keeps whole lines only, so the third (after the limit is lifted)
-  // starts a line of its own.
+  // the second alarm cannot be written whole. The file keeps whole lines
+  // only, and the alarm waits in the outbox (a file small enough for the
+  // limit) until the limit is lifted, then comes in order.
   TempDir dir;
   const fs::path file = dir.path / "alarms.jsonl";
-  auto set = sinks("sinks { jsonl { path: \"" + file.string() + "\" } }");
+  auto set = sinks("sinks { jsonl { path: \"" + file.string() + "\" } outbox { retry_s: 0.05 retry_max_s: 0.1 } }");
   ASSERT_TRUE(set);
   set->publish(alarm("first"));
   ASSERT_TRUE(set->waitIdle(milliseconds(2000)));
@@ -306,20 +331,21 @@ TEST(SinkJsonl, AWriteThatCannotFinishLeavesNoHalfLine) {
   limit.rlim_cur = size + 20;  // the next line is longer than 20 bytes
   ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &limit), 0);
   set->publish(alarm("second"));
-  const bool idle = set->waitIdle(milliseconds(2000));
+  const bool retried = eventually([&] { return set->counters()[0].retries >= 1; });
+  const auto cut_size = fs::file_size(file);
   setrlimit(RLIMIT_FSIZE, &old);
   std::signal(SIGXFSZ, old_handler);
-  ASSERT_TRUE(idle);
-  EXPECT_EQ(fs::file_size(file), size) << "the cut line was not taken back";
+  ASSERT_TRUE(retried);
+  EXPECT_EQ(cut_size, size) << "the cut line was not taken back";
   set->publish(alarm("third"));
-  ASSERT_TRUE(set->waitIdle(milliseconds(2000)));
+  ASSERT_TRUE(set->waitIdle(milliseconds(3000)));
   const std::vector<msg::Alarm> back = alarmsIn(file);
   std::vector<std::string> ids;
   for (const auto& a : back) ids.push_back(a.alarm_id());
-  EXPECT_EQ(ids, (std::vector<std::string>{"first", "third"}));
+  EXPECT_EQ(ids, (std::vector<std::string>{"first", "second", "third"}));
   const auto c = set->counters();
-  EXPECT_EQ(c[0].sent, 2u);
-  EXPECT_GE(c[0].failed, 1u);
+  EXPECT_EQ(c[0].sent, 3u);
+  EXPECT_EQ(c[0].failed + c[0].dropped, 0u);
 }
 
 TEST(SinkSet, ReportsEveryConfigError) {
@@ -332,7 +358,9 @@ TEST(SinkSet, ReportsEveryConfigError) {
     sinks { id: "e" mqtt { qos: 3 } }
     sinks { id: "f" jsonl { path: "/nonexistent/dir/alarms.jsonl" } }
     sinks { id: "a" command { argv: "true" } queue_size: 0 })", &site));
-  auto made = SinkSet::create(site.sinks(), {});
+  SinkEnvironment env;
+  env.data_dir = scratchDataDir();
+  auto made = SinkSet::create(site.sinks(), env);
   EXPECT_FALSE(made.ok());
   ASSERT_EQ(made.errors.size(), 8u);
   EXPECT_NE(made.errors[0].find("sinks[0].log"), std::string::npos) << made.errors[0];
@@ -369,7 +397,7 @@ TEST(SinkSet, DestroyingTheSetCancelsDeliveriesInProgress) {
                    "sinks { webhook { url: \"" + server.url() + "\" timeout_s: 10 retries: 0 } }");
   ASSERT_TRUE(set);
   set->publish(alarm("r1/t7/1"));
-  set->publish(alarm("r1/t7/2"));  // queued behind the first: dropped at shutdown
+  set->publish(alarm("r1/t7/2"));  // behind the first: stays in the outbox
   std::this_thread::sleep_for(milliseconds(200));
   const auto t0 = Clock::now();
   set.reset();
@@ -399,7 +427,7 @@ TEST(SinkWebhook, AServerErrorIsRetriedWithBackoff) {
   HttpServer server({{503, milliseconds(0)}, {500, milliseconds(0)}, {200, milliseconds(0)}});
   const auto t0 = Clock::now();
   const auto c = deliverOne("sinks { webhook { url: \"" + server.url() +
-                            "\" retries: 3 backoff_s: 0.1 } }");
+                            "\" } outbox { retry_s: 0.1 } }");
   // Two failures, backoff 0.1 s then 0.2 s: at least 0.3 s.
   EXPECT_GE(secondsSince(t0), 0.3);
   EXPECT_EQ(server.bodies().size(), 3u);
@@ -411,48 +439,81 @@ TEST(SinkWebhook, AServerErrorIsRetriedWithBackoff) {
 TEST(SinkWebhook, ARefusedRequestIsNotRetried) {
   HttpServer server({{400, milliseconds(0)}, {200, milliseconds(0)}});
   const auto c = deliverOne("sinks { webhook { url: \"" + server.url() +
-                            "\" retries: 3 backoff_s: 0.05 } }");
+                            "\" } outbox { retry_s: 0.05 } }");
   ASSERT_EQ(c.size(), 1u);
   EXPECT_EQ(c[0].failed, 1u);
   EXPECT_EQ(c[0].retries, 0u);
   EXPECT_EQ(server.bodies().size(), 1u);
 }
 
-TEST(SinkWebhook, AServerThatIsDownIsRetriedThenCountedAsFailed) {
-  const int port = freePort();  // nobody listens: connection refused
-  const auto c = deliverOne("sinks { webhook { url: \"http://127.0.0.1:" + std::to_string(port) +
-                            "/x\" retries: 2 backoff_s: 0.05 timeout_s: 1 } }");
-  ASSERT_EQ(c.size(), 1u);
-  EXPECT_EQ(c[0].sent, 0u);
-  EXPECT_EQ(c[0].failed, 1u);
-  EXPECT_EQ(c[0].retries, 2u);
+TEST(SinkWebhook, WhileTheServerIsDownAlarmsWaitOnDiskAndComeAfterARestart) {
+  // Nobody listens: the worker tries the oldest alarm again and again, the
+  // others wait in the outbox; publish() never waits for the receiver.
+  const int port = freePort();
+  SinkEnvironment env;
+  env.data_dir = scratchDataDir();
+  const std::string conf = "sinks { id: \"hook\" webhook { url: \"http://127.0.0.1:" + std::to_string(port) +
+                           "/alarms\" timeout_s: 1 } outbox { retry_s: 0.05 retry_max_s: 0.2 } }";
+  {
+    auto set = sinks(conf, env);
+    ASSERT_TRUE(set);
+    const auto t0 = Clock::now();
+    for (int i = 0; i < 3; ++i) set->publish(alarm("r1/t7/" + std::to_string(i)));
+    EXPECT_LT(secondsSince(t0), 0.5);
+    ASSERT_TRUE(eventually([&] { return set->counters()[0].retries >= 3; }));
+    const auto c = set->counters()[0];
+    EXPECT_EQ(c.sent + c.failed + c.dropped, 0u);
+    EXPECT_EQ(c.queue_depth, 3u);
+    EXPECT_TRUE(c.retrying);
+    EXPECT_GT(c.outbox_bytes, 0u);
+  }  // the node stops with the three still undelivered
+  EXPECT_TRUE(fs::exists(env.data_dir / "outbox" / "hook"));
+  // A restart with the receiver up: all three, in order, each with its key.
+  httplib::Server server;
+  std::mutex m;
+  std::vector<std::string> keys;
+  server.Post("/alarms", [&](const httplib::Request& req, httplib::Response& res) {
+    std::lock_guard lock(m);
+    keys.push_back(req.get_header_value("Idempotency-Key"));
+    res.status = 200;
+  });
+  ASSERT_TRUE(server.bind_to_port("127.0.0.1", port));
+  std::thread serving([&] { server.listen_after_bind(); });
+  auto set = sinks(conf, env);
+  ASSERT_TRUE(set);
+  EXPECT_TRUE(set->waitIdle(milliseconds(5000)));
+  server.stop();
+  serving.join();
+  EXPECT_EQ(set->counters()[0].replayed, 3u);
+  EXPECT_EQ(set->counters()[0].sent, 3u);
+  std::lock_guard lock(m);
+  EXPECT_EQ(keys, (std::vector<std::string>{"r1/t7/0/RAISED", "r1/t7/1/RAISED", "r1/t7/2/RAISED"}));
 }
 
 TEST(SinkWebhook, ASlowServerTimesOutAndDoesNotDelayOtherSinks) {
-  // The server answers after 3 s; the webhook gives up after 0.3 s, twice.
+  // The server answers after 3 s; the webhook gives up after 0.3 s and
+  // tries again.
   HttpServer server({{200, milliseconds(3000)}, {200, milliseconds(3000)}});
   TempDir dir;
   auto set = sinks("sinks { webhook { url: \"" + server.url() +
-                   "\" timeout_s: 0.3 retries: 1 backoff_s: 0.05 } }"
+                   "\" timeout_s: 0.3 } outbox { retry_s: 0.05 } }"
                    "sinks { jsonl { path: \"" + (dir.path / "a.jsonl").string() + "\" } }");
   ASSERT_TRUE(set);
   const auto t0 = Clock::now();
   set->publish(alarm("r1/t7/1"));
-  // publish() only enqueues: below the webhook's 300 ms timeout (200 ms
-  // leaves room for a loaded machine; a blocking publish would take >= 300).
+  // publish() only writes the outboxes: below the webhook's 300 ms timeout
+  // (200 ms leaves room for a loaded machine; a blocking publish would
+  // take >= 300).
   EXPECT_LT(secondsSince(t0), 0.2);
   // The file sink is done while the webhook is still waiting.
-  for (int i = 0; i < 100 && set->counters()[1].sent == 0; ++i) std::this_thread::sleep_for(milliseconds(5));
-  EXPECT_EQ(set->counters()[1].sent, 1u);
+  ASSERT_TRUE(eventually([&] { return set->counters()[1].sent == 1; }, 1000));
   EXPECT_EQ(set->counters()[0].sent + set->counters()[0].failed, 0u);
-  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  ASSERT_TRUE(eventually([&] { return set->counters()[0].retries >= 1; }, 2000));
   const double took = secondsSince(t0);
-  const auto c = set->counters()[0];
-  EXPECT_EQ(c.failed, 1u);
-  EXPECT_EQ(c.retries, 1u);
-  // 2 x 0.3 s timeouts + 0.05 s backoff; well under the server's 3 s.
-  EXPECT_GE(took, 0.6);
+  // A 0.3 s timeout, well under the server's 3 s.
+  EXPECT_GE(took, 0.3);
   EXPECT_LT(took, 2.0);
+  EXPECT_EQ(set->counters()[0].sent, 0u);
 }
 
 // --- command hook ---------------------------------------------------------------------
@@ -463,7 +524,9 @@ TEST(SinkCommand, TheHookGetsTheAlarmJsonOnItsInput) {
   const auto c = deliverOne("sinks { command { argv: \"/bin/sh\" argv: \"-c\" argv: \"cat > " +
                             out.string() + "\" } }");
   ASSERT_EQ(c.size(), 1u);
-  EXPECT_EQ(readAll(out), alarmJson(alarm("r1/t7/1")));
+  msg::Alarm expected = alarm("r1/t7/1");
+  expected.set_idempotency_key("r1/t7/1/RAISED");
+  EXPECT_EQ(readAll(out), alarmJson(expected));
   EXPECT_EQ(c[0].sent, 1u);
 }
 
@@ -484,30 +547,45 @@ bool processGone(pid_t pid) {
   return state == "Z";
 }
 
-TEST(SinkCommand, AHangingHookIsKilledAtTheTimeout) {
+TEST(SinkCommand, AHangingHookIsKilledAtTheTimeoutAndTriedAgain) {
   TempDir dir;
   const fs::path pidfile = dir.path / "pid";
   // The shell starts `sleep 30` in the background (same process group),
   // writes its pid and waits.
   const auto t0 = Clock::now();
-  const auto c = deliverOne("sinks { command { argv: \"/bin/sh\" argv: \"-c\" argv: \"sleep 30 & echo $! > " +
-                            pidfile.string() + "; wait\" timeout_s: 0.5 } }");
+  auto set = sinks("sinks { command { argv: \"/bin/sh\" argv: \"-c\" argv: \"sleep 30 & echo $! > " +
+                   pidfile.string() + "; wait\" timeout_s: 0.5 } outbox { retry_s: 5 retry_max_s: 5 } }");
+  ASSERT_TRUE(set);
+  set->publish(alarm("r1/t7/1"));
+  ASSERT_TRUE(eventually([&] { return set->counters()[0].retries >= 1; }));
   const double took = secondsSince(t0);
-  ASSERT_EQ(c.size(), 1u);
   EXPECT_GE(took, 0.5);
   EXPECT_LT(took, 2.0);  // the timeout plus process start and kill on a busy machine
-  EXPECT_EQ(c[0].failed, 1u);
+  EXPECT_EQ(set->counters()[0].failed, 0u);
   const pid_t sleeper = static_cast<pid_t>(std::stol(readAll(pidfile)));
-  bool gone = false;
-  for (int i = 0; i < 100 && !(gone = processGone(sleeper)); ++i) {
-    std::this_thread::sleep_for(milliseconds(10));
-  }
-  EXPECT_TRUE(gone) << "sleep " << sleeper << " outlived the hook's timeout";
+  EXPECT_TRUE(eventually([&] { return processGone(sleeper); }, 1000))
+      << "sleep " << sleeper << " outlived the hook's timeout";
 }
 
-TEST(SinkQueue, AFullQueueDropsAndCountsInsteadOfBlocking) {
-  // Each delivery takes 0.3 s; the queue holds 2.
-  auto set = sinks(R"(sinks { command { argv: "sleep" argv: "0.3" } queue_size: 2 })");
+TEST(SinkCommand, ExitTempFailIsTriedAgain) {
+  TempDir dir;
+  const fs::path tries = dir.path / "tries";
+  // Exits 75 (EX_TEMPFAIL) twice, then 0.
+  auto set = sinks("sinks { command { argv: \"/bin/sh\" argv: \"-c\" argv: \"echo x >> " + tries.string() +
+                   "; [ $(wc -l < " + tries.string() + ") -ge 3 ] || exit 75\" } outbox { retry_s: 0.05 } }");
+  ASSERT_TRUE(set);
+  set->publish(alarm("r1/t7/1"));
+  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  const auto c = set->counters()[0];
+  EXPECT_EQ(c.sent, 1u);
+  EXPECT_EQ(c.retries, 2u);
+}
+
+TEST(SinkQueue, AFullLogQueueDropsAndCountsInsteadOfBlocking) {
+  // The log sink (no outbox): each line takes 0.3 s; the queue holds 2.
+  SinkEnvironment env;
+  env.log = [](const msg::Alarm&, const std::string&) { std::this_thread::sleep_for(milliseconds(300)); };
+  auto set = sinks(R"(sinks { log {} queue_size: 2 })", env);
   ASSERT_TRUE(set);
   const auto t0 = Clock::now();
   for (int i = 0; i < 10; ++i) set->publish(alarm("r1/t7/" + std::to_string(i)));
@@ -529,13 +607,18 @@ TEST(SinkQueue, AFullQueueDropsAndCountsInsteadOfBlocking) {
 
 constexpr const char* kMosquitto = "/usr/sbin/mosquitto";
 
-// A mosquitto broker on 127.0.0.1:port, started and killed by the test.
+// A mosquitto broker on 127.0.0.1:port, started and stopped (SIGTERM) by
+// the test. Persistent: it keeps its sessions in `dir` across a restart.
 class Broker {
  public:
-  Broker(const fs::path& dir, int port) : port_(port) {
+  Broker(const fs::path& dir, int port, bool persistent = false) : port_(port) {
+    // Started as root, mosquitto runs as its own user: it must be able to
+    // write its database here.
+    if (persistent) fs::permissions(dir, fs::perms::all, fs::perm_options::add);
     const fs::path conf = dir / ("mosquitto_" + std::to_string(port) + ".conf");
     std::ofstream(conf) << "listener " << port << " 127.0.0.1\nallow_anonymous true\n"
-                        << "persistence false\n";
+                        << (persistent ? "persistence true\npersistence_location " + dir.string() + "/\n"
+                                       : std::string("persistence false\n"));
     std::string prog = kMosquitto;
     std::string flag = "-c";
     std::string conf_s = conf.string();
@@ -574,12 +657,15 @@ class Broker {
   pid_t pid_ = -1;
 };
 
-// A libmosquitto subscriber that collects (topic, payload).
+// A libmosquitto subscriber that collects (topic, payload). With a client
+// id, a persistent session (QoS 1): across a broker restart it reconnects
+// (libmosquitto's loop thread) and gets what was published meanwhile.
 class Subscriber {
  public:
-  Subscriber(int port, const std::string& pattern) {
+  Subscriber(int port, const std::string& pattern, const std::string& client_id = "") {
     mosquitto_lib_init();
-    client_ = mosquitto_new(nullptr, true, this);
+    client_ = mosquitto_new(client_id.empty() ? nullptr : client_id.c_str(), client_id.empty(), this);
+    mosquitto_reconnect_delay_set(client_, 1, 1, false);
     mosquitto_message_callback_set(client_, [](mosquitto*, void* self, const mosquitto_message* m) {
       auto* me = static_cast<Subscriber*>(self);
       std::lock_guard lock(me->mutex_);
@@ -607,10 +693,30 @@ class Subscriber {
     std::unique_lock lock(mutex_);
     return connected_ && cv_.wait_for(lock, std::chrono::seconds(5), [&] { return subscribed_; });
   }
-  std::vector<std::pair<std::string, std::string>> waitFor(std::size_t n) {
+  std::vector<std::pair<std::string, std::string>> waitFor(std::size_t n, int seconds = 5) {
     std::unique_lock lock(mutex_);
-    cv_.wait_for(lock, std::chrono::seconds(5), [&] { return messages_.size() >= n; });
+    cv_.wait_for(lock, std::chrono::seconds(seconds), [&] { return messages_.size() >= n; });
     return messages_;
+  }
+  // The messages of topics under `prefix` whose payload is an alarm, waiting
+  // up to `seconds` for those of `ids` to have come.
+  std::vector<msg::Alarm> alarmsFor(const std::string& prefix, const std::set<std::string>& ids, int seconds) {
+    const auto until = Clock::now() + std::chrono::seconds(seconds);
+    for (;;) {
+      std::vector<msg::Alarm> out;
+      std::set<std::string> seen;
+      {
+        std::lock_guard lock(mutex_);
+        for (const auto& [topic, payload] : messages_) {
+          msg::Alarm a;
+          if (topic.rfind(prefix, 0) != 0 || !google::protobuf::util::JsonStringToMessage(payload, &a).ok()) continue;
+          seen.insert(a.alarm_id());
+          out.push_back(a);
+        }
+      }
+      if (std::includes(seen.begin(), seen.end(), ids.begin(), ids.end()) || Clock::now() > until) return out;
+      std::this_thread::sleep_for(milliseconds(20));
+    }
   }
 
  private:
@@ -636,38 +742,247 @@ TEST(SinkMqtt, PublishesEachAlarmOnItsRuleTopic) {
   set->publish({alarm("r1/t7/1", "r1"), alarm("door/t3/2", "door")});
   ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
   EXPECT_EQ(set->counters()[0].sent, 2u);
-  auto got = sub.waitFor(2);
-  ASSERT_EQ(got.size(), 2u);
-  EXPECT_EQ(got[0].first, "site/alarms/r1");
-  EXPECT_EQ(got[1].first, "site/alarms/door");
+  auto got = sub.waitFor(3);  // "online" on site/alarms/status, then the two
+  ASSERT_EQ(got.size(), 3u);
+  EXPECT_EQ(got[0], std::make_pair(std::string("site/alarms/status"), std::string("online")));
+  EXPECT_EQ(got[1].first, "site/alarms/r1");
+  EXPECT_EQ(got[2].first, "site/alarms/door");
   msg::Alarm back;
-  ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(got[1].second, &back).ok());
+  ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(got[2].second, &back).ok());
   EXPECT_EQ(back.alarm_id(), "door/t3/2");
+  EXPECT_EQ(back.idempotency_key(), "door/t3/2/RAISED");
 }
 
-TEST(SinkMqtt, ABrokerThatIsDownFailsThenTheSinkReconnects) {
+TEST(SinkMqtt, ABrokerThatIsDownHoldsTheAlarmUntilItComes) {
   if (!fs::exists(kMosquitto)) GTEST_SKIP() << kMosquitto << " missing (Debian package mosquitto)";
   TempDir dir;
   const int port = freePort();
   auto set = sinks("sinks { mqtt { port: " + std::to_string(port) +
-                   " topic_prefix: \"p\" timeout_s: 0.5 } }");
+                   " topic_prefix: \"p\" timeout_s: 0.5 } outbox { retry_s: 0.1 retry_max_s: 10 } }");
   ASSERT_TRUE(set);
   set->publish(alarm("r1/t7/1"));
-  ASSERT_TRUE(set->waitIdle(milliseconds(3000)));
-  EXPECT_EQ(set->counters()[0].failed, 1u);
+  ASSERT_TRUE(eventually([&] { return set->counters()[0].retries >= 1; }));
+  EXPECT_EQ(set->counters()[0].failed, 0u);
   // Now the broker comes up; the sink's network thread reconnects (backoff
-  // 0.5 s doubling, at most 10 s), so offer a fresh alarm until one is sent
-  // (each waits up to timeout_s = 0.5 s; at most 30 tries).
+  // 0.5 s doubling, at most 10 s) and the connection wakes the worker, so
+  // the waiting alarm goes out without waiting for the worker's backoff.
   Broker broker(dir.path, port);
   ASSERT_TRUE(broker.waitListening());
   Subscriber sub(port, "p/#");
   ASSERT_TRUE(sub.waitSubscribed());
-  for (int i = 0; i < 30 && set->counters()[0].sent == 0; ++i) {
-    set->publish(alarm("r1/t7/retry" + std::to_string(i)));
-    set->waitIdle(milliseconds(2000));
-  }
-  EXPECT_GE(set->counters()[0].sent, 1u);
+  EXPECT_TRUE(set->waitIdle(milliseconds(15000)));
+  EXPECT_EQ(set->counters()[0].sent, 1u);
   EXPECT_FALSE(sub.waitFor(1).empty());
+}
+
+TEST(SinkMqtt, TheStatusTopicSaysOnlineThenOfflineAtACleanStop) {
+  if (!fs::exists(kMosquitto)) GTEST_SKIP() << kMosquitto << " missing (Debian package mosquitto)";
+  TempDir dir;
+  const int port = freePort();
+  Broker broker(dir.path, port);
+  ASSERT_TRUE(broker.waitListening());
+  Subscriber sub(port, "site/status");
+  ASSERT_TRUE(sub.waitSubscribed());
+  {
+    auto set = sinks("sinks { id: \"mq\" mqtt { port: " + std::to_string(port) + " topic_prefix: \"site\" } }");
+    ASSERT_TRUE(set);
+    auto got = sub.waitFor(1);
+    ASSERT_EQ(got.size(), 1u);
+    EXPECT_EQ(got[0], std::make_pair(std::string("site/status"), std::string("online")));
+  }  // a clean stop says offline itself
+  auto got = sub.waitFor(2);
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[1].second, "offline");
+}
+
+// --- outages: every alarm arrives, in order per alarm, duplicates with one key ---
+
+// Alarm `n` of the outage tests: alarms a0..a4, each RAISED, UPDATED, CLEARED.
+msg::Alarm outageAlarm(int n) {
+  msg::Alarm a = alarm("a" + std::to_string(n % 5), "r1");
+  a.set_state(n / 5 == 0 ? msg::RAISED : n / 5 == 1 ? msg::UPDATED : msg::CLEARED);
+  if (a.state() == msg::UPDATED) a.set_update_count(1);
+  return a;
+}
+
+// Every alarm of the 15 came, and per alarm the states in order (after
+// dropping repeats of a key, which must be the same alarm state).
+void expectAllInOrder(const std::vector<msg::Alarm>& got, const std::string& where) {
+  std::map<std::string, std::vector<msg::AlarmState>> states;
+  std::map<std::string, msg::AlarmState> by_key;
+  for (const auto& a : got) {
+    ASSERT_FALSE(a.idempotency_key().empty()) << where;
+    const auto [it, fresh] = by_key.emplace(a.idempotency_key(), a.state());
+    if (!fresh) {
+      EXPECT_EQ(it->second, a.state()) << where << ": key " << a.idempotency_key() << " on two states";
+      continue;
+    }
+    states[a.alarm_id()].push_back(a.state());
+  }
+  ASSERT_EQ(states.size(), 5u) << where;
+  for (const auto& [id, s] : states) {
+    EXPECT_EQ(s, (std::vector<msg::AlarmState>{msg::RAISED, msg::UPDATED, msg::CLEARED})) << where << ": " << id;
+  }
+}
+
+TEST(SinkOutage, EveryAlarmReachesMqttAcrossABrokerRestart) {
+  if (!fs::exists(kMosquitto)) GTEST_SKIP() << kMosquitto << " missing (Debian package mosquitto)";
+  TempDir dir;
+  const int port = freePort();
+  auto broker = std::make_unique<Broker>(dir.path, port, true);
+  ASSERT_TRUE(broker->waitListening());
+  Subscriber sub(port, "site/alarms/#", "outage-subscriber");
+  ASSERT_TRUE(sub.waitSubscribed());
+  auto set = sinks("sinks { id: \"mq\" mqtt { port: " + std::to_string(port) +
+                   " topic_prefix: \"site/alarms\" timeout_s: 0.5 } outbox { retry_s: 0.1 retry_max_s: 1 } }");
+  ASSERT_TRUE(set);
+  for (int n = 0; n < 5; ++n) set->publish(outageAlarm(n));  // RAISED, broker up
+  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  broker.reset();  // SIGTERM: the broker saves its sessions and stops
+  const auto down = Clock::now();
+  for (int n = 5; n < 15; ++n) {  // UPDATED and CLEARED while it is down, for 3 s
+    set->publish(outageAlarm(n));
+    std::this_thread::sleep_for(milliseconds(300));
+  }
+  EXPECT_EQ(set->counters()[0].sent, 5u);
+  EXPECT_GE(set->counters()[0].queue_depth, 9u);
+  EXPECT_TRUE(set->counters()[0].retrying);
+  broker = std::make_unique<Broker>(dir.path, port, true);
+  ASSERT_TRUE(broker->waitListening());
+  const auto up = Clock::now();
+  ASSERT_TRUE(set->waitIdle(milliseconds(15000)));
+  const double resumed_s = secondsSince(up);
+  std::set<std::string> ids{"a0", "a1", "a2", "a3", "a4"};
+  const auto got = sub.alarmsFor("site/alarms/", ids, 10);
+  std::size_t cleared = 0;
+  for (const auto& a : got) cleared += a.state() == msg::CLEARED;
+  for (int i = 0; i < 200 && cleared < 5; ++i) {  // the subscriber's own reconnect may lag
+    std::this_thread::sleep_for(milliseconds(50));
+    cleared = 0;
+    for (const auto& a : sub.alarmsFor("site/alarms/", ids, 0)) cleared += a.state() == msg::CLEARED;
+  }
+  expectAllInOrder(sub.alarmsFor("site/alarms/", ids, 0), "mqtt");
+  if (HasFailure()) std::printf("mosquitto.log:\n%s\n", readAll(dir.path / "mosquitto.log").c_str());
+  const auto c = set->counters()[0];
+  EXPECT_GE(c.sent, 15u);
+  EXPECT_EQ(c.failed + c.dropped + c.expired, 0u);
+  std::printf("[ measured ] mqtt: broker down %.1f s, 15 alarms, %zu messages at the subscriber, %llu retries, "
+              "outbox drained %.2f s after the broker was back\n",
+              std::chrono::duration<double>(up - down).count(), sub.alarmsFor("site/alarms/", ids, 0).size(),
+              static_cast<unsigned long long>(c.retries), resumed_s);
+}
+
+TEST(SinkOutage, EveryAlarmReachesTheWebhookAcrossAnOutage) {
+  const int port = freePort();
+  std::mutex m;
+  std::vector<msg::Alarm> got;
+  std::vector<std::string> header_keys;
+  auto serve = [&](httplib::Server& server) {
+    server.Post("/alarms", [&](const httplib::Request& req, httplib::Response& res) {
+      msg::Alarm a;
+      std::lock_guard lock(m);
+      if (!google::protobuf::util::JsonStringToMessage(req.body, &a).ok()) {
+        res.status = 400;
+        return;
+      }
+      got.push_back(a);
+      header_keys.push_back(req.get_header_value("Idempotency-Key"));
+      res.status = 200;
+    });
+  };
+  auto up = [&](std::unique_ptr<httplib::Server>& server, std::thread& t) {
+    server = std::make_unique<httplib::Server>();
+    serve(*server);
+    // SO_REUSEADDR (httplib's default): the port can be taken again at once.
+    if (!server->bind_to_port("127.0.0.1", port)) return false;
+    t = std::thread([&server] { server->listen_after_bind(); });
+    return eventually([&] { return server->is_running(); }, 2000);
+  };
+  std::unique_ptr<httplib::Server> server;
+  std::thread serving;
+  ASSERT_TRUE(up(server, serving));
+  auto set = sinks("sinks { id: \"hook\" webhook { url: \"http://127.0.0.1:" + std::to_string(port) +
+                   "/alarms\" timeout_s: 0.5 } outbox { retry_s: 0.1 retry_max_s: 0.8 } }");
+  ASSERT_TRUE(set);
+  for (int n = 0; n < 5; ++n) set->publish(outageAlarm(n));
+  ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
+  server->stop();
+  serving.join();
+  const auto down = Clock::now();
+  const auto t0 = Clock::now();
+  for (int n = 5; n < 15; ++n) {
+    set->publish(outageAlarm(n));
+    std::this_thread::sleep_for(milliseconds(300));
+  }
+  const double publish_s = secondsSince(t0);
+  EXPECT_TRUE(set->counters()[0].retrying);
+  ASSERT_TRUE(up(server, serving));
+  const auto back = Clock::now();
+  const bool idle = set->waitIdle(milliseconds(10000));
+  const double drained_s = secondsSince(back);
+  server->stop();
+  serving.join();
+  ASSERT_TRUE(idle);
+  std::lock_guard lock(m);
+  expectAllInOrder(got, "webhook");
+  for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(header_keys[i], got[i].idempotency_key());
+  const auto c = set->counters()[0];
+  EXPECT_EQ(c.sent, 15u);
+  EXPECT_EQ(c.failed + c.dropped + c.expired, 0u);
+  // publish() never waited for the receiver: 10 x 300 ms of sleeping plus
+  // the outbox's syncs.
+  EXPECT_LT(publish_s, 4.5);
+  // The retry ceiling (0.8 s) bounds the wait after the receiver is back.
+  EXPECT_LT(drained_s, 3.0);
+  std::printf("[ measured ] webhook: down %.1f s, 15 alarms, %zu requests, %llu retries, "
+              "drained %.2f s after the receiver was back\n",
+              std::chrono::duration<double>(back - down).count(), got.size(),
+              static_cast<unsigned long long>(c.retries), drained_s);
+}
+
+TEST(SinkOutage, AFullDiskUnderTheOutboxIsALoggedCountedDrop) {
+  if (geteuid() != 0) GTEST_SKIP() << "mounting a tmpfs needs root";
+  TempDir dir;
+  const fs::path mnt = dir.path / "small";
+  fs::create_directories(mnt);
+  // 64 KiB: a few alarms fit, then the disk is full.
+  if (std::system(("mount -t tmpfs -o size=64k panoptes-test " + mnt.string() + " 2>/dev/null").c_str()) != 0) {
+    GTEST_SKIP() << "cannot mount a tmpfs here (a container without CAP_SYS_ADMIN?)";
+  }
+  struct Unmount {
+    fs::path p;
+    ~Unmount() { (void)!std::system(("umount -l " + p.string()).c_str()); }
+  } unmount{mnt};
+  std::vector<std::string> problems;
+  std::mutex m;
+  SinkEnvironment env;
+  env.data_dir = mnt;
+  env.problem = [&](const std::string& line) {
+    std::lock_guard lock(m);
+    problems.push_back(line);
+  };
+  // A receiver that is down, so every alarm stays in the outbox.
+  auto set = sinks("sinks { id: \"hook\" webhook { url: \"http://127.0.0.1:" + std::to_string(freePort()) +
+                   "/x\" timeout_s: 0.2 } outbox { retry_s: 0.2 } }", env);
+  ASSERT_TRUE(set);
+  msg::Alarm big = alarm("big");
+  big.mutable_evidence()->set_snapshot_jpeg(std::string(6000, 'j'));  // about 6 KiB per record
+  const auto t0 = Clock::now();
+  for (int i = 0; i < 20; ++i) {
+    big.set_alarm_id("big" + std::to_string(i));
+    set->publish(big);
+  }
+  EXPECT_LT(secondsSince(t0), 2.0) << "a full disk must not stall publish()";
+  const auto c = set->counters()[0];
+  EXPECT_GT(c.dropped, 0u);
+  EXPECT_GT(c.queue_depth, 0u);
+  EXPECT_EQ(c.dropped + c.queue_depth, 20u);
+  std::lock_guard lock(m);
+  bool said = false;
+  for (const auto& p : problems) said |= p.find("No space left on device") != std::string::npos;
+  EXPECT_TRUE(said) << "no log line names the full disk";
+  std::printf("[ measured ] full disk (64 KiB tmpfs): %zu of 20 alarms on disk, %llu dropped and counted\n",
+              c.queue_depth, static_cast<unsigned long long>(c.dropped));
 }
 
 }  // namespace

@@ -179,6 +179,21 @@ TEST(Config, SinkNamingUnknownRule) {
   expectError(replace(kGood, "rules: \"r-east\"", "rules: \"r-nope\""), "sinks[1].rules[0]", 25, "unknown rule");
 }
 
+TEST(Config, SinkOutboxSettingsAreChecked) {
+  // Line 25: the jsonl sink (line 24: the log sink).
+  expectError(replace(kGood, "rules: \"r-east\"", "rules: \"r-east\" outbox { max_bytes: 100 }"),
+              "sinks[1].outbox.max_bytes", 25, "at least 4096");
+  expectError(replace(kGood, "rules: \"r-east\"", "rules: \"r-east\" outbox { retry_s: 5 retry_max_s: 1 }"),
+              "sinks[1].outbox.retry_max_s", 25, "at least retry_s");
+  expectError(replace(kGood, "rules: \"r-east\"", "rules: \"r-east\" outbox { max_age_s: -1 }"),
+              "sinks[1].outbox.max_age_s", 25, "negative");
+  expectError(replace(kGood, "sinks { log {} }", "sinks { log {} outbox {} }"), "sinks[0].outbox", 24,
+              "no outbox");
+  expectError(replace(kGood, "rules: \"r-east\" }", "rules: \"r-east\" outbox { dir: \"o\" } }\n"
+                                                    "sinks { jsonl { path: \"b.jsonl\" } outbox { dir: \"o\" } }"),
+              "sinks[2].outbox.dir", 26, "another sink's outbox");
+}
+
 TEST(Config, BadVendor) {
   expectError(replace(kGood, "vendor: \"fastdds\"", "vendor: \"opendds\""), "dds.vendor", 26, "fastdds or cyclonedds");
 }
