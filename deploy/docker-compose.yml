@@ -182,6 +182,9 @@ services:
       PANOPTES_DDS: "${PANOPTES_ALARM_DDS:-fastdds}"
       PANOPTES_FASTDDS_PROFILE: "${PANOPTES_ALARM_DDS_PROFILE:-}"
       PANOPTES_CYCLONEDDS_PROFILE: "${PANOPTES_ALARM_DDS_PROFILE:-}"
+    # The sinks' outboxes (a site without data_dir: the working directory)
+    # must outlive the container: /data.
+    working_dir: /data
     command: [alarm_node, --config, *site, --log-level, *log_level]
 
   # The operator's console (docs/console.md): http://127.0.0.1:PORT/ on the

@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
       .option("start-in", "SECONDS", "scenario frame 0 is captured this long from now", "3")
       .option("start-ns", "NS", "scenario frame 0 capture time, ns since the epoch (overrides --start-in)")
       .option("sink-jsonl", "FILE", "add a JSON-lines alarm sink writing to FILE")
+      .option("data-dir", "DIR", "the site's data_dir: where the alarm node keeps its sinks' outboxes "
+              "(relative to the site file)", ".")
       .flag("no-log-sink", "do not add a log sink")
       .flag("snapshots", "every rule about targets attaches a JPEG snapshot of the target (snapshot: true)");
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
@@ -79,6 +81,7 @@ int main(int argc, char** argv) {
       if (r.kind() != config::RULE_CAMERA_HEALTH) r.set_snapshot(true);
   if (!flags.isSet("no-log-sink")) site.add_sinks()->mutable_log();
   if (flags.isSet("sink-jsonl")) site.add_sinks()->mutable_jsonl()->set_path(flags.get("sink-jsonl"));
+  site.set_data_dir(flags.get("data-dir"));
   std::string text;
   google::protobuf::TextFormat::PrintToString(site, &text);
   std::ofstream out(flags.get("out"));
