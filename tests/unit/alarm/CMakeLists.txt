@@ -14,6 +14,7 @@ gtest_discover_tests(alarm_messages_test PROPERTIES LABELS unit)
 
 add_executable(alarm_outbox_test outbox_test.cpp)
 target_link_libraries(alarm_outbox_test PRIVATE panoptes_alarm_outbox GTest::gtest_main)
+target_include_directories(alarm_outbox_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 panoptes_warnings(alarm_outbox_test)
 gtest_discover_tests(alarm_outbox_test PROPERTIES LABELS unit)
 
@@ -23,6 +24,7 @@ pkg_check_modules(MOSQUITTO_TEST REQUIRED IMPORTED_TARGET libmosquitto)
 add_executable(alarm_sinks_test sinks_test.cpp)
 target_link_libraries(alarm_sinks_test PRIVATE panoptes_alarm_sinks PkgConfig::MOSQUITTO_TEST
   PkgConfig::HTTPLIB_ALARM_TEST GTest::gtest_main)
+target_include_directories(alarm_sinks_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 panoptes_warnings(alarm_sinks_test)
 gtest_discover_tests(alarm_sinks_test PROPERTIES LABELS unit TIMEOUT 60)
 

@@ -31,6 +31,7 @@
 #include <sstream>
 #include <thread>
 
+#include "support/temp_dir.hpp"
 #include "panoptes/alarm/sinks.hpp"
 #include "panoptes/config/site.pb.h"
 
@@ -62,16 +63,8 @@ msg::Alarm alarm(const std::string& id, const std::string& rule = "r1") {
   return a;
 }
 
-// A fresh folder under the system temp dir, removed at the end.
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    static std::atomic<int> n{0};
-    path = fs::temp_directory_path() /
-           ("panoptes_sink_test_" + std::to_string(getpid()) + "_" + std::to_string(n++));
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
+struct TempDir : testing::TempDir {
+  TempDir() : testing::TempDir("panoptes_sink_test") {}
 };
 
 std::string readAll(const fs::path& p) {
