@@ -80,7 +80,11 @@ class MqttOutput final : public AlarmOutput {
     lock.lock();
     // Acknowledged (qos 1, 2) or written to the socket (qos 0).
     wake_.wait_until(lock, deadline, [&] { return acked_.count(mid) || cancelled_; });
-    return acked_.erase(mid) > 0 ? Delivery::Sent : Delivery::Retry;
+    const bool acked = acked_.count(mid) > 0;
+    // One delivery at a time: any other acknowledgement is of an attempt
+    // given up on (its message resent by libmosquitto after a reconnect).
+    acked_.clear();
+    return acked ? Delivery::Sent : Delivery::Retry;
   }
 
   void onReady(std::function<void()> ready) override {
