@@ -79,8 +79,17 @@ int main(int argc, char** argv) {
   if (flags.isSet("snapshots"))
     for (auto& r : *site.mutable_rules())
       if (r.kind() != config::RULE_CAMERA_HEALTH) r.set_snapshot(true);
-  if (!flags.isSet("no-log-sink")) site.add_sinks()->mutable_log();
-  if (flags.isSet("sink-jsonl")) site.add_sinks()->mutable_jsonl()->set_path(flags.get("sink-jsonl"));
+  // Ids name the sinks in the status and the jsonl sink's outbox folder.
+  if (!flags.isSet("no-log-sink")) {
+    auto* log = site.add_sinks();
+    log->set_id("log");
+    log->mutable_log();
+  }
+  if (flags.isSet("sink-jsonl")) {
+    auto* jsonl = site.add_sinks();
+    jsonl->set_id("jsonl");
+    jsonl->mutable_jsonl()->set_path(flags.get("sink-jsonl"));
+  }
   site.set_data_dir(flags.get("data-dir"));
   std::string text;
   google::protobuf::TextFormat::PrintToString(site, &text);
