@@ -22,7 +22,7 @@ RUN apt-get update \
       libspdlog-dev libfmt-dev \
       libgtest-dev libgmock-dev googletest libbenchmark-dev \
       libcurl4-openssl-dev libmosquitto-dev mosquitto \
-      libcpp-httplib-dev libssl-dev openssl \
+      libcpp-httplib-dev libssl-dev openssl zlib1g-dev \
       iproute2 procps docker-compose \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
@@ -54,7 +54,7 @@ RUN apt-get update \
       libopencv-core406 libopencv-imgproc406 libopencv-imgcodecs406 \
       libopencv-videoio406 libopencv-video406 libopencv-calib3d406 \
       libprotobuf32 libspdlog1.10 libfmt9 libcurl4 libmosquitto1 libstdc++6 libgcc-s1 libc6 \
-      libcpp-httplib0.11 libssl3 libcrypt1 \
+      libcpp-httplib0.11 libssl3 libcrypt1 zlib1g \
       ca-certificates \
  && rm -rf /var/lib/apt/lists/*
 # The nodes run as this user; docker-compose may run them under other ids

@@ -28,7 +28,7 @@ packages=(
   libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   libcurl4-openssl-dev libmosquitto-dev mosquitto
-  libcpp-httplib-dev libssl-dev openssl
+  libcpp-httplib-dev libssl-dev openssl zlib1g-dev
   iproute2 procps docker-compose
 )
 # What only the tests need (deploy/test.sh passes --tests): a real browser
