@@ -788,6 +788,37 @@ TEST(SinkMqtt, TheStatusTopicSaysOnlineThenOfflineAtACleanStop) {
   EXPECT_EQ(got[1].second, "offline");
 }
 
+TEST(SinkMqtt, AKilledNodeLeavesOfflineThroughTheLastWill) {
+  if (!fs::exists(kMosquitto)) GTEST_SKIP() << kMosquitto << " missing (Debian package mosquitto)";
+  TempDir dir;
+  const int port = freePort();
+  Broker broker(dir.path, port);
+  ASSERT_TRUE(broker.waitListening());
+  Subscriber sub(port, "site/status");
+  ASSERT_TRUE(sub.waitSubscribed());
+  // A child process holds the sink and is killed (SIGKILL: no DISCONNECT,
+  // no "offline" of its own); the broker publishes the will.
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    config::Site site;
+    google::protobuf::TextFormat::ParseFromString(
+        "sinks { id: \"mq\" mqtt { port: " + std::to_string(port) + " topic_prefix: \"site\" } }", &site);
+    SinkEnvironment env;
+    env.data_dir = dir.path / "child";
+    auto made = SinkSet::create(site.sinks(), env);
+    for (;;) pause();  // until killed
+  }
+  auto got = sub.waitFor(1);
+  kill(child, SIGKILL);
+  waitpid(child, nullptr, 0);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].second, "online");
+  got = sub.waitFor(2);
+  ASSERT_EQ(got.size(), 2u);
+  EXPECT_EQ(got[1], std::make_pair(std::string("site/status"), std::string("offline")));
+}
+
 // --- outages: every alarm arrives, in order per alarm, duplicates with one key ---
 
 // Alarm `n` of the outage tests: alarms a0..a4, each RAISED, UPDATED, CLEARED.
