@@ -27,6 +27,7 @@
 #include <condition_variable>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <mutex>
 #include <sstream>
 #include <thread>
@@ -768,55 +769,57 @@ TEST(SinkMqtt, ABrokerThatIsDownHoldsTheAlarmUntilItComes) {
   EXPECT_FALSE(sub.waitFor(1).empty());
 }
 
-TEST(SinkMqtt, TheStatusTopicSaysOnlineThenOfflineAtACleanStop) {
-  if (!fs::exists(kMosquitto)) GTEST_SKIP() << kMosquitto << " missing (Debian package mosquitto)";
+// What a subscriber of site/status sees on a fresh broker while `hold`
+// holds an MQTT sink (prefix "site") on it and lets it go; `hold` gets the
+// port and returns once the sink is gone. A sink says "online" first, then
+// "offline", by itself or as its will.
+void expectOnlineThenOffline(const std::function<void(int port, Subscriber& sub)>& hold) {
   TempDir dir;
   const int port = freePort();
   Broker broker(dir.path, port);
   ASSERT_TRUE(broker.waitListening());
   Subscriber sub(port, "site/status");
   ASSERT_TRUE(sub.waitSubscribed());
-  {
-    auto set = sinks("sinks { id: \"mq\" mqtt { port: " + std::to_string(port) + " topic_prefix: \"site\" } }");
-    ASSERT_TRUE(set);
-    auto got = sub.waitFor(1);
-    ASSERT_EQ(got.size(), 1u);
-    EXPECT_EQ(got[0], std::make_pair(std::string("site/status"), std::string("online")));
-  }  // a clean stop says offline itself
-  auto got = sub.waitFor(2);
+  hold(port, sub);
+  const auto got = sub.waitFor(2);
   ASSERT_EQ(got.size(), 2u);
-  EXPECT_EQ(got[1].second, "offline");
+  EXPECT_EQ(got[0], std::make_pair(std::string("site/status"), std::string("online")));
+  EXPECT_EQ(got[1], std::make_pair(std::string("site/status"), std::string("offline")));
+}
+
+std::string statusSinkConfig(int port) {
+  return "sinks { id: \"mq\" mqtt { port: " + std::to_string(port) + " topic_prefix: \"site\" } }";
+}
+
+TEST(SinkMqtt, TheStatusTopicSaysOnlineThenOfflineAtACleanStop) {
+  if (!fs::exists(kMosquitto)) GTEST_SKIP() << kMosquitto << " missing (Debian package mosquitto)";
+  expectOnlineThenOffline([](int port, Subscriber& sub) {
+    auto set = sinks(statusSinkConfig(port));
+    ASSERT_TRUE(set);
+    sub.waitFor(1);
+  });  // a clean stop says offline itself
 }
 
 TEST(SinkMqtt, AKilledNodeLeavesOfflineThroughTheLastWill) {
   if (!fs::exists(kMosquitto)) GTEST_SKIP() << kMosquitto << " missing (Debian package mosquitto)";
-  TempDir dir;
-  const int port = freePort();
-  Broker broker(dir.path, port);
-  ASSERT_TRUE(broker.waitListening());
-  Subscriber sub(port, "site/status");
-  ASSERT_TRUE(sub.waitSubscribed());
   // A child process holds the sink and is killed (SIGKILL: no DISCONNECT,
   // no "offline" of its own); the broker publishes the will.
-  const pid_t child = fork();
-  ASSERT_GE(child, 0);
-  if (child == 0) {
-    config::Site site;
-    google::protobuf::TextFormat::ParseFromString(
-        "sinks { id: \"mq\" mqtt { port: " + std::to_string(port) + " topic_prefix: \"site\" } }", &site);
-    SinkEnvironment env;
-    env.data_dir = dir.path / "child";
-    auto made = SinkSet::create(site.sinks(), env);
-    for (;;) pause();  // until killed
-  }
-  auto got = sub.waitFor(1);
-  kill(child, SIGKILL);
-  waitpid(child, nullptr, 0);
-  ASSERT_EQ(got.size(), 1u);
-  EXPECT_EQ(got[0].second, "online");
-  got = sub.waitFor(2);
-  ASSERT_EQ(got.size(), 2u);
-  EXPECT_EQ(got[1], std::make_pair(std::string("site/status"), std::string("offline")));
+  expectOnlineThenOffline([](int port, Subscriber& sub) {
+    const fs::path data = scratchDataDir();
+    const pid_t child = fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      config::Site site;
+      google::protobuf::TextFormat::ParseFromString(statusSinkConfig(port), &site);
+      SinkEnvironment env;
+      env.data_dir = data;
+      auto made = SinkSet::create(site.sinks(), env);
+      for (;;) pause();  // until killed
+    }
+    sub.waitFor(1);
+    kill(child, SIGKILL);
+    waitpid(child, nullptr, 0);
+  });
 }
 
 // --- outages: every alarm arrives, in order per alarm, duplicates with one key ---
