@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
       .option("start-in", "SECONDS", "scenario frame 0 is captured this long from now", "3")
       .option("start-ns", "NS", "scenario frame 0 capture time, ns since the epoch (overrides --start-in)")
       .option("sink-jsonl", "FILE", "add a JSON-lines alarm sink writing to FILE")
+      .option("data-dir", "DIR", "the site's data_dir: where the alarm node keeps its sinks' outboxes "
+              "(relative to the site file)", ".")
       .flag("no-log-sink", "do not add a log sink")
       .flag("snapshots", "every rule about targets attaches a JPEG snapshot of the target (snapshot: true)");
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
@@ -77,8 +79,18 @@ int main(int argc, char** argv) {
   if (flags.isSet("snapshots"))
     for (auto& r : *site.mutable_rules())
       if (r.kind() != config::RULE_CAMERA_HEALTH) r.set_snapshot(true);
-  if (!flags.isSet("no-log-sink")) site.add_sinks()->mutable_log();
-  if (flags.isSet("sink-jsonl")) site.add_sinks()->mutable_jsonl()->set_path(flags.get("sink-jsonl"));
+  // Ids name the sinks in the status and the jsonl sink's outbox folder.
+  if (!flags.isSet("no-log-sink")) {
+    auto* log = site.add_sinks();
+    log->set_id("log");
+    log->mutable_log();
+  }
+  if (flags.isSet("sink-jsonl")) {
+    auto* jsonl = site.add_sinks();
+    jsonl->set_id("jsonl");
+    jsonl->mutable_jsonl()->set_path(flags.get("sink-jsonl"));
+  }
+  site.set_data_dir(flags.get("data-dir"));
   std::string text;
   google::protobuf::TextFormat::PrintToString(site, &text);
   std::ofstream out(flags.get("out"));
