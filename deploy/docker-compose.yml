@@ -34,6 +34,9 @@ x-panoptes: &panoptes
     context: ..
     dockerfile: deploy/Dockerfile
     target: run
+    # apt inside the build reaches the host's package mirror the way the
+    # host does, with no bridge network made for it.
+    network: host
   image: "${PANOPTES_IMAGE:-panoptes:latest}"
   network_mode: host
   ipc: host
@@ -120,6 +123,7 @@ services:
       context: ..
       dockerfile: deploy/Dockerfile
       target: mosquitto
+      network: host
     image: "${PANOPTES_MOSQUITTO_IMAGE:-panoptes-mosquitto:latest}"
     network_mode: host
     restart: on-failure

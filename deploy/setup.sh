@@ -34,10 +34,14 @@ packages=(
 # What only the tests need (deploy/test.sh passes --tests): a real browser
 # and a real Prometheus server for the console's tests; a real RTSP server
 # for the capture tests (tests/rtsp: gst-rtsp-server, appsrc and videoconvert
-# from -base, rtph264pay from -good, x264enc from -ugly). The demo and the
-# image's build stage go without them.
+# from -base, rtph264pay from -good, x264enc from -ugly); the container
+# test's engine where Docker has none (tests/deploy/container_test.sh:
+# Podman with runc, catatonit for `init: true`, netavark, mmdebstrap for the
+# base image) and an MQTT subscriber. The demo and the image's build stage
+# go without them.
 test_packages=(chromium chromium-driver python3-selenium prometheus
-  libgstrtspserver-1.0-dev gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-plugins-ugly)
+  libgstrtspserver-1.0-dev gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-plugins-ugly
+  podman runc catatonit netavark mmdebstrap mosquitto-clients)
 [ "$with_tests" = 1 ] && packages+=("${test_packages[@]}")
 
 if [ "$install" = 1 ]; then

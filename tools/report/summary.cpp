@@ -209,6 +209,7 @@ std::string writeSummary(Run& run, const std::optional<VideoInfo>& mosaic, const
         set(x, "rule_id", str(e.rule_id));
         set(x, "walker", num(e.walker_id));
         set(x, "matched", boolean(r.alarm >= 0));
+        set(x, "alarm_id", r.alarm >= 0 ? str(run.alarms[static_cast<std::size_t>(r.alarm)].alarm_id()) : null());
         set(x, "delay_s", r.alarm >= 0 ? num(r.delay_s) : null());
         ev.push_back(object(std::move(x)));
       }
