@@ -72,22 +72,27 @@ runtime = "runc"
 EOF
     socket="$state/podman.sock"
     export DOCKER_HOST="unix://$socket"
-    # The API service: started when nothing answers on the socket, ends
-    # after 60 s without a request. Containers do not depend on it.
-    if ! curl -sf --unix-socket "$socket" http://d/_ping >/dev/null 2>&1; then
-      rm -f "$socket"
-      setsid podman system service --time 60 "$DOCKER_HOST" >>"$state/podman-service.log" 2>&1 </dev/null &
-      for _ in $(seq 100); do
-        curl -sf --unix-socket "$socket" http://d/_ping >/dev/null 2>&1 && break
-        sleep 0.1
-      done
-      curl -sf --unix-socket "$socket" http://d/_ping >/dev/null 2>&1 ||
-        { echo "containers.sh: podman system service did not answer on $socket; its log: $state/podman-service.log" >&2; exit 1; }
-    fi
     ;;
   *) echo "containers.sh: --engine must be docker or podman, not '$engine'" >&2; exit 2 ;;
 esac
-compose() { docker-compose -f "$compose_file" "$@"; }
+# Podman's API service: started when nothing answers on the socket (before
+# each docker-compose command: it ends after 60 s without a request, so it
+# may have ended during a long step). Containers do not depend on it.
+podman_service() {
+  podman --remote --url "$DOCKER_HOST" version >/dev/null 2>&1 && return
+  rm -f "$socket"
+  setsid podman system service --time 60 "$DOCKER_HOST" >>"$state/podman-service.log" 2>&1 </dev/null &
+  for _ in $(seq 100); do
+    podman --remote --url "$DOCKER_HOST" version >/dev/null 2>&1 && return
+    sleep 0.1
+  done
+  echo "containers.sh: podman system service did not answer on $socket; its log: $state/podman-service.log" >&2
+  exit 1
+}
+compose() {
+  [ "$engine" = podman ] && podman_service
+  docker-compose -f "$compose_file" "$@"
+}
 
 # The Dockerfile's base images, debian:12 and debian:12-slim.
 base_image() {

@@ -52,13 +52,13 @@ cleanup() {
 trap cleanup EXIT
 
 log "engine: $engine; building (a cache in the engine's storage and $build/container)"
-run build 2>&1 | tee "$work/build.log" | grep -E '^(==>|    )' || true
-[ "${PIPESTATUS[0]}" -eq 0 ] || { tail -40 "$work/build.log" >&2; fail "the image build failed; log: $work/build.log"; }
+run build >"$work/build.log" 2>&1 || { tail -40 "$work/build.log" >&2; fail "the image build failed; log: $work/build.log"; }
+grep -E '^(==>|    )' "$work/build.log" || true
 
 # Whatever an earlier, interrupted run left.
 run down --volumes --timeout 5 >/dev/null 2>&1 || true
-run up 2>&1 | tee "$work/up.log" | grep -E '^==>' || true
-[ "${PIPESTATUS[0]}" -eq 0 ] || { cat "$work/up.log" >&2; fail "the system did not come up"; }
+run up >"$work/up.log" 2>&1 || { cat "$work/up.log" >&2; fail "the system did not come up"; }
+grep -E '^==>' "$work/up.log" || true
 
 # A subscriber to the mosquitto container's alarms, from now on (the first
 # alarm comes after the scenario's frame 0, PANOPTES_START_IN s after the
