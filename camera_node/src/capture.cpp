@@ -139,11 +139,15 @@ std::optional<SourceFrame> CaptureSource::next(std::int64_t now_ns) {
   }
   SourceFrame f;
   bool ok = false;
+  // read() blocks until the stream's next frame (up to a frame period): the
+  // frame is stamped when it came, not when the node began to wait for it.
+  const std::int64_t read_start = steadyNs();
   try {
     ok = capture_->read(f.bgr) && !f.bgr.empty();
   } catch (const cv::Exception&) {
     ok = false;
   }
+  now_ns += steadyNs() - read_start;
   if (!ok) {
     scheduleRetry(now_ns, "stream stopped after " + std::to_string(frames_this_connection_) + " frames" +
                               (isStreamUrl(options_.url)
