@@ -26,3 +26,10 @@ target_compile_definitions(rtsp_capture_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OU
 add_dependencies(rtsp_capture_test camera_node alarm_node panoptes_test_rtsp)
 panoptes_warnings(rtsp_capture_test)
 gtest_discover_tests(rtsp_capture_test PROPERTIES LABELS e2e TIMEOUT 90 DISCOVERY_TIMEOUT 30)
+
+# bench/camera/bench_capture briefly (bench/README.md has its full run): an
+# RTSP camera and a file source through camera_node to tracker_node; it
+# exits 1 when either delivered no tracks. Figures printed, not checked.
+add_dependencies(bench_capture panoptes_test_rtsp)
+add_test(NAME Bench.CaptureSmoke COMMAND bench_capture --seconds 3)
+set_tests_properties(Bench.CaptureSmoke PROPERTIES LABELS "bench;smoke" TIMEOUT 120)
