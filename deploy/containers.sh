@@ -107,11 +107,12 @@ base_image() {
       { echo "containers.sh: no debian:12 image and no registry; mmdebstrap makes one (apt-get install mmdebstrap)" >&2; exit 1; }
     echo "==> making the base image debian:12 with mmdebstrap (Debian's packages, as apt here gets them)"
     local t0=$SECONDS
-    # Without manuals, documentation and locales, as Debian's -slim image;
-    # dpkg without a sync per file, as in Docker's own Debian images (the
-    # build stage's apt then takes minutes less).
+    # Without documentation and locales, as Debian's -slim image (manuals
+    # stay: openjdk's postinst, for fastddsgen, fails without
+    # /usr/share/man/man1); dpkg without a sync per file, as in Docker's own
+    # Debian images (the build stage's apt then takes minutes less).
     mmdebstrap --variant=minbase --format=tar --quiet --dpkgopt=force-unsafe-io \
-      --dpkgopt='path-exclude=/usr/share/man/*' --dpkgopt='path-exclude=/usr/share/doc/*' \
+      --dpkgopt='path-exclude=/usr/share/doc/*' \
       --dpkgopt='path-include=/usr/share/doc/*/copyright' --dpkgopt='path-exclude=/usr/share/locale/*' \
       --dpkgopt='path-exclude=/usr/share/info/*' \
       bookworm "$tar.part"

@@ -107,6 +107,10 @@ log "fusion recorded $(scenario_s) s of 3-D steps after $((SECONDS - t0)) s"
 sleep 5
 run ps >"$work/ps.log" 2>&1 || true
 run logs --no-color >"$work/compose.log" 2>&1 || true
+# docs/deploy.md's way to watch the system: the monitor's status lines.
+run logs --no-color monitor >"$work/monitor.log" 2>&1 || fail "logs monitor failed"
+grep -q 'nodes [0-9]* up' "$work/monitor.log" || fail "no status line in the monitor's log ($work/monitor.log)"
+log "monitor: $(grep 'nodes [0-9]* up' "$work/monitor.log" | tail -1 | sed 's/^[^|]*| *//' | cut -c1-150)"
 
 # down: every container of the project gone.
 t1=$SECONDS
