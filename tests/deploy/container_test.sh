@@ -67,7 +67,7 @@ grep -E '^==>' "$work/up.log" || true
 : >"$work/mqtt.txt"
 (
   for _ in $(seq 60); do
-    mosquitto_sub -h 127.0.0.1 -p "$PANOPTES_MQTT_PORT" -i "ctest-sub-$$" -c -q 1 -t 'panoptes/alarms/#' \
+    mosquitto_sub -h 127.0.0.1 -p "$PANOPTES_MQTT_PORT" -i "ctest-sub-$$" -c -q 1 -t 'panoptes/alarms/#' -v \
       >>"$work/mqtt.txt" 2>>"$work/mqtt.err" || true
     sleep 0.5
   done
@@ -155,7 +155,14 @@ for line in open(f"{work}/data/record.jsonl"):
         continue
     if a:
         bus[key(a)] += 1
-sinks = {"alarms.jsonl": count(open(f"{work}/data/alarms.jsonl")), "mqtt": count(open(f"{work}/mqtt.txt"))}
+# MQTT, "topic payload" per line: alarms on one topic per rule, and the
+# sink's own status (retained "online", "offline" as its last will).
+mqtt_alarms, mqtt_status = [], []
+for line in open(f"{work}/mqtt.txt"):
+    topic, _, payload = line.rstrip("\n").partition(" ")
+    (mqtt_status if topic == "panoptes/alarms/status" else mqtt_alarms).append(payload)
+print(f"[container] the MQTT sink's status topic said: {' '.join(mqtt_status) or 'nothing'}")
+sinks = {"alarms.jsonl": count(open(f"{work}/data/alarms.jsonl")), "mqtt": count(mqtt_alarms)}
 print(f"[container] alarm messages: bus {sum(bus.values())}, " +
       ", ".join(f"{n} {sum(c.values())}" for n, c in sinks.items()))
 bad = []
