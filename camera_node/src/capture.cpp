@@ -139,15 +139,17 @@ std::optional<SourceFrame> CaptureSource::next(std::int64_t now_ns) {
   }
   SourceFrame f;
   bool ok = false;
-  // read() blocks until the stream's next frame (up to a frame period): the
-  // frame is stamped when it came, not when the node began to wait for it.
   const std::int64_t read_start = steadyNs();
   try {
     ok = capture_->read(f.bgr) && !f.bgr.empty();
   } catch (const cv::Exception&) {
     ok = false;
   }
-  now_ns += steadyNs() - read_start;
+  // read() blocks until the stream's next frame (up to a frame period): a
+  // frame is stamped when it came, not when the node began to wait for it.
+  // (A failed read keeps `now_ns`: the retry is scheduled from the caller's
+  // clock, as before.)
+  const std::int64_t arrived_ns = now_ns + (steadyNs() - read_start);
   if (!ok) {
     scheduleRetry(now_ns, "stream stopped after " + std::to_string(frames_this_connection_) + " frames" +
                               (isStreamUrl(options_.url)
@@ -162,10 +164,10 @@ std::optional<SourceFrame> CaptureSource::next(std::int64_t now_ns) {
   backoff_s_ = std::max(0.001, options_.reconnect_initial_s);
   failures_ = 0;
   ++frames_this_connection_;
-  freeze_.update(f.bgr, now_ns);
-  auto out = deliver(std::move(f), next_index_++, now_ns, fps_);
-  if (freeze_.frozen(now_ns))
-    setState(SourceState::kFrozen, describe() + ": the same picture for " + seconds(freeze_.sameForS(now_ns)) +
+  freeze_.update(f.bgr, arrived_ns);
+  auto out = deliver(std::move(f), next_index_++, arrived_ns, fps_);
+  if (freeze_.frozen(arrived_ns))
+    setState(SourceState::kFrozen, describe() + ": the same picture for " + seconds(freeze_.sameForS(arrived_ns)) +
                                        " (frozen_after_s " + seconds(options_.frozen_after_s) + ")");
   return out;
 }
