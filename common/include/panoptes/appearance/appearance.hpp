@@ -11,10 +11,9 @@
 #include <opencv2/core/mat.hpp>
 #include <opencv2/core/types.hpp>
 
-namespace panoptes::appearance {
+#include "panoptes/appearance/bins.hpp"
 
-inline constexpr int kHueBins = 8, kSatBins = 4;
-inline constexpr std::size_t kBins = kHueBins * kSatBins;
+namespace panoptes::appearance {
 
 struct Appearance {
   std::vector<float> upper, lower;
