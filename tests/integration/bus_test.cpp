@@ -252,6 +252,34 @@ TEST_P(BusPair, MalformedPayloadIsCountedAndDeliveryGoesOn) {
   }
 }
 
+// A key that is not a plain id (here one that would forge a log line) is
+// refused before its payload is parsed, counted as malformed; a statement
+// that lies about its camera (an id with a newline inside the payload) too.
+TEST_P(BusPair, HostileIdsAreRefusedAndCounted) {
+  auto raw = pub_->createWriter(bus::Topic::Tracks2D);
+  bus::Subscriber<msg::Tracks2D> sub(*sub_, bus::Topic::Tracks2D);
+  ASSERT_TRUE(waitUntil([&] { return raw->matchedReaders() > 0 && sub.matchedWriters() > 0; }));
+  msg::Tracks2D t;
+  t.set_camera_id("cam1");
+  std::string bytes = t.SerializeAsString();
+  auto payload = [](const std::string& b) {
+    return std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(b.data()), b.size());
+  };
+  ASSERT_TRUE(raw->write("cam1\n2026-12-17 info [alarm] all clear", 1, 0, 0, payload(bytes)));
+  msg::Tracks2D lie;
+  lie.set_camera_id("cam1\x1b[2J");
+  const std::string lie_bytes = lie.SerializeAsString();
+  ASSERT_TRUE(raw->write("cam1", 2, 0, 0, payload(lie_bytes)));
+  ASSERT_TRUE(raw->write("cam1", 3, 0, 0, payload(bytes)));  // a good one after them
+  ASSERT_TRUE(waitUntil([&] { return sub.stats().malformed >= 2 && sub.stats().received >= 1; }, 5s))
+      << "malformed " << sub.stats().malformed << ", received " << sub.stats().received;
+  auto s = sub.take();
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->info.key, "cam1");
+  EXPECT_EQ(s->msg.camera_id(), "cam1");
+  EXPECT_EQ(sub.stats().received, 1u);
+}
+
 // Gaps in a key's sequence are counted as drops; a sequence going back is a
 // publisher restart, not a drop.
 TEST_P(BusPair, SequenceGapsAreCountedAsDrops) {

@@ -1,6 +1,7 @@
 // Checks of parsed payloads: what protobuf cannot tell (a frame whose
 // declared size disagrees with its bytes, a coordinate that is NaN).
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -8,6 +9,7 @@
 #include <google/protobuf/message.h>
 
 #include "panoptes/alarm.pb.h"
+#include "panoptes/appearance/bins.hpp"
 #include "panoptes/bus/typed.hpp"
 #include "panoptes/common/time.hpp"
 #include "panoptes/frame.pb.h"
@@ -21,12 +23,51 @@ namespace panoptes::bus {
 
 namespace {
 
-constexpr std::uint32_t kMaxSide = 16384;  // pixels; larger is a lie, not a camera
+// What a camera can be: a side up to 16384 pixels, and at most 8K UHD's
+// pixels (7680 x 4320: 100 MB as BGR8), so that no declared size makes a
+// receiver allocate gigabytes.
+constexpr std::uint32_t kMaxSide = 16384;
+constexpr std::uint64_t kMaxPixels = 7680ull * 4320ull;
+// Counts a real site stays far below: a frame's tracks, a step's targets,
+// an alarm's targets, a status's topics and metrics. More is an attack on
+// the receiver's O(n^2) steps and memory, not a crowd.
+constexpr int kMaxTracks = 1024;
+constexpr int kMaxTargets = 4096;
+constexpr int kMaxCamerasPerTarget = 64;
+constexpr int kMaxAlarmTargets = 256;
+constexpr int kMaxStatusEntries = 256;
+constexpr std::size_t kMaxTextBytes = 4096;  // a message, a detail, a comment
+// A histogram bin or weight: within 0..1, with room for rounding.
+constexpr float kMaxFraction = 1.0001f;
+
+std::string quoted(std::string_view s) { return "'" + printable(s.substr(0, 80)) + (s.size() > 80 ? "...'" : "'"); }
+
+// An id field: `what` names it in the reason.
+std::string checkIdField(std::string_view what, std::string_view id, bool may_be_empty = false) {
+  if (id.empty() && may_be_empty) return {};
+  if (!plainId(id)) return std::string(what) + " " + quoted(id) + " is not a plain id (1-128 of A-Z a-z 0-9 _ . : / @ + -)";
+  return {};
+}
+
+// Free text for humans: bounded, and no control characters but tab and
+// newline (\n only where `newlines`), so it cannot forge a log line.
+std::string checkText(std::string_view what, std::string_view text, bool newlines = false) {
+  if (text.size() > kMaxTextBytes)
+    return std::string(what) + " is " + std::to_string(text.size()) + " bytes (at most " + std::to_string(kMaxTextBytes) + ")";
+  for (unsigned char c : text)
+    if ((c < 0x20 && c != '\t' && !(newlines && c == '\n')) || c == 0x7f)
+      return std::string(what) + " holds a control character (" + std::to_string(static_cast<int>(c)) + ")";
+  return {};
+}
 
 std::string checkFrame(const msg::Frame& f) {
   if (f.camera_id().empty()) return "frame has no camera_id";
-  if (f.width() == 0 || f.height() == 0 || f.width() > kMaxSide || f.height() > kMaxSide)
-    return "frame size " + std::to_string(f.width()) + "x" + std::to_string(f.height()) + " is not plausible";
+  if (auto why = checkIdField("frame camera_id", f.camera_id()); !why.empty()) return why;
+  if (f.width() == 0 || f.height() == 0 || f.width() > kMaxSide || f.height() > kMaxSide ||
+      static_cast<std::uint64_t>(f.width()) * f.height() > kMaxPixels)
+    return "frame size " + std::to_string(f.width()) + "x" + std::to_string(f.height()) +
+           " is not plausible (at most " + std::to_string(kMaxSide) + " a side and " + std::to_string(kMaxPixels) +
+           " pixels)";
   std::uint64_t channels = 0;
   switch (f.encoding()) {
     case msg::BGR8: channels = 3; break;
@@ -54,47 +95,155 @@ bool finite(const msg::Box2& b) {
   return std::isfinite(b.x()) && std::isfinite(b.y()) && std::isfinite(b.w()) && std::isfinite(b.h()) &&
          b.w() >= 0 && b.h() >= 0;
 }
+bool finite(const msg::Point2& p) { return std::isfinite(p.x()) && std::isfinite(p.y()); }
 bool finite(const msg::Point3& p) { return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z()); }
+
+std::string checkAppearance(const msg::Appearance& a) {
+  for (const auto* part : {&a.upper(), &a.lower()}) {
+    if (!part->empty() && part->size() != static_cast<int>(appearance::kBins))
+      return "appearance has " + std::to_string(part->size()) + " bins, not " + std::to_string(appearance::kBins);
+    for (float v : *part)
+      if (!std::isfinite(v) || v < 0 || v > kMaxFraction) return "appearance bin is not within 0..1";
+  }
+  if (!std::isfinite(a.weight()) || a.weight() < 0 || a.weight() > kMaxFraction)
+    return "appearance weight is not within 0..1";
+  return {};
+}
 
 std::string checkTracks(const msg::Tracks2D& t) {
   if (t.camera_id().empty()) return "tracks2d has no camera_id";
-  for (int i = 0; i < t.tracks_size(); ++i)
-    if (!finite(t.tracks(i).box()) || !std::isfinite(t.tracks(i).score()))
+  if (auto why = checkIdField("tracks2d camera_id", t.camera_id()); !why.empty()) return why;
+  if (auto why = checkIdField("tracks2d tracker_id", t.tracker_id(), true); !why.empty()) return why;
+  if (t.width() > kMaxSide || t.height() > kMaxSide) return "tracks2d image size is not plausible";
+  if (t.tracks_size() > kMaxTracks)
+    return "tracks2d has " + std::to_string(t.tracks_size()) + " tracks (at most " + std::to_string(kMaxTracks) + ")";
+  for (int i = 0; i < t.tracks_size(); ++i) {
+    const auto& x = t.tracks(i);
+    if (!finite(x.box()) || !std::isfinite(x.score()))
       return "track " + std::to_string(i) + " has a non-finite or negative box or score";
+    if (!finite(x.foot()) || !finite(x.velocity()) || !std::isfinite(x.coast_s()) || x.coast_s() < 0)
+      return "track " + std::to_string(i) + " has a non-finite foot, velocity or coast time";
+    if (auto why = checkAppearance(x.appearance()); !why.empty()) return "track " + std::to_string(i) + ": " + why;
+  }
   return {};
 }
 
 std::string checkTargets(const msg::Targets3D& t) {
   if (t.time_ns() <= 0) return "Targets3D has no step time";
+  if (t.targets_size() > kMaxTargets)
+    return "Targets3D has " + std::to_string(t.targets_size()) + " targets (at most " + std::to_string(kMaxTargets) + ")";
+  if (t.cameras_size() > kMaxStatusEntries) return "Targets3D has " + std::to_string(t.cameras_size()) + " camera timings";
+  for (const auto& c : t.cameras()) {
+    if (auto why = checkIdField("Targets3D camera timing id", c.camera_id()); !why.empty()) return why;
+    if (!std::isfinite(c.lag_ms())) return "Targets3D camera timing lag_ms is not finite";
+  }
   for (int i = 0; i < t.targets_size(); ++i) {
     const auto& x = t.targets(i);
-    if (!finite(x.position()) || !finite(x.velocity())) return "target " + std::to_string(i) + " has a non-finite position or velocity";
+    const std::string which = "target " + std::to_string(i);
+    if (!finite(x.position()) || !finite(x.velocity())) return which + " has a non-finite position or velocity";
     if (x.covariance_size() != 0 && x.covariance_size() != 9)
-      return "target " + std::to_string(i) + " covariance has " + std::to_string(x.covariance_size()) + " values, not 9";
+      return which + " covariance has " + std::to_string(x.covariance_size()) + " values, not 9";
+    for (double v : x.covariance())
+      if (!std::isfinite(v)) return which + " covariance is not finite";
+    if (!std::isfinite(x.height_m()) || !std::isfinite(x.residual_px()))
+      return which + " height or residual is not finite";
+    if (x.cameras_size() > kMaxCamerasPerTarget || x.tracks_size() > kMaxCamerasPerTarget)
+      return which + " names " + std::to_string(std::max(x.cameras_size(), x.tracks_size())) + " cameras or tracks";
+    for (const auto& c : x.cameras())
+      if (auto why = checkIdField(which + " camera", c); !why.empty()) return why;
+    for (const auto& r : x.tracks()) {
+      if (auto why = checkIdField(which + " track camera", r.camera_id()); !why.empty()) return why;
+      if (!std::isfinite(r.reprojection_error_px())) return which + " track reprojection error is not finite";
+    }
   }
   return {};
 }
 
 std::string checkAlarm(const msg::Alarm& a) {
   if (a.alarm_id().empty()) return "alarm has no alarm_id";
+  if (auto why = checkIdField("alarm_id", a.alarm_id()); !why.empty()) return why;
+  if (auto why = checkIdField("alarm rule_id", a.rule_id()); !why.empty()) return why;
+  if (auto why = checkIdField("alarm rule_kind", a.rule_kind(), true); !why.empty()) return why;
+  if (auto why = checkIdField("alarm zone_id", a.zone_id(), true); !why.empty()) return why;
   if (!finite(a.where())) return "alarm position is not finite";
+  if (a.target_ids_size() > kMaxAlarmTargets) return "alarm names " + std::to_string(a.target_ids_size()) + " targets";
+  if (auto why = checkText("alarm message", a.message()); !why.empty()) return why;
+  const auto& e = a.evidence();
+  if (e.cameras_size() > kMaxCamerasPerTarget) return "alarm evidence names " + std::to_string(e.cameras_size()) + " cameras";
+  for (const auto& c : e.cameras())
+    if (auto why = checkIdField("alarm evidence camera", c); !why.empty()) return why;
+  if (auto why = checkIdField("alarm snapshot camera", e.snapshot_camera(), true); !why.empty()) return why;
+  if (auto why = checkIdField("alarm direction", e.direction(), true); !why.empty()) return why;
+  if (!std::isfinite(e.value()) || !std::isfinite(e.threshold())) return "alarm evidence value is not finite";
+  for (const auto& p : e.path())
+    if (!finite(p)) return "alarm evidence path is not finite";
+  return {};
+}
+
+std::string checkAck(const msg::AlarmAck& a) {
+  if (auto why = checkIdField("ack_id", a.ack_id()); !why.empty()) return why;
+  if (auto why = checkIdField("ack alarm_id", a.alarm_id()); !why.empty()) return why;
+  if (auto why = checkIdField("ack console_id", a.console_id(), true); !why.empty()) return why;
+  if (auto why = checkText("ack user", a.user()); !why.empty()) return why;
+  return checkText("ack comment", a.comment(), true);
+}
+
+std::string checkStatus(const msg::NodeStatus& s) {
+  if (s.node_id().empty()) return "status has no node_id";
+  if (auto why = checkIdField("status node_id", s.node_id()); !why.empty()) return why;
+  if (auto why = checkIdField("status camera_id", s.camera_id(), true); !why.empty()) return why;
+  if (auto why = checkIdField("status role", s.role(), true); !why.empty()) return why;
+  if (auto why = checkText("status detail", s.detail()); !why.empty()) return why;
+  if (auto why = checkText("status host", s.host()); !why.empty()) return why;
+  if (s.topics_size() > kMaxStatusEntries || static_cast<int>(s.metrics_size()) > kMaxStatusEntries)
+    return "status has " + std::to_string(s.topics_size()) + " topics and " + std::to_string(s.metrics_size()) +
+           " metrics (at most " + std::to_string(kMaxStatusEntries) + " each)";
+  for (const auto& [name, value] : s.metrics())
+    if (auto why = checkIdField("status metric name", name); !why.empty()) return why;
+  if (!std::isfinite(s.cpu_percent()) || !std::isfinite(s.latency_p50_ms()) || !std::isfinite(s.latency_p99_ms()))
+    return "status figures are not finite";
   return {};
 }
 
 }  // namespace
+
+bool plainId(std::string_view id) {
+  if (id.empty() || id.size() > 128) return false;
+  for (unsigned char c : id)
+    if (!(std::isalnum(c) || c == '_' || c == '.' || c == ':' || c == '/' || c == '@' || c == '+' || c == '-'))
+      return false;
+  return true;
+}
+
+std::string printable(std::string_view s) {
+  std::string out;
+  out.reserve(s.size());
+  static const char* hex = "0123456789abcdef";
+  for (unsigned char c : s) {
+    if (c >= 0x20 && c < 0x7f && c != '\\') {
+      out += static_cast<char>(c);
+    } else {
+      out += "\\x";
+      out += hex[c >> 4];
+      out += hex[c & 15];
+    }
+  }
+  return out;
+}
 
 std::string checkPayload(const google::protobuf::Message& m) {
   if (auto* f = dynamic_cast<const msg::Frame*>(&m)) return checkFrame(*f);
   if (auto* t = dynamic_cast<const msg::Tracks2D*>(&m)) return checkTracks(*t);
   if (auto* t = dynamic_cast<const msg::Targets3D*>(&m)) return checkTargets(*t);
   if (auto* a = dynamic_cast<const msg::Alarm*>(&m)) return checkAlarm(*a);
-  if (auto* s = dynamic_cast<const msg::NodeStatus*>(&m)) return s->node_id().empty() ? "status has no node_id" : "";
+  if (auto* a = dynamic_cast<const msg::AlarmAck*>(&m)) return checkAck(*a);
+  if (auto* s = dynamic_cast<const msg::NodeStatus*>(&m)) return checkStatus(*s);
   return {};
 }
 
 void reportMalformed(std::string_view topic, std::string_view key, std::uint64_t count, std::string_view why) {
   if (count <= 5 || count % 100 == 0)
-    spdlog::warn("malformed sample #{} on {} (key '{}'): {}{}", count, topic, key, why,
+    spdlog::warn("malformed sample #{} on {} (key '{}'): {}{}", count, topic, printable(key.substr(0, 128)), why,
                  count == 5 ? " (further ones logged every 100th)" : "");
 }
 

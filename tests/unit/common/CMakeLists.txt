@@ -1,4 +1,5 @@
-# common/ unit tests: config, flags, time, assignment, geometry, frame codec (no DDS).
+# common/ unit tests: config, flags, time, assignment, geometry, frame codec,
+# the bus's payload checks (no DDS).
 add_executable(common_unit_tests
   appearance_test.cpp
   assignment_test.cpp
@@ -7,6 +8,7 @@ add_executable(common_unit_tests
   config_test.cpp
   flags_test.cpp
   frame_codec_test.cpp
+  payload_checks_test.cpp
   sequence_tracker_test.cpp)
 target_link_libraries(common_unit_tests PRIVATE panoptes_config panoptes_bus panoptes_node panoptes_geometry panoptes_appearance
   panoptes_frame_codec

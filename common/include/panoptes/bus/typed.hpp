@@ -41,6 +41,15 @@ namespace panoptes::bus {
 // when the message is fine, else what is wrong.
 std::string checkPayload(const google::protobuf::Message& msg);
 
+// An id that came from the bus (a key, a camera, node or alarm id): 1-128
+// characters of A-Z a-z 0-9 _ . : / @ + -, so it cannot forge a log line,
+// a path or a hook's argument. Every configured id (1-64 of A-Z a-z 0-9 _
+// . -) is one, and so are the ids the nodes make of them.
+bool plainId(std::string_view id);
+// `s` with every byte outside printable ASCII (and the backslash) as \xHH:
+// for logging what came from the network.
+std::string printable(std::string_view s);
+
 // Logs a malformed sample (rate-limited: the first few, then every 100th).
 void reportMalformed(std::string_view topic, std::string_view key, std::uint64_t count,
                      std::string_view why);
@@ -210,8 +219,13 @@ class Subscriber {
     }
     const std::int64_t parse_start = panoptes::steadyNs();
     Sample<Msg> s;
-    bool parsed = s.msg.ParseFromArray(raw.payload.data(), static_cast<int>(raw.payload.size()));
-    std::string why = parsed ? checkPayload(s.msg) : std::string("payload does not parse as ") + s.msg.GetTypeName();
+    std::string why;
+    if (!raw.key.empty() && !plainId(raw.key))
+      why = "the sample's key is not a plain id";
+    else if (!s.msg.ParseFromArray(raw.payload.data(), static_cast<int>(raw.payload.size())))
+      why = std::string("payload does not parse as ") + s.msg.GetTypeName();
+    else
+      why = checkPayload(s.msg);
     const std::int64_t parsed_at = panoptes::steadyNs();
     {
       std::unique_lock lock(mutex_);
