@@ -53,7 +53,7 @@ trap cleanup EXIT
 
 log "engine: $engine; building (a cache in the engine's storage and $build/container)"
 run build >"$work/build.log" 2>&1 || { tail -40 "$work/build.log" >&2; fail "the image build failed; log: $work/build.log"; }
-grep -E '^(==>|    )' "$work/build.log" || true
+grep -E '^(==>|    [^ ])' "$work/build.log" || true
 
 # Whatever an earlier, interrupted run left.
 run down --volumes --timeout 5 >/dev/null 2>&1 || true
