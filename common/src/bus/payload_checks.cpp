@@ -162,7 +162,7 @@ std::string checkTargets(const msg::Targets3D& t) {
 std::string checkAlarm(const msg::Alarm& a) {
   if (a.alarm_id().empty()) return "alarm has no alarm_id";
   if (auto why = checkIdField("alarm_id", a.alarm_id()); !why.empty()) return why;
-  if (auto why = checkIdField("alarm rule_id", a.rule_id()); !why.empty()) return why;
+  if (auto why = checkIdField("alarm rule_id", a.rule_id(), true); !why.empty()) return why;
   if (auto why = checkIdField("alarm rule_kind", a.rule_kind(), true); !why.empty()) return why;
   if (auto why = checkIdField("alarm zone_id", a.zone_id(), true); !why.empty()) return why;
   if (!finite(a.where())) return "alarm position is not finite";
