@@ -23,7 +23,6 @@
 #include <fstream>
 #include <iostream>
 #include <mutex>
-#include <regex>
 #include <thread>
 
 #include <opencv2/core/utility.hpp>
@@ -36,6 +35,7 @@
 #include "panoptes/status.pb.h"
 #include "panoptes/tracks2d.pb.h"
 #include "support/process.hpp"
+#include "support/rtsp_fixture.hpp"
 
 using namespace panoptes;
 using namespace std::chrono_literals;
@@ -45,11 +45,6 @@ namespace {
 constexpr std::uint32_t kDomain = 79;
 
 std::string bin(const std::string& name) { return std::string(BIN_DIR) + "/" + name; }
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
 
 struct Figures {
   std::string source;
@@ -232,24 +227,15 @@ int main(int argc, char** argv) {
     rtsp.why = "skipped: panoptes_test_rtsp not built (needs gst-rtsp-server: deploy/setup.sh --tests)";
   } else {
     const std::string log = dir + "/rtsp-server.log";
-    panoptes::testing::Process server({bin("panoptes_test_rtsp"), "--file", clip, "--fps", std::to_string(fps)}, {}, log, true);
-    int port = 0;
-    static const std::regex re("port ([0-9]+)");
-    for (int i = 0; i < 500 && server.running() && !port; ++i) {
-      std::smatch m;
-      const std::string text = slurp(log);
-      if (std::regex_search(text, m, re)) port = std::stoi(m[1]);
-      else std::this_thread::sleep_for(20ms);
-    }
-    if (!port) {
+    panoptes::testing::RtspServer server(bin("panoptes_test_rtsp"), log, {"--file", clip, "--fps", std::to_string(fps)});
+    if (!server.port()) {
       rtsp.why = "the RTSP server did not start; see " + log;
     } else {
       rtsp = measure("rtsp", dir,
-                     "capture { url: \"rtsp://127.0.0.1:" + std::to_string(port) + "/stream\" frozen_after_s: 0 }",
+                     "capture { url: \"rtsp://127.0.0.1:" + std::to_string(server.port()) + "/stream\" frozen_after_s: 0 }",
                      *seconds, camera);
     }
-    server.signal(SIGTERM);
-    server.wait(5s);
+    server.stop();
   }
   all.push_back(rtsp);
 

@@ -21,6 +21,7 @@
 #include "panoptes/status.pb.h"
 #include "support/bus_fixture.hpp"
 #include "support/process.hpp"
+#include "support/rtsp_fixture.hpp"
 
 namespace panoptes {
 namespace {
@@ -29,11 +30,6 @@ using namespace std::chrono_literals;
 using Clock = std::chrono::steady_clock;
 
 std::string bin(const std::string& name) { return std::string(BIN_DIR) + "/" + name; }
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
 
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
@@ -52,34 +48,12 @@ std::string joined(const std::vector<double>& v) {
   return s.str();
 }
 
-class RtspServer {
- public:
-  RtspServer(const std::string& log, std::vector<std::string> args) {
-    std::vector<std::string> argv = {bin("panoptes_test_rtsp")};
-    argv.insert(argv.end(), args.begin(), args.end());
-    proc_ = std::make_unique<testing::Process>(argv, std::vector<std::string>{}, log, true);
-    static const std::regex re("port ([0-9]+)");
-    const auto end = Clock::now() + 10s;
-    while (Clock::now() < end && proc_->running()) {
-      std::smatch m;
-      const std::string text = slurp(log);
-      if (std::regex_search(text, m, re)) {
-        port_ = std::stoi(m[1]);
-        return;
-      }
-      std::this_thread::sleep_for(20ms);
-    }
-  }
-  int port() const { return port_; }
-  void stop() {
-    proc_->signal(SIGTERM);
-    if (!proc_->wait(5s)) proc_.reset();  // killed with its group
-  }
-
- private:
-  std::unique_ptr<testing::Process> proc_;
-  int port_ = 0;
+// The fixture server of tests/support/rtsp_fixture.hpp, from the build's bin.
+struct RtspServer : testing::RtspServer {
+  RtspServer(const std::string& log, std::vector<std::string> args)
+      : testing::RtspServer(bin("panoptes_test_rtsp"), log, std::move(args)) {}
 };
+using testing::slurp;
 
 class CameraRtsp : public ::testing::Test {
  protected:
