@@ -10,6 +10,8 @@
 #   panoptes_logging the one spdlog format
 #   panoptes_bus     the bus API with the Fast DDS and Cyclone DDS backends
 #   panoptes_node    flags, status, shutdown, runNode (what every main uses)
+#   panoptes_frame_codec frames between cv::Mat and msg::Frame (raw, JPEG)
+#   panoptes_recording a camera's recording file and the track overlay
 
 add_library(panoptes_util STATIC src/time.cpp src/assignment.cpp)
 target_include_directories(panoptes_util PUBLIC include)
@@ -101,3 +103,11 @@ add_library(panoptes_frame_codec STATIC src/frame_codec.cpp)
 target_include_directories(panoptes_frame_codec PUBLIC include)
 target_link_libraries(panoptes_frame_codec PUBLIC panoptes_proto opencv_core PRIVATE opencv_imgcodecs opencv_imgproc)
 panoptes_warnings(panoptes_frame_codec)
+
+# A camera's recording (its frames as JPEG with their tracks) and the one
+# drawing of tracks on a frame (annotated videos, live or from a recording).
+find_package(ZLIB REQUIRED)
+add_library(panoptes_recording STATIC src/recording/recording.cpp src/recording/track_overlay.cpp)
+target_include_directories(panoptes_recording PUBLIC include)
+target_link_libraries(panoptes_recording PUBLIC panoptes_proto opencv_core PRIVATE opencv_imgproc ZLIB::ZLIB)
+panoptes_warnings(panoptes_recording)

@@ -11,6 +11,7 @@ set(PANOPTES_PROTOS
   panoptes/alarm.proto
   panoptes/status.proto
   panoptes/console.proto
+  panoptes/recording.proto
   panoptes/config/calibration.proto
   panoptes/config/camera.proto
   panoptes/config/tracker.proto

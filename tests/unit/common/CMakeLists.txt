@@ -1,5 +1,5 @@
 # common/ unit tests: config, flags, time, assignment, geometry, frame codec,
-# the bus's payload checks (no DDS).
+# the bus's payload checks, the recording file and track overlay (no DDS).
 add_executable(common_unit_tests
   appearance_test.cpp
   assignment_test.cpp
@@ -9,9 +9,10 @@ add_executable(common_unit_tests
   flags_test.cpp
   frame_codec_test.cpp
   payload_checks_test.cpp
+  recording_test.cpp
   sequence_tracker_test.cpp)
 target_link_libraries(common_unit_tests PRIVATE panoptes_config panoptes_bus panoptes_node panoptes_geometry panoptes_appearance
-  panoptes_frame_codec
+  panoptes_frame_codec panoptes_recording
   opencv_calib3d opencv_imgproc opencv_imgcodecs GTest::gtest_main)
 target_include_directories(common_unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 panoptes_warnings(common_unit_tests)
