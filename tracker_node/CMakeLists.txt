@@ -24,10 +24,10 @@ add_library(panoptes::tracker ALIAS panoptes_tracker)
 
 # The adapter is a library of its own so that bench_tracker_profile runs the
 # node's real frame path in its process.
-add_library(panoptes_tracker_node STATIC node/tracker_node.cpp)
+add_library(panoptes_tracker_node STATIC node/tracker_node.cpp node/recorder.cpp)
 target_include_directories(panoptes_tracker_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(panoptes_tracker_node
-  PUBLIC panoptes_node panoptes_tracker opencv_videoio
+  PUBLIC panoptes_node panoptes_tracker panoptes_recording opencv_videoio
   PRIVATE panoptes_eval panoptes_frame_codec opencv_imgcodecs opencv_imgproc)
 panoptes_warnings(panoptes_tracker_node)
 

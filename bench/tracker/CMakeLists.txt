@@ -56,13 +56,17 @@ if(TARGET panoptes_sim)
   target_link_libraries(bench_tracker_profile PRIVATE panoptes_tracker_node panoptes_sim panoptes_frame_codec)
   panoptes_warnings(bench_tracker_profile)
   if(BUILD_TESTING)
-    # Smoke runs, without and with the annotated video, raw and JPEG:
-    # pass when frames came through the node; the stage figures and their
-    # ratio to the core alone are printed, not checked.
+    # Smoke runs, without and with the annotated video, raw and JPEG, and
+    # with the recording (raw frames: one encode each): pass when frames
+    # came through the node (and every tracked frame is in the recording);
+    # the stage figures and their ratio to the core alone are printed, not
+    # checked.
     add_test(NAME TrackerBench.ProfileSmoke COMMAND bench_tracker_profile --frames 30 --warmup 10 --fps 30)
     add_test(NAME TrackerBench.ProfileAnnotateSmoke
              COMMAND bench_tracker_profile --frames 30 --warmup 10 --fps 30 --annotate --encoding jpeg)
-    set_tests_properties(TrackerBench.ProfileSmoke TrackerBench.ProfileAnnotateSmoke
+    add_test(NAME TrackerBench.ProfileRecordSmoke
+             COMMAND bench_tracker_profile --frames 30 --warmup 10 --fps 30 --record)
+    set_tests_properties(TrackerBench.ProfileSmoke TrackerBench.ProfileAnnotateSmoke TrackerBench.ProfileRecordSmoke
                          PROPERTIES LABELS "bench;smoke" TIMEOUT 120)
   endif()
 endif()

@@ -6,15 +6,17 @@
 // profiles in a partition of their own. Frames are rendered and encoded
 // before the run, then published at --fps with the capture time of their
 // sending. Prints the node's own stage timers (TrackerNode::profile: bus
-// hop, parse, queue, cv::Mat, tracking, publish, drawing, video encoding)
+// hop, parse, queue, cv::Mat, tracking, publish, drawing, video encoding,
+// and --record's work in its own thread)
 // as mean/p50/p99 microseconds and share of the frame time, beside the
 // baseline of the same run: the core alone (Tracker::update on the same
 // frames in this process, no bus, no node).
 //
-//   bench_tracker_profile [--frames N] [--warmup N] [--fps F] [--annotate]
+//   bench_tracker_profile [--frames N] [--warmup N] [--fps F] [--annotate] [--record]
 //                         [--encoding bgr8|jpeg] [--quality Q]
 //                         [--camera-dds cyclone|fastdds] [--tracker-dds fastdds|cyclone]
-// Exits 1 when no frame came through the node.
+// Exits 1 when no frame came through the node, or with --record when the
+// recording cannot be read back whole.
 #include <unistd.h>
 
 #include <atomic>
@@ -33,6 +35,7 @@
 #include "panoptes/common/config.hpp"
 #include "panoptes/common/flags.hpp"
 #include "panoptes/common/frame_codec.hpp"
+#include "panoptes/common/recording.hpp"
 #include "panoptes/common/time.hpp"
 #include "panoptes/sim/world.hpp"
 #include "panoptes/tracker/geometry.hpp"
@@ -45,6 +48,7 @@ struct Options {
   int frames = 300, warmup = 30;
   double fps = 15;
   bool annotate = false;
+  bool record = false;
   msg::Encoding encoding = msg::BGR8;
   int quality = 85;
   bus::Vendor camera_dds = bus::Vendor::CycloneDds, tracker_dds = bus::Vendor::FastDds;
@@ -56,6 +60,7 @@ std::optional<Options> parse(int argc, char** argv) {
       .option("warmup", "N", "frames sent first and not profiled (the core's set-up, discovery)", "30")
       .option("fps", "F", "frames per second sent (the camera's rate)", "15")
       .flag("annotate", "the node writes the annotated video (--annotate of tracker_node)")
+      .flag("record", "the node records the camera (--record of tracker_node: JPEG frames with their tracks)")
       .option("encoding", "E", "frames as bgr8 or jpeg", "bgr8")
       .option("quality", "Q", "JPEG quality 1..100", "85")
       .option("camera-dds", "V", "the camera participant's vendor", "cyclonedds")
@@ -82,6 +87,7 @@ std::optional<Options> parse(int argc, char** argv) {
   o.quality = static_cast<int>(*quality);
   o.fps = *fps;
   o.annotate = flags.isSet("annotate");
+  o.record = flags.isSet("record");
   o.encoding = encoding == "jpeg" ? msg::JPEG : msg::BGR8;
   o.camera_dds = *camera;
   o.tracker_dds = *tracker;
@@ -165,6 +171,7 @@ int main(int argc, char** argv) {
   tracker_node::addFlags(node_flags);
   std::vector<std::string> args = {"tracker_node"};
   if (o->annotate) args.insert(args.end(), {"--annotate", dir + "/annotated.avi"});
+  if (o->record) args.insert(args.end(), {"--record", dir + "/cam.rec"});
   std::vector<const char*> argv_node;
   for (const auto& a : args) argv_node.push_back(a.c_str());
   std::ostringstream flag_err;
@@ -203,16 +210,26 @@ int main(int argc, char** argv) {
   const auto figures = node->profile();
   node->stop();
   node.reset();
+  // The recording, read back: every frame the node tracked is in it.
+  std::uint64_t recorded = 0, recorded_bytes = 0;
+  std::string record_problem;
+  if (o->record) {
+    auto reader = RecordingReader::open(dir + "/cam.rec", &record_problem);
+    while (reader && reader->next()) ++recorded;
+    if (reader && !reader->problems().empty()) record_problem = reader->problems();
+    std::error_code ec;
+    recorded_bytes = std::filesystem::file_size(dir + "/cam.rec", ec);
+  }
   std::filesystem::remove_all(dir);
 
-  const auto& frame = figures.back();
+  const auto& frame = figures[tracker_node::TrackerNode::kFrame];
   const auto baseline = core.figures().front();
   std::printf("bench_tracker_profile: standard scenario %s, 640x480 %s%s, %d frames at %.0f fps (after %d warm-up), "
-              "%s -> %s, annotate %s\n",
+              "%s -> %s, annotate %s, record %s\n",
               camera.id().c_str(), o->encoding == msg::JPEG ? "JPEG q" : "BGR8",
               o->encoding == msg::JPEG ? std::to_string(o->quality).c_str() : "", o->frames, o->fps, o->warmup,
               std::string(bus::vendorName(o->camera_dds)).c_str(), std::string(bus::vendorName(o->tracker_dds)).c_str(),
-              o->annotate ? "on" : "off");
+              o->annotate ? "on" : "off", o->record ? "on" : "off");
   std::printf("frame data %.0f B mean; %llu Tracks2D answered of %d frames sent\n",
               static_cast<double>(bytes) / total, static_cast<unsigned long long>(answered.load()), total);
   // "work": the stages this process spends CPU on for the frame (parse,
@@ -235,8 +252,20 @@ int main(int argc, char** argv) {
   const double track = figures[tracker_node::TrackerNode::kTrack].mean_us;
   std::printf("node work (parse + decode .. encode) %.1f us = %.2fx the core alone; track stage %.2fx the core alone\n",
               work, baseline.mean_us > 0 ? work / baseline.mean_us : 0, baseline.mean_us > 0 ? track / baseline.mean_us : 0);
+  if (o->record) {
+    const double rec = figures[tracker_node::TrackerNode::kRecord].mean_us;
+    std::printf("recording: %llu frame(s), %.0f B a frame on disk; record stage %.2fx the track stage\n",
+                static_cast<unsigned long long>(recorded), recorded ? static_cast<double>(recorded_bytes) / recorded : 0.0,
+                track > 0 ? rec / track : 0);
+  }
   if (frame.count == 0) {
     std::fprintf(stderr, "no frame came through the node\n");
+    return 1;
+  }
+  if (o->record && (!record_problem.empty() || recorded < answered.load())) {
+    std::fprintf(stderr, "the recording holds %llu frame(s) of %llu tracked%s%s\n",
+                 static_cast<unsigned long long>(recorded), static_cast<unsigned long long>(answered.load()),
+                 record_problem.empty() ? "" : ": ", record_problem.c_str());
     return 1;
   }
   return 0;

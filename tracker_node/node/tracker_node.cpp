@@ -61,6 +61,13 @@ int threadCount(const Flags& flags) {
   return static_cast<int>(*n);
 }
 
+int recordQuality(const Flags& flags) {
+  std::ostringstream err;
+  auto q = flags.getInt("record-quality", err);
+  if (!q || *q < 1 || *q > 100) throw std::runtime_error("--record-quality must be a whole number within 1..100");
+  return static_cast<int>(*q);
+}
+
 double motCoastSeconds(const Flags& flags) {
   std::ostringstream err;
   auto s = flags.getDouble("mot-coast", err);
@@ -88,7 +95,13 @@ void keepFreedMemory() {
 // frames waited up to 400 ms behind it, and a queue of 4 (267 ms) dropped
 // 3-9 per tracker.
 void addFlags(Flags& flags) {
-  flags.option("annotate", "FILE", "write an annotated video (boxes, ids, paths) of this camera to FILE (.avi, MJPG)")
+  flags.option("record", "FILE",
+              "record this camera to FILE: each frame as JPEG (a JPEG frame as it came, a raw one encoded once, in a "
+              "thread of its own) with its tracks; `panoptes_report annotate` draws the annotated video from it")
+      .option("record-quality", "Q", "JPEG quality (1..100) of raw frames in the --record file", "85")
+      .option("annotate", "FILE",
+              "write an annotated video (boxes, ids, paths) of this camera to FILE (.avi, MJPG), drawn and encoded live "
+              "on the tracking path (costs more than the tracking; --record does not)")
       .option("mot", "FILE", "write this camera's tracks as a MOTChallenge result file (the boxes measured in each frame)")
       .option("mot-coast", "S",
               "also write coasting tracks' predicted boxes to the --mot file, for up to S seconds after their last measurement",
@@ -107,7 +120,7 @@ TrackerNode::TrackerNode(NodeContext& ctx)
       // stays as a defence (a writer on the channel under another key).
       frames_(ctx.participant, bus::Topic::Frames, {}, queueSize(ctx.flags), bus::Channels::one(camera_id_)),
       tracks_pub_(ctx.participant, bus::Topic::Tracks2D),
-      stages_({"receive", "parse", "queue", "decode", "track", "publish", "mot", "draw", "encode", "frame"}) {
+      stages_({"receive", "parse", "queue", "decode", "track", "publish", "mot", "draw", "encode", "frame", "record"}) {
   frames_.setKeyFilter(camera_id_);
   // One thread by default: with a tracker per camera on a host, each one's
   // OpenCV pool competes with the others' for the same cores (bench_e2e:
@@ -124,6 +137,20 @@ TrackerNode::TrackerNode(NodeContext& ctx)
     mot_coast_s_ = motCoastSeconds(ctx.flags);
   }
   annotate_path_ = ctx.flags.get("annotate");
+  overlay_ = TrackOverlay(static_cast<std::size_t>(std::max(0, config_.max_path())));
+  if (const std::string record = ctx.flags.get("record"); !record.empty()) {
+    FrameRecorder::Options o;
+    o.path = record;
+    o.camera_id = camera_id_;
+    o.jpeg_quality = recordQuality(ctx.flags);
+    o.on_recorded = [this](Nanos took) {
+      std::lock_guard lock(mutex_);
+      stages_.add(kRecord, took);
+    };
+    std::string error;
+    recorder_ = FrameRecorder::start(std::move(o), &error);
+    if (!recorder_) throw std::runtime_error("--record: " + error);
+  }
 }
 
 TrackerNode::~TrackerNode() { stop(); }
@@ -137,6 +164,7 @@ void TrackerNode::stop() {
   frames_.close();
   if (thread_.joinable()) thread_.join();
   if (video_) video_->release();
+  recorder_.reset();  // writes what is queued
 }
 
 void TrackerNode::run() {
@@ -238,13 +266,16 @@ void TrackerNode::process(bus::Sample<msg::Frame>& s) {
     took[kMot] = now - t;
     t = now;
   }
-  if (!annotate_path_.empty()) annotate(image, tracks, took);
+  if (!annotate_path_.empty()) annotate(image, out, took);
   took[kFrame] = wallNs() - s.info.sent_ns;
+  // The frame's bytes go to the recorder (`image` may point into them and
+  // is not used after this).
+  if (recorder_) recorder_->push(std::move(s.msg), out, s.info.receive_ns);
 
   std::lock_guard lock(mutex_);
   out_rate_.tick(t1);
   processing_ms_.add(toMs(t1 - t0));
-  latency_ms_.add(toMs(wallNs() - s.msg.capture_time_ns()));
+  latency_ms_.add(toMs(wallNs() - out.capture_time_ns()));
   live_tracks_ = live;
   for (std::size_t i = 0; i <= kFrame; ++i)
     if ((i != kMot || mot_.is_open()) && ((i != kDraw && i != kEncode) || video_)) stages_.add(i, took[i]);
@@ -253,12 +284,16 @@ void TrackerNode::process(bus::Sample<msg::Frame>& s) {
 // Draws on the frame itself: the sample is this thread's, the core reads a
 // frame only during its update (tracker.hpp) and the tracks are out, so a
 // copy of 921,600 bytes a frame bought nothing. A gray frame is converted
-// into a canvas kept from frame to frame.
-void TrackerNode::annotate(cv::Mat& image, const tracker::Tracks& tracks, Nanos* took) {
+// into a canvas kept from frame to frame, and so is a raw frame that also
+// goes to the recorder (which keeps frames as they came).
+void TrackerNode::annotate(cv::Mat& image, const msg::Tracks2D& tracks, Nanos* took) {
   const Nanos t0 = steadyNs();
   cv::Mat canvas = image;
   if (image.channels() == 1) {
     cv::cvtColor(image, canvas_, cv::COLOR_GRAY2BGR);
+    canvas = canvas_;
+  } else if (recorder_) {
+    image.copyTo(canvas_);
     canvas = canvas_;
   }
   if (!video_) {
@@ -271,15 +306,7 @@ void TrackerNode::annotate(cv::Mat& image, const tracker::Tracks& tracks, Nanos*
       return;
     }
   }
-  for (const auto& t : tracks) {
-    if (t.state == tracker::TrackState::kDeleted || t.state == tracker::TrackState::kTentative) continue;
-    const cv::Scalar colour = cv::Scalar(static_cast<double>((t.id * 67) % 256), static_cast<double>((t.id * 141) % 256),
-                                         static_cast<double>((t.id * 211) % 256));
-    cv::rectangle(canvas, t.box, colour, t.state == tracker::TrackState::kCoasting ? 1 : 2);
-    for (std::size_t i = 1; i < t.path.size(); ++i) cv::line(canvas, t.path[i - 1], t.path[i], colour, 1);
-    cv::putText(canvas, std::to_string(t.id) + " " + tracker::name(t.method), t.box.tl() + cv::Point2d(0, -3),
-                cv::FONT_HERSHEY_SIMPLEX, 0.4, colour, 1);
-  }
+  overlay_.draw(canvas, tracks);
   const Nanos drawn = steadyNs();
   video_->write(canvas);
   took[kDraw] = drawn - t0;
@@ -311,8 +338,23 @@ void TrackerNode::fillStatus(msg::NodeStatus& status) {
   m["lost_frames"] = static_cast<double>(fs.drops);
   m["decode_errors"] = static_cast<double>(decode_errors_);
   m["refused_frames"] = static_cast<double>(refused_);
+  std::string record_error;
+  if (recorder_) {
+    const auto r = recorder_->stats();
+    m["recorded_frames"] = static_cast<double>(r.recorded);
+    m["record_dropped"] = static_cast<double>(r.dropped);
+    m["record_errors"] = static_cast<double>(r.errors);
+    m["record_bytes"] = static_cast<double>(r.bytes);
+    // The recorder thread's share of a core over the period (its CPU time,
+    // not the wall time of its frames, which counts waits for a core).
+    if (record_cpu_at_ > 0 && now > record_cpu_at_)
+      m["record_cpu_percent"] = 100.0 * static_cast<double>(r.cpu_ns - record_cpu_ns_) / static_cast<double>(now - record_cpu_at_);
+    record_cpu_ns_ = r.cpu_ns;
+    record_cpu_at_ = now;
+    if (r.errors > 0) record_error = "recording: " + r.last_error;
+  }
   // Per stage of a frame, over the period: stage_<name>_mean_ms, _p99_ms
-  // (stages not run, --mot or --annotate off, are left out).
+  // (stages not run, --mot, --annotate or --record off, are left out).
   for (const auto& f : stages_.figures()) {
     if (f.count == 0) continue;
     m["stage_" + f.name + "_mean_ms"] = f.mean_us / 1000;
@@ -332,7 +374,7 @@ void TrackerNode::fillStatus(msg::NodeStatus& status) {
                                    : "no frames from " + camera_id_ + " for " + std::to_string(static_cast<int>(silent_s)) + " s");
   } else {
     status.set_state(msg::RUNNING);
-    status.set_detail(last_error_);
+    status.set_detail(last_error_.empty() ? record_error : last_error_);
   }
   processing_ms_.reset();
   latency_ms_.reset();

@@ -2,8 +2,9 @@
 // tracker_node's adapter: frames of one camera in, Tracks2D out. It owns a
 // tracker::Tracker (the core), which does all detection and tracking; the
 // adapter decodes each frame for it, publishes its tracks, writes them to
-// the --mot file and, with --annotate, draws them (boxes, ids, methods,
-// paths) on the frame for the annotated video.
+// the --mot file, hands frame and tracks to the recorder (--record, off the
+// tracking path: recorder.hpp) and, with --annotate, draws them (boxes,
+// ids, methods, paths) on the frame and encodes the annotated video live.
 #include <atomic>
 #include <fstream>
 #include <memory>
@@ -14,15 +15,19 @@
 
 #include "panoptes/common/node.hpp"
 #include "panoptes/common/time.hpp"
+#include "panoptes/common/track_overlay.hpp"
 #include "panoptes/frame.pb.h"
 #include "panoptes/tracker/tracker.hpp"
 #include "panoptes/tracks2d.pb.h"
+#include "recorder.hpp"
 
 namespace panoptes::tracker_node {
 
-// Node-specific flags: --annotate FILE (the report's resultant window, as a
-// video), --mot FILE (MOTChallenge results of this camera), --queue N
-// (frames waiting, default 8), --threads N (OpenCV threads, default 1).
+// Node-specific flags: --record FILE (the camera's recording: frames as
+// JPEG with their tracks), --record-quality Q, --annotate FILE (the annotated
+// video drawn and encoded live: costs more than tracking), --mot FILE
+// (MOTChallenge results of this camera), --queue N (frames waiting, default
+// 8), --threads N (OpenCV threads, default 1).
 void addFlags(Flags& flags);
 
 class TrackerNode final : public Node {
@@ -42,12 +47,14 @@ class TrackerNode final : public Node {
   // core's update, building and publishing Tracks2D, the --mot lines, and
   // with --annotate drawing on the frame and writing it to the video; "frame"
   // is the whole, from the camera's write to the end of the last stage.
-  enum Stage : std::size_t { kReceive, kParse, kQueue, kDecode, kTrack, kPublish, kMot, kDraw, kEncode, kFrame };
+  // "record" is --record's work per frame (one JPEG encode of a raw frame,
+  // the write), done in the recorder's thread and so not part of "frame".
+  enum Stage : std::size_t { kReceive, kParse, kQueue, kDecode, kTrack, kPublish, kMot, kDraw, kEncode, kFrame, kRecord };
 
  private:
   void run();
   void process(bus::Sample<msg::Frame>& frame);  // may draw on the frame (--annotate)
-  void annotate(cv::Mat& image, const tracker::Tracks& tracks, Nanos* took);
+  void annotate(cv::Mat& image, const msg::Tracks2D& tracks, Nanos* took);
 
   NodeContext& ctx_;
   std::string camera_id_;
@@ -77,7 +84,11 @@ class TrackerNode final : public Node {
   double mot_coast_s_ = 0;
   std::string annotate_path_;
   std::unique_ptr<cv::VideoWriter> video_;
+  TrackOverlay overlay_;
   cv::Mat canvas_;  // a gray frame's BGR copy, for drawing
+  std::unique_ptr<FrameRecorder> recorder_;  // --record
+  std::int64_t record_cpu_ns_ = 0;           // its thread's CPU time at the last status
+  Nanos record_cpu_at_ = 0;                  // steady time of the last status
 };
 
 }  // namespace panoptes::tracker_node
