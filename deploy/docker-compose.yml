@@ -163,7 +163,7 @@ services:
       - "${PANOPTES_DDS_DIR:-./dds}:/etc/panoptes/dds:ro"
       - claims:/var/lib/panoptes/claims
     command: [tracker_node, --config, *site, --log-level, *log_level,
-              --annotate, "/data/{camera}.annotated.avi", --mot, "/data/{camera}.mot.txt"]
+              --record, "/data/{camera}.rec", --mot, "/data/{camera}.mot.txt"]
 
   fusion:
     <<: *node

@@ -5,19 +5,23 @@
 # rest Fast DDS, to show that they mix. Prints alarms as they happen and a
 # one-line status every second. Stops at the end of the scenario (or of the
 # site's video files), after --seconds, or on Ctrl-C, and then writes into
-# the output folder: mosaic.avi (every camera's annotated video), map.avi
+# the output folder: mosaic.avi (every camera's annotated video, drawn from
+# its recording camN.rec: frames as JPEG with their tracks), map.avi
 # (top-down 3-D tracks, zones, tripwires, alarms) and summary.txt/.json
 # (targets, alarms, accuracy against the ground truth, latency, CPU, drops).
 # The operator's console runs too: open the address it prints in a browser
 # (live map, camera grid, alarms with snapshots, nodes; docs/console.md).
 #   deploy/run-local.sh [--seconds N] [--scenario FILE | --config SITE] [--out DIR] [--build-dir DIR]
 #                       [--camera-dds VENDOR] [--dds VENDOR] [--no-videos] [--start-in S]
-#                       [--console-port PORT] [--no-console]
+#                       [--console-port PORT] [--no-console] [--annotated]
 # (--scenario: a scenario file such as deploy/scenarios/courtyard.pbtxt,
 # rendered live with its ground truth in the summary. --start-in: the
 # scenario's frame 0 is captured S seconds after
 # the start, default 4; give more on a slow or busy machine. --console-port:
-# default 8080 on 127.0.0.1, 0 for any free port.)
+# default 8080 on 127.0.0.1, 0 for any free port. --no-videos: the trackers
+# record nothing and no video is written. --annotated: also write
+# each camera's annotated video, camN.annotated.avi, after the run; later,
+# `panoptes_report annotate --run DIR --config SITE` does the same.)
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build="$root/build"
@@ -31,6 +35,7 @@ no_videos=""
 start_in=4
 console_port=""   # default: 8080 for the built-in scenario, the site's console.port for yours
 no_console=""
+annotated=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds|--config|--scenario|--out|--build-dir|--camera-dds|--dds|--start-in|--console-port)
@@ -47,8 +52,9 @@ while [ $# -gt 0 ]; do
     --console-port) console_port=$2; shift ;;
     --no-videos) no_videos=1 ;;
     --no-console) no_console=1 ;;
+    --annotated) annotated=1 ;;
     --scenario) scenario=$2; shift ;;
-    -h|--help) sed -n '2,20p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
     *) echo "run-local.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -78,7 +84,7 @@ done
 mkdir -p "$out/logs" || exit 2
 out=$(cd "$out" && pwd)
 # What an earlier run left here would be mixed into this run's report.
-rm -f "$out"/record.jsonl "$out"/timing.jsonl "$out"/alarms.jsonl "$out"/*.annotated.avi "$out"/*.mot.txt \
+rm -f "$out"/record.jsonl "$out"/timing.jsonl "$out"/alarms.jsonl "$out"/*.annotated.avi "$out"/*.rec "$out"/*.mot.txt \
   "$out"/mosaic.avi "$out"/map.avi "$out"/summary.txt "$out"/summary.json
 # Our own domain partition, so two demos (or a test) on one host never mix.
 export PANOPTES_PARTITION="demo-$$"
@@ -160,8 +166,10 @@ fi
 start fusion "$bin/fusion_node" --config "$config" --dds "$rest_dds"
 start alarm "$bin/alarm_node" --config "$config" --dds "$rest_dds"
 for cam in $cameras; do
+  record_args=()
+  [ -n "$no_videos" ] || record_args=(--record "$out/$cam.rec")
   start "tracker-$cam" "$bin/tracker_node" --config "$config" --camera "$cam" --dds "$rest_dds" \
-    --annotate "$out/$cam.annotated.avi" --mot "$out/$cam.mot.txt"
+    "${record_args[@]}" --mot "$out/$cam.mot.txt"
   start "camera-$cam" "$bin/camera_node" --config "$config" --camera "$cam" --dds "$camera_dds" --exit-at-end
   camera_pids+=($!)
 done
@@ -211,8 +219,8 @@ terminate $monitor_pid $recorder_pid
 trap - INT TERM
 
 echo "==> writing the mosaic, the map and the summary"
-"$bin/panoptes_report" write --run "$out" --config "$config" ${no_videos:+--no-videos} \
+"$bin/panoptes_report" write --run "$out" --config "$config" ${no_videos:+--no-videos} ${annotated:+--annotated} \
   || echo "==> the report could not be written; see above"
-echo "==> in $out: mosaic.avi, map.avi, summary.txt, summary.json, per-camera annotated videos and MOT tracks,"
+echo "==> in $out: mosaic.avi, map.avi, summary.txt, summary.json, per-camera recordings (camN.rec) and MOT tracks,"
 echo "    record.jsonl (every 3-D step and alarm), timing.jsonl, logs/"
 exit 0

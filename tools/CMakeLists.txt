@@ -21,11 +21,12 @@ add_executable(panoptes_report
   report/panoptes_report.cpp
   report/run_data.cpp
   report/mosaic.cpp
+  report/annotated.cpp
   report/map_video.cpp
   report/summary.cpp)
 target_link_libraries(panoptes_report PRIVATE
   panoptes_eval panoptes_geometry panoptes_config panoptes_node panoptes_bus panoptes_logging
-  opencv_videoio opencv_imgproc)
+  panoptes_recording panoptes_frame_codec opencv_videoio opencv_imgproc)
 panoptes_warnings(panoptes_report)
 
 add_executable(panoptes_calibrate calibrate/panoptes_calibrate.cpp)

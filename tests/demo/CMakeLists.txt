@@ -4,7 +4,7 @@
 # takes 55-75 s, and 100 s on a machine at load 14 (TIMEOUT 240).
 add_executable(demo_test demo_test.cpp)
 target_include_directories(demo_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(demo_test PRIVATE panoptes_bus panoptes_proto opencv_videoio GTest::gtest_main)
+target_link_libraries(demo_test PRIVATE panoptes_bus panoptes_proto panoptes_recording opencv_videoio GTest::gtest_main)
 target_compile_definitions(demo_test PRIVATE
   BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}" BUILD_DIR="${PROJECT_BINARY_DIR}" SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(demo_test camera_node tracker_node fusion_node alarm_node panoptes panoptes_site panoptes_report

@@ -21,6 +21,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/videoio.hpp>
 
+#include "panoptes/common/recording.hpp"
 #include "support/bus_fixture.hpp"
 #include "support/process.hpp"
 
@@ -365,15 +366,37 @@ TEST(Demo, RunsOnVideoFilesAndCopesWithMissingOrTruncatedVideos) {
   EXPECT_EQ(mosaic.size, cv::Size(1280, 960));
   EXPECT_GT(readVideo(dir + "/run/map.avi").frames, 30);
 
-  // The shortest camera video gone, the next shortest cut to a third; the
-  // longest stays and sets the mosaic's length.
+  // The trackers recorded each camera (--record): the annotated video of
+  // one, drawn from its recording afterwards, has a frame per record.
   std::vector<std::pair<int, std::string>> by_length;
-  for (const std::string cam : {"cam1", "cam2", "cam3", "cam4"})
-    by_length.emplace_back(readVideo(dir + "/run/" + cam + ".annotated.avi").frames, cam);
+  for (const std::string cam : {"cam1", "cam2", "cam3", "cam4"}) {
+    std::string error;
+    auto reader = RecordingReader::open(dir + "/run/" + cam + ".rec", &error);
+    ASSERT_TRUE(reader) << error;
+    EXPECT_EQ(reader->cameraId(), cam);
+    int n = 0;
+    while (reader->next()) ++n;
+    EXPECT_EQ(reader->problems(), "") << cam;
+    EXPECT_GT(n, 30) << cam;
+    by_length.emplace_back(n, cam);
+  }
   std::sort(by_length.begin(), by_length.end());
+  {
+    const std::string cam = by_length.back().second;
+    testing::Process annotate({std::string(BIN_DIR) + "/panoptes_report", "annotate", "--run", dir + "/run", "--config",
+                               site, "--camera", cam},
+                              {}, dir + "/annotate.log");
+    ASSERT_EQ(annotate.wait(60s), 0) << slurp(dir + "/annotate.log");
+    const Video v = readVideo(dir + "/run/" + cam + ".annotated.avi");
+    EXPECT_EQ(v.frames, by_length.back().first) << slurp(dir + "/annotate.log");
+    EXPECT_EQ(v.size, cv::Size(640, 480));
+  }
+
+  // The shortest recording gone, the next shortest cut to a third (a
+  // killed tracker); the longest stays and sets the mosaic's length.
   const std::string gone = by_length[0].second, cut_short = by_length[1].second;
-  fs::remove(dir + "/run/" + gone + ".annotated.avi");
-  const std::string cut_file = dir + "/run/" + cut_short + ".annotated.avi";
+  fs::remove(dir + "/run/" + gone + ".rec");
+  const std::string cut_file = dir + "/run/" + cut_short + ".rec";
   std::error_code ec;
   const auto cut_size = fs::file_size(cut_file, ec);
   ASSERT_FALSE(ec) << cut_file << ": " << ec.message();
@@ -385,10 +408,10 @@ TEST(Demo, RunsOnVideoFilesAndCopesWithMissingOrTruncatedVideos) {
     ASSERT_EQ(again.wait(60s), 0) << slurp(dir + "/report.log");
   }
   const std::string text = slurp(dir + "/run/summary.txt");
-  EXPECT_NE(text.find("camera '" + gone + "': no video"), std::string::npos) << text;
-  EXPECT_NE(text.find("camera '" + cut_short + "'"), std::string::npos) << text;
+  EXPECT_NE(text.find("camera '" + gone + "': no recording"), std::string::npos) << text;
+  EXPECT_NE(text.find("camera '" + cut_short + "': cut short"), std::string::npos) << text;
   const Video cut = readVideo(dir + "/run/mosaic.avi");
-  EXPECT_EQ(cut.frames, mosaic.frames) << "the longest camera video sets the mosaic's length";
+  EXPECT_EQ(cut.frames, mosaic.frames) << "the longest camera recording sets the mosaic's length";
   EXPECT_EQ(cut.size, cv::Size(1280, 960));
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);
 }

@@ -368,7 +368,7 @@ start_replica tracker "$tmp/tracker.log"
 tpid=${pids[-1]}
 tcam=$(wait_claimed "$tpid" "$tmp/tracker.log")
 line=$(exec_of "$tpid" tracker_node)
-if [ -n "$tcam" ] && [[ $line == "tracker_node "*"$tmp/data/$tcam.annotated.avi"*"$tmp/data/$tcam.mot.txt"*"--camera $tcam"* ]] && [[ $line != *"{camera}"* ]]; then
+if [ -n "$tcam" ] && [[ $line == "tracker_node "*"$tmp/data/$tcam.rec"*"$tmp/data/$tcam.mot.txt"*"--camera $tcam"* ]] && [[ $line != *"{camera}"* ]]; then
   ok "tracker replica took $tcam and runs: ${line//$tmp/TMP}"
 else
   fail "tracker replica (camera '$tcam') runs '$line':"; cat "$tmp/tracker.log" >&2

@@ -1,6 +1,8 @@
-// The mosaic: every camera's annotated video (tracker_node --annotate) in
-// one grid, frame index by frame index.
+// The mosaic: every camera's annotated frames (its recording drawn on, or
+// the video tracker_node --annotate wrote) in one grid, frame index by
+// frame index.
 #include <cmath>
+#include <memory>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
@@ -13,13 +15,13 @@ namespace {
 
 struct Input {
   std::string camera;
-  std::string path;
-  cv::VideoCapture capture;
+  std::unique_ptr<AnnotatedFrames> frames_in;
   bool open = false;
   bool ended = false;
   int frames = 0;
   cv::Mat last;
   std::string why;  // why there is no picture
+  cv::VideoWriter own;  // per_camera: this camera's annotated video
 };
 
 void label(cv::Mat& tile, const std::string& text, int line, const cv::Scalar& colour = {255, 255, 255}) {
@@ -30,27 +32,28 @@ void label(cv::Mat& tile, const std::string& text, int line, const cv::Scalar& c
 
 }  // namespace
 
-std::optional<VideoInfo> writeMosaic(Run& run, const std::filesystem::path& out) {
+std::optional<VideoInfo> writeMosaic(Run& run, const std::filesystem::path& out, bool per_camera) {
   std::vector<Input> in(run.cameras.size());
   cv::Size tile;
   double fps = 0;
   for (std::size_t i = 0; i < run.cameras.size(); ++i) {
     Input& x = in[i];
     x.camera = run.cameras[i];
-    x.path = (run.dir / (x.camera + ".annotated.avi")).string();
-    if (!std::filesystem::exists(x.path)) {
-      x.why = "no video (file missing)";
-    } else if (!x.capture.open(x.path, cv::CAP_FFMPEG) || !x.capture.isOpened()) {
-      x.why = "video unreadable";
-    } else {
-      x.open = true;
-      if (tile.empty()) {
-        tile = cv::Size(static_cast<int>(x.capture.get(cv::CAP_PROP_FRAME_WIDTH)),
-                        static_cast<int>(x.capture.get(cv::CAP_PROP_FRAME_HEIGHT)));
-        fps = x.capture.get(cv::CAP_PROP_FPS);
-      }
+    x.frames_in = std::make_unique<AnnotatedFrames>(run, x.camera, true);
+    x.open = x.frames_in->open();
+    x.why = x.frames_in->why();
+    if (x.open && tile.empty()) {
+      tile = x.frames_in->size();
+      fps = x.frames_in->fps();
     }
-    if (!x.open) run.notes.push_back("mosaic: camera '" + x.camera + "': " + x.why + " (" + x.path + "); its tile is blank");
+    if (!x.open) {
+      run.notes.push_back("mosaic: camera '" + x.camera + "': " + x.why + " (" + x.frames_in->path() +
+                          "); its tile is blank");
+    } else if (per_camera) {
+      const double own_fps = x.frames_in->fps() > 0 ? x.frames_in->fps() : 15;
+      x.own = openVideo(annotatedPath(run, x.camera), own_fps, x.frames_in->size());
+      if (!x.own.isOpened()) run.notes.push_back("annotate: cannot write " + annotatedPath(run, x.camera).string());
+    }
   }
   if (tile.width <= 0 || tile.height <= 0) {
     run.notes.push_back("mosaic: no camera video could be read; no mosaic written");
@@ -72,7 +75,8 @@ std::optional<VideoInfo> writeMosaic(Run& run, const std::filesystem::path& out)
     bool any = false;
     for (auto& x : in) {
       if (!x.open || x.ended) continue;
-      if (x.capture.read(frame) && !frame.empty()) {
+      if (x.frames_in->next(frame)) {
+        if (x.own.isOpened()) x.own.write(frame);
         if (frame.size() != tile) cv::resize(frame, frame, tile);
         if (frame.type() != CV_8UC3) cv::cvtColor(frame, frame, cv::COLOR_GRAY2BGR);
         x.last = frame.clone();
@@ -103,6 +107,12 @@ std::optional<VideoInfo> writeMosaic(Run& run, const std::filesystem::path& out)
     ++info.frames;
   }
   writer.release();
+  for (auto& x : in) {
+    if (x.own.isOpened()) x.own.release();
+    if (x.frames_in && !x.frames_in->problems().empty())
+      run.notes.push_back("mosaic: camera '" + x.camera + "': " + x.frames_in->problems() + " (" +
+                          x.frames_in->path() + ")");
+  }
   int longest = 0;
   for (const auto& x : in) longest = std::max(longest, x.frames);
   for (const auto& x : in)

@@ -1,9 +1,11 @@
 // panoptes_report: the demo's recorder and its report (report.hpp).
 //
 //   panoptes_report record --out FILE [--seconds S] [DDS flags]
-//   panoptes_report write --run DIR --config SITE [--no-videos]
+//   panoptes_report write --run DIR --config SITE [--no-videos] [--annotated]
+//   panoptes_report annotate --run DIR --config SITE [--camera ID]
 #include <google/protobuf/util/json_util.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -23,7 +25,10 @@ constexpr const char* kUsage =
     "  record --out FILE [--seconds S]   listen on the bus and write the times of every Targets3D and\n"
     "                                    Alarm and every NodeStatus to FILE (JSON lines) until SIGINT/SIGTERM\n"
     "  write --run DIR --config SITE     from a run folder (deploy/run-local.sh --out DIR): mosaic.avi,\n"
-    "        [--no-videos]               map.avi, summary.txt and summary.json\n\n"
+    "        [--no-videos] [--annotated] map.avi, summary.txt and summary.json (--annotated: and each\n"
+    "                                    camera's annotated video)\n"
+    "  annotate --run DIR --config SITE  each camera's annotated video, <camera>.annotated.avi, drawn\n"
+    "        [--camera ID]               from its recording <camera>.rec (tracker_node --record)\n\n"
     "Each command takes --help.\n";
 
 // A JSON string's content (ids come from site files: keep them valid JSON).
@@ -92,29 +97,80 @@ int record(int argc, char** argv) {
   return 0;
 }
 
-int write(int argc, char** argv) {
-  Flags flags("panoptes_report write", "Mosaic and map videos and the summary of a run folder.");
-  flags.option("run", "DIR", "the run folder (record.jsonl, timing.jsonl, <camera>.annotated.avi)")
+// --run and --config of `command`, checked; empty (told on stderr) when wrong.
+std::filesystem::path runFolder(const Flags& flags, const std::string& command) {
+  if (flags.get("run").empty() || flags.get("config").empty()) {
+    std::cerr << "panoptes_report " << command << ": --run DIR and --config SITE are required\n";
+    return {};
+  }
+  const std::filesystem::path dir = flags.get("run");
+  if (!std::filesystem::is_directory(dir)) {
+    std::cerr << "panoptes_report " << command << ": --run: '" << dir.string() << "' is not a folder\n";
+    return {};
+  }
+  return dir;
+}
+
+// Annotated videos drawn from the recordings of a run: exit 0 when every
+// camera asked for (all with a recording when none is named) was written.
+int annotate(int argc, char** argv) {
+  Flags flags("panoptes_report annotate",
+              "Each camera's annotated video (boxes, ids, methods, paths), drawn from its recording.");
+  flags.option("run", "DIR", "the run folder (<camera>.rec of each camera)")
       .option("config", "SITE", "the site file the run used")
-      .flag("no-videos", "write only the summary");
+      .option("camera", "ID", "only this camera (default: every camera of the site with a recording)");
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
     case Flags::Outcome::Help: return 0;
     case Flags::Outcome::Error: return 2;
     case Flags::Outcome::Ok: break;
   }
-  if (flags.get("run").empty() || flags.get("config").empty()) {
-    std::cerr << "panoptes_report write: --run DIR and --config SITE are required\n";
-    return 2;
+  const std::filesystem::path dir = runFolder(flags, "annotate");
+  if (dir.empty()) return 2;
+  report::Run run = report::loadRun(dir, flags.get("config"));
+  std::vector<std::string> cameras;
+  if (const std::string only = flags.get("camera"); !only.empty()) {
+    if (std::find(run.cameras.begin(), run.cameras.end(), only) == run.cameras.end()) {
+      std::cerr << "panoptes_report annotate: --camera: '" << only << "' is not an enabled camera of "
+                << flags.get("config") << "\n";
+      return 2;
+    }
+    cameras.push_back(only);
+  } else {
+    for (const auto& c : run.cameras)
+      if (std::filesystem::exists(report::recordingPath(run, c))) cameras.push_back(c);
+    if (cameras.empty()) {
+      std::cerr << "panoptes_report annotate: no recording (<camera>.rec) in " << dir.string() << "\n";
+      return 1;
+    }
   }
-  const std::filesystem::path dir = flags.get("run");
-  if (!std::filesystem::is_directory(dir)) {
-    std::cerr << "panoptes_report write: --run: '" << dir.string() << "' is not a folder\n";
-    return 2;
+  int failed = 0;
+  for (const auto& c : cameras) {
+    const auto info = report::writeAnnotated(run, c, report::annotatedPath(run, c));
+    if (info) std::cout << info->path << ": " << info->frames << " frame(s), " << info->width << "x" << info->height << "\n";
+    else ++failed;
   }
+  for (const auto& n : run.notes)
+    if (n.rfind("annotate:", 0) == 0) std::cout << n << "\n";
+  return failed == 0 ? 0 : 1;
+}
+
+int write(int argc, char** argv) {
+  Flags flags("panoptes_report write", "Mosaic and map videos and the summary of a run folder.");
+  flags.option("run", "DIR", "the run folder (record.jsonl, timing.jsonl, <camera>.rec or <camera>.annotated.avi)")
+      .option("config", "SITE", "the site file the run used")
+      .flag("no-videos", "write only the summary")
+      .flag("annotated", "also write each camera's annotated video, <camera>.annotated.avi, from its recording");
+  switch (flags.parse(argc, argv, std::cout, std::cerr)) {
+    case Flags::Outcome::Help: return 0;
+    case Flags::Outcome::Error: return 2;
+    case Flags::Outcome::Ok: break;
+  }
+  const std::filesystem::path dir = runFolder(flags, "write");
+  if (dir.empty()) return 2;
   report::Run run = report::loadRun(dir, flags.get("config"));
   std::optional<report::VideoInfo> mosaic, map;
   if (!flags.isSet("no-videos")) {
-    mosaic = report::writeMosaic(run, dir / "mosaic.avi");
+    mosaic = report::writeMosaic(run, dir / "mosaic.avi", flags.isSet("annotated"));
     map = report::writeMap(run, dir / "map.avi");
   }
   std::cout << report::writeSummary(run, mosaic, map) << std::flush;
@@ -130,6 +186,7 @@ int main(int argc, char** argv) {
   try {
     if (cmd == "record") return record(argc - 1, argv + 1);
     if (cmd == "write") return write(argc - 1, argv + 1);
+    if (cmd == "annotate") return annotate(argc - 1, argv + 1);
   } catch (const std::exception& e) {
     std::cerr << "panoptes_report " << cmd << ": " << e.what() << "\n";
     return 1;

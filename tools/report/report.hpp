@@ -12,7 +12,8 @@
 //
 // The run folder holds what the demo writes: record.jsonl (`panoptes
 // monitor --record`: every Targets3D and Alarm), timing.jsonl (`record`),
-// <camera>.annotated.avi (tracker_node --annotate).
+// <camera>.rec (tracker_node --record: the camera's frames as JPEG with
+// their tracks) or <camera>.annotated.avi (tracker_node --annotate).
 
 #include <cstdint>
 #include <filesystem>
@@ -26,6 +27,8 @@
 
 #include "panoptes/alarm.pb.h"
 #include "panoptes/common/config.hpp"
+#include "panoptes/common/recording.hpp"
+#include "panoptes/common/track_overlay.hpp"
 #include "panoptes/sim/world.hpp"
 #include "panoptes/status.pb.h"
 #include "panoptes/targets3d.pb.h"
@@ -81,11 +84,48 @@ struct VideoInfo {
   double fps = 0;
 };
 
-// The trackers' annotated videos of every camera in a grid (2x2 for four),
-// one output frame per input frame index; a camera whose video is missing,
-// unreadable or shorter shows a labelled tile, and a note says so. nullopt
-// (with a note) when no video could be read at all.
-std::optional<VideoInfo> writeMosaic(Run& run, const std::filesystem::path& out);
+std::filesystem::path recordingPath(const Run& run, const std::string& camera);  // <dir>/<camera>.rec
+std::filesystem::path annotatedPath(const Run& run, const std::string& camera);  // <dir>/<camera>.annotated.avi
+
+// One camera's annotated frames, in order: drawn from its recording when
+// there is one (and `prefer_recording`), else read from its live-annotated
+// video. A damaged recording gives its whole frames and says what was wrong
+// in problems().
+class AnnotatedFrames {
+ public:
+  AnnotatedFrames(const Run& run, const std::string& camera, bool prefer_recording);
+  bool open() const { return open_; }
+  const std::string& why() const { return why_; }  // why not open
+  const std::string& path() const { return path_; }
+  cv::Size size() const { return size_; }
+  double fps() const { return fps_; }  // 0: unknown
+  bool next(cv::Mat& bgr);             // false at the end
+  std::string problems() const;
+
+ private:
+  bool readRecorded(cv::Mat& out);
+  std::string camera_, path_, why_;
+  bool open_ = false;
+  cv::Size size_;
+  double fps_ = 0;
+  std::unique_ptr<RecordingReader> reader_;
+  TrackOverlay overlay_;
+  cv::Mat pending_;  // the first frame, read to learn the size
+  std::uint64_t undecodable_ = 0;
+  cv::VideoCapture capture_;
+};
+
+// `camera`'s annotated video drawn from its recording into `out`; nullopt
+// (with a note) when there is no readable recording.
+std::optional<VideoInfo> writeAnnotated(Run& run, const std::string& camera, const std::filesystem::path& out);
+
+// Every camera's annotated frames (AnnotatedFrames) in a grid (2x2 for
+// four), one output frame per input frame index; a camera whose recording
+// or video is missing, unreadable or shorter shows a labelled tile, and a
+// note says so. With `per_camera`, each camera's annotated video is written
+// too (annotatedPath), from the same pass. nullopt (with a note) when no
+// camera could be read at all.
+std::optional<VideoInfo> writeMosaic(Run& run, const std::filesystem::path& out, bool per_camera = false);
 
 // Top-down map of the site, one frame per camera frame period from the
 // first to the last fusion step. nullopt (with a note) without steps.

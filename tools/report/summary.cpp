@@ -83,6 +83,8 @@ struct NodeFigures {
   double rss_mb = 0;
   int samples = 0, degraded = 0;
   double processing_p99_ms = 0;  // worst 1 s period
+  // --record's thread: % of a core per period (its CPU time)
+  std::vector<double> record_cpu;
   bool stopped = false;  // its STOPPING status was seen
   msg::NodeStatus last;  // last status before STOPPING
 };
@@ -307,6 +309,7 @@ std::string writeSummary(Run& run, const std::optional<VideoInfo>& mosaic, const
       n.rss_mb = std::max(n.rss_mb, static_cast<double>(s.rss_bytes()) / (1024.0 * 1024.0));
       if (s.state() == msg::DEGRADED) ++n.degraded;
       n.processing_p99_ms = std::max(n.processing_p99_ms, metric(s, "processing_p99_ms"));
+      if (s.metrics().count("record_cpu_percent")) n.record_cpu.push_back(metric(s, "record_cpu_percent"));
       n.last = s;
     }
     auto order = [](const std::string& role) {
@@ -357,9 +360,21 @@ std::string writeSummary(Run& run, const std::optional<VideoInfo>& mosaic, const
       const auto lost = static_cast<std::uint64_t>(metric(n->last, "lost_frames"));
       total_dropped += dropped + lost;
       t << "  " << n->camera << ": " << received << " received, " << dropped << " dropped (queue full), " << lost
-        << " lost on the bus (sequence gaps), processing p99 up to " << fixed(n->processing_p99_ms, 1)
-        << " ms\n";
+        << " lost on the bus (sequence gaps), processing p99 up to " << fixed(n->processing_p99_ms, 1) << " ms";
       Struct x;
+      if (n->last.metrics().count("recorded_frames")) {
+        double rec_cpu = 0;
+        for (double c : n->record_cpu) rec_cpu += c;
+        rec_cpu = n->record_cpu.empty() ? 0 : rec_cpu / static_cast<double>(n->record_cpu.size());
+        t << "; recorded " << metric(n->last, "recorded_frames") << " (" << metric(n->last, "record_dropped")
+          << " dropped, " << metric(n->last, "record_errors") << " errors), the recorder " << fixed(rec_cpu, 1)
+          << " % of a core";
+        set(x, "recorded_frames", num(metric(n->last, "recorded_frames")));
+        set(x, "record_dropped", num(metric(n->last, "record_dropped")));
+        set(x, "record_errors", num(metric(n->last, "record_errors")));
+        set(x, "record_cpu_percent", num(rec_cpu));
+      }
+      t << "\n";
       set(x, "camera", str(n->camera));
       set(x, "node", str(n->id));
       set(x, "frames_received", num(static_cast<double>(received)));
