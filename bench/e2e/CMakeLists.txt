@@ -13,3 +13,8 @@ panoptes_warnings(bench_e2e)
 # demo test checks the same run's accuracy, events and drops.
 add_test(NAME Bench.EndToEndSmoke COMMAND bench_e2e --seconds 15)
 set_tests_properties(Bench.EndToEndSmoke PROPERTIES LABELS "bench;smoke" RUN_SERIAL TRUE TIMEOUT 150)
+# Eight cameras around the standard area with the recording on (each
+# tracker's --record, then the mosaic and map), briefly: it keeps working.
+# The capacity targets (bench/README.md, Capacity) are for the full run.
+add_test(NAME Bench.EndToEndEightCamerasRecordSmoke COMMAND bench_e2e --cameras 8 --record --seconds 10)
+set_tests_properties(Bench.EndToEndEightCamerasRecordSmoke PROPERTIES LABELS "bench;smoke" RUN_SERIAL TRUE TIMEOUT 240)

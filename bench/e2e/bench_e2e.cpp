@@ -7,17 +7,27 @@
 // extra rule, a zone over the whole area, so that every target raises an
 // alarm that is updated each second: enough alarm messages for a p99.
 //
+// --cameras N puts N cameras of 640x480 around the scenario's area instead
+// of its own (on a ring 1 m outside it, at 3.4-4.2 m, each looking across
+// the area: every point seen by several), each a synthetic camera node
+// rendering the scenario live, with a tracker each, as deployed. --record
+// turns the recording outputs on (each tracker's --record, then the mosaic
+// and map), as the demo runs by default; without it the run is
+// --no-videos.
+//
 // Printed beside two baselines of the same run: one bus hop of a 640x480
 // frame (Cyclone DDS -> Fast DDS at 15 Hz, as camera -> tracker, measured
 // here just before the system starts) and the frame period. PASS/FAIL per
 // target: capture -> alarm p50 <= 40 ms and p99 <= 100 ms, no frame dropped
 // by any tracker.
 //
-//   bench_e2e [--scenario FILE] [--seconds S] [--out DIR] [--strict]
+//   bench_e2e [--scenario FILE] [--cameras N] [--record] [--seconds S] [--out DIR] [--strict]
 #include <google/protobuf/struct.pb.h>
+#include <google/protobuf/text_format.h>
 #include <google/protobuf/util/json_util.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -132,12 +142,46 @@ double num(const Struct& s, const std::string& path) {
 
 const char* verdict(bool ok) { return ok ? "PASS" : "FAIL"; }
 
+// `scenario` with its cameras replaced by n cameras of 640x480 (hfov 78)
+// on a ring 1 m outside its area, at heights 3.4, 3.8 and 4.2 m in turn,
+// each looking at a point between the area's centre and its own side.
+config::Scenario withCameras(const config::Scenario& scenario, int n) {
+  config::Scenario out = scenario;
+  config::Site& site = *out.mutable_site();
+  site.clear_cameras();
+  out.clear_camera_poses();
+  const double cx = 0.5 * (site.area_min_x() + site.area_max_x()), cy = 0.5 * (site.area_min_y() + site.area_max_y());
+  const double rx = 0.5 * (site.area_max_x() - site.area_min_x()) + 1, ry = 0.5 * (site.area_max_y() - site.area_min_y()) + 1;
+  for (int k = 0; k < n; ++k) {
+    const std::string id = "cam" + std::to_string(k + 1);
+    auto* cam = site.add_cameras();
+    cam->set_id(id);
+    cam->mutable_synthetic();
+    constexpr double kPi = 3.14159265358979323846;
+    const double a = 2 * kPi * k / n + kPi / 4;  // the first at a corner, as the standard cam1
+    const double x = cx + rx * std::cos(a) * std::sqrt(2.0), y = cy + ry * std::sin(a) * std::sqrt(2.0);
+    auto* pose = out.add_camera_poses();
+    pose->set_camera(id);
+    pose->mutable_position()->set_x(std::clamp(x, site.area_min_x() - 1, site.area_max_x() + 1));
+    pose->mutable_position()->set_y(std::clamp(y, site.area_min_y() - 1, site.area_max_y() + 1));
+    pose->mutable_position()->set_z(3.4 + 0.4 * (k % 3));
+    pose->mutable_look_at()->set_x(cx + 0.25 * (pose->position().x() - cx));
+    pose->mutable_look_at()->set_y(cy + 0.25 * (pose->position().y() - cy));
+    pose->mutable_look_at()->set_z(0);
+    pose->set_hfov_deg(78);
+  }
+  out.set_name(scenario.name() + "-" + std::to_string(n) + "cams");
+  return out;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   Flags flags("bench_e2e", "End-to-end latency (capture to 3-D target and to alarm), CPU per node, dropped frames.");
   flags.option("seconds", "S", "seconds of the scenario to run (default: all of it; the standard one lasts 60)")
       .option("scenario", "FILE", "a scenario file (default: the built-in standard scenario)")
+      .option("cameras", "N", "N cameras around the scenario's area instead of its own (1..32)")
+      .flag("record", "recording on: each tracker records its camera (--record), then the mosaic and map are written")
       .option("out", "DIR", "run folder to keep (default: a temporary one, removed)")
       .flag("strict", "exit 1 when a target is missed (default: only when nothing could be measured)");
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
@@ -145,12 +189,32 @@ int main(int argc, char** argv) {
     case Flags::Outcome::Error: return 2;
     case Flags::Outcome::Ok: break;
   }
-  const std::string scenario_file = flags.get("scenario");
+  std::string scenario_file = flags.get("scenario");
   std::string error;
-  const auto scenario = sim::scenarioFrom(scenario_file.empty() ? "standard" : scenario_file, &error);
+  auto scenario = sim::scenarioFrom(scenario_file.empty() ? "standard" : scenario_file, &error);
   if (!scenario) {
     std::cerr << "bench_e2e: --scenario " << scenario_file << ": " << error << "\n";
     return 2;
+  }
+  const bool record = flags.isSet("record");
+  const bool keep = flags.isSet("out");
+  const fs::path dir = keep ? fs::path(flags.get("out")) : fs::temp_directory_path() / ("bench-e2e-" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  if (flags.isSet("cameras")) {
+    const auto n = flags.getInt("cameras", std::cerr);
+    if (!n || *n < 1 || *n > 32) {
+      std::cerr << "bench_e2e: --cameras must be a whole number within 1..32\n";
+      return 2;
+    }
+    scenario = withCameras(*scenario, static_cast<int>(*n));
+    scenario_file = (dir / "scenario.pbtxt").string();
+    std::string text;
+    google::protobuf::TextFormat::PrintToString(*scenario, &text);
+    std::ofstream(scenario_file) << text;
+    if (!sim::World::create(*scenario, &error)) {
+      std::cerr << "bench_e2e: the scenario with " << *n << " cameras: " << error << "\n";
+      return 1;
+    }
   }
   const double duration = scenario->duration_s();
   std::optional<double> seconds = duration;
@@ -160,9 +224,6 @@ int main(int argc, char** argv) {
     return 2;
   }
   const int cameras = scenario->site().cameras_size();
-  const bool keep = flags.isSet("out");
-  const fs::path dir = keep ? fs::path(flags.get("out")) : fs::temp_directory_path() / ("bench-e2e-" + std::to_string(getpid()));
-  fs::create_directories(dir);
   const std::string bin = std::string(BUILD_DIR) + "/bin";
 
   // Baseline 1: one bus hop of a frame, in this run.
@@ -199,9 +260,10 @@ int main(int argc, char** argv) {
   }
   const std::string run_dir = (dir / "run").string();
   const double run_s = kStartInS + *seconds + 1;  // start delay, scenario, the last steps
-  testing::Process run({"/bin/bash", std::string(SOURCE_DIR) + "/deploy/run-local.sh", "--build-dir", BUILD_DIR, "--out",
-                        run_dir, "--config", site, "--seconds", std::to_string(run_s), "--no-videos"},
-                       {"PANOPTES_DOMAIN=" + std::to_string(kDomain)}, (dir / "run.log").string());
+  std::vector<std::string> run_args = {"/bin/bash", std::string(SOURCE_DIR) + "/deploy/run-local.sh", "--build-dir",
+                                       BUILD_DIR, "--out", run_dir, "--config", site, "--seconds", std::to_string(run_s)};
+  if (!record) run_args.push_back("--no-videos");
+  testing::Process run(run_args, {"PANOPTES_DOMAIN=" + std::to_string(kDomain)}, (dir / "run.log").string());
   const auto code = run.wait(std::chrono::milliseconds(static_cast<long>((run_s + 60) * 1000)));
   if (!code || *code != 0) {
     run.signal(SIGINT);
@@ -253,6 +315,20 @@ int main(int argc, char** argv) {
   const double total_cpu = num(s, "total_cpu_percent");
   std::printf("  %-16s %6.1f %%  = %.2f of the machine\n", "total", total_cpu,
               total_cpu / (100.0 * std::max(1u, std::thread::hardware_concurrency())));
+  // Per camera: its camera node and its tracker (with the recorder's
+  // thread inside the tracker when recording).
+  double camera_cpu = 0, tracker_cpu = 0, recorder_cpu = 0;
+  if (nodes)
+    for (const auto& n : nodes->list_value().values()) {
+      const auto& x = n.struct_value();
+      const std::string role = at(x, "role") ? at(x, "role")->string_value() : "";
+      if (role == "camera") camera_cpu += num(x, "cpu_percent_mean");
+      if (role == "tracker") tracker_cpu += num(x, "cpu_percent_mean");
+    }
+  if (const Value* t = at(s, "trackers"))
+    for (const auto& v : t->list_value().values()) recorder_cpu += num(v.struct_value(), "record_cpu_percent");
+  std::printf("  per camera: %.1f %% (camera node %.1f %% + tracker %.1f %%, of which the recorder %.1f %%)\n",
+              (camera_cpu + tracker_cpu) / cameras, camera_cpu / cameras, tracker_cpu / cameras, recorder_cpu / cameras);
 
   double dropped = 0, lost = 0, received = 0;
   if (const Value* t = at(s, "trackers"))
