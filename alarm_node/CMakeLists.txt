@@ -5,6 +5,7 @@
 #   panoptes_alarm_snapshot  JPEG crops of a target from the latest frames (no DDS)
 #   panoptes_alarm_outbox a sink's outbox on disk: CRC'd records in segments, a delivery cursor
 #                         (no DDS, no alarm types)
+#   panoptes_alarm_state  the node's state file: announced active alarms (no DDS)
 #   panoptes_alarm_sinks  log, JSON lines, webhook (libcurl), MQTT (libmosquitto), command hook;
 #                         a worker per sink over its outbox
 #   panoptes_alarm_messages  the node adapter's conversions: Targets3D to the core's targets,
@@ -46,6 +47,13 @@ target_include_directories(panoptes_alarm_outbox PUBLIC include)
 target_link_libraries(panoptes_alarm_outbox PRIVATE ZLIB::ZLIB)
 target_compile_features(panoptes_alarm_outbox PUBLIC cxx_std_17)
 panoptes_warnings(panoptes_alarm_outbox)
+
+# The node's state file: the alarms it announced as active, atomic replace, checked on load (no DDS).
+add_library(panoptes_alarm_state STATIC src/state_file.cpp)
+target_include_directories(panoptes_alarm_state PUBLIC include)
+target_link_libraries(panoptes_alarm_state PUBLIC panoptes_proto panoptes_util PRIVATE ZLIB::ZLIB)
+target_compile_features(panoptes_alarm_state PUBLIC cxx_std_20)
+panoptes_warnings(panoptes_alarm_state)
 
 add_library(panoptes_alarm_sinks STATIC
   src/sink_set.cpp

@@ -9,6 +9,7 @@ set(PANOPTES_PROTOS
   panoptes/tracks2d.proto
   panoptes/targets3d.proto
   panoptes/alarm.proto
+  panoptes/alarm_state.proto
   panoptes/status.proto
   panoptes/console.proto
   panoptes/config/calibration.proto

@@ -7,6 +7,13 @@ target_link_libraries(alarm_engine_test PRIVATE panoptes_alarm GTest::gtest_main
 panoptes_warnings(alarm_engine_test)
 gtest_discover_tests(alarm_engine_test PROPERTIES LABELS unit)
 
+# The alarm node's state file on real files in a temp folder (AlarmStateFile).
+add_executable(alarm_state_file_test state_file_test.cpp)
+target_link_libraries(alarm_state_file_test PRIVATE panoptes_alarm_state GTest::gtest_main)
+target_include_directories(alarm_state_file_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+panoptes_warnings(alarm_state_file_test)
+gtest_discover_tests(alarm_state_file_test PROPERTIES LABELS unit)
+
 add_executable(alarm_messages_test messages_test.cpp)
 target_link_libraries(alarm_messages_test PRIVATE panoptes_alarm_messages GTest::gtest_main)
 panoptes_warnings(alarm_messages_test)
