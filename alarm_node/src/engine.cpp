@@ -101,6 +101,9 @@ struct Engine::Impl {
   std::set<std::string> site_cameras;             // empty: the site names none, any is taken
   std::uint64_t foreign_cameras = 0;
   Nanos first_step_ns = kNever;
+  Nanos first_targets_ns = kNever;  // the first step() (with targets)
+  // Restored alarms no rule can take, and why: CLEARED at the first run.
+  std::vector<std::pair<Alarm, std::string>> orphans;
 };
 
 Engine::Engine(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -116,9 +119,9 @@ Expected<Engine> Engine::create(const config::Site& site, EngineOptions options)
   config::checkAlarmRules(site, config::Locations{}, &problems);
   if (!problems.empty()) return siteError(problems);
   if (options.update_period_s <= 0 || options.absent_grace_s < 0 || options.path_length < 0 ||
-      options.min_target_age_s < 0 || options.duplicate_radius_m < 0) {
-    return Error{"options", "update_period_s must be > 0; absent_grace_s, path_length, min_target_age_s and "
-                            "duplicate_radius_m >= 0"};
+      options.min_target_age_s < 0 || options.duplicate_radius_m < 0 || options.restore_grace_s < 0) {
+    return Error{"options", "update_period_s must be > 0; absent_grace_s, path_length, min_target_age_s, "
+                            "duplicate_radius_m and restore_grace_s >= 0"};
   }
   // From here on the site is as checkAlarmRules wants it: every id a rule
   // names exists, every setting is in range.
@@ -166,7 +169,10 @@ std::vector<Alarm> Engine::Impl::run(const Targets* targets, Nanos t, const Step
     for (Alarm& a : more) changes.push_back(std::move(a));
   };
   if (first_step_ns == kNever) first_step_ns = t;
+  if (targets && first_targets_ns == kNever) first_targets_ns = t;
   slots.beginStep();
+  for (auto& [alarm, why] : orphans) changes.push_back(Rule::endRestored(std::move(alarm), t, why));
+  orphans.clear();
 
   const LocalTime local = localTime(t, context.utc_offset_s);
   for (auto& rule : rules) add(rule->schedule(local, t));
@@ -188,8 +194,13 @@ std::vector<Alarm> Engine::Impl::run(const Targets* targets, Nanos t, const Step
     slots.sweepAbsent(t, fromSeconds(options.absent_grace_s));
   }
 
-  const StepInput in{.t = t, .slots = slots, .camera_last_seen = camera_last_seen, .first_step_ns = first_step_ns,
-                     .options = options};
+  const StepInput in{.t = t,
+                     .slots = slots,
+                     .camera_last_seen = camera_last_seen,
+                     .first_step_ns = first_step_ns,
+                     .options = options,
+                     .has_targets = targets != nullptr,
+                     .first_targets_ns = first_targets_ns};
   for (auto& rule : rules) add(rule->step(in));
   for (const std::size_t i : slots.gone()) {
     for (auto& rule : rules) add(rule->targetGone(in, i));
@@ -198,11 +209,37 @@ std::vector<Alarm> Engine::Impl::run(const Targets* targets, Nanos t, const Step
   return changes;
 }
 
+std::vector<std::string> Engine::restore(std::vector<Alarm> active) {
+  std::vector<std::string> notes;
+  for (Alarm& a : active) {
+    Rule* rule = nullptr;
+    for (auto& r : impl_->rules)
+      if (r->info().id == a.rule_id) rule = r.get();
+    // "<rule_id>/<cause>/<raised_time_ns>": ids of rules, zones and cameras have no '/'.
+    const std::string prefix = a.rule_id + "/";
+    const std::size_t last = a.alarm_id.rfind('/');
+    const std::string cause = a.alarm_id.rfind(prefix, 0) == 0 && last != std::string::npos && last > prefix.size()
+                                  ? a.alarm_id.substr(prefix.size(), last - prefix.size())
+                                  : std::string();
+    std::string why;
+    if (!rule) why = "rule '" + a.rule_id + "' is no longer in the site";
+    else if (rule->info().kind_name != a.rule_kind)
+      why = "rule '" + a.rule_id + "' is now " + rule->info().kind_name + ", was " + a.rule_kind;
+    else if (a.state == AlarmState::Cleared) why = "it was cleared already";
+    else if (cause.empty() || !rule->adopt(a, cause)) why = "its id names no cause the rule keeps alarms of";
+    if (why.empty()) continue;
+    notes.push_back("alarm " + a.alarm_id + ": " + why + "; it is cleared");
+    impl_->orphans.emplace_back(std::move(a), why);
+  }
+  return notes;
+}
+
 std::vector<Alarm> Engine::activeAlarms() const {
   std::vector<Alarm> active;
   for (const auto& rule : impl_->rules) {
     for (Alarm& a : rule->activeAlarms()) active.push_back(std::move(a));
   }
+  for (const auto& [a, why] : impl_->orphans) active.push_back(a);
   return active;
 }
 

@@ -14,6 +14,14 @@ class CameraHealth final : public Rule {
       : Rule(std::move(parts)), site_cameras_(std::move(site_cameras)), timeout_(fromSeconds(config_.timeout_s())) {}
 
  private:
+  Keeps keeps() const override { return Keeps::Named; }
+  bool watches(const std::string& cam) const override { return config_.camera().empty() || cam == config_.camera(); }
+  // A restored alarm's camera has been silent since its silence began (the
+  // last message's time less the silence it reported), until it is seen.
+  void restoreNamed(const std::string& cam, const Alarm& a) override {
+    silent_since_[cam] = a.time_ns - fromSeconds(a.evidence.value);
+  }
+
   std::vector<Alarm> evaluate(const StepInput& in) override {
     std::vector<Alarm> out;
     if (!config_.camera().empty()) {
@@ -22,6 +30,8 @@ class CameraHealth final : public Rule {
     }
     std::set<std::string> all(site_cameras_.begin(), site_cameras_.end());
     for (const auto& [cam, last] : in.camera_last_seen) all.insert(cam);
+    for (const auto& [cam, c] : named_)
+      if (c.alarm) all.insert(cam);  // a restored alarm of a camera no longer in the site ends here
     for (const std::string& cam : all) {
       if (auto a = check(in, cam)) out.push_back(std::move(*a));
     }
@@ -30,7 +40,10 @@ class CameraHealth final : public Rule {
 
   std::optional<Alarm> check(const StepInput& in, const std::string& cam) {
     const auto seen = in.camera_last_seen.find(cam);
-    const Nanos last = seen != in.camera_last_seen.end() ? seen->second : in.first_step_ns;
+    const auto restored = silent_since_.find(cam);
+    const Nanos last = seen != in.camera_last_seen.end() ? seen->second
+                       : restored != silent_since_.end() ? restored->second
+                                                         : in.first_step_ns;
     const Nanos silence = in.t - last;
     return life_.advance(named_[cam], {0, &cam}, silence >= timeout_, false, in.t, "camera seen again",
                          [] { return true; }, [&](Alarm& a) {
@@ -44,6 +57,7 @@ class CameraHealth final : public Rule {
 
   std::vector<std::string> site_cameras_;
   Nanos timeout_;
+  std::map<std::string, Nanos> silent_since_;  // restored alarms' cameras, until seen
 };
 
 }  // namespace

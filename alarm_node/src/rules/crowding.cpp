@@ -14,6 +14,8 @@ class Crowding final : public ZoneRule {
   using ZoneRule::ZoneRule;
 
  private:
+  Keeps keeps() const override { return Keeps::NamedOnTargets; }
+  bool watches(const std::string& name) const override { return name == life_.rule().place_id; }
   std::vector<Alarm> evaluate(const StepInput& in) override {
     const SlotTable& slots = in.slots;
     for (const std::size_t i : slots.present()) members_.update(i, slots[i].pos, in.t);

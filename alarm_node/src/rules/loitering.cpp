@@ -27,6 +27,9 @@ class Loitering final : public ZoneRule {
         });
   }
 
+  // The dwell it reported in its last message was counted from its entry.
+  Nanos memberSince(const Alarm& a) const override { return a.time_ns - fromSeconds(a.evidence.value); }
+
   Nanos dwell_;
 };
 

@@ -27,6 +27,8 @@ struct StepInput {
   const std::map<std::string, Nanos>& camera_last_seen;    // every camera seen so far
   Nanos first_step_ns = 0;                                 // a camera never seen is silent since
   const EngineOptions& options;
+  bool has_targets = false;                                // step(): this step's targets are known (not a tick)
+  Nanos first_targets_ns = 0;                              // the first step with targets (restore's grace)
 };
 
 // What every rule has.
@@ -51,10 +53,30 @@ class Rule {
   // ends ("target gone"), then what the kind raises for it (target_lost);
   // its state is forgotten, the slot may be reused.
   std::vector<Alarm> targetGone(const StepInput& in, std::size_t slot);
-  // The latest message of each active alarm.
+  // The latest message of each active alarm (restored ones not yet judged too).
   std::vector<Alarm> activeAlarms() const;
+  const RuleInfo& info() const { return life_.rule(); }
+
+  // Restart (Engine::restore): takes an alarm of this rule that was active,
+  // of `cause` ("t<id>", a zone or camera id); it waits until a step can
+  // judge it (engine.hpp, Restart). False when this rule has no such cause
+  // (a momentary kind, a zone or camera it does not watch).
+  bool adopt(Alarm alarm, const std::string& cause);
+  // A restored alarm that cannot go on, CLEARED at t with `reason`.
+  static Alarm endRestored(Alarm alarm, Nanos t, const std::string& reason);
 
  protected:
+  // What a kind keeps active alarms of: each target's, named ones (crowding:
+  // its zone, judged on a step with targets; camera_health: cameras, judged
+  // on any step), or none (momentary alarms).
+  enum class Keeps { PerTarget, NamedOnTargets, Named, Nothing };
+  virtual Keeps keeps() const { return Keeps::PerTarget; }
+  virtual bool watches(const std::string& /*name*/) const { return true; }
+  // The kind's own state for a restored alarm put back on its target at
+  // `slot` (zone membership) or on its name (camera silence).
+  virtual void restoreTarget(std::size_t /*slot*/, const Alarm& /*alarm*/) {}
+  virtual void restoreNamed(const std::string& /*name*/, const Alarm& /*alarm*/) {}
+
   explicit Rule(RuleParts parts)
       : config_(std::move(parts.config)), life_(std::move(parts.info)), schedule_(std::move(parts.schedule)) {}
 
@@ -96,7 +118,15 @@ class Rule {
   std::map<std::string, Cause> named_;    // crowding: its zone; camera_health: by camera id
 
  private:
+  // Restored alarms put back on their causes when this step can judge them;
+  // the CLEARED of those that cannot go on.
+  std::vector<Alarm> adoptRestored(const StepInput& in);
+  std::vector<Alarm> expireRestored(const StepInput& in);
+  void seed(Cause& c, Alarm alarm) const;
+
   DailySchedule schedule_;
+  std::map<std::uint64_t, Alarm> restored_targets_;  // target id -> alarm, until its target shows up
+  std::map<std::string, Alarm> restored_named_;      // zone or camera id -> alarm
 };
 
 // The target's part of an alarm: its id, where it is, the cameras that saw

@@ -11,6 +11,7 @@ class TargetLost final : public ZoneRule {
   using ZoneRule::ZoneRule;
 
  private:
+  Keeps keeps() const override { return Keeps::Nothing; }  // momentary
   std::vector<Alarm> evaluate(const StepInput& in) override {
     for (const std::size_t i : in.slots.present()) members_.update(i, in.slots[i].pos, in.t);
     return {};

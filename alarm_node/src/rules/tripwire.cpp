@@ -33,6 +33,7 @@ class Tripwire final : public Rule {
   Tripwire(RuleParts parts, Segment wire) : Rule(std::move(parts)), wire_(wire), line_(wire) {}
 
  private:
+  Keeps keeps() const override { return Keeps::Nothing; }  // momentary
   std::vector<Alarm> evaluate(const StepInput& in) override {
     std::vector<Alarm> out;
     for (const std::size_t i : in.slots.present()) {

@@ -34,6 +34,8 @@ class ZoneMembers {
   }
   const Membership& operator[](std::size_t slot) const { return members_[slot]; }
   void resize(std::size_t slots) { members_.resize(slots); }
+  // Restart: the target at `slot` has been in since `since`.
+  void seed(std::size_t slot, Nanos since) { members_[slot] = {true, since}; }
   void forget(std::size_t slot) { members_[slot] = Membership{}; }
 
  private:
@@ -51,6 +53,11 @@ class ZoneRule : public Rule {
  protected:
   void resizeTargets(std::size_t slots) override { members_.resize(slots); }
   void forget(std::size_t slot) override { members_.forget(slot); }
+  // A restored alarm of a target in the zone: it is a member since its
+  // condition began (memberSince), so the zone's hysteresis applies as if
+  // the node had never stopped.
+  void restoreTarget(std::size_t slot, const Alarm& a) override { members_.seed(slot, memberSince(a)); }
+  virtual Nanos memberSince(const Alarm& a) const { return a.raised_time_ns - life_.rule().debounce; }
 
   ZoneMembers members_;
 };

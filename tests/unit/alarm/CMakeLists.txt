@@ -7,7 +7,13 @@ target_link_libraries(alarm_engine_test PRIVATE panoptes_alarm GTest::gtest_main
 panoptes_warnings(alarm_engine_test)
 gtest_discover_tests(alarm_engine_test PROPERTIES LABELS unit)
 
-# The alarm node's state file on real files in a temp folder (AlarmStateFile).
+# Across a restart: restored alarms go on or are cleared (AlarmRestore); the
+# state file on real files in a temp folder (AlarmStateFile).
+add_executable(alarm_restore_test restore_test.cpp)
+target_link_libraries(alarm_restore_test PRIVATE panoptes_alarm GTest::gtest_main)
+panoptes_warnings(alarm_restore_test)
+gtest_discover_tests(alarm_restore_test PROPERTIES LABELS unit)
+
 add_executable(alarm_state_file_test state_file_test.cpp)
 target_link_libraries(alarm_state_file_test PRIVATE panoptes_alarm_state GTest::gtest_main)
 target_include_directories(alarm_state_file_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)

@@ -47,6 +47,35 @@
 // the zone id, or the camera id): stable for the alarm's life and unique.
 // Tentative targets are ignored (treated as absent). Young and coasting
 // targets, and near-duplicates of an alarmed target, wait (EngineOptions).
+//
+// Restart (restore(), before the first step): the alarms the node had
+// announced as active before it stopped or was killed (their latest
+// message, from its state file) are reconciled with what the first steps
+// show. Each is pending until its rule can judge it, then either goes on
+// (the same alarm id, raise time and update count: no new RAISED; its next
+// message is UPDATED, update_count + 1) or is CLEARED ("ended (<reason>)"):
+//  zone_intrusion, loitering, speed: at the first step with targets
+//      (step(), not tick(): a tick knows no targets) in which the target is
+//      present, the alarm is put back on its target as if it had been
+//      active all along (the zone's hysteresis applies: the target counts
+//      as inside since the alarm's condition began; speed's lower threshold
+//      applies), then the rule's step decides: still true, it goes on; not
+//      true, CLEARED with the rule's own reason ("left the zone", "slowed
+//      down"). A target not present (or only tentative) in any step within
+//      EngineOptions::restore_grace_s of the first step with targets:
+//      CLEARED, "target gone while the alarm node was down".
+//  crowding: put back at the first step with targets, then judged by the
+//      step (its hysteresis applies; the zone's members are counted anew).
+//  camera_health: put back at the first step or tick; the camera counts as
+//      silent since its alarm's silence began (time of the last message
+//      less the silence it reported) until it is seen again, which clears
+//      it. So a camera still dead goes on, one that came back is CLEARED
+//      once its first status since the restart arrives.
+//  a rule now outside its schedule: CLEARED, "outside schedule".
+//  a rule no longer in the site (or of another kind), an id that does not
+//      name a cause of the rule, a momentary kind (tripwire, target_lost):
+//      CLEARED at the first step or tick.
+// Cooldowns and debounces in progress are not kept across a restart.
 
 #include <cstdint>
 #include <memory>
@@ -67,6 +96,11 @@ struct EngineOptions {
   // after an update) carry only `where`, unless this is set. The path is
   // most of an alarm message's cost (bench_alarm_speed --path).
   bool path_in_updates = false;
+  // Restart (restore()): an alarm of a target that is in no step for this
+  // long after the first step with targets is CLEARED (its target is gone).
+  // Fusion sends every live target in every step, so a target still there
+  // shows up in the first one; the grace covers a step or two lost.
+  double restore_grace_s = 1.0;
   // Robustness to a real tracker's output (bench_alarm_eval, tracker input):
   // a target raises an alarm of its own (zone, loitering, speed, tripwire)
   // only when it is at least `min_target_age_s` old (Target::first_seen_ns,
@@ -114,7 +148,15 @@ class Engine {
   // second so a camera that stops is still reported.
   std::vector<Alarm> tick(std::int64_t time_ns, const StepContext& context = {});
 
-  // The latest message of every active alarm.
+  // Restart: the alarms announced as active before (state Raised or
+  // Updated), reconciled by the first steps (above). Call before the first
+  // step. Returns a line for each alarm that cannot go on whatever the
+  // steps show (its rule is gone, ...): those are CLEARED at the first step
+  // or tick.
+  std::vector<std::string> restore(std::vector<Alarm> active);
+
+  // The latest message of every active alarm (restored ones not yet judged
+  // included).
   std::vector<Alarm> activeAlarms() const;
   std::size_t ruleCount() const;
   // Camera reports (StepContext::cameras) ignored because the site does
