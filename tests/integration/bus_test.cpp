@@ -203,6 +203,51 @@ TEST_P(BusPair, LateAlarmSubscriberGetsActiveAlarms) {
   EXPECT_EQ(seen["alarm-0"].state(), msg::RAISED);
 }
 
+// An alarm CLEARED and then disposed (once its clear was acknowledged) is
+// gone from the topic: a reader matched before gets the CLEARED, one that
+// joins later gets only the alarms still active, and nothing of the disposed
+// one (no sample, not even its CLEARED).
+TEST_P(BusPair, LateAlarmSubscriberGetsOnlyActiveAlarmsAfterAClear) {
+  bus::Publisher<msg::Alarm> pub(*pub_, bus::Topic::Alarms);
+  bus::Subscriber<msg::Alarm> live(*sub_, bus::Topic::Alarms);
+  connect(pub, live);
+  auto alarm = [](const std::string& id, msg::AlarmState state) {
+    msg::Alarm a;
+    a.set_alarm_id(id);
+    a.set_rule_id("loiter");
+    a.set_state(state);
+    a.mutable_evidence()->set_snapshot_jpeg(std::string(20000, 'j'));  // what used to stay for ever
+    return a;
+  };
+  for (const char* id : {"alarm-0", "alarm-1", "alarm-2"}) ASSERT_TRUE(pub.publish(alarm(id, msg::RAISED), id, wallNs()));
+  ASSERT_TRUE(pub.publish(alarm("alarm-1", msg::CLEARED), "alarm-1", wallNs()));
+  const auto flush_t0 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(pub.flush(1s)) << "the matched reader did not acknowledge within 1 s";
+  std::printf("flush took %.3f s\n", std::chrono::duration<double>(std::chrono::steady_clock::now() - flush_t0).count());
+  ASSERT_TRUE(pub.dispose("alarm-1"));
+
+  std::map<std::string, msg::AlarmState> live_seen;
+  ASSERT_TRUE(waitUntil([&] {
+    while (auto s = live.take()) live_seen[s->info.key] = s->msg.state();
+    return live_seen.size() == 3 && live_seen["alarm-1"] == msg::CLEARED;
+  })) << "the matched reader did not get the three alarms and the clear";
+
+  bus::Subscriber<msg::Alarm> late(*sub_, bus::Topic::Alarms);
+  ASSERT_TRUE(waitUntil([&] { return late.matchedWriters() > 0; }));
+  std::map<std::string, msg::AlarmState> seen;
+  const auto end = std::chrono::steady_clock::now() + 10s;
+  while (seen.size() < 2 && std::chrono::steady_clock::now() < end)
+    if (auto s = late.wait(100ms)) seen[s->info.key] = s->msg.state();
+  // Anything of alarm-1 would come with the others (the same writer's
+  // history, sent in one go); wait a little longer to be sure it does not.
+  while (auto s = late.wait(500ms)) seen[s->info.key] = s->msg.state();
+  EXPECT_EQ(seen.size(), 2u);
+  EXPECT_EQ(seen.count("alarm-1"), 0u) << "the disposed alarm reached the late joiner";
+  EXPECT_EQ(seen["alarm-0"], msg::RAISED);
+  EXPECT_EQ(seen["alarm-2"], msg::RAISED);
+  EXPECT_EQ(late.stats().malformed, 0u);
+}
+
 // Garbage on the wire is counted and logged; good samples still flow.
 TEST_P(BusPair, MalformedPayloadIsCountedAndDeliveryGoesOn) {
   for (bus::Topic topic : {bus::Topic::Frames, bus::Topic::Tracks2D, bus::Topic::Alarms}) {

@@ -91,6 +91,21 @@ class CycloneWriter final : public RawWriter {
                    more ? fmt::format(" ({} more failed in the last second)", more) : std::string());
     return false;
   }
+  bool dispose(std::string_view key) override {
+    std::lock_guard lock(mutex_);
+    key_.assign(key);
+    panoptes_wire_Envelope s{};  // only the key counts
+    s.key = key_.data();
+    // Unregistered with autodispose (the default writer data lifecycle): one
+    // message, disposed and unregistered, and Cyclone drops the instance from
+    // a transient-local writer's cache, so a late joiner gets nothing of it.
+    const dds_return_t rc = dds_unregister_instance(writer_, &s);
+    if (rc == DDS_RETCODE_OK) return true;
+    if (std::uint64_t more = 0; failures_.shouldLog(&more))
+      spdlog::warn("Cyclone DDS unregister on {} failed (key '{}'): {}{}", name_, key, err(rc),
+                   more ? fmt::format(" ({} more failed in the last second)", more) : std::string());
+    return false;
+  }
   bool flush(std::chrono::milliseconds timeout) override {
     return dds_wait_for_acks(writer_, DDS_MSECS(timeout.count())) == DDS_RETCODE_OK;
   }

@@ -68,6 +68,15 @@ class FastWriter final : public RawWriter, private dds::DataWriterListener {
   FastWriter(dds::Publisher* pub, dds::Topic* topic, const TopicSpec& s) : pub_(pub) {
     dds::DataWriterQos q = pub->get_default_datawriter_qos();
     applyCommon(q, s);
+    // A Cyclone DDS reader acknowledges only when a heartbeat asks, and
+    // Fast DDS asks every 3 s by default: flush() towards a Cyclone reader
+    // took 3.0 s (BusPair.LateAlarmSubscriberGetsOnlyActiveAlarmsAfterAClear),
+    // and the alarm node disposes a cleared alarm once its clear is
+    // acknowledged. For the transient-local topics (alarms, notes: a few
+    // samples a second) a heartbeat every 100 ms while something is not
+    // acknowledged.
+    if (s.reliability == Reliability::Reliable && s.durability == Durability::TransientLocal)
+      q.reliable_writer_qos().times.heartbeatPeriod = Duration_t(0.1);
     writer_ = pub->create_datawriter(topic, q, this, dds::StatusMask::publication_matched());
     if (!writer_) throw std::runtime_error("Fast DDS refused a writer on " + std::string(s.name));
     name_ = s.name;
@@ -87,6 +96,24 @@ class FastWriter final : public RawWriter, private dds::DataWriterListener {
     if (writer_->write(&env_)) return true;
     if (std::uint64_t more = 0; failures_.shouldLog(&more))
       spdlog::warn("Fast DDS write on {} failed (key '{}', {} bytes){}", name_, key, payload.size(),
+                   more ? fmt::format(" ({} more failed in the last second)", more) : std::string());
+    return false;
+  }
+  bool dispose(std::string_view key) override {
+    std::lock_guard lock(mutex_);
+    env_.key(std::string(key));
+    env_.seq(0);
+    env_.payload().clear();
+    // Unregistered with autodispose (the default writer_data_lifecycle): one
+    // message, disposed and unregistered, and the instance leaves the
+    // writer's history, so a late joiner gets nothing of it. (Fast DDS 2.9
+    // sends it with the key's MD5 hash only, which a Cyclone DDS reader
+    // cannot map back to a key: it drops the notice with a trace line, and
+    // its late joiners still get nothing; docs/dds.md.)
+    const auto rc = writer_->unregister_instance(&env_, dds::HANDLE_NIL);
+    if (rc == ReturnCode_t::RETCODE_OK) return true;
+    if (std::uint64_t more = 0; failures_.shouldLog(&more))
+      spdlog::warn("Fast DDS unregister on {} failed (key '{}', code {}){}", name_, key, rc(),
                    more ? fmt::format(" ({} more failed in the last second)", more) : std::string());
     return false;
   }

@@ -61,6 +61,15 @@ class RawWriter {
   // False when the middleware refused the sample (logged by the backend).
   virtual bool write(std::string_view key, std::uint64_t seq, std::int64_t stamp_ns,
                      std::int64_t sent_ns, std::span<const std::uint8_t> payload) = 0;
+  // Ends the instance `key`: unregisters it, disposed (autodispose), so the writer
+  // keeps nothing of it and a reader that joins later (transient-local)
+  // receives nothing of it. Readers already matched get a notice without
+  // data, which the bus does not deliver (Subscriber skips it). False when
+  // the middleware refused (logged by the backend). Call it after the
+  // instance's last sample was acknowledged (flush()): with keep-last 1 the
+  // dispose replaces that sample in the writer's history, and a reader that
+  // had not received it yet would never get it.
+  virtual bool dispose(std::string_view key) = 0;
   // Number of matched readers (for waiting on discovery).
   virtual int matchedReaders() const = 0;
   // Waits up to `timeout` until every reliable reader acknowledged what was

@@ -140,6 +140,14 @@ class Publisher {
     return ok;
   }
 
+  // Ends instance `key` (RawWriter::dispose: after its last sample was
+  // acknowledged, see flush()); its sequence is forgotten.
+  bool dispose(std::string_view key) {
+    std::lock_guard lock(mutex_);
+    seq_.erase(std::string(key));
+    return writer_->dispose(key);
+  }
+
   std::uint64_t published() const { return published_.load(); }
   int matchedReaders() const { return writer_->matchedReaders(); }
   bool flush(std::chrono::milliseconds timeout) { return writer_->flush(timeout); }
