@@ -43,6 +43,36 @@ AlarmNode::AlarmNode(NodeContext& ctx) : ctx_(ctx), alarms_pub_(ctx.participant,
     throw std::runtime_error("alarm sinks:" + all);
   }
   sinks_ = std::move(sinks.sinks);
+
+  // What was active before a restart (SIGKILL included): reconciled by the
+  // engine's first steps; a batch a crash left unsent goes out first.
+  // One file per deployment partition and node id: two alarm nodes (or two
+  // tests) sharing a data_dir never read each other's.
+  std::string state_name = ctx.participant.options().partition;
+  state_name += (state_name.empty() ? "" : "-") + ctx.node_id + ".state";
+  for (char& ch : state_name)
+    if (ch == '/') ch = '_';
+  state_path_ = env.data_dir / "alarm_state" / state_name;
+  alarm::LoadedAlarmState loaded = alarm::loadAlarmState(state_path_);
+  for (const auto& p : loaded.problems) spdlog::error("alarm state: {}", p);
+  std::vector<alarm::Alarm> restored;
+  for (const msg::Alarm& m : loaded.state.active()) {
+    announced_[m.alarm_id()] = m;
+    restored.push_back(fromMessage(m));
+  }
+  restored_ = restored.size();
+  for (const auto& note : engine_->restore(std::move(restored))) spdlog::warn("alarm state: {}", note);
+  if (loaded.found)
+    spdlog::info("alarm state {}: {} active alarm(s) to reconcile, {} unsent message(s) to send again",
+                 state_path_.string(), restored_, loaded.state.unsent_size());
+  if (loaded.state.unsent_size() > 0) {
+    Batch b;
+    b.alarms.assign(loaded.state.unsent().begin(), loaded.state.unsent().end());
+    b.wants.resize(b.alarms.size());
+    b.stamp_ns = wallNs();
+    out_queue_.push_back(std::move(b));
+  }
+
   for (const auto& r : ctx.site->site.rules())
     if (r.snapshot()) snapshot_rules_.insert(r.id());
   if (!snapshot_rules_.empty()) {
@@ -157,8 +187,21 @@ void AlarmNode::runOutput() {
     std::size_t backlog = 0;
     {
       std::unique_lock lock(out_mutex_);
-      out_cv_.wait(lock, [&] { return out_stop_ || !out_queue_.empty(); });
-      if (out_queue_.empty()) return;  // stopping, everything sent
+      // With clears not yet disposed, wake now and then to dispose them.
+      while (!out_stop_ && out_queue_.empty()) {
+        if (to_dispose_.empty()) {
+          out_cv_.wait(lock);
+        } else if (out_cv_.wait_for(lock, std::chrono::milliseconds(250)) == std::cv_status::timeout) {
+          lock.unlock();
+          disposeCleared(false);
+          lock.lock();
+        }
+      }
+      if (out_queue_.empty()) {  // stopping, everything sent
+        lock.unlock();
+        disposeCleared(true);
+        return;
+      }
       b = std::move(out_queue_.front());
       out_queue_.pop_front();
       backlog = out_queue_.size();
@@ -166,14 +209,7 @@ void AlarmNode::runOutput() {
     std::uint64_t cut = 0, missing = 0, skipped = 0;
     for (std::size_t i = 0; i < b.alarms.size(); ++i) {
       msg::Alarm& a = b.alarms[i];
-      if (!b.wants[i]) {
-        const auto held = snapshot_of_.find(a.alarm_id());
-        if (held == snapshot_of_.end()) continue;
-        a.mutable_evidence()->set_snapshot_camera(held->second.first);
-        a.mutable_evidence()->set_snapshot_jpeg(held->second.second);
-        if (a.state() == msg::CLEARED) snapshot_of_.erase(held);
-        continue;
-      }
+      if (!b.wants[i]) continue;         // only a RAISED carries a snapshot: it travels once
       if (backlog > kSnapshotBacklog) {  // falling behind: alarms first
         ++skipped;
         continue;
@@ -182,14 +218,29 @@ void AlarmNode::runOutput() {
         msg::Evidence& e = *a.mutable_evidence();
         e.set_snapshot_camera(s->camera_id);
         e.set_snapshot_jpeg(std::move(s->jpeg));
-        if (a.state() != msg::CLEARED) snapshot_of_[a.alarm_id()] = {e.snapshot_camera(), e.snapshot_jpeg()};
         ++cut;
       } else {
         ++missing;
       }
     }
+    // Write-ahead: the state after this batch, with the batch as unsent;
+    // then the bus and the sinks; then the state again, all sent.
+    for (const auto& a : b.alarms) {
+      if (a.state() == msg::CLEARED) {
+        announced_.erase(a.alarm_id());
+        continue;
+      }
+      msg::Alarm& kept = announced_[a.alarm_id()];
+      kept = a;
+      kept.mutable_evidence()->clear_snapshot_jpeg();
+    }
+    saveState(b.alarms);
     for (const auto& a : b.alarms) alarms_pub_.publish(a, a.alarm_id(), b.stamp_ns);
     sinks_->publish(b.alarms);
+    saveState({});
+    for (const auto& a : b.alarms)
+      if (a.state() == msg::CLEARED) to_dispose_.emplace_back(a.alarm_id(), steadyNs());
+    disposeCleared(false);
     std::lock_guard lock(mutex_);
     latency_ms_.add(toMs(wallNs() - b.stamp_ns));
     snapshots_ += cut;
@@ -200,6 +251,43 @@ void AlarmNode::runOutput() {
       if (a.state() == msg::CLEARED) ++cleared_;
     }
   }
+}
+
+void AlarmNode::saveState(const std::vector<msg::Alarm>& unsent) {
+  msg::AlarmNodeState state;
+  for (const auto& [id, a] : announced_) *state.add_active() = a;
+  for (const auto& a : unsent) *state.add_unsent() = a;
+  state.set_written_ns(wallNs());
+  std::string why = announced_.empty() && unsent.empty() ? alarm::removeAlarmState(state_path_)
+                                                         : alarm::saveAlarmState(state_path_, state);
+  std::lock_guard lock(mutex_);
+  if (why.empty()) {
+    if (!state_error_.empty()) spdlog::info("alarm state {}: written again", state_path_.string());
+    state_error_.clear();
+    return;
+  }
+  // Logged when it starts failing (and its reason changes), not at every batch.
+  if (why != state_error_) spdlog::error("alarm state: {}; a restart would not know the active alarms", why);
+  ++state_errors_;
+  state_error_ = std::move(why);
+}
+
+void AlarmNode::disposeCleared(bool stopping) {
+  if (to_dispose_.empty()) return;
+  // Every matched reader acknowledged what was written (the clears among
+  // it): dispose them all. Else only those waiting longer than
+  // kDisposeAfterS (a reader that slow gets the dispose without the clear).
+  const bool acked = alarms_pub_.flush(std::chrono::milliseconds(stopping ? 300 : 100));
+  const std::int64_t now = steadyNs();
+  std::uint64_t n = 0;
+  while (!to_dispose_.empty() &&
+         (acked || now - to_dispose_.front().second >= fromSeconds(kDisposeAfterS))) {
+    alarms_pub_.dispose(to_dispose_.front().first);
+    to_dispose_.pop_front();
+    ++n;
+  }
+  std::lock_guard lock(mutex_);
+  disposed_ += n;
 }
 
 void AlarmNode::onTargets(bus::Sample<msg::Targets3D>&& s) {
@@ -275,6 +363,9 @@ void AlarmNode::fillStatus(msg::NodeStatus& status) {
   m["alarms_raised"] = static_cast<double>(raised_);
   m["alarms_cleared"] = static_cast<double>(cleared_);
   m["alarms_active"] = static_cast<double>(active);
+  m["alarms_restored"] = static_cast<double>(restored_);  // active in the state file at start
+  m["alarms_disposed"] = static_cast<double>(disposed_);  // instances taken off the bus after their clear
+  m["state_errors"] = static_cast<double>(state_errors_);
   if (frames_) {
     m["snapshots"] = static_cast<double>(snapshots_);
     m["snapshots_missing"] = static_cast<double>(snapshots_missing_);  // no recent frame showed the target
@@ -296,11 +387,12 @@ void AlarmNode::fillStatus(msg::NodeStatus& status) {
     if (c.retrying)
       waiting += (waiting.empty() ? "" : ", ") + c.id + " (" + std::to_string(c.queue_depth) + " waiting)";
   }
-  if (!failing.empty() || !waiting.empty()) {
+  if (!failing.empty() || !waiting.empty() || !state_error_.empty()) {
     status.set_state(msg::DEGRADED);
     std::string detail;
     if (!failing.empty()) detail = "sink(s) failing or dropping: " + failing;
     if (!waiting.empty()) detail += (detail.empty() ? "" : "; ") + std::string("sink(s) unreachable: ") + waiting;
+    if (!state_error_.empty()) detail += (detail.empty() ? "" : "; ") + state_error_;
     status.set_detail(detail);
   }
   step_ms_.reset();

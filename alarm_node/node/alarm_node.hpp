@@ -10,10 +10,21 @@
 // that saw it), publishes them on the bus and gives them to the sinks. The
 // frames of the site's calibrated cameras are subscribed only when a rule
 // wants snapshots; the latest one per camera is kept, encoded (no decode on
-// the frame path or in the step).
+// the frame path or in the step). A snapshot travels once, in the RAISED.
+//
+// Restart: the output thread keeps what it announced as active (the latest
+// message of each alarm not yet CLEARED) in the state file
+// <data_dir>/alarm_state/[<partition>-]<node id>.state (state_file.hpp),
+// written ahead of each batch (with the batch as `unsent`) and again once it
+// is sent; with nothing active the file is removed. At start the file
+// is read and the engine reconciles those alarms (engine.hpp, Restart); a
+// batch left unsent by a crash is sent again first. A CLEARED alarm's
+// instance is disposed on the bus once the clear is acknowledged (or 5 s
+// later at most), so the alarms topic holds only active alarms.
 #include <atomic>
 #include <condition_variable>
 #include <deque>
+#include <filesystem>
 #include <map>
 #include <optional>
 #include <set>
@@ -24,6 +35,7 @@
 #include "panoptes/alarm/engine.hpp"
 #include "panoptes/alarm/sinks.hpp"
 #include "panoptes/alarm/snapshot.hpp"
+#include "panoptes/alarm/state_file.hpp"
 #include "panoptes/common/node.hpp"
 #include "panoptes/common/time.hpp"
 #include "panoptes/frame.pb.h"
@@ -49,6 +61,11 @@ class AlarmNode final : public Node {
   alarm::StepContext context(std::int64_t time_ns);
   void emit(std::vector<msg::Alarm> alarms, std::int64_t stamp_ns);
   void runOutput();
+  // Output thread: the state file with `announced_` and `unsent`.
+  void saveState(const std::vector<msg::Alarm>& unsent);
+  // Output thread: disposes the instances of cleared alarms once their
+  // clear is acknowledged (at the latest kDisposeAfterS after it).
+  void disposeCleared(bool stopping);
 
   // One step's alarms on their way out; `wants[i]`: what to cut for alarms[i].
   struct Batch {
@@ -57,6 +74,7 @@ class AlarmNode final : public Node {
     std::int64_t stamp_ns = 0;
   };
   static constexpr std::size_t kSnapshotBacklog = 32;  // batches queued: beyond, no snapshots
+  static constexpr double kDisposeAfterS = 5.0;         // a reader that has not acknowledged a clear by then
 
   NodeContext& ctx_;
   std::unique_ptr<alarm::Engine> engine_;
@@ -77,11 +95,17 @@ class AlarmNode final : public Node {
   std::set<std::string> snapshot_rules_;              // rule ids with snapshot: true
   std::unique_ptr<alarm::SnapshotCutter> cutter_;
   std::unique_ptr<alarm::FrameStore> frames_;
-  // Output thread only: the snapshot of each active alarm, sent with its
-  // UPDATED and CLEARED too, so a late joiner (transient-local: the latest
-  // message of each alarm) sees it.
-  std::map<std::string, std::pair<std::string, std::string>> snapshot_of_;  // alarm id -> camera, JPEG
   std::uint64_t snapshots_ = 0, snapshots_missing_ = 0, snapshots_skipped_ = 0;
+  // Output thread only: what was announced as active (alarm id -> latest
+  // message, no snapshot), and cleared alarms whose instance is still on
+  // the bus (id, steady time of the clear).
+  std::filesystem::path state_path_;
+  std::map<std::string, msg::Alarm> announced_;
+  std::deque<std::pair<std::string, std::int64_t>> to_dispose_;
+  // Under mutex_: state file writes that failed (the last reason), alarms
+  // restored at start, instances disposed.
+  std::uint64_t state_errors_ = 0, restored_ = 0, disposed_ = 0;
+  std::string state_error_;
   std::mutex out_mutex_;
   std::condition_variable out_cv_;
   std::deque<Batch> out_queue_;

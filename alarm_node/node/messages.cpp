@@ -30,6 +30,24 @@ msg::Severity severityOf(alarm::Severity s) {
   return msg::SEVERITY_UNSPECIFIED;
 }
 
+alarm::AlarmState stateFrom(msg::AlarmState s) {
+  switch (s) {
+    case msg::UPDATED: return alarm::AlarmState::Updated;
+    case msg::CLEARED: return alarm::AlarmState::Cleared;
+    default: return alarm::AlarmState::Raised;
+  }
+}
+
+alarm::Severity severityFrom(msg::Severity s) {
+  switch (s) {
+    case msg::INFO: return alarm::Severity::Info;
+    case msg::CRITICAL: return alarm::Severity::Critical;
+    default: return alarm::Severity::Warning;
+  }
+}
+
+alarm::Vec3 pointOf(const msg::Point3& p) { return {p.x(), p.y(), p.z()}; }
+
 void setPoint(msg::Point3& to, const alarm::Vec3& p) {
   to.set_x(p.x);
   to.set_y(p.y);
@@ -75,6 +93,29 @@ msg::Alarm toMessage(const alarm::Alarm& a) {
   for (const alarm::Vec3& p : a.evidence.path) setPoint(*e.add_path(), p);
   m.set_update_count(a.update_count);
   return m;
+}
+
+alarm::Alarm fromMessage(const msg::Alarm& m) {
+  alarm::Alarm a;
+  a.alarm_id = m.alarm_id();
+  a.rule_id = m.rule_id();
+  a.rule_kind = m.rule_kind();
+  a.state = stateFrom(m.state());
+  a.severity = severityFrom(m.severity());
+  a.target_ids.assign(m.target_ids().begin(), m.target_ids().end());
+  if (m.has_where()) a.where = pointOf(m.where());
+  a.zone_id = m.zone_id();
+  a.raised_time_ns = m.raised_time_ns();
+  a.time_ns = m.time_ns();
+  a.message = m.message();
+  const msg::Evidence& e = m.evidence();
+  a.evidence.cameras.assign(e.cameras().begin(), e.cameras().end());
+  a.evidence.value = e.value();
+  a.evidence.threshold = e.threshold();
+  a.evidence.direction = e.direction();
+  for (const msg::Point3& p : e.path()) a.evidence.path.push_back(pointOf(p));
+  a.update_count = m.update_count();
+  return a;
 }
 
 std::vector<msg::Alarm> toMessages(const std::vector<alarm::Alarm>& alarms) {

@@ -18,5 +18,8 @@ alarm::Targets targetsFrom(const msg::Targets3D& message);
 // attaches it).
 msg::Alarm toMessage(const alarm::Alarm& alarm);
 std::vector<msg::Alarm> toMessages(const std::vector<alarm::Alarm>& alarms);
+// Back: the core's alarm of a message (the node's state file, for
+// Engine::restore). Snapshot and idempotency key are not the core's.
+alarm::Alarm fromMessage(const msg::Alarm& message);
 
 }  // namespace panoptes::alarm_node

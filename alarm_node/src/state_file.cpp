@@ -181,4 +181,14 @@ std::string saveAlarmState(const fs::path& path, const msg::AlarmNodeState& stat
   return "";
 }
 
+std::string removeAlarmState(const fs::path& path) {
+  if (::unlink(path.c_str()) != 0) {
+    if (errno == ENOENT) return "";
+    return "cannot remove " + path.string() + ": " + errnoText();
+  }
+  const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  if (!syncDir(dir)) return "cannot sync " + dir.string() + " after removing the state: " + errnoText();
+  return "";
+}
+
 }  // namespace panoptes::alarm

@@ -1,8 +1,10 @@
 // The alarm_node process over real DDS: Targets3D that put a target inside a
-// zone raise an alarm; a participant that joins later receives the active
-// alarm (transient-local), with its snapshot cut from the camera's latest
-// frame; clearing reaches it; a participant that joins after the clear sees
-// the alarm as CLEARED, never as active. A camera whose frames stop while
+// zone raise an alarm; a reader matched from the start gets its RAISED with
+// the snapshot cut from the camera's latest frame, and no snapshot again
+// (UPDATED and CLEARED carry none: it travels once); a participant that
+// joins later receives the active alarm (transient-local); clearing reaches
+// both; a participant that joins after the clear receives nothing of it (the
+// instance is disposed: the topic holds only active alarms). A camera whose frames stop while
 // its status goes on raises camera health. The node runs on one vendor and
 // everything else on the other.
 #include <fstream>
@@ -51,7 +53,7 @@ std::string caseName(const ::testing::TestParamInfo<VendorCase>& i) {
 
 class AlarmNodeProcess : public ::testing::TestWithParam<VendorCase> {};
 
-TEST_P(AlarmNodeProcess, LateJoinerGetsTheActiveAlarmWithItsSnapshotAndThenItsClear) {
+TEST_P(AlarmNodeProcess, SnapshotOnceLateJoinerGetsTheActiveAlarmAndNothingOnceCleared) {
   const VendorCase& c = GetParam();
   const std::string partition = testing::uniquePartition();
   const std::string dir = ::testing::TempDir();
@@ -85,6 +87,7 @@ TEST_P(AlarmNodeProcess, LateJoinerGetsTheActiveAlarmWithItsSnapshotAndThenItsCl
   bus::Publisher<msg::Targets3D> targets(*others, bus::Topic::Targets3D);
   bus::Publisher<msg::Frame> frames(*others, bus::Topic::Frames, "cam1");  // as cam1's camera node
   bus::Subscriber<msg::NodeStatus> status(*others, bus::Topic::Status);
+  bus::Subscriber<msg::Alarm> live(*others, bus::Topic::Alarms, {}, 1024);
 
   testing::Process node({ALARM_NODE, "--config", site_file, "--dds", std::string(bus::vendorName(c.node)),
                          "--domain", std::to_string(testing::testDomain()), "--partition", partition,
@@ -122,17 +125,34 @@ TEST_P(AlarmNodeProcess, LateJoinerGetsTheActiveAlarmWithItsSnapshotAndThenItsCl
     targets.publish(m, "", now);
   };
 
-  // Until the node says an alarm is active (its status, 1 Hz): the target in the zone.
-  bool active = false;
+  // Every message of the live reader, in order.
+  std::vector<msg::Alarm> heard;
+  auto listen = [&] {
+    while (auto s = live.take()) heard.push_back(std::move(s->msg));
+  };
+
+  // Until the live reader has the RAISED: the target in the zone.
+  std::optional<msg::Alarm> raised;
   const auto raise_end = std::chrono::steady_clock::now() + 20s;
-  while (!active && std::chrono::steady_clock::now() < raise_end && node.running()) {
+  while (!raised && std::chrono::steady_clock::now() < raise_end && node.running()) {
     publishStep(zx, zy);
-    while (auto s = status.wait(100ms)) {
-      const auto& m = s->msg.metrics();
-      if (s->msg.node_id() == "test-alarm" && m.count("alarms_active") && m.at("alarms_active") >= 1) active = true;
-    }
+    std::this_thread::sleep_for(100ms);
+    listen();
+    for (const auto& a : heard)
+      if (a.rule_id() == "r_lobby" && a.state() == msg::RAISED) raised = a;
   }
-  ASSERT_TRUE(active) << "alarm_node reported no active alarm within 20 s";
+  ASSERT_TRUE(raised) << "no RAISED of r_lobby within 20 s";
+  ASSERT_EQ(raised->target_ids_size(), 1);
+  EXPECT_EQ(raised->target_ids(0), 7u);
+  EXPECT_EQ(raised->zone_id(), "lobby");
+  EXPECT_EQ(raised->evidence().snapshot_camera(), "cam1");
+  const std::string& jpeg = raised->evidence().snapshot_jpeg();
+  const cv::Mat crop = cv::imdecode(std::vector<unsigned char>(jpeg.begin(), jpeg.end()), cv::IMREAD_COLOR);
+  ASSERT_FALSE(crop.empty()) << "no JPEG snapshot in the RAISED's evidence";
+  // A 1.7 m person about 3-4 m from the camera: taller than wide, tens of pixels at least.
+  EXPECT_GT(crop.rows, crop.cols);
+  EXPECT_GT(crop.rows, 40);
+  const std::string alarm_id = raised->alarm_id();
 
   // A new participant joins now and gets the active alarm without asking.
   auto late = testing::openParticipant(c.others, partition);
@@ -146,19 +166,14 @@ TEST_P(AlarmNodeProcess, LateJoinerGetsTheActiveAlarmWithItsSnapshotAndThenItsCl
   }
   ASSERT_TRUE(got) << "the late joiner received no alarm within 10 s";
   EXPECT_NE(got->state(), msg::CLEARED);
-  ASSERT_EQ(got->target_ids_size(), 1);
-  EXPECT_EQ(got->target_ids(0), 7u);
-  EXPECT_EQ(got->zone_id(), "lobby");
-  EXPECT_EQ(got->evidence().snapshot_camera(), "cam1");
-  const std::string& jpeg = got->evidence().snapshot_jpeg();
-  const cv::Mat crop = cv::imdecode(std::vector<unsigned char>(jpeg.begin(), jpeg.end()), cv::IMREAD_COLOR);
-  ASSERT_FALSE(crop.empty()) << "no JPEG snapshot in the alarm's evidence";
-  // A 1.7 m person about 3-4 m from the camera: taller than wide, tens of pixels at least.
-  EXPECT_GT(crop.rows, crop.cols);
-  EXPECT_GT(crop.rows, 40);
-  const std::string alarm_id = got->alarm_id();
+  EXPECT_EQ(got->alarm_id(), alarm_id);
+  // At least one UPDATED before the clear (the update period is 1 s).
+  for (int i = 0; i < 15; ++i) {
+    publishStep(zx, zy);
+    std::this_thread::sleep_for(100ms);
+  }
 
-  // The target walks 5 m away: the same alarm is CLEARED.
+  // The target walks 5 m away: the same alarm is CLEARED, for both.
   bool cleared = false;
   const auto clear_end = std::chrono::steady_clock::now() + 10s;
   while (!cleared && std::chrono::steady_clock::now() < clear_end) {
@@ -166,19 +181,46 @@ TEST_P(AlarmNodeProcess, LateJoinerGetsTheActiveAlarmWithItsSnapshotAndThenItsCl
     while (auto s = alarms.wait(100ms))
       if (s->msg.alarm_id() == alarm_id && s->msg.state() == msg::CLEARED) cleared = true;
   }
-  EXPECT_TRUE(cleared) << "no CLEARED for " << alarm_id << " within 10 s";
+  EXPECT_TRUE(cleared) << "no CLEARED for " << alarm_id << " at the late joiner within 10 s";
+  std::this_thread::sleep_for(200ms);
+  listen();
+  int updates = 0, clears = 0, raises = 0;
+  for (const auto& a : heard) {
+    if (a.alarm_id() != alarm_id) continue;
+    raises += a.state() == msg::RAISED;
+    updates += a.state() == msg::UPDATED;
+    clears += a.state() == msg::CLEARED;
+    if (a.state() != msg::RAISED) {
+      EXPECT_TRUE(a.evidence().snapshot_jpeg().empty()) << "the snapshot travelled again";
+    }
+  }
+  EXPECT_EQ(raises, 1);
+  EXPECT_GE(updates, 1);
+  EXPECT_EQ(clears, 1);
 
-  // A participant that joins after the clear sees that alarm as cleared, and nothing active.
+  // A participant that joins after the clear was disposed (the node's
+  // status says so, 1 Hz) receives nothing of that alarm.
+  bool disposed = false;
+  const auto disposed_end = std::chrono::steady_clock::now() + 10s;
+  while (!disposed && std::chrono::steady_clock::now() < disposed_end) {
+    publishStep(zx + 5, zy);
+    while (auto s = status.wait(100ms)) {
+      const auto& m = s->msg.metrics();
+      if (s->msg.node_id() == "test-alarm" && m.count("alarms_disposed") && m.at("alarms_disposed") >= 1)
+        disposed = true;
+    }
+  }
+  EXPECT_TRUE(disposed) << "the node reported no alarm disposed within 10 s of the clear";
   auto later = testing::openParticipant(c.others, partition);
   bus::Subscriber<msg::Alarm> after(*later, bus::Topic::Alarms);
+  ASSERT_TRUE(testing::waitUntil([&] { return after.matchedWriters() > 0; })) << "the node's writer not matched";
   std::map<std::string, msg::AlarmState> seen;
-  const auto after_end = std::chrono::steady_clock::now() + 10s;
-  while (!seen.count(alarm_id) && std::chrono::steady_clock::now() < after_end) {
+  for (int i = 0; i < 20; ++i) {  // 2 s: transient-local history comes at once after matching
     publishStep(zx + 5, zy);
     while (auto s = after.wait(100ms)) seen[s->msg.alarm_id()] = s->msg.state();
   }
-  ASSERT_TRUE(seen.count(alarm_id)) << "the second late joiner did not get the alarm's last state";
-  for (const auto& [id, state] : seen) EXPECT_EQ(state, msg::CLEARED) << id;
+  EXPECT_TRUE(seen.empty()) << "the joiner after the clear got " << seen.size() << " alarm(s), first "
+                            << (seen.empty() ? "" : seen.begin()->first);
 
   node.signal(SIGTERM);
   const auto code = node.wait(5s);

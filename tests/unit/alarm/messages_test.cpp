@@ -77,6 +77,19 @@ TEST(AlarmMessages, EveryFieldOfAnAlarmGoesIntoItsMessage) {
   EXPECT_EQ(m.evidence().path(1).z(), 0.5);
   EXPECT_EQ(m.update_count(), 3u);
   EXPECT_TRUE(m.evidence().snapshot_jpeg().empty());  // the output thread's
+
+  // And back (the state file, for Engine::restore): every field again.
+  const alarm::Alarm b = fromMessage(m);
+  EXPECT_EQ(toMessage(b).SerializeAsString(), m.SerializeAsString());
+  EXPECT_EQ(b.state, alarm::AlarmState::Updated);
+  EXPECT_EQ(b.severity, alarm::Severity::Critical);
+  ASSERT_TRUE(b.where);
+  EXPECT_EQ(b.where->z, 3);
+  EXPECT_EQ(b.evidence.path.size(), 2u);
+  EXPECT_EQ(b.update_count, 3u);
+  msg::Alarm no_place = m;
+  no_place.clear_where();
+  EXPECT_FALSE(fromMessage(no_place).where);
 }
 
 TEST(AlarmMessages, StatesAndSeveritiesAndAnAlarmWithoutAPlace) {

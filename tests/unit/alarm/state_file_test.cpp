@@ -164,6 +164,11 @@ TEST(AlarmStateFile, ReplaceIsAtomicAStaleTempFileChangesNothing) {
   EXPECT_TRUE(back.found);
   EXPECT_TRUE(back.problems.empty());
   EXPECT_EQ(back.state.active_size(), 0);
+  // Removed: no file, the empty state; removing again is no error.
+  EXPECT_EQ(removeAlarmState(path), "");
+  EXPECT_FALSE(fs::exists(path));
+  EXPECT_FALSE(loadAlarmState(path).found);
+  EXPECT_EQ(removeAlarmState(path), "");
 }
 
 TEST(AlarmStateFile, AFolderThatCannotBeWrittenIsAnErrorNotACrash) {

@@ -50,5 +50,8 @@ LoadedAlarmState loadAlarmState(const std::filesystem::path& path);
 // Atomic replace (above). Creates the folder if needed. "" on success,
 // else what failed ("cannot write <path>.tmp: No space left on device").
 std::string saveAlarmState(const std::filesystem::path& path, const msg::AlarmNodeState& state);
+// No active alarm and nothing unsent: the file goes (no file is the empty
+// state), the folder fsync'd. "" on success or when there was none.
+std::string removeAlarmState(const std::filesystem::path& path);
 
 }  // namespace panoptes::alarm
