@@ -28,3 +28,15 @@ target_compile_definitions(fault_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DI
 add_dependencies(fault_test camera_node tracker_node fusion_node alarm_node panoptes_site)
 panoptes_warnings(fault_test)
 gtest_discover_tests(fault_test PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 150 DISCOVERY_TIMEOUT 30)
+
+# The alarm node SIGKILLed with alarms active and started again (issue 13):
+# one alarm goes on under its id, the one that ended is cleared on the bus
+# and in the JSON-lines sink; ~15 s per vendor case. One node process, so it
+# need not run alone.
+add_executable(alarm_restart_test alarm_restart_test.cpp)
+target_include_directories(alarm_restart_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(alarm_restart_test PRIVATE panoptes_bus panoptes_proto GTest::gtest_main)
+target_compile_definitions(alarm_restart_test PRIVATE ALARM_NODE="$<TARGET_FILE:alarm_node>")
+add_dependencies(alarm_restart_test alarm_node)
+panoptes_warnings(alarm_restart_test)
+gtest_discover_tests(alarm_restart_test PROPERTIES LABELS e2e TIMEOUT 90 DISCOVERY_TIMEOUT 30)
