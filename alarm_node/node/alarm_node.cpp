@@ -206,6 +206,7 @@ void AlarmNode::runOutput() {
       out_queue_.pop_front();
       backlog = out_queue_.size();
     }
+    disposeCleared(false);  // what the last batch cleared may be acknowledged by now
     std::uint64_t cut = 0, missing = 0, skipped = 0;
     for (std::size_t i = 0; i < b.alarms.size(); ++i) {
       msg::Alarm& a = b.alarms[i];
@@ -277,7 +278,10 @@ void AlarmNode::disposeCleared(bool stopping) {
   // Every matched reader acknowledged what was written (the clears among
   // it): dispose them all. Else only those waiting longer than
   // kDisposeAfterS (a reader that slow gets the dispose without the clear).
-  const bool acked = alarms_pub_.flush(std::chrono::milliseconds(stopping ? 300 : 100));
+  // Asked without waiting (0 ms) while running: the output thread asks
+  // again before its next batch and every 250 ms while idle, so a slow
+  // acknowledgement (Cyclone DDS to Fast DDS: 0.2 s) never delays an alarm.
+  const bool acked = alarms_pub_.flush(std::chrono::milliseconds(stopping ? 300 : 0));
   const std::int64_t now = steadyNs();
   std::uint64_t n = 0;
   while (!to_dispose_.empty() &&
