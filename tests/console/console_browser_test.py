@@ -8,7 +8,9 @@ the running system on the standard scenario as an operator would.
   - an alarm the scenario must raise (the gate's tripwire or the restricted
     zone) appears with its snapshot; acknowledged on the page, the
     acknowledgement shows, reaches `panoptes monitor --record` over the bus,
-    and a console started afterwards shows it too;
+    and a console started afterwards shows it too while the alarm is active
+    (once cleared, the alarm is disposed: a console started then does not
+    list it);
   - the camera grid shows every camera live, with pictures paced per viewer;
     a click shows one large;
   - camera-cam2 killed shows as down within its timeout;
@@ -227,13 +229,34 @@ def main():
             driver.save_screenshot(os.path.join(out, "console-alarm-acknowledged.png"))
 
             # Every console and the record see it: a console started now, and the monitor's record.
+            # The alarms topic holds only active alarms (a cleared one is disposed): a console
+            # started while the alarm is active shows it acknowledged; one started after its
+            # clear does not list it at all.
+            def still_active():
+                return any(x["alarm"]["alarm_id"] == alarm_id and x.get("active")
+                           for x in (h.json("GET", "/api/alarms")[1] or {}).get("alarms", []))
+            active_at_start = still_active()
             port2 = cs.free_port()
             system.start_console("console2", port2)
             h2 = system.http(port2)
-            seen = cs.wait_until(lambda: h2.login() == 200 and any(
-                x["alarm"]["alarm_id"] == alarm_id and x["acknowledged"] and x["acknowledged_by"] == cs.USER
-                for x in (h2.json("GET", "/api/alarms")[1] or {}).get("alarms", [])), 15, 0.5)
-            f.check(bool(seen), "a console started after the acknowledgement shows it (transient-local)")
+
+            def listed():
+                return [x for x in (h2.json("GET", "/api/alarms")[1] or {}).get("alarms", [])
+                        if x["alarm"]["alarm_id"] == alarm_id]
+            def acked_there():
+                return h2.login() == 200 and any(x["acknowledged"] and x["acknowledged_by"] == cs.USER for x in listed())
+            if active_at_start:
+                cs.wait_until(lambda: acked_there() or not still_active(), 15, 0.5)
+                if acked_there() or still_active():
+                    f.check(acked_there(), "a console started after the acknowledgement shows it (transient-local)")
+                else:  # cleared while the second console came up: it may or may not have seen it
+                    print(f"{time.strftime('%H:%M:%S')} alarm {alarm_id} cleared while the second console started; "
+                          "its acknowledgement there not checked", flush=True)
+            else:
+                up = cs.wait_until(lambda: h2.login() == 200, 15, 0.5)
+                time.sleep(3)  # discovery, then what the topic still holds arrives at once
+                f.check(bool(up) and not listed(),
+                        "a console started after the alarm's clear does not list it (only active alarms)")
 
             recorded_ack = alarm_id  # checked in the record once the monitor has stopped (and flushed it)
             driver.find_element(By.ID, "detail-close").click()
