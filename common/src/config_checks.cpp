@@ -1,8 +1,10 @@
 // Semantic checks of a Site, each naming the field it is about.
 #include <arpa/inet.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <iterator>
 #include <regex>
 #include <set>
 #include <string>
@@ -286,9 +288,9 @@ void checkAlarmRules(const Site& site, const Locations& where, Diagnostics* erro
       continue;
     }
     // Every end is checked, so each bad coordinate has its own message.
-    const bool finite = c.finite(p + ".a.x", w.a().x()) & c.finite(p + ".a.y", w.a().y()) &
-                        c.finite(p + ".b.x", w.b().x()) & c.finite(p + ".b.y", w.b().y());
-    if (finite && std::hypot(w.a().x() - w.b().x(), w.a().y() - w.b().y()) < 1e-6)
+    const bool ends[] = {c.finite(p + ".a.x", w.a().x()), c.finite(p + ".a.y", w.a().y()),
+                         c.finite(p + ".b.x", w.b().x()), c.finite(p + ".b.y", w.b().y())};
+    if (std::all_of(std::begin(ends), std::end(ends), [](bool e) { return e; }) && std::hypot(w.a().x() - w.b().x(), w.a().y() - w.b().y()) < 1e-6)
       c.error(p + ".b", "tripwire '" + w.id() + "' has both ends at the same place");
   }
   for (int i = 0; i < site.rules_size(); ++i) {
