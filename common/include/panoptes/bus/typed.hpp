@@ -56,6 +56,19 @@ void reportMalformed(std::string_view topic, std::string_view key, std::uint64_t
 
 std::int64_t wallNs();  // ns since the Unix epoch
 
+// What a Subscriber makes of a received sample before it is delivered: ""
+// with `msg` parsed from the payload and checked (checkPayload), else why
+// the sample is malformed (a key that is not a plain id, a payload that
+// does not parse as Msg, one that fails its checks). A function of its own
+// so that it is fuzzed without DDS (tests/fuzz).
+template <class Msg>
+std::string decodePayload(const RawSample& raw, Msg* msg) {
+  if (!raw.key.empty() && !plainId(raw.key)) return "the sample's key is not a plain id";
+  if (!msg->ParseFromArray(raw.payload.data(), static_cast<int>(raw.payload.size())))
+    return std::string("payload does not parse as ") + msg->GetTypeName();
+  return checkPayload(*msg);
+}
+
 struct SampleInfo {
   std::string key;
   std::uint64_t seq = 0;
@@ -219,13 +232,7 @@ class Subscriber {
     }
     const std::int64_t parse_start = panoptes::steadyNs();
     Sample<Msg> s;
-    std::string why;
-    if (!raw.key.empty() && !plainId(raw.key))
-      why = "the sample's key is not a plain id";
-    else if (!s.msg.ParseFromArray(raw.payload.data(), static_cast<int>(raw.payload.size())))
-      why = std::string("payload does not parse as ") + s.msg.GetTypeName();
-    else
-      why = checkPayload(s.msg);
+    const std::string why = decodePayload(raw, &s.msg);
     const std::int64_t parsed_at = panoptes::steadyNs();
     {
       std::unique_lock lock(mutex_);
