@@ -24,7 +24,7 @@
 
 #include "backend.hpp"
 #include "envelope.h"
-#include "envelopePubSubTypes.h"
+#include "fastdds_envelope_type.hpp"
 #include "panoptes/common/time.hpp"
 
 namespace panoptes::bus::detail {
@@ -179,7 +179,7 @@ class FastParticipant final : public Participant, private dds::DomainParticipant
     if (!participant_)
       throw std::runtime_error("Fast DDS could not create a participant on domain " + std::to_string(o.domain_id) +
                                " with profile 'panoptes' from " + origin);
-    type_ = dds::TypeSupport(new panoptes::wire::EnvelopePubSubType());
+    type_ = dds::TypeSupport(new EnvelopeType());
     if (type_.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
       dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
       throw std::runtime_error("Fast DDS could not register the envelope type");
