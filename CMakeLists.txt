@@ -13,9 +13,16 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 
-include(CTest)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(PanoptesWarnings)
+# Sanitizer builds (tests/sanitize.sh: build-asan) and the libFuzzer build
+# (tests/fuzz/run.sh: build-fuzz, clang only, its harnesses and what they
+# link, no tests). Both apply to every target, generated code included.
+include(PanoptesSanitize)
+if(PANOPTES_FUZZ)
+  set(BUILD_TESTING OFF CACHE BOOL "" FORCE)
+endif()
+include(CTest)
 
 find_package(Threads REQUIRED)
 find_package(fastcdr REQUIRED)
@@ -38,6 +45,10 @@ find_package(benchmark QUIET)
 # tools that drive and score them, the benchmarks.
 add_subdirectory(idl)
 add_subdirectory(common)
+if(PANOPTES_FUZZ)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
 add_subdirectory(sim)
 add_subdirectory(eval)
 add_subdirectory(camera_node)
