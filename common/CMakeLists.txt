@@ -37,7 +37,7 @@ panoptes_warnings(panoptes_config)
 
 add_library(panoptes_logging STATIC src/logging.cpp)
 target_include_directories(panoptes_logging PUBLIC include)
-target_link_libraries(panoptes_logging PUBLIC spdlog::spdlog panoptes_util)
+target_link_libraries(panoptes_logging PUBLIC spdlog::spdlog panoptes_util PRIVATE protobuf::libprotobuf)
 panoptes_warnings(panoptes_logging)
 
 # The default loopback profiles are compiled in from deploy/dds/, so there is

@@ -8,6 +8,7 @@ add_executable(common_unit_tests
   config_test.cpp
   flags_test.cpp
   frame_codec_test.cpp
+  logging_test.cpp
   payload_checks_test.cpp
   sequence_tracker_test.cpp)
 target_link_libraries(common_unit_tests PRIVATE panoptes_config panoptes_bus panoptes_node panoptes_geometry panoptes_appearance

@@ -14,6 +14,7 @@ namespace panoptes::logging {
 spdlog::level::level_enum parseLevel(std::string_view name);
 
 // Sets the default logger: stderr, the project's format, `node_id` in it.
+// protobuf's own log lines go to it too, at most one a second.
 void init(std::string_view node_id, spdlog::level::level_enum level = spdlog::level::info);
 
 }  // namespace panoptes::logging
