@@ -37,11 +37,14 @@ packages=(
 # from -base, rtph264pay from -good, x264enc from -ugly); the container
 # test's engine where Docker has none (tests/deploy/container_test.sh:
 # Podman with runc, catatonit for `init: true`, netavark, mmdebstrap for the
-# base image) and an MQTT subscriber. The demo and the image's build stage
-# go without them.
+# base image) and an MQTT subscriber; clang with its sanitizer and libFuzzer
+# runtimes for the fuzz harnesses (tests/fuzz/run.sh; gcc's ASan and UBSan
+# runtimes, for tests/sanitize.sh, come with build-essential). The demo and
+# the image's build stage go without them.
 test_packages=(chromium chromium-driver python3-selenium prometheus
   libgstrtspserver-1.0-dev gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-plugins-ugly
-  podman runc catatonit netavark mmdebstrap mosquitto-clients)
+  podman runc catatonit netavark mmdebstrap mosquitto-clients
+  clang libclang-rt-14-dev)
 [ "$with_tests" = 1 ] && packages+=("${test_packages[@]}")
 
 if [ "$install" = 1 ]; then

@@ -22,6 +22,7 @@ while [ $# -gt 0 ]; do
   esac
   shift
 done
+build=$(realpath -m "$build")  # the steps below change folders
 [ ${#harnesses[@]} -gt 0 ] || harnesses=(envelope payload frame_codec config)
 
 command -v clang++ >/dev/null || { echo "run.sh: clang++ is missing: run deploy/setup.sh --tests" >&2; exit 1; }
