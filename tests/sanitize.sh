@@ -35,6 +35,11 @@ integration_targets=(bus_test channels_test)
 targets=("${unit_targets[@]}" "${integration_targets[@]}")
 
 start=$(date +%s)
+# Not -DPANOPTES_WERROR=ON: under -fsanitize=address gcc 12 warns
+# -Wmaybe-uninitialized inside libstdc++'s <regex> (std::function in
+# _State, from config_checks.cpp's std::regex), a known false positive of
+# the instrumented code; the main build keeps warnings as errors and the
+# clang fuzz build does too (-Werror) on the same sources.
 echo "==> configuring $build (ASan + UBSan)"
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DPANOPTES_SANITIZE=address,undefined >/dev/null
