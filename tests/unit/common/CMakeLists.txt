@@ -8,6 +8,7 @@ add_executable(common_unit_tests
   config_test.cpp
   flags_test.cpp
   frame_codec_test.cpp
+  logging_test.cpp
   payload_checks_test.cpp
   recording_test.cpp
   sequence_tracker_test.cpp)
