@@ -25,11 +25,11 @@ build=$(realpath -m "$build")  # the steps below change folders
 # from disk (common_unit_tests: config, frame codec, payload checks,
 # sequence tracking, flags, geometry, logging; alarm_outbox_test: the
 # outbox's records on damaged files; bus_test and channels_test: real Fast
-# DDS and Cyclone DDS participants on loopback, every vendor pair). The
-# step's budget in CI (2 cores) is about 8 minutes, and this set costs
-# about that cold. All the unit and integration tests would need the
-# whole tree built instrumented: 36 CPU minutes, about 18 minutes on 2
-# cores, measured. docs/architecture.md, Tests and benchmarks.
+# DDS and Cyclone DDS participants on loopback, every vendor pair). Built
+# cold this set costs 800 CPU seconds (measured; about 7 minutes on CI's 2
+# cores) and runs in 2 to 3; all the unit and integration tests would need
+# the whole tree built instrumented: 36 CPU minutes, about 18 minutes on 2
+# cores, past the CI budget. docs/architecture.md, Tests and benchmarks.
 unit_targets=(common_unit_tests alarm_outbox_test)
 integration_targets=(bus_test channels_test)
 targets=("${unit_targets[@]}" "${integration_targets[@]}")
