@@ -41,17 +41,16 @@ target_link_libraries(panoptes_alarm_snapshot
   PRIVATE panoptes_frame_codec opencv_imgcodecs)
 panoptes_warnings(panoptes_alarm_snapshot)
 
-find_package(ZLIB REQUIRED)
 add_library(panoptes_alarm_outbox STATIC src/outbox.cpp)
 target_include_directories(panoptes_alarm_outbox PUBLIC include)
-target_link_libraries(panoptes_alarm_outbox PRIVATE ZLIB::ZLIB)
+target_link_libraries(panoptes_alarm_outbox PRIVATE panoptes_file_io)
 target_compile_features(panoptes_alarm_outbox PUBLIC cxx_std_17)
 panoptes_warnings(panoptes_alarm_outbox)
 
 # The node's state file: the alarms it announced as active, atomic replace, checked on load (no DDS).
 add_library(panoptes_alarm_state STATIC src/state_file.cpp)
 target_include_directories(panoptes_alarm_state PUBLIC include)
-target_link_libraries(panoptes_alarm_state PUBLIC panoptes_proto panoptes_util PRIVATE ZLIB::ZLIB)
+target_link_libraries(panoptes_alarm_state PUBLIC panoptes_proto panoptes_util PRIVATE panoptes_file_io)
 target_compile_features(panoptes_alarm_state PUBLIC cxx_std_20)
 panoptes_warnings(panoptes_alarm_state)
 

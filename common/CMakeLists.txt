@@ -11,6 +11,7 @@
 #   panoptes_bus     the bus API with the Fast DDS and Cyclone DDS backends
 #   panoptes_node    flags, status, shutdown, runNode (what every main uses)
 #   panoptes_frame_codec frames between cv::Mat and msg::Frame (raw, JPEG)
+#   panoptes_file_io little-endian integers, CRC-32, write loop, folder fsync
 #   panoptes_recording a camera's recording file and the track overlay
 
 add_library(panoptes_util STATIC src/time.cpp src/assignment.cpp)
@@ -104,10 +105,18 @@ target_include_directories(panoptes_frame_codec PUBLIC include)
 target_link_libraries(panoptes_frame_codec PUBLIC panoptes_proto opencv_core PRIVATE opencv_imgcodecs opencv_imgproc)
 panoptes_warnings(panoptes_frame_codec)
 
+# What Panoptes's own file formats share: little-endian integers, CRC-32,
+# a write loop, a folder's fsync (the outbox, the alarm state, recordings).
+find_package(ZLIB REQUIRED)
+add_library(panoptes_file_io STATIC src/file_io.cpp)
+target_include_directories(panoptes_file_io PUBLIC include)
+target_link_libraries(panoptes_file_io PRIVATE ZLIB::ZLIB)
+target_compile_features(panoptes_file_io PUBLIC cxx_std_17)
+panoptes_warnings(panoptes_file_io)
+
 # A camera's recording (its frames as JPEG with their tracks) and the one
 # drawing of tracks on a frame (annotated videos, live or from a recording).
-find_package(ZLIB REQUIRED)
 add_library(panoptes_recording STATIC src/recording/recording.cpp src/recording/track_overlay.cpp)
 target_include_directories(panoptes_recording PUBLIC include)
-target_link_libraries(panoptes_recording PUBLIC panoptes_proto opencv_core PRIVATE opencv_imgproc ZLIB::ZLIB)
+target_link_libraries(panoptes_recording PUBLIC panoptes_proto opencv_core PRIVATE opencv_imgproc panoptes_file_io)
 panoptes_warnings(panoptes_recording)

@@ -1,11 +1,12 @@
 // The outbox on disk (outbox.hpp): segments, records, the cursor.
 #include "panoptes/alarm/outbox.hpp"
 
+#include "panoptes/common/file_io.hpp"
+
 #include <fcntl.h>
 #include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
-#include <zlib.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -26,28 +27,14 @@ constexpr std::size_t kCursorSize = 16;             // magic, seq, crc
 constexpr std::uint32_t kMaxPayload = 256u << 20;   // a length beyond this is a bad header
 constexpr const char* kSegmentSuffix = ".seg";
 
-void putU32(char* p, std::uint32_t v) {
-  for (int i = 0; i < 4; ++i) p[i] = static_cast<char>((v >> (8 * i)) & 0xff);
-}
-void putU64(char* p, std::uint64_t v) {
-  for (int i = 0; i < 8; ++i) p[i] = static_cast<char>((v >> (8 * i)) & 0xff);
-}
-std::uint32_t getU32(const char* p) {
-  std::uint32_t v = 0;
-  for (int i = 0; i < 4; ++i) v |= static_cast<std::uint32_t>(static_cast<unsigned char>(p[i])) << (8 * i);
-  return v;
-}
-std::uint64_t getU64(const char* p) {
-  std::uint64_t v = 0;
-  for (int i = 0; i < 8; ++i) v |= static_cast<std::uint64_t>(static_cast<unsigned char>(p[i])) << (8 * i);
-  return v;
-}
+using fileio::getU32;
+using fileio::getU64;
+using fileio::putU32;
+using fileio::putU64;
+using fileio::syncDir;
 
 std::uint32_t crcOf(const char* header24, std::string_view payload) {
-  uLong crc = crc32(0L, Z_NULL, 0);
-  crc = crc32(crc, reinterpret_cast<const Bytef*>(header24), 24);
-  crc = crc32_z(crc, reinterpret_cast<const Bytef*>(payload.data()), payload.size());
-  return static_cast<std::uint32_t>(crc);
+  return fileio::crc32(payload, fileio::crc32(std::string_view(header24, 24)));
 }
 
 std::string errnoText() { return std::strerror(errno); }
@@ -77,14 +64,6 @@ bool preadAll(int fd, char* data, std::size_t size, off_t offset) {
     done += static_cast<std::size_t>(n);
   }
   return true;
-}
-
-bool syncDir(const fs::path& dir) {
-  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) return false;
-  const bool ok = ::fsync(fd) == 0;
-  ::close(fd);
-  return ok;
 }
 
 std::string segmentName(std::uint64_t first_seq) {
@@ -164,7 +143,7 @@ struct Outbox::State {
     char buf[kCursorSize];
     const bool read = preadAll(fd, buf, sizeof buf, 0);
     ::close(fd);
-    const auto crc = static_cast<std::uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(buf), 12));
+    const auto crc = fileio::crc32(std::string_view(buf, 12));
     if (!read || getU32(buf) != kCursorMagic || getU32(buf + 12) != crc) {
       log("the cursor file " + p.string() + " is damaged: every record on disk is delivered again");
       return 0;
@@ -176,7 +155,7 @@ struct Outbox::State {
     char buf[kCursorSize];
     putU32(buf, kCursorMagic);
     putU64(buf + 4, acked);
-    putU32(buf + 12, static_cast<std::uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(buf), 12)));
+    putU32(buf + 12, fileio::crc32(std::string_view(buf, 12)));
     const fs::path tmp = o.dir / "cursor.tmp";
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     bool ok = fd >= 0 && pwriteAll(fd, buf, sizeof buf, 0) && ::fdatasync(fd) == 0;

@@ -1,11 +1,12 @@
 #include "panoptes/common/recording.hpp"
 
+#include "panoptes/common/file_io.hpp"
+
 #include <cerrno>
 #include <cstring>
 
 #include <fcntl.h>
 #include <unistd.h>
-#include <zlib.h>
 
 namespace panoptes {
 
@@ -15,17 +16,11 @@ constexpr char kFileMagic[8] = {'P', 'X', 'R', 'E', 'C', 'v', '1', '\n'};
 constexpr std::uint32_t kRecordMagic = 0x46525850;  // "PXRF" little-endian
 constexpr std::size_t kHeader = 12;                 // magic, length, crc
 
-void putU32(char* p, std::uint32_t v) {
-  for (int i = 0; i < 4; ++i) p[i] = static_cast<char>((v >> (8 * i)) & 0xFF);
-}
-std::uint32_t getU32(const char* p) {
-  std::uint32_t v = 0;
-  for (int i = 0; i < 4; ++i) v |= static_cast<std::uint32_t>(static_cast<unsigned char>(p[i])) << (8 * i);
-  return v;
-}
-std::uint32_t crcOf(const char* data, std::size_t n) {
-  return static_cast<std::uint32_t>(crc32_z(crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(data), n));
-}
+using fileio::getU32;
+using fileio::putU32;
+using fileio::writeAll;
+
+std::uint32_t crcOf(const char* data, std::size_t n) { return fileio::crc32(std::string_view(data, n)); }
 
 std::string prefix(const std::filesystem::path& path) { return "recording " + path.string() + ": "; }
 
@@ -34,17 +29,6 @@ void header(char* h, std::string_view payload) {
   putU32(h, kRecordMagic);
   putU32(h + 4, static_cast<std::uint32_t>(payload.size()));
   putU32(h + 8, crcOf(payload.data(), payload.size()));
-}
-
-bool writeAll(int fd, const char* p, std::size_t n) {
-  while (n > 0) {
-    const ssize_t w = ::write(fd, p, n);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) return false;
-    p += w;
-    n -= static_cast<std::size_t>(w);
-  }
-  return true;
 }
 
 }  // namespace
