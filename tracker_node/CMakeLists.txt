@@ -9,6 +9,7 @@ add_library(panoptes_tracker STATIC
   src/color_model.cpp
   src/config_check.cpp
   src/detection.cpp
+  src/person_fit.cpp
   src/geometry.cpp
   src/lifecycle.cpp
   src/search.cpp

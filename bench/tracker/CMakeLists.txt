@@ -26,15 +26,16 @@ if(TARGET panoptes_sim)
              COMMAND bench_tracker_eval --only default --encodings raw,jpeg85 --check --max-mota-loss 0.02)
     set_tests_properties(TrackerBench.JpegKeepsTracking PROPERTIES LABELS bench TIMEOUT 600)
     # The four sites it was not first tuned on (lobby held out), at the
-    # figures reached there less 0.03 (measured: mean MOTA 0.519-0.659,
-    # IDF1 0.485-0.645, worst camera MOTA 0.374; bench/README.md, New
-    # sites): a change that loses them fails here. About 3 min of one core.
+    # figures reached there less 0.03 (measured with the person fit: mean
+    # MOTA 0.659-0.729, IDF1 0.611-0.714, worst camera MOTA 0.534;
+    # bench/README.md, New sites): a change that loses them fails here.
+    # About 3 min of one core.
     set(new_sites "")
     foreach(site courtyard concourse platform lobby)
       list(APPEND new_sites --scenario ${PROJECT_SOURCE_DIR}/deploy/scenarios/${site}.pbtxt)
     endforeach()
     add_test(NAME TrackerBench.NewSitesKeepTheirFigures
-             COMMAND bench_tracker_eval --only default --check --min-mota 0.49 --min-idf1 0.45 --min-camera-mota 0.34
+             COMMAND bench_tracker_eval --only default --check --min-mota 0.62 --min-idf1 0.58 --min-camera-mota 0.50
                      ${new_sites})
     set_tests_properties(TrackerBench.NewSitesKeepTheirFigures PROPERTIES LABELS bench TIMEOUT 900)
   endif()

@@ -6,6 +6,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/background_segm.hpp>
 
+#include "person_fit.hpp"
+
 namespace panoptes::tracker {
 namespace {
 
@@ -16,6 +18,8 @@ constexpr double kGainTolerance = 0.02;
 // moves by the learning rate per frame (0.5 % by default), and reading it
 // costs about a third of the model's own update.
 constexpr long kBackgroundEvery = 5;
+// The expected person size is sampled every this many image pixels.
+constexpr int kGridStep = 8;
 
 // Splits component `label` (box `b` in mask pixels) into `parts` columns,
 // each cut moved to the thinnest column of the mask near its even place
@@ -54,7 +58,7 @@ void splitAtValleys(const cv::Mat& labels, int label, const cv::Rect& b, int par
     if (bottom < top) continue;
     const int x0 = b.x + cuts[static_cast<std::size_t>(k)], x1 = b.x + cuts[static_cast<std::size_t>(k) + 1];
     out.push_back({cv::Rect2d(x0 * to_image, (b.y + top) * to_image, (x1 - x0) * to_image, (bottom - top + 1) * to_image),
-                   pixels * to_image * to_image});
+                   pixels * to_image * to_image, label});
   }
 }
 
@@ -89,14 +93,29 @@ BlobLimits BlobLimits::from(const config::TrackerConfig& config, PersonSize pers
           config.split_aspect_share(),
           config.split_person_widths(),
           config.split_slack(),
-          config.hidden_feet_share()};
+          config.hidden_feet_share(),
+          config.fit_persons(),
+          config.fit_trigger_width(),
+          config.fit_trigger_height(),
+          config.fit_background_cost(),
+          config.fit_min_gain(),
+          config.fit_min_new(),
+          config.fit_max_persons()};
 }
 
 std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, double scale, cv::Mat& labels,
-                            cv::Mat& stats, cv::Mat& centroids) {
+                            cv::Mat& stats, cv::Mat& centroids, const detail::PersonSizeGrid* grid) {
   std::vector<Blob> blobs;
   const int count = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
   const double to_image = 1.0 / scale;
+  std::optional<detail::PersonSizeGrid> own_grid;
+  if (limits.person_size && limits.fit_persons && grid == nullptr) {
+    own_grid.emplace(limits.person_size,
+                     cv::Size(static_cast<int>(std::lround(mask.cols * to_image)), static_cast<int>(std::lround(mask.rows * to_image))),
+                     kGridStep);
+    grid = &*own_grid;
+  }
+  const detail::FitSettings fit{limits.fit_background_cost, limits.fit_min_gain, limits.fit_min_new, limits.fit_max_persons};
   for (int i = 1; i < count; ++i) {  // 0 is the background
     const int* s = stats.ptr<int>(i);
     const double w = s[cv::CC_STAT_WIDTH], h = s[cv::CC_STAT_HEIGHT];
@@ -113,7 +132,22 @@ std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, doubl
     const bool at_border = s[cv::CC_STAT_LEFT] == 0 || s[cv::CC_STAT_LEFT] + s[cv::CC_STAT_WIDTH] >= mask.cols;
     int parts = 1;
     if (limits.person_size) {
-      const auto person = at_border ? std::nullopt : limits.person_size({box.x + box.width / 2, box.y + box.height});
+      const cv::Point2d foot(box.x + box.width / 2, box.y + box.height);
+      const auto person = at_border ? std::nullopt : (grid != nullptr ? grid->at(foot) : limits.person_size(foot));
+      // Larger than one person standing at its foot: the people in it.
+      if (person && limits.fit_persons &&
+          (box.width > limits.fit_trigger_width * person->width || box.height > limits.fit_trigger_height * person->height)) {
+        const cv::Rect component(s[cv::CC_STAT_LEFT], s[cv::CC_STAT_TOP], s[cv::CC_STAT_WIDTH], s[cv::CC_STAT_HEIGHT]);
+        const auto persons = detail::fitPersons(labels, i, component, *grid, scale, fit);
+        if (persons.size() > 1) {
+          for (const cv::Rect& r : persons) {
+            const cv::Mat part = labels(r) == i;
+            blobs.push_back({cv::Rect2d(r.x * to_image, r.y * to_image, r.width * to_image, r.height * to_image),
+                             cv::countNonZero(part) * to_image * to_image, i});
+          }
+          continue;
+        }
+      }
       if (person && person->width > 0 && box.width >= limits.split_person_widths * person->width) {
         parts = std::max(1, static_cast<int>(std::lround(box.width / person->width)));
         while (parts > 1 && area / parts < limits.min_area) --parts;
@@ -128,7 +162,7 @@ std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, doubl
       while (parts > 1 && area / parts < limits.min_area) --parts;
     }
     for (int k = 0; k < parts; ++k) {
-      blobs.push_back({cv::Rect2d(box.x + box.width * k / parts, box.y, box.width / parts, box.height), area / parts});
+      blobs.push_back({cv::Rect2d(box.x + box.width * k / parts, box.y, box.width / parts, box.height), area / parts, i});
     }
   }
   if (limits.person_size) {
@@ -287,7 +321,35 @@ std::vector<Blob> ForegroundDetector::detect(const cv::Mat& image, const std::ve
   if (!close_kernel_.empty()) cv::morphologyEx(mask_, mask_, cv::MORPH_CLOSE, close_kernel_);
   ++frames_;
   if (frames_ <= config_.warmup_frames()) return {};
-  return findBlobs(mask_, limits_, scale_, labels_, stats_, centroids_);
+  if (limits_.person_size && limits_.fit_persons && (!grid_ || grid_->image() != image.size())) {
+    grid_ = std::make_shared<const detail::PersonSizeGrid>(limits_.person_size, image.size(), kGridStep);
+  }
+  return findBlobs(mask_, limits_, scale_, labels_, stats_, centroids_, grid_.get());
+}
+
+std::vector<std::optional<cv::Rect2d>> ForegroundDetector::refit(int component, const std::vector<cv::Rect2d>& seeds,
+                                                                double reach_share) const {
+  std::vector<std::optional<cv::Rect2d>> out(seeds.size());
+  if (!grid_ || component <= 0 || component >= stats_.rows || labels_.empty()) return out;
+  const int* s = stats_.ptr<int>(component);
+  const cv::Rect box(s[cv::CC_STAT_LEFT], s[cv::CC_STAT_TOP], s[cv::CC_STAT_WIDTH], s[cv::CC_STAT_HEIGHT]);
+  std::vector<cv::Rect> in_mask;
+  for (const cv::Rect2d& b : seeds) {
+    in_mask.emplace_back(static_cast<int>(std::lround(b.x * scale_)), static_cast<int>(std::lround(b.y * scale_)),
+                         std::max(1, static_cast<int>(std::lround(b.width * scale_))),
+                         std::max(1, static_cast<int>(std::lround(b.height * scale_))));
+  }
+  const detail::FitSettings fit{limits_.fit_background_cost, limits_.fit_min_gain, limits_.fit_min_new, limits_.fit_max_persons};
+  const auto boxes = detail::fitSeeded(labels_, component, box, *grid_, scale_, fit, in_mask, reach_share);
+  const double to_image = 1.0 / scale_;
+  for (std::size_t i = 0; i < boxes.size(); ++i) {
+    if (!boxes[i]) continue;
+    const cv::Rect& r = *boxes[i];
+    Blob b{cv::Rect2d(r.x * to_image, r.y * to_image, r.width * to_image, r.height * to_image), 0, component};
+    extendHiddenFeet(b, limits_.person_size, limits_.hidden_feet_share, labels_.rows * to_image);
+    out[i] = b.box;
+  }
+  return out;
 }
 
 }  // namespace panoptes::tracker

@@ -50,8 +50,9 @@ Tracks Tracker::Impl::step(const cv::Mat& frame, std::int64_t t_ns) {
   last_ns = t_ns;
   ++frames;
   preprocess(frame);
-  const std::vector<Blob> detections = detect(frame);
+  std::vector<Blob> detections = detect(frame);
   predict(dt);
+  splitByTracks(detections);
   search();
   resolveDuplicates();
   associate(detections);
@@ -105,6 +106,46 @@ std::vector<Blob> Tracker::Impl::detect(const cv::Mat& frame) {
     }
   }
   return detector->detect(config.detect_in_color() && frame.channels() == 3 ? frame : gray, hold);
+}
+
+void Tracker::Impl::splitByTracks(std::vector<Blob>& detections) const {
+  if (!detector || !config.track_split() || tracks.size() < 2) return;
+  std::vector<int> components;
+  for (const Blob& b : detections) {
+    if (b.component > 0 && std::find(components.begin(), components.end(), b.component) == components.end())
+      components.push_back(b.component);
+  }
+  std::vector<Blob> out;
+  std::vector<int> refitted;
+  for (const int c : components) {
+    cv::Rect2d whole;
+    int parts = 0;
+    for (const Blob& b : detections) {
+      if (b.component != c) continue;
+      whole = parts++ == 0 ? b.box : (whole | b.box);
+    }
+    std::vector<cv::Rect2d> seeds;
+    for (const auto& t : tracks) {
+      // Confirmed tracks only: a coasting one may be a person who left.
+      if (t->out.state != TrackState::kConfirmed) continue;
+      const cv::Rect2d& p = t->predicted;
+      if (p.area() > 0 && (p & whole).area() >= 0.5 * p.area()) seeds.push_back(p);
+    }
+    if (seeds.size() < 2 || static_cast<int>(seeds.size()) <= parts) continue;
+    const auto boxes = detector->refit(c, seeds, config.track_split_reach());
+    int found = 0;
+    for (const auto& b : boxes) found += b.has_value();
+    if (found <= parts) continue;
+    refitted.push_back(c);
+    for (const auto& b : boxes) {
+      if (b) out.push_back({*b, b->area(), c});
+    }
+  }
+  if (refitted.empty()) return;
+  for (const Blob& b : detections) {
+    if (std::find(refitted.begin(), refitted.end(), b.component) == refitted.end()) out.push_back(b);
+  }
+  detections = std::move(out);
 }
 
 cv::Mat Tracker::Impl::cut(const cv::Mat& image, const cv::Rect2d& box) const {

@@ -116,6 +116,9 @@ struct Tracker::Impl {
   void preprocess(const cv::Mat& frame);
   const cv::Mat& blurredBgr(const cv::Mat& frame);
   std::vector<Blob> detect(const cv::Mat& frame);
+  // Blobs holding more tracked people than they were split into, fitted
+  // again with a box per person seeded at their predictions.
+  void splitByTracks(std::vector<Blob>& detections) const;
   cv::Mat cut(const cv::Mat& image, const cv::Rect2d& box) const;
   void restart(cv::Size new_size);
   Tracks report();

@@ -1,8 +1,12 @@
+#include <algorithm>
+#include <array>
+
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
 #include "panoptes/tracker/detection.hpp"
 #include "panoptes/tracker/geometry.hpp"
+#include "panoptes/tracker/tracker.hpp"
 
 namespace panoptes::tracker {
 namespace {
@@ -75,13 +79,64 @@ TEST(TrackerBlobs, PersonSizeSplitsPeopleSideBySideAtTheValley) {
   EXPECT_NEAR(blobs[1].box.y, 110, 1);
   EXPECT_NEAR(blobs[1].box.height, 90, 1);
 
-  // One person of the expected size is left whole, whatever its aspect;
-  // so is a blob where the camera knows no size (above the horizon).
+  // One person a third wider than expected (arms out) is left whole; so
+  // is a blob where the camera knows no size (above the horizon).
   cv::Mat one(300, 300, CV_8U, cv::Scalar(0));
-  cv::rectangle(one, cv::Rect(100, 100, 40, 80), 255, cv::FILLED);
+  cv::circle(one, cv::Point(120, 110), 9, 255, cv::FILLED);                                  // head
+  cv::ellipse(one, cv::Point(120, 145), cv::Size(14, 28), 0, 0, 360, 255, cv::FILLED);        // body
+  cv::rectangle(one, cv::Rect(100, 130, 40, 6), 255, cv::FILLED);                            // arms: 40 px
+  cv::rectangle(one, cv::Rect(110, 165, 8, 35), 255, cv::FILLED);                            // legs
+  cv::rectangle(one, cv::Rect(122, 165, 8, 35), 255, cv::FILLED);
   EXPECT_EQ(findBlobs(one, limits, 1.0, labels, stats, centroids).size(), 1u);
   limits.person_size = [](const cv::Point2d&) { return std::optional<cv::Size2d>(); };
   EXPECT_EQ(findBlobs(mask, limits, 1.0, labels, stats, centroids).size(), 1u);
+}
+
+// A person-shaped silhouette (head, body, legs: about 0.6 of its box)
+// standing with its feet at `foot`, `w` x `h` pixels.
+void drawPerson(cv::Mat& mask, cv::Point foot, int w, int h) {
+  const int x = foot.x - w / 2, top = foot.y - h;
+  cv::circle(mask, cv::Point(foot.x, top + h / 10), h / 10, 255, cv::FILLED);
+  cv::ellipse(mask, cv::Point(foot.x, top + h * 2 / 5), cv::Size(w / 2, h * 22 / 100), 0, 0, 360, 255, cv::FILLED);
+  cv::rectangle(mask, cv::Rect(x + w / 8, top + h / 2, w / 3, h / 2), 255, cv::FILLED);
+  cv::rectangle(mask, cv::Rect(x + w - w / 8 - w / 3, top + h / 2, w / 3, h / 2), 255, cv::FILLED);
+}
+
+// People one behind another and a group of three: the blob is explained
+// by person boxes of the calibrated size (here half the foot's row high,
+// a third as wide), each fitted to the pixels nearest it; the one behind
+// keeps its whole box down to its hidden feet.
+TEST(TrackerBlobs, PersonFitSeparatesPeopleBehindAndBesideEachOther) {
+  BlobLimits limits = defaults();
+  limits.person_size = [](const cv::Point2d& foot) {
+    return std::optional<cv::Size2d>(cv::Size2d(foot.y / 6, foot.y / 2));
+  };
+  cv::Mat labels, stats, centroids;
+  cv::Mat behind(320, 320, CV_8U, cv::Scalar(0));
+  drawPerson(behind, {150, 200}, 33, 100);  // behind: x 134..166, y 100..200
+  drawPerson(behind, {128, 260}, 43, 130);  // in front: x 107..149, y 130..260
+  auto blobs = findBlobs(behind, limits, 1.0, labels, stats, centroids);
+  ASSERT_EQ(blobs.size(), 2u);
+  std::sort(blobs.begin(), blobs.end(), [](const Blob& a, const Blob& b) { return a.box.y < b.box.y; });
+  EXPECT_NEAR(blobs[0].box.y, 100, 4);
+  EXPECT_NEAR(blobs[0].box.y + blobs[0].box.height, 200, 8);
+  EXPECT_NEAR(blobs[0].box.x + blobs[0].box.width, 167, 4);
+  EXPECT_NEAR(blobs[1].box.y + blobs[1].box.height, 260, 2);
+  EXPECT_NEAR(blobs[1].box.x, 107, 4);
+  EXPECT_GT(iou(blobs[1].box, cv::Rect2d(107, 130, 43, 130)), 0.6);
+
+  cv::Mat group(320, 320, CV_8U, cv::Scalar(0));
+  for (const int x : {100, 130, 162}) drawPerson(group, {x, 240}, 40, 120);
+  blobs = findBlobs(group, limits, 1.0, labels, stats, centroids);
+  ASSERT_EQ(blobs.size(), 3u);
+  std::sort(blobs.begin(), blobs.end(), [](const Blob& a, const Blob& b) { return a.box.x < b.box.x; });
+  for (int i = 0; i < 3; ++i) {
+    const double cx = blobs[static_cast<std::size_t>(i)].box.x + blobs[static_cast<std::size_t>(i)].box.width / 2;
+    EXPECT_NEAR(cx, (std::array{100, 130, 162})[static_cast<std::size_t>(i)], 6) << "person " << i;
+  }
+  // The fit off: the pair behind each other stays one blob.
+  limits.fit_persons = false;
+  EXPECT_EQ(findBlobs(behind, limits, 1.0, labels, stats, centroids).size(), 1u);
 }
 
 // A person whose legs are hidden (behind a wall): the blob is the upper

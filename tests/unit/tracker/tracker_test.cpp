@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <cstdio>
 #include <map>
 
 #include <gtest/gtest.h>
@@ -194,6 +195,40 @@ TEST(TrackerLifecycle, TwoCrossingWalkersKeepTheirIds) {
   EXPECT_NE(early[0], early[1]);
   EXPECT_EQ(early[0], late[0]);
   EXPECT_EQ(early[1], late[1]);
+}
+
+// Two people who walk side by side, the one behind catching up and
+// passing close in front of the camera's view of the other: their blobs
+// merge. With the calibration's person size (constant here) the merged
+// blob is fitted with a box per person, and each track keeps its own:
+// both are reported at their boxes (IoU >= 0.5) with their own ids in
+// most frames of the merge. Without the fit and the split by tracks, one
+// of them is lost for most of it.
+TEST(TrackerDetection, PeopleWalkingSideBySideKeepABoxEach) {
+  auto run = [](bool fit) {
+    SyntheticScene scene;
+    scene.add({{20, 90}, {4, 0}, {24, 60}, {40, 40, 210}, 1.0, kEnter});
+    scene.add({{70, 86}, {3, 0}, {24, 60}, {200, 160, 30}, 1.0, kEnter});
+    config::TrackerConfig c;
+    c.set_fit_persons(fit);
+    c.set_track_split(fit);
+    auto tracker = Tracker::create(c, {}, [](const cv::Point2d&) { return std::optional<cv::Size2d>(cv::Size2d(24, 60)); });
+    EXPECT_TRUE(tracker.ok()) << tracker.error().str();
+    const Recording r = record(*tracker, scene, kEnter + 48);
+    int both = 0, merged = 0;
+    for (int f = kEnter + 30; f < kEnter + 48; ++f) {  // boxes overlap from frame 26 on, 2-12 px apart
+      ++merged;
+      const Track* a = bestTrack(r.frames[f], r.truth[f][0].box, 0.5);
+      const Track* b = bestTrack(r.frames[f], r.truth[f][1].box, 0.5);
+      both += a && b && a->id != b->id;
+    }
+    return std::pair{both, merged};
+  };
+  const auto [with_fit, frames] = run(true);
+  const auto [without, frames_too] = run(false);
+  std::printf("side by side: %d of %d frames with the fit, %d without\n", with_fit, frames, without);
+  EXPECT_GE(with_fit, frames * 8 / 10) << "with the fit: " << with_fit << " of " << frames << " frames";
+  EXPECT_LT(without, with_fit) << "without: " << without << " of " << frames_too;
 }
 
 TEST(TrackerLifecycle, LeavingTargetIsDeletedOnce) {

@@ -18,6 +18,9 @@ class BackgroundSubtractor;
 }
 
 namespace panoptes::tracker {
+namespace detail {
+class PersonSizeGrid;
+}
 
 // The image box one standing person whose foot is at `foot` (image pixels)
 // would fill, from the camera's calibration; nullopt where it is unknown
@@ -46,19 +49,32 @@ struct BlobLimits {
   double split_person_widths = 0;  // person widths
   double split_slack = 0;          // share of a part's width
   double hidden_feet_share = 0;    // ratio
+  // With person_size: a blob larger than one person (fit_trigger_width
+  // widths or fit_trigger_height heights) is explained by person boxes
+  // fitted to its mask instead (TrackerConfig fit_*).
+  bool fit_persons = false;
+  double fit_trigger_width = 0;   // person widths
+  double fit_trigger_height = 0;  // person heights
+  double fit_background_cost = 0;
+  double fit_min_gain = 0;
+  double fit_min_new = 0;
+  int fit_max_persons = 0;
   static BlobLimits from(const config::TrackerConfig& config, PersonSize person_size = {});
 };
 
 struct Blob {
-  cv::Rect2d box;   // full-resolution pixels
-  double area = 0;  // component pixels, full resolution
+  cv::Rect2d box;     // full-resolution pixels
+  double area = 0;    // component pixels, full resolution
+  int component = 0;  // its connected component in the mask's labels (parts of one split blob share it)
 };
 
 // Components of a binary mask (non-zero = foreground) that pass the limits.
 // `scale` is mask size / image size: boxes and areas are returned in image
 // pixels. labels/stats/centroids are buffers kept by the caller.
+// `grid`: limits.person_size sampled over the image (made here when null).
 std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, double scale,
-                            cv::Mat& labels, cv::Mat& stats, cv::Mat& centroids);
+                            cv::Mat& labels, cv::Mat& stats, cv::Mat& centroids,
+                            const detail::PersonSizeGrid* grid = nullptr);
 
 class ForegroundDetector {
  public:
@@ -78,6 +94,13 @@ class ForegroundDetector {
   // model, beyond the model's own threshold on the frame's noise.
   std::vector<Blob> detect(const cv::Mat& image, const std::vector<cv::Rect2d>& hold = {});
   const cv::Mat& mask() const { return mask_; }
+  // This frame's component `component` (Blob::component) explained by one
+  // person box per seed (image pixels: where tracked people are
+  // predicted), each kept within `reach_share` of a person's size of its
+  // seed; nullopt where a seed's person shows no pixels of its own. Needs
+  // a calibrated camera (all nullopt otherwise).
+  std::vector<std::optional<cv::Rect2d>> refit(int component, const std::vector<cv::Rect2d>& seeds,
+                                               double reach_share) const;
   double scale() const { return scale_; }
 
  private:
@@ -97,6 +120,7 @@ class ForegroundDetector {
   // Foreground of the held regions.
   void heldForeground(const cv::Mat& compensated);
   cv::Mat labels_, stats_, centroids_;
+  std::shared_ptr<const detail::PersonSizeGrid> grid_;  // limits_.person_size sampled, made at the first frame
   long frames_ = 0;
 };
 
