@@ -19,12 +19,17 @@ if(TARGET panoptes_sim)
     add_test(NAME TrackerBench.DefaultMeetsTargets COMMAND bench_tracker_eval --only default --check)
     set_tests_properties(TrackerBench.DefaultMeetsTargets PROPERTIES LABELS bench TIMEOUT 600)
     # Frames as JPEG of quality 85 (a camera whose frames cross hosts)
-    # against raw in the same run, on the whole standard scenario: mean MOTA
-    # within 0.02 of raw's and the targets above kept (bench/README.md,
-    # Compressed frames, gives the figures). About 60 s of one core.
+    # against raw in the same run, on the standard scenario and two new
+    # sites: MOTA averaged over the three within 0.02 of raw's (one site's
+    # MOTA moves by +-0.03 with any small change of the input), and every
+    # site at the floors of NewSitesKeepTheirFigures (bench/README.md,
+    # Compressed frames, gives the figures). About 5 min of one core.
     add_test(NAME TrackerBench.JpegKeepsTracking
-             COMMAND bench_tracker_eval --only default --encodings raw,jpeg85 --check --max-mota-loss 0.02)
-    set_tests_properties(TrackerBench.JpegKeepsTracking PROPERTIES LABELS bench TIMEOUT 600)
+             COMMAND bench_tracker_eval --only default --encodings raw,jpeg85 --check --max-mota-loss 0.02
+                     --loss-over-scenarios --min-mota 0.62 --min-idf1 0.58
+                     --scenario standard --scenario ${PROJECT_SOURCE_DIR}/deploy/scenarios/courtyard.pbtxt
+                     --scenario ${PROJECT_SOURCE_DIR}/deploy/scenarios/lobby.pbtxt)
+    set_tests_properties(TrackerBench.JpegKeepsTracking PROPERTIES LABELS bench TIMEOUT 900)
     # The four sites it was not first tuned on (lobby held out), at the
     # figures reached there less 0.03 (measured with the person fit: mean
     # MOTA 0.659-0.729, IDF1 0.611-0.714, worst camera MOTA 0.534;

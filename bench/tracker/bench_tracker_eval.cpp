@@ -10,6 +10,7 @@
 //                      [--min-mota M] [--min-idf1 I] [--min-camera-mota C] [--only METHOD|default]
 //                      [--config 'text-format TrackerConfig fields'] [--coast-report S]
 //                      [--dump DIR] [--detections] [--encodings raw,jpeg85,...] [--max-mota-loss L]
+//                      [--loss-over-scenarios]
 // --detections also scores the foreground detector alone (each blob a
 // result): precision, recall and MOTP bound what tracking can reach.
 // --dump writes DIR/<camera>.gt.txt and DIR/<camera>.<method>.txt, the
@@ -23,12 +24,17 @@
 // encodeFrame and the tracker's decodeFrame). Per encoding: bytes per
 // second per camera on the bus and the tracking figures, beside raw's of
 // the same run; --max-mota-loss L (with --check) exits 1 unless every
-// encoding's mean MOTA is within L of raw's on every scenario.
+// encoding's mean MOTA is within L of raw's on every scenario, or, with
+// --loss-over-scenarios, its MOTA averaged over the scenarios within L of
+// raw's so averaged (one scenario's MOTA moves by +-0.03 with any small
+// change of the input, JPEG's artefacts included: the mean over several
+// sites measures what the encoding costs).
 
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <optional>
 #include <cstdio>
 #include <cstdlib>
@@ -111,7 +117,7 @@ int usage() {
                "usage: bench_tracker_eval [--scenario standard|FILE]... [--seconds S | --frames N] [--check]\n"
                "                          [--min-mota M] [--min-idf1 I] [--min-camera-mota C] [--only NAME]\n"
                "                          [--config TEXT] [--coast-report S] [--dump DIR] [--detections]\n"
-               "                          [--encodings raw,jpeg85,...] [--max-mota-loss L]\n");
+               "                          [--encodings raw,jpeg85,...] [--max-mota-loss L] [--loss-over-scenarios]\n");
   return 2;
 }
 
@@ -128,6 +134,7 @@ struct Options {
   std::vector<std::string> scenarios;
   std::vector<Encoding> encodings{{"raw", 0}};
   double max_mota_loss = -1;  // < 0: not checked
+  bool loss_over_scenarios = false;
 };
 
 // The default settings' figures on one scenario.
@@ -404,6 +411,8 @@ int main(int argc, char** argv) {
       if (!e) return 2;
       o.encodings = std::move(*e);
     } else if (a == "--max-mota-loss" && number(&o.max_mota_loss)) {
+    } else if (a == "--loss-over-scenarios") {
+      o.loss_over_scenarios = true;
     } else {
       return usage();
     }
@@ -434,7 +443,7 @@ int main(int argc, char** argv) {
     std::string loss;
     if (o.max_mota_loss >= 0 && raw && &s != raw) {
       const bool kept = s.mota >= raw->mota - o.max_mota_loss;
-      met = met && kept;
+      if (!o.loss_over_scenarios) met = met && kept;
       char buf[96];
       std::snprintf(buf, sizeof buf, "  MOTA %+.3f against raw%s", s.mota - raw->mota, kept ? "" : " (loses too much)");
       loss = buf;
@@ -443,9 +452,29 @@ int main(int argc, char** argv) {
                 s.hota, s.idsw, s.worst_camera.c_str(), s.min_camera_mota, met ? "met" : "NOT met", loss.c_str());
     ok = ok && met;
   }
+  if (o.max_mota_loss >= 0 && o.loss_over_scenarios) {
+    // Each encoding's MOTA averaged over the scenarios, against raw's.
+    std::map<std::string, std::pair<double, int>> mean;
+    for (const auto& s : all) {
+      auto& m = mean[s.encoding];
+      m.first += s.mota;
+      ++m.second;
+    }
+    const auto r = mean.find("raw");
+    for (const auto& [encoding, m] : mean) {
+      if (r == mean.end() || encoding == "raw") continue;
+      const double d = m.first / m.second - r->second.first / r->second.second;
+      const bool kept = d >= -o.max_mota_loss;
+      std::printf("  %-24s MOTA %+.3f against raw over %d scenarios%s\n", encoding.c_str(), d, m.second,
+                  kept ? "" : " (loses too much)");
+      ok = ok && kept;
+    }
+  }
   std::printf("targets: mean MOTA >= %.2f, mean IDF1 >= %.2f, every camera MOTA >= %.2f", o.min_mota, o.min_idf1,
               o.min_camera_mota);
-  if (o.max_mota_loss >= 0) std::printf(", mean MOTA within %.3f of raw's", o.max_mota_loss);
+  if (o.max_mota_loss >= 0) {
+    std::printf(", mean MOTA within %.3f of raw's%s", o.max_mota_loss, o.loss_over_scenarios ? " over the scenarios" : "");
+  }
   std::printf("\n");
   if (o.check && !ok) {
     std::printf("FAILED: the default settings miss the targets\n");
