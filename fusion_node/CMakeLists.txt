@@ -1,10 +1,11 @@
 # fusion_node
 #   panoptes_fusion     the fusion core: time alignment, association,
-#                       triangulation, 3-D tracking (no DDS)
+#                       triangulation, 3-D tracking, when to step (no DDS)
 #   fusion_node         the node (bus adapter + main)
 
 add_library(panoptes_fusion STATIC
   src/fusion.cpp
+  src/step_clock.cpp
   src/time_alignment.cpp
   src/triangulation.cpp)
 target_include_directories(panoptes_fusion PUBLIC include PRIVATE src)

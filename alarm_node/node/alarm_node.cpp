@@ -300,7 +300,7 @@ void AlarmNode::onTargets(bus::Sample<msg::Targets3D>&& s) {
   std::vector<alarm::Alarm> alarms;
   {
     std::lock_guard lock(engine_mutex_);
-    std::string why = aheadOfClock(s.msg.time_ns(), "step time");
+    std::string why = aheadOfClock(s.msg.time_ns(), ctx_.site->site.max_clock_ahead_s(), "step time");
     if (why.empty() && s.msg.time_ns() < last_step_ns_)
       why = "step time " + std::to_string(toSeconds(last_step_ns_ - s.msg.time_ns())) + " s before the last step";
     if (!why.empty()) {

@@ -427,6 +427,8 @@ void checkSite(const Site& site, const Locations& where, Diagnostics* errors) {
     c.error("dds.vendor", "must be fastdds or cyclonedds (is '" + d.vendor() + "')");
   if (d.domain_id() > 232) c.error("dds.domain_id", "DDS domain id must be within 0..232 (is " + std::to_string(d.domain_id()) + ")");
   c.positive("status_period_s", site.status_period_s());
+  if (!(site.max_clock_ahead_s() > 0 && site.max_clock_ahead_s() <= 10))
+    c.error("max_clock_ahead_s", "must be within (0, 10] seconds (is " + Checker::fmt(site.max_clock_ahead_s()) + ")");
   checkConsole(c, site.console());
 }
 

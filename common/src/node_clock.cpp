@@ -1,13 +1,9 @@
 #include "panoptes/common/clock_ahead.hpp"
 
-#include "panoptes/common/time.hpp"
-
 namespace panoptes {
 
-std::string aheadOfClock(std::int64_t time_ns, std::string_view what) {
-  const Nanos now = wallNs();
-  if (time_ns <= now + fromSeconds(kMaxClockAheadS)) return {};
-  return std::string(what) + " " + std::to_string(toSeconds(time_ns - now)) + " s ahead of this host's clock";
+std::string aheadOfClock(std::int64_t time_ns, double max_ahead_s, std::string_view what) {
+  return aheadOf(time_ns, wallNs(), max_ahead_s, what);
 }
 
 }  // namespace panoptes

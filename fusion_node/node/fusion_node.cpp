@@ -60,36 +60,14 @@ fusion::CameraTracks toCore(const msg::Tracks2D& m) {
 
 void addFlags(Flags&) {}
 
-void StepClock::observe(const std::string& camera, Nanos capture_ns, Nanos wall_now) {
-  auto& s = cameras_[camera];
-  s.newest_capture = std::max(s.newest_capture, capture_ns);
-  s.wall = wall_now;
-}
-
-std::optional<Nanos> StepClock::due(Nanos wall_now) {
-  Nanos ready = 0, newest = 0;
-  bool any = false;
-  for (const auto& [id, s] : cameras_) {
-    if (wall_now - s.wall > timeout_ns_) continue;  // a silent camera does not hold steps back
-    ready = any ? std::min(ready, s.newest_capture) : s.newest_capture;
-    newest = std::max(newest, s.newest_capture);
-    any = true;
-  }
-  if (!any) return std::nullopt;
-  // Every live camera has reported up to `ready`; a late one may hold the
-  // step back by the latency budget at most.
-  const Nanos t = std::max(ready, newest - budget_ns_);
-  if (last_step_ != 0 && t < last_step_ + period_ns_ - period_ns_ / 4) return std::nullopt;
-  last_step_ = t;
-  return t;
-}
-
 FusionNode::FusionNode(NodeContext& ctx)
     : ctx_(ctx),
       config_(ctx.site ? ctx.site->site.fusion() : config::FusionConfig()),
       fusion_(makeFusion(ctx, config_)),
       targets_pub_(ctx.participant, bus::Topic::Targets3D),
-      clock_(stepRate(ctx, config_), config_.latency_budget_s(), config_.camera_timeout_s()) {
+      clock_(stepRate(ctx, config_), config_.latency_budget_s(), config_.camera_timeout_s(),
+             ctx.site->site.max_clock_ahead_s()),
+      max_clock_ahead_s_(ctx.site->site.max_clock_ahead_s()) {
   for (const auto& cam : ctx.site->site.cameras())
     if (cam.enabled()) known_.insert(cam.id());
   tracks_sub_ = std::make_unique<bus::Subscriber<msg::Tracks2D>>(
@@ -101,28 +79,30 @@ FusionNode::~FusionNode() { stop(); }
 void FusionNode::onTracks(bus::Sample<msg::Tracks2D>&& s) {
   const Nanos now = wallNs();
   // A camera's tracks are keyed by its id: a payload naming another camera
-  // lies about where it comes from. A capture time ahead of our clock by
-  // more than hosts' clocks can disagree would move the step clock (and the
-  // core, whose steps only go forward) into the future and stall fusion.
+  // lies about where it comes from. A capture time further ahead of our
+  // clock than hosts' clocks may disagree would move the step clock (and
+  // the core, whose steps only go forward) into the future and stall
+  // fusion: refused for every camera, the site's or not (the step clock
+  // checks the site's, the core keeps every camera's latest tracks).
   std::string why;
-  if (s.msg.camera_id() != s.info.key)
-    why = "tracks of camera '" + s.msg.camera_id() + "' under the key of '" + s.info.key + "'";
-  else
-    why = aheadOfClock(s.msg.capture_time_ns(), "capture time");
-  if (!why.empty()) {
-    std::uint64_t n = 0;
-    {
-      std::lock_guard lock(mutex_);
-      n = ++refused_;
-    }
-    bus::reportMalformed(bus::spec(bus::Topic::Tracks2D).name, s.info.key, n, why);
-    return;
-  }
+  std::uint64_t n = 0;
   {
     std::lock_guard lock(mutex_);
-    pending_.push_back(toCore(s.msg));
-    // Only the site's cameras pace the steps; the core counts the others.
-    if (known_.count(s.msg.camera_id())) clock_.observe(s.msg.camera_id(), s.msg.capture_time_ns(), now);
+    if (s.msg.camera_id() != s.info.key) {
+      why = "tracks of camera '" + s.msg.camera_id() + "' under the key of '" + s.info.key + "'";
+      n = ++refused_key_;
+    } else if (known_.count(s.msg.camera_id())) {
+      // Only the site's cameras pace the steps; the core counts the others.
+      why = clock_.observe(s.msg.camera_id(), s.msg.capture_time_ns(), now);
+      if (!why.empty()) n = ++refused_ahead_;
+    } else if (why = aheadOf(s.msg.capture_time_ns(), now, max_clock_ahead_s_, "capture time"); !why.empty()) {
+      n = ++refused_ahead_;
+    }
+    if (why.empty()) pending_.push_back(toCore(s.msg));
+  }
+  if (!why.empty()) {
+    bus::reportMalformed(bus::spec(bus::Topic::Tracks2D).name, s.info.key, n, why);
+    return;
   }
   wake_.notify_one();
 }
@@ -204,7 +184,7 @@ void FusionNode::fillStatus(msg::NodeStatus& status) {
   const Nanos now = steadyNs();
   auto ts = tracks_sub_ ? tracks_sub_->stats() : bus::SubscriberStats{};
   std::lock_guard lock(mutex_);
-  ts.malformed += refused_;  // parsed, but lying about their camera or time
+  ts.malformed += refused_key_ + refused_ahead_;  // parsed, but lying about their camera or time
   const double hz = step_rate_.rate(now);
   addTopicCounters(status, bus::Topic::Tracks2D, ts, 0);
   addTopicCounters(status, bus::Topic::Targets3D, targets_pub_.published(), hz);
@@ -217,7 +197,9 @@ void FusionNode::fillStatus(msg::NodeStatus& status) {
   m["step_p99_ms"] = step_ms_.percentile(99);
   m["late_frames"] = static_cast<double>(fusion_.lateFrames());
   m["unknown_camera_frames"] = static_cast<double>(fusion_.unknownCameraFrames());
-  m["refused_tracks"] = static_cast<double>(refused_);
+  m["refused_tracks"] = static_cast<double>(refused_key_ + refused_ahead_);
+  m["refused.tracks2d_key"] = static_cast<double>(refused_key_);
+  m["refused.tracks2d_ahead"] = static_cast<double>(refused_ahead_);
   int used = 0;
   std::string missing;
   for (const auto& c : timing_) {

@@ -184,7 +184,7 @@ void TrackerNode::process(bus::Sample<msg::Frame>& s) {
   if (s.msg.camera_id() != camera_id_)
     why = "frame of camera '" + s.msg.camera_id() + "' under the key of '" + camera_id_ + "'";
   else
-    why = aheadOfClock(s.msg.capture_time_ns(), "capture time");
+    why = aheadOfClock(s.msg.capture_time_ns(), ctx_.site->site.max_clock_ahead_s(), "capture time");
   if (!why.empty()) {
     std::uint64_t n = 0;
     {

@@ -74,7 +74,8 @@ class TrackerNode final : public Node {
   std::size_t live_tracks_ = 0;
   std::uint64_t decode_errors_ = 0;
   // Frames refused after parsing: another camera's id under this camera's
-  // key, or a capture time more than kMaxClockAheadS ahead of this host's clock.
+  // key, or a capture time more than the site's max_clock_ahead_s ahead of
+  // this host's clock.
   std::uint64_t refused_ = 0;
   std::uint64_t overflow_reported_ = 0;  // frames dropped as of the last status
   std::int64_t last_frame_wall_ns_ = 0;

@@ -208,6 +208,16 @@ TEST(Config, BadVendor) {
   expectError(replace(kGood, "vendor: \"fastdds\"", "vendor: \"opendds\""), "dds.vendor", 26, "fastdds or cyclonedds");
 }
 
+TEST(Config, ClockSkewBoundIsHalfASecondByDefaultAndChecked) {
+  const LoadResult good = parse(kGood);
+  ASSERT_TRUE(good.ok()) << all(good);
+  EXPECT_DOUBLE_EQ(good.site->site.max_clock_ahead_s(), 0.5);
+  expectError(replace(kGood, "dds { vendor", "max_clock_ahead_s: 0\ndds { vendor"), "max_clock_ahead_s", 26,
+              "within (0, 10]");
+  expectError(replace(kGood, "dds { vendor", "max_clock_ahead_s: 3600\ndds { vendor"), "max_clock_ahead_s", 26,
+              "within (0, 10]");
+}
+
 TEST(Config, MissingFileIsNamed) {
   LoadResult r = loadSite("/nonexistent/site.pbtxt");
   ASSERT_FALSE(r.ok());

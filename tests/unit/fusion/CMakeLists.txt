@@ -2,6 +2,7 @@
 add_executable(fusion_unit_tests
   appearance_test.cpp
   fusion_test.cpp
+  step_clock_test.cpp
   triangulation_test.cpp)
 target_link_libraries(fusion_unit_tests PRIVATE panoptes_fusion opencv_calib3d opencv_imgproc opencv_imgcodecs
   GTest::gtest_main)
