@@ -1,5 +1,6 @@
 # alarm_node: rules, alarm lifecycle and sinks.
-#   panoptes_alarm        the core: rules on 3-D targets, alarm lifecycle (no DDS, no clock):
+#   panoptes_alarm        the core: rules on 3-D targets, alarm lifecycle, intake checks
+#                         (intake.cpp: what is refused) (no DDS, no clock):
 #                         engine.cpp (build, step), lifecycle, slots (the slot table),
 #                         rules/ (one evaluator per rule kind)
 #   panoptes_alarm_snapshot  JPEG crops of a target from the latest frames (no DDS)
@@ -17,6 +18,7 @@ pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)
 
 add_library(panoptes_alarm STATIC
   src/engine.cpp
+  src/intake.cpp
   src/lifecycle.cpp
   src/schedule.cpp
   src/slots.cpp

@@ -16,12 +16,22 @@ int utcOffsetSeconds(std::int64_t wall_ns) {
   return static_cast<int>(local.tm_gmtoff);
 }
 
+const config::Site& siteOf(const NodeContext& ctx) {
+  if (!ctx.site) throw std::runtime_error("--config is required");
+  return ctx.site->site;
+}
+
 }  // namespace
 
 void addFlags(Flags&) {}
 
-AlarmNode::AlarmNode(NodeContext& ctx) : ctx_(ctx), alarms_pub_(ctx.participant, bus::Topic::Alarms) {
-  if (!ctx.site) throw std::runtime_error("--config is required");
+AlarmNode::AlarmNode(NodeContext& ctx)
+    : ctx_(ctx),
+      alarms_pub_(ctx.participant, bus::Topic::Alarms),
+      steps_(siteOf(ctx).max_clock_ahead_s()),
+      // A camera's writer holds it while it reports; three status periods
+      // of silence (a crash) free it for its restarted node.
+      camera_reports_(siteOf(ctx), siteOf(ctx).max_clock_ahead_s(), 3 * siteOf(ctx).status_period_s()) {
   auto made = alarm::Engine::create(ctx.site->site, alarm::kTrackedInput);
   if (!made.ok()) throw std::runtime_error("alarm rules: " + made.error().str());
   engine_ = std::make_unique<alarm::Engine>(std::move(*made));
@@ -84,7 +94,7 @@ AlarmNode::AlarmNode(NodeContext& ctx) : ctx_(ctx), alarms_pub_(ctx.participant,
     }
     cutter_ = std::make_unique<alarm::SnapshotCutter>(alarm::SnapshotCutter::create(site_copy, {}, &problems));
     for (const auto& p : problems) spdlog::warn("snapshots: {}", p);
-    frames_ = std::make_unique<alarm::FrameStore>(cutter_->cameras());
+    frames_ = std::make_unique<alarm::FrameStore>(cutter_->cameras(), ctx.site->site.max_clock_ahead_s());
     if (frames_->cameras().empty()) {
       spdlog::warn("snapshots: no camera of the site has a calibration; alarms go without snapshots");
     } else {
@@ -93,7 +103,9 @@ AlarmNode::AlarmNode(NodeContext& ctx) : ctx_(ctx), alarms_pub_(ctx.participant,
       frames_sub_ = std::make_unique<bus::Subscriber<msg::Frame>>(
           ctx.participant, bus::Topic::Frames,
           [this](bus::Sample<msg::Frame>&& s) {
-            if (frames_->wants(s.msg.camera_id())) frames_->put(std::make_shared<const msg::Frame>(std::move(s.msg)));
+            if (!frames_->wants(s.msg.camera_id())) return;
+            const std::string why = frames_->put(std::make_shared<const msg::Frame>(std::move(s.msg)), wallNs());
+            if (!why.empty()) bus::reportMalformed(bus::spec(bus::Topic::Frames).name, s.info.key, frames_->refusedAhead(), why);
           },
           64, bus::Channels::of(std::vector<std::string>(kept.begin(), kept.end())));
     }
@@ -129,26 +141,36 @@ void AlarmNode::stop() {
 }
 
 void AlarmNode::onStatus(bus::Sample<msg::NodeStatus>&& s) {
-  // A camera is seen while its camera node says it is RUNNING and delivers
-  // frames: a status that goes on while its frame rate is 0 after frames
-  // came is a camera whose frames stopped. One that has sent none yet is
-  // waiting for its source's start (a scheduled synthetic scene), not silent.
-  if (s.msg.role() != "camera" || s.msg.camera_id().empty() || s.msg.state() != msg::RUNNING) return;
+  // Camera health's input: a camera node's own reports (intake.hpp says
+  // when a camera counts as seen and what is refused).
+  alarm::CameraStatus c;
+  c.key = s.info.key;
+  c.writer = s.info.writer;
+  c.node_id = s.msg.node_id();
+  c.role = s.msg.role();
+  c.camera_id = s.msg.camera_id();
+  c.running = s.msg.state() == msg::RUNNING;
+  c.stopping = s.msg.state() == msg::STOPPING;
   const auto& m = s.msg.metrics();
-  const auto fps = m.find("fps");
-  const auto frames = m.find("frames");
-  const bool delivered = frames == m.end() || frames->second > 0;
-  if (fps != m.end() && !(fps->second > 0) && delivered) return;
-  std::lock_guard lock(mutex_);
-  auto& t = camera_seen_[s.msg.camera_id()];
-  t = std::max(t, s.msg.time_ns());
+  if (const auto fps = m.find("fps"); fps != m.end()) c.fps = fps->second;
+  if (const auto frames = m.find("frames"); frames != m.end()) c.frames = frames->second;
+  c.time_ns = s.msg.time_ns();
+  std::string why;
+  std::uint64_t refused = 0;
+  {
+    std::lock_guard lock(mutex_);
+    camera_reports_.take(c, wallNs(), &why);
+    if (!why.empty())
+      for (const auto& [reason, n] : camera_reports_.refusals()) refused += n;
+  }
+  if (!why.empty()) bus::reportMalformed(bus::spec(bus::Topic::Status).name, s.info.key, refused, why);
 }
 
 alarm::StepContext AlarmNode::context(std::int64_t time_ns) {
   alarm::StepContext c;
   c.utc_offset_s = utcOffsetSeconds(time_ns);
   std::lock_guard lock(mutex_);
-  for (const auto& [id, t] : camera_seen_) c.cameras.push_back({id, t});
+  c.cameras = camera_reports_.seen();
   return c;
 }
 
@@ -300,16 +322,15 @@ void AlarmNode::onTargets(bus::Sample<msg::Targets3D>&& s) {
   std::vector<alarm::Alarm> alarms;
   {
     std::lock_guard lock(engine_mutex_);
-    std::string why = aheadOfClock(s.msg.time_ns(), ctx_.site->site.max_clock_ahead_s(), "step time");
-    if (why.empty() && s.msg.time_ns() < last_step_ns_)
-      why = "step time " + std::to_string(toSeconds(last_step_ns_ - s.msg.time_ns())) + " s before the last step";
-    if (!why.empty()) {
-      bus::reportMalformed(bus::spec(bus::Topic::Targets3D).name, s.info.key, ++refused_, why);
+    const Nanos now = wallNs();
+    if (std::string why = steps_.admit(s.msg.time_ns(), now); !why.empty()) {
+      std::uint64_t refused = 0;
+      for (const auto& [reason, n] : steps_.refusals()) refused += n;
+      bus::reportMalformed(bus::spec(bus::Topic::Targets3D).name, s.info.key, refused, why);
       return;
     }
     alarms = engine_->step(targetsFrom(s.msg), s.msg.time_ns(), ctx);
-    last_step_ns_ = s.msg.time_ns();
-    last_step_wall_ns_ = wallNs();
+    last_step_wall_ns_ = now;
   }
   const Nanos t1 = steadyNs();
   if (frames_) {
@@ -333,7 +354,8 @@ void AlarmNode::runTicker() {
     {
       std::lock_guard lock(engine_mutex_);
       if (wallNs() - last_step_wall_ns_ < kNsPerSecond / 2) continue;  // steps are flowing
-      t = last_step_ns_ ? last_step_ns_ + (wallNs() - last_step_wall_ns_) : wallNs();
+      const Nanos last = steps_.lastStep();
+      t = last ? last + (wallNs() - last_step_wall_ns_) : wallNs();
       alarms = engine_->tick(t, context(t));
     }
     emit(toMessages(alarms), t);
@@ -344,23 +366,46 @@ void AlarmNode::fillStatus(msg::NodeStatus& status) {
   const Nanos now = steadyNs();
   const auto ts = targets_sub_ ? targets_sub_->stats() : bus::SubscriberStats{};
   std::size_t active = 0;
-  std::uint64_t refused = 0;
+  alarm::Refusals step_refusals;
+  std::uint64_t foreign = 0;
   {
     // Lock order: engine_mutex_ before mutex_ (as in runTicker), never nested the other way.
     std::lock_guard engine_lock(engine_mutex_);
     active = engine_->activeAlarms().size();
-    refused = refused_;
+    step_refusals = steps_.refusals();
+    foreign = engine_->foreignCameras();
   }
   std::lock_guard lock(mutex_);
   const double hz = step_rate_.rate(now);
+  auto& m = *status.mutable_metrics();
+  // Every refusal by its reason (intake.hpp), and in its topic's malformed count.
+  auto count = [&m](const alarm::Refusals& r) {
+    std::uint64_t n = 0;
+    for (const auto& [reason, k] : r) {
+      m["refused." + reason] = static_cast<double>(k);
+      n += k;
+    }
+    return n;
+  };
   bus::SubscriberStats targets_stats = ts;
-  targets_stats.malformed += refused;
+  targets_stats.malformed += count(step_refusals);
   addTopicCounters(status, bus::Topic::Targets3D, targets_stats, hz);
-  if (status_sub_) addTopicCounters(status, bus::Topic::Status, status_sub_->stats(), 0);
+  if (status_sub_) {
+    bus::SubscriberStats status_stats = status_sub_->stats();
+    status_stats.malformed += count(camera_reports_.refusals());
+    addTopicCounters(status, bus::Topic::Status, status_stats, 0);
+  }
+  if (frames_sub_) {
+    bus::SubscriberStats frame_stats = frames_sub_->stats();
+    const std::uint64_t ahead = frames_->refusedAhead();
+    m["refused.frames_ahead"] = static_cast<double>(ahead);
+    frame_stats.malformed += ahead;
+    addTopicCounters(status, bus::Topic::Frames, frame_stats, 0);
+  }
+  m["foreign_cameras"] = static_cast<double>(foreign);
   addTopicCounters(status, bus::Topic::Alarms, alarms_pub_.published(), 0);
   status.set_latency_p50_ms(latency_ms_.percentile(50));
   status.set_latency_p99_ms(latency_ms_.percentile(99));
-  auto& m = *status.mutable_metrics();
   m["steps_hz"] = hz;
   m["step_p50_ms"] = step_ms_.percentile(50);
   m["step_p99_ms"] = step_ms_.percentile(99);

@@ -33,6 +33,7 @@
 
 #include "node/messages.hpp"
 #include "panoptes/alarm/engine.hpp"
+#include "panoptes/alarm/intake.hpp"
 #include "panoptes/alarm/sinks.hpp"
 #include "panoptes/alarm/snapshot.hpp"
 #include "panoptes/alarm/state_file.hpp"
@@ -81,16 +82,20 @@ class AlarmNode final : public Node {
   std::unique_ptr<alarm::SinkSet> sinks_;
   bus::Publisher<msg::Alarm> alarms_pub_;
   std::mutex engine_mutex_;  // the engine: steps and ticks come from two threads
-  std::int64_t last_step_ns_ = 0;       // step clock of the last Targets3D
-  // Targets3D refused: more than kMaxClockAheadS ahead of this host's clock (it
-  // would move the step clock into the future: every target new again,
-  // every camera silent), or older than the last step. Counted as malformed.
-  std::uint64_t refused_ = 0;  // under engine_mutex_
+  // Under engine_mutex_: the step clock (the last Targets3D's time). A
+  // Targets3D more than the site's max_clock_ahead_s ahead of this host's
+  // clock, or older than the last step, is refused (intake.hpp), counted as
+  // malformed and by reason ("refused.targets3d_ahead", "..._behind").
+  alarm::StepGate steps_;
   std::int64_t last_step_wall_ns_ = 0;  // wall clock when it came
   std::thread ticker_;
   std::atomic<bool> stop_{false};
   std::mutex mutex_;
-  std::map<std::string, std::int64_t> camera_seen_;  // camera id -> last RUNNING status time
+  // Under mutex_: camera health's input, from camera nodes' statuses; a
+  // status that lies about its key, names no camera of the site, is stamped
+  // ahead or comes from another writer than the camera's is refused and
+  // counted (intake.hpp, "refused.status_*").
+  alarm::CameraReports camera_reports_;
   std::map<std::uint64_t, double> heights_;           // global id -> height_m of the last step
   std::set<std::string> snapshot_rules_;              // rule ids with snapshot: true
   std::unique_ptr<alarm::SnapshotCutter> cutter_;

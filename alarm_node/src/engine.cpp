@@ -98,7 +98,7 @@ struct Engine::Impl {
   std::vector<std::unique_ptr<Rule>> rules;
   SlotTable slots;
   std::map<std::string, Nanos> camera_last_seen;  // cameras of the site only (below)
-  std::set<std::string> site_cameras;             // empty: the site names none, any is taken
+  std::set<std::string> site_cameras;             // empty: the site names none, none is taken
   std::uint64_t foreign_cameras = 0;
   Nanos first_step_ns = kNever;
   Nanos first_targets_ns = kNever;  // the first step() (with targets)
@@ -180,7 +180,7 @@ std::vector<Alarm> Engine::Impl::run(const Targets* targets, Nanos t, const Step
     // A camera the site does not name is no camera of this site: it is
     // neither watched (no health alarm for invented ids) nor remembered
     // (the map stays as large as the site).
-    if (!site_cameras.empty() && site_cameras.count(c.camera_id) == 0) {
+    if (site_cameras.count(c.camera_id) == 0) {
       ++foreign_cameras;
       continue;
     }

@@ -10,11 +10,22 @@
 
 namespace panoptes::alarm {
 
-void FrameStore::put(std::shared_ptr<const msg::Frame> frame) {
-  if (!frame || !wants(frame->camera_id())) return;
+std::string FrameStore::put(std::shared_ptr<const msg::Frame> frame, std::int64_t now_ns) {
+  if (!frame || !wants(frame->camera_id())) return {};
+  std::string why = aheadOf(frame->capture_time_ns(), now_ns, max_ahead_s_, "capture time");
   std::lock_guard lock(mutex_);
+  if (!why.empty()) {
+    ++refused_ahead_;
+    return why;
+  }
   auto& held = latest_[frame->camera_id()];
   if (!held || frame->capture_time_ns() >= held->capture_time_ns()) held = std::move(frame);
+  return {};
+}
+
+std::uint64_t FrameStore::refusedAhead() const {
+  std::lock_guard lock(mutex_);
+  return refused_ahead_;
 }
 
 std::shared_ptr<const msg::Frame> FrameStore::latest(const std::string& camera_id) const {

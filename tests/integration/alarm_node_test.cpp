@@ -281,6 +281,85 @@ TEST_P(AlarmNodeProcess, ACameraWhoseFramesStopWhileItsStatusGoesOnRaisesCameraH
   EXPECT_EQ(*code, 0);
 }
 
+// A rogue participant publishes a Targets3D stamped 1.9 s ahead once a
+// second, with nobody in it. Before, 1.9 s passed the node's 2 s bound and
+// became its step clock: every genuine step after it was refused as older,
+// and the intruder standing in the zone never raised. Now the rogue's steps
+// are refused (counted in the node's status as refused.targets3d_ahead) and
+// the genuine steps raise the alarm.
+TEST_P(AlarmNodeProcess, ARogueStampingStepsAheadDoesNotSuppressAGenuineAlarm) {
+  const VendorCase& c = GetParam();
+  const std::string partition = testing::uniquePartition();
+  const std::string dir = ::testing::TempDir();
+  const std::string site_file = dir + "/alarm-rogue-site-" + partition + ".pbtxt";
+  {
+    std::ofstream f(site_file);
+    f << kCamera;
+    f << "zones { id: \"lobby\" points { x: 0 y: 0 } points { x: 10 y: 0 } points { x: 10 y: 10 } "
+         "points { x: 0 y: 10 } }\n";
+    f << "rules { id: \"r_lobby\" kind: RULE_ZONE_INTRUSION zone: \"lobby\" debounce_s: 0.2 }\n";
+    f << "sinks { id: \"log\" log {} }\n";
+  }
+  auto fusion = testing::openParticipant(c.others, partition);
+  auto rogue = testing::openParticipant(c.others, partition);
+  bus::Publisher<msg::Targets3D> genuine(*fusion, bus::Topic::Targets3D);
+  bus::Publisher<msg::Targets3D> forged(*rogue, bus::Topic::Targets3D);
+  bus::Subscriber<msg::Alarm> alarms(*fusion, bus::Topic::Alarms, {}, 1024);
+  bus::Subscriber<msg::NodeStatus> status(*fusion, bus::Topic::Status, {}, 1024);
+  testing::Process node({ALARM_NODE, "--config", site_file, "--dds", std::string(bus::vendorName(c.node)),
+                         "--domain", std::to_string(testing::testDomain()), "--partition", partition,
+                         "--node-id", "test-alarm-rogue", "--log-level", "warn"},
+                        {}, dir + "/alarm-rogue-" + partition + ".log");
+  ASSERT_TRUE(testing::waitUntil([&] { return genuine.matchedReaders() > 0 && forged.matchedReaders() > 0; }))
+      << "the node's Targets3D reader was not matched";
+  const std::int64_t born = wallNs() - 30 * kNsPerSecond;
+  std::uint64_t step = 0;
+  auto publishStep = [&](bus::Publisher<msg::Targets3D>& pub, std::int64_t t, bool intruder) {
+    msg::Targets3D m;
+    m.set_time_ns(t);
+    m.set_step(++step);
+    if (intruder) {
+      auto* x = m.add_targets();
+      x->set_global_id(7);
+      x->mutable_position()->set_x(5);
+      x->mutable_position()->set_y(5);
+      x->add_cameras("cam1");
+      x->set_state(msg::TARGET_CONFIRMED);
+      x->set_first_seen_ns(born);
+    }
+    pub.publish(m, "", t);
+  };
+  // Both writers matched on both sides before the first step, and the
+  // rogue's steps first: the node's first step is a rogue one.
+  std::this_thread::sleep_for(1s);
+  for (int i = 0; i < 5; ++i) {
+    publishStep(forged, wallNs() + 1'900'000'000, false);
+    std::this_thread::sleep_for(100ms);
+  }
+  std::optional<msg::Alarm> raised;
+  double refused_ahead = 0;
+  const auto end = std::chrono::steady_clock::now() + 8s;
+  for (int k = 0; std::chrono::steady_clock::now() < end && node.running() && !(raised && refused_ahead > 0); ++k) {
+    const std::int64_t now = wallNs();
+    if (k % 10 == 0) publishStep(forged, now + 1'900'000'000, false);  // once a second, first
+    publishStep(genuine, now, true);                                  // 10 Hz, the intruder in the zone
+    std::this_thread::sleep_for(100ms);
+    while (auto a = alarms.take())
+      if (a->msg.rule_id() == "r_lobby" && a->msg.state() == msg::RAISED) raised = a->msg;
+    while (auto st = status.take()) {
+      const auto& m = st->msg.metrics();
+      if (st->msg.node_id() == "test-alarm-rogue" && m.count("refused.targets3d_ahead"))
+        refused_ahead = m.at("refused.targets3d_ahead");
+    }
+  }
+  EXPECT_TRUE(raised) << "the intruder raised no alarm within 8 s while the rogue stamped steps 1.9 s ahead";
+  EXPECT_GE(refused_ahead, 1) << "the node's status counts no refused.targets3d_ahead";
+  node.signal(SIGTERM);
+  const auto code = node.wait(5s);
+  ASSERT_TRUE(code.has_value());
+  EXPECT_EQ(*code, 0);
+}
+
 const VendorCase kCases[] = {
     {bus::Vendor::FastDds, bus::Vendor::CycloneDds},
     {bus::Vendor::CycloneDds, bus::Vendor::FastDds},

@@ -1,5 +1,5 @@
-// camera_health: a camera (the rule's, or every camera of the site and
-// every camera seen) not seen for timeout_s or longer; a camera never seen
+// camera_health: a camera (the rule's, or every camera of the site; the
+// engine passes only the site's cameras seen) not seen for timeout_s or longer; a camera never seen
 // counts from the first step. CLEARED when it is seen again.
 #include <set>
 

@@ -7,6 +7,13 @@ target_link_libraries(alarm_engine_test PRIVATE panoptes_alarm GTest::gtest_main
 panoptes_warnings(alarm_engine_test)
 gtest_discover_tests(alarm_engine_test PROPERTIES LABELS unit)
 
+# What the node refuses before the engine sees it (AlarmIntake): future
+# stamps, lying or foreign statuses, a second writer for a camera.
+add_executable(alarm_intake_test intake_test.cpp)
+target_link_libraries(alarm_intake_test PRIVATE panoptes_alarm GTest::gtest_main)
+panoptes_warnings(alarm_intake_test)
+gtest_discover_tests(alarm_intake_test PROPERTIES LABELS unit)
+
 # Across a restart: restored alarms go on or are cleared (AlarmRestore); the
 # state file on real files in a temp folder (AlarmStateFile).
 add_executable(alarm_restore_test restore_test.cpp)

@@ -47,6 +47,9 @@ struct Sight {
   sim::GroundTruthBox box;
 };
 
+// The capture time of the sight's frame: the tests' "now" at the store.
+std::int64_t t0(const sim::World& world, const Sight& sight) { return world.groundTruth(sight.frame).time_ns; }
+
 Sight findSight(const sim::World& world) {
   for (int f = 30; f < world.frameCount(); f += 15) {
     const auto gt = world.groundTruth(f);
@@ -72,7 +75,7 @@ TEST(AlarmSnapshot, TheCropOfARenderedFrameHoldsTheWalker) {
   const std::string cam = s.world.cameras()[sight.camera].id();
   for (const msg::Encoding enc : {msg::BGR8, msg::JPEG}) {
     FrameStore frames(s.cutter.cameras());
-    frames.put(frameOf(s.world, sight.camera, sight.frame, enc));
+    frames.put(frameOf(s.world, sight.camera, sight.frame, enc), s.world.groundTruth(sight.frame).time_ns);
     SnapshotTarget t;
     t.position = sight.walker.position;
     t.height_m = sight.walker.height_m;
@@ -106,7 +109,7 @@ TEST(AlarmSnapshot, AResizedFrameIsCutAtItsOwnScale) {
   f->set_camera_id(s.world.cameras()[sight.camera].id());
   f->set_capture_time_ns(s.world.groundTruth(sight.frame).time_ns);
   FrameStore frames(s.cutter.cameras());
-  frames.put(f);
+  frames.put(f, f->capture_time_ns());
   SnapshotTarget t{sight.walker.position, sight.walker.height_m, {f->camera_id()}, f->capture_time_ns()};
   const auto cut = s.cutter.cut(t, frames);
   ASSERT_TRUE(cut);
@@ -121,7 +124,7 @@ TEST(AlarmSnapshot, NoSnapshotFromAnOldFrameAnUnwantedCameraOrBehindTheCamera) {
   ASSERT_GE(sight.frame, 0);
   const std::string cam = s.world.cameras()[sight.camera].id();
   FrameStore frames(s.cutter.cameras());
-  frames.put(frameOf(s.world, sight.camera, sight.frame, msg::JPEG));
+  frames.put(frameOf(s.world, sight.camera, sight.frame, msg::JPEG), t0(s.world, sight));
   SnapshotTarget t{sight.walker.position, sight.walker.height_m, {cam}, s.world.groundTruth(sight.frame).time_ns};
   ASSERT_TRUE(s.cutter.cut(t, frames));
   SnapshotTarget late = t;
@@ -135,14 +138,36 @@ TEST(AlarmSnapshot, NoSnapshotFromAnOldFrameAnUnwantedCameraOrBehindTheCamera) {
   EXPECT_FALSE(s.cutter.boxIn(cam, {behind, 0.1, {cam}, t.time_ns}, 640, 480));
   // A store only keeps the cameras it wants, and the newest frame of each.
   FrameStore only(std::set<std::string>{"camX"});
-  only.put(frameOf(s.world, sight.camera, sight.frame, msg::JPEG));
+  only.put(frameOf(s.world, sight.camera, sight.frame, msg::JPEG), t0(s.world, sight));
   EXPECT_EQ(only.latest(cam), nullptr);
   FrameStore newest(s.cutter.cameras());
   auto f1 = frameOf(s.world, sight.camera, sight.frame + 1, msg::JPEG);
   auto f0 = frameOf(s.world, sight.camera, sight.frame, msg::JPEG);
-  newest.put(f1);
-  newest.put(f0);  // older: ignored
+  newest.put(f1, f1->capture_time_ns());
+  newest.put(f0, f1->capture_time_ns());  // older: ignored
   EXPECT_EQ(newest.latest(cam), f1);
+}
+
+// One frame stamped far ahead would be "the latest" until its time came:
+// every genuine frame ignored as older, no snapshot from that camera. It is
+// refused and counted; genuine frames go on being kept.
+TEST(AlarmSnapshot, AFrameStampedAheadOfTheClockIsRefusedAndPinsNothing) {
+  Scene s = scene();
+  const Sight sight = findSight(s.world);
+  ASSERT_GE(sight.frame, 0);
+  const std::string cam = s.world.cameras()[sight.camera].id();
+  FrameStore frames(s.cutter.cameras(), 0.5);
+  const std::int64_t now = t0(s.world, sight);
+  auto genuine = frameOf(s.world, sight.camera, sight.frame, msg::JPEG);
+  auto rogue = std::make_shared<msg::Frame>(*genuine);
+  rogue->set_capture_time_ns(now + 3600'000'000'000);
+  const std::string why = frames.put(rogue, now);
+  EXPECT_NE(why.find("ahead of this host's clock"), std::string::npos) << why;
+  EXPECT_EQ(frames.refusedAhead(), 1u);
+  EXPECT_EQ(frames.put(genuine, now), "");
+  EXPECT_EQ(frames.latest(cam), genuine);
+  SnapshotTarget t{sight.walker.position, sight.walker.height_m, {cam}, now};
+  EXPECT_TRUE(s.cutter.cut(t, frames));
 }
 
 }  // namespace

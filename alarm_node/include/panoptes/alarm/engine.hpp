@@ -32,8 +32,8 @@
 //                  is deleted (state DELETED) or vanishes (absent from the
 //                  input for longer than EngineOptions::absent_grace_s);
 //                  momentary, like tripwire.
-//  camera_health   a camera (rule.camera, or every camera of the site and
-//                  every camera in StepContext::cameras when empty) not seen
+//  camera_health   a camera (rule.camera, or every camera of the site when
+//                  empty; StepContext::cameras of others are ignored) not seen
 //                  for `timeout_s` or longer; a camera never seen counts from
 //                  the first step. CLEARED when it is seen again. (No
 //                  hysteresis: the debounce is what steadies it.)
@@ -160,7 +160,8 @@ class Engine {
   std::vector<Alarm> activeAlarms() const;
   std::size_t ruleCount() const;
   // Camera reports (StepContext::cameras) ignored because the site does
-  // not name that camera; a site that names no camera takes any.
+  // not name that camera (a site that names no camera knows none: an
+  // invented id never raises an alarm).
   std::uint64_t foreignCameras() const;
 
  private:

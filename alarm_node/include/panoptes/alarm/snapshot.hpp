@@ -19,6 +19,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "panoptes/common/clock_ahead.hpp"
 #include "panoptes/config/site.pb.h"
 #include "panoptes/frame.pb.h"
 #include "panoptes/geometry/camera_model.hpp"
@@ -27,19 +28,29 @@ namespace panoptes::alarm {
 
 // The latest frame of each wanted camera. Thread-safe; memory is one
 // encoded frame per wanted camera; frames of other cameras are ignored.
+// A frame whose capture time is more than `max_clock_ahead_s` ahead of the
+// time it was received is refused and counted (refusedAhead()): kept, it
+// would be "the latest" until its time came, and every genuine frame until
+// then would be ignored as older (no snapshot for that camera).
 class FrameStore {
  public:
-  explicit FrameStore(std::set<std::string> cameras) : wanted_(std::move(cameras)) {}
+  explicit FrameStore(std::set<std::string> cameras, double max_clock_ahead_s = kDefaultMaxClockAheadS)
+      : wanted_(std::move(cameras)), max_ahead_s_(max_clock_ahead_s) {}
   const std::set<std::string>& cameras() const { return wanted_; }
   bool wants(const std::string& camera_id) const { return wanted_.count(camera_id) > 0; }
-  // Keeps `frame` if its camera is wanted and it is not older than the one held.
-  void put(std::shared_ptr<const msg::Frame> frame);
+  // Keeps `frame`, received at `now_ns` (this host's wall clock), if its
+  // camera is wanted and it is not older than the one held. Returns why it
+  // was refused (a capture time too far ahead), "" otherwise.
+  std::string put(std::shared_ptr<const msg::Frame> frame, std::int64_t now_ns);
   std::shared_ptr<const msg::Frame> latest(const std::string& camera_id) const;
+  std::uint64_t refusedAhead() const;
 
  private:
   std::set<std::string> wanted_;
+  double max_ahead_s_;
   mutable std::mutex mutex_;
   std::map<std::string, std::shared_ptr<const msg::Frame>> latest_;
+  std::uint64_t refused_ahead_ = 0;
 };
 
 // What to cut: the target's foot point (world metres) and height.

@@ -81,6 +81,9 @@ struct SampleInfo {
   // pop time less this).
   std::int64_t parse_ns = 0;
   std::int64_t queued_steady_ns = 0;
+  // The writer that sent it (RawSample::writer: a number stable per DDS
+  // writer), so a consumer can tell two writers of one key apart.
+  std::uint64_t writer = 0;
 };
 
 template <class Msg>
@@ -255,7 +258,7 @@ class Subscriber {
       if (restarted) ++stats_.restarts;
       ++stats_.received;
       s.info = SampleInfo{std::string(raw.key), raw.seq, raw.stamp_ns, raw.sent_ns, raw.receive_ns,
-                          parsed_at - parse_start, parsed_at};
+                          parsed_at - parse_start, parsed_at, raw.writer};
       if (!callback_) {
         if (queue_.size() >= capacity_) {
           queue_.pop_front();
