@@ -133,8 +133,15 @@ void ConsoleNode::stop() {
 // ---------------------------------------------------------------- bus in
 
 void ConsoleNode::onStatus(bus::Sample<msg::NodeStatus>&& s) {
-  std::lock_guard lock(state_mutex_);
-  state_->onStatus(s.msg, wallNs());
+  std::string why;
+  std::uint64_t refused = 0;
+  {
+    std::lock_guard lock(state_mutex_);
+    why = state_->onStatus(s.msg, s.info.key, wallNs());
+    if (!why.empty())
+      for (const auto& [reason, n] : state_->refusals()) refused += n;
+  }
+  if (!why.empty()) bus::reportMalformed(bus::spec(bus::Topic::Status).name, s.info.key, refused, why);
 }
 
 void ConsoleNode::onTargets(bus::Sample<msg::Targets3D>&& s) {
@@ -391,18 +398,25 @@ void ConsoleNode::countRefused() {
 void ConsoleNode::fillStatus(msg::NodeStatus& status) {
   const Nanos now = wallNs();
   bool ready = false;
+  std::map<std::string, std::uint64_t> refusals;
+  std::uint64_t refused = 0;
   {
     std::lock_guard lock(state_mutex_);
     ready = state_->ready(now);
+    refusals = state_->refusals();
   }
+  for (const auto& [reason, n] : refusals) refused += n;
   status.set_state(msg::RUNNING);
   status.set_detail(http_->url() + (ready ? "" : " (not every expected node seen)"));
   {
     std::lock_guard lock(subs_mutex_);
-    auto add = [&](bus::Topic topic, const auto& sub) {
-      if (sub) addTopicCounters(status, topic, sub->stats(), 0);
+    auto add = [&](bus::Topic topic, const auto& sub, std::uint64_t more_malformed = 0) {
+      if (!sub) return;
+      bus::SubscriberStats st = sub->stats();
+      st.malformed += more_malformed;
+      addTopicCounters(status, topic, st, 0);
     };
-    add(bus::Topic::Status, status_sub_);
+    add(bus::Topic::Status, status_sub_, refused);  // statuses refused by the site state
     add(bus::Topic::Targets3D, targets_sub_);
     add(bus::Topic::Alarms, alarms_sub_);
     add(bus::Topic::AlarmAcks, acks_sub_);
@@ -421,6 +435,7 @@ void ConsoleNode::fillStatus(msg::NodeStatus& status) {
   m["logins_failed"] = static_cast<double>(c.logins_failed);
   m["requests_refused"] = static_cast<double>(c.requests_refused);
   m["ready"] = ready ? 1 : 0;
+  for (const auto& [reason, n] : refusals) m["refused." + reason] = static_cast<double>(n);
   std::lock_guard lock(counters_mutex_);
   m["acks_written"] = static_cast<double>(acks_written_);
   m["acks_republished"] = static_cast<double>(acks_republished_);

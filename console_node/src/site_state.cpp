@@ -63,9 +63,25 @@ SiteState::SiteState(SiteMap map, Settings settings, Nanos started_ns)
   for (const auto& id : settings_.cameras) cameras_[id];
 }
 
-void SiteState::onStatus(const msg::NodeStatus& status, Nanos now) {
+std::string SiteState::onStatus(const msg::NodeStatus& status, std::string_view key, Nanos now) {
+  if (key != status.node_id()) {
+    ++refusals_["status_key"];
+    return "status of node '" + status.node_id() + "' under the key '" + std::string(key) + "'";
+  }
+  if (!status.camera_id().empty() && !cameras_.count(status.camera_id())) {
+    ++refusals_["status_camera"];
+    return "status for camera '" + status.camera_id() + "', which the site does not name";
+  }
   statuses_[status.node_id()] = status;
   status_seen_[status.node_id()] = now;
+  if (statuses_.size() > kMaxNodes) {
+    auto oldest = status_seen_.begin();
+    for (auto it = status_seen_.begin(); it != status_seen_.end(); ++it)
+      if (it->second < oldest->second) oldest = it;
+    statuses_.erase(oldest->first);
+    status_seen_.erase(oldest);
+  }
+  return {};
 }
 
 bool SiteState::nodeUp(const std::string& node_id, Nanos now) const {

@@ -286,6 +286,33 @@ TEST(ConsoleAlarms, BadAcksAreRefusedWithAReason) {
   EXPECT_FALSE(st.alarm("a1")->acknowledged());
 }
 
+// A rogue's statuses: under another node's key, for cameras the site does
+// not name, or for thousands of invented nodes. Refused and counted, or
+// bounded: none shows as a camera's node, memory stays bounded.
+TEST(ConsoleNodes, StatusesUnderAnotherKeyOrForForeignCamerasAreRefused) {
+  SiteState st = stateOf(twoCameras());
+  msg::NodeStatus lying = status("camera-cam1", msg::RUNNING);
+  lying.set_camera_id("cam1");
+  EXPECT_NE(st.onStatus(lying, "camera-cam2", kT0), "");
+  msg::NodeStatus foreign = status("camera-cam9", msg::RUNNING);
+  foreign.set_camera_id("cam9");
+  EXPECT_NE(st.onStatus(foreign, "camera-cam9", kT0), "");
+  EXPECT_TRUE(st.statuses().empty());
+  EXPECT_EQ(st.refusals().at("status_key"), 1u);
+  EXPECT_EQ(st.refusals().at("status_camera"), 1u);
+  for (int i = 0; i < 5000; ++i) {
+    const std::string id = "tool-" + std::to_string(i);
+    EXPECT_EQ(st.onStatus(status(id, msg::RUNNING), id, kT0 + i), "");
+  }
+  EXPECT_EQ(st.statuses().size(), SiteState::kMaxNodes);
+  EXPECT_EQ(st.statuses().count("tool-4999"), 1u);  // the newest kept, the oldest forgotten
+  EXPECT_EQ(st.statuses().count("tool-0"), 0u);
+  msg::NodeStatus genuine = status("camera-cam1", msg::RUNNING);
+  genuine.set_camera_id("cam1");
+  EXPECT_EQ(st.onStatus(genuine, "camera-cam1", kT0 + kS), "");
+  EXPECT_TRUE(st.nodeUp("camera-cam1", kT0 + kS));
+}
+
 TEST(ConsoleNodes, ReadyWhenEveryExpectedNodeReports) {
   config::Site site = twoCameras();
   site.mutable_console()->add_expected_nodes("fusion");

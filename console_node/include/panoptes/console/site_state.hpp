@@ -17,6 +17,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "panoptes/alarm.pb.h"
@@ -69,7 +70,17 @@ class SiteState {
   const Settings& settings() const { return settings_; }
 
   // ---- input (each returns whether what the page shows changed)
-  void onStatus(const msg::NodeStatus& status, Nanos now);
+  // A status received under `key` (a status's key is its node id). Refused,
+  // counted under its reason (refusals()) and kept nowhere: a key that is
+  // not its node id ("status_key"), a camera id that is not one of the
+  // site's ("status_camera"). Returns why it was refused, "" when taken.
+  // At most kMaxNodes statuses are kept: beyond, the one heard longest ago
+  // is forgotten (invented node ids cost no memory for ever).
+  std::string onStatus(const msg::NodeStatus& status, std::string_view key, Nanos now);
+  // The same for a status whose key is its node id.
+  void onStatus(const msg::NodeStatus& status, Nanos now) { onStatus(status, status.node_id(), now); }
+  static constexpr std::size_t kMaxNodes = 1024;
+  const std::map<std::string, std::uint64_t>& refusals() const { return refusals_; }
   bool onTargets(const msg::Targets3D& targets, Nanos now);
   bool onAlarm(const msg::Alarm& alarm, Nanos now);
   // False when the ack is refused (see checkAck) or already known (same ack_id).
@@ -146,6 +157,7 @@ class SiteState {
   Nanos started_ns_;
   std::map<std::string, msg::NodeStatus> statuses_;
   std::map<std::string, Nanos> status_seen_;   // node id -> receipt (wall clock)
+  std::map<std::string, std::uint64_t> refusals_;  // reason -> statuses refused
   std::map<std::string, Camera> cameras_;
   msg::Targets3D last_targets_;
   Nanos last_targets_ns_ = 0;
