@@ -445,7 +445,8 @@ int main(int argc, char** argv) {
       const bool kept = s.mota >= raw->mota - o.max_mota_loss;
       if (!o.loss_over_scenarios) met = met && kept;
       char buf[96];
-      std::snprintf(buf, sizeof buf, "  MOTA %+.3f against raw%s", s.mota - raw->mota, kept ? "" : " (loses too much)");
+      std::snprintf(buf, sizeof buf, "  MOTA %+.3f against raw%s", s.mota - raw->mota,
+                    kept ? "" : (o.loss_over_scenarios ? " (beyond the bound on this site alone)" : " (loses too much)"));
       loss = buf;
     }
     std::printf("  %-24s %7zu  %9.3f  %5.3f  %5.3f  %4ld  %s %.3f  %s%s\n", name.c_str(), s.cameras, s.mota, s.idf1,
