@@ -13,7 +13,7 @@ echo "==> running the tests"
 # Benchmarks run briefly here (label bench) so they keep working; their
 # full runs are bench/README.md's business.
 ctest --output-on-failure -j 2 --timeout 600
-echo "==> the fuzz harnesses, 20 s each (tests/fuzz/run.sh)"
-"$root/tests/fuzz/run.sh" --time 20
+echo "==> the fuzz harnesses, 60 s each (tests/fuzz/run.sh)"
+"$root/tests/fuzz/run.sh" --time 60
 echo "==> the unit and bus integration tests under ASan + UBSan (tests/sanitize.sh)"
 "$root/tests/sanitize.sh"
