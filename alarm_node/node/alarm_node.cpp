@@ -160,8 +160,7 @@ void AlarmNode::onStatus(bus::Sample<msg::NodeStatus>&& s) {
   {
     std::lock_guard lock(mutex_);
     camera_reports_.take(c, wallNs(), &why);
-    if (!why.empty())
-      for (const auto& [reason, n] : camera_reports_.refusals()) refused += n;
+    if (!why.empty()) refused = alarm::total(camera_reports_.refusals());
   }
   if (!why.empty()) bus::reportMalformed(bus::spec(bus::Topic::Status).name, s.info.key, refused, why);
 }
@@ -324,9 +323,7 @@ void AlarmNode::onTargets(bus::Sample<msg::Targets3D>&& s) {
     std::lock_guard lock(engine_mutex_);
     const Nanos now = wallNs();
     if (std::string why = steps_.admit(s.msg.time_ns(), now); !why.empty()) {
-      std::uint64_t refused = 0;
-      for (const auto& [reason, n] : steps_.refusals()) refused += n;
-      bus::reportMalformed(bus::spec(bus::Topic::Targets3D).name, s.info.key, refused, why);
+      bus::reportMalformed(bus::spec(bus::Topic::Targets3D).name, s.info.key, alarm::total(steps_.refusals()), why);
       return;
     }
     alarms = engine_->step(targetsFrom(s.msg), s.msg.time_ns(), ctx);
@@ -380,12 +377,8 @@ void AlarmNode::fillStatus(msg::NodeStatus& status) {
   auto& m = *status.mutable_metrics();
   // Every refusal by its reason (intake.hpp), and in its topic's malformed count.
   auto count = [&m](const alarm::Refusals& r) {
-    std::uint64_t n = 0;
-    for (const auto& [reason, k] : r) {
-      m["refused." + reason] = static_cast<double>(k);
-      n += k;
-    }
-    return n;
+    for (const auto& [reason, k] : r) m["refused." + reason] = static_cast<double>(k);
+    return alarm::total(r);
   };
   bus::SubscriberStats targets_stats = ts;
   targets_stats.malformed += count(step_refusals);

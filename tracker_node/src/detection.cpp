@@ -115,7 +115,7 @@ std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, doubl
                      kGridStep);
     grid = &*own_grid;
   }
-  const detail::FitSettings fit{limits.fit_background_cost, limits.fit_min_gain, limits.fit_min_new, limits.fit_max_persons};
+  const auto fit = detail::FitSettings::from(limits);
   for (int i = 1; i < count; ++i) {  // 0 is the background
     const int* s = stats.ptr<int>(i);
     const double w = s[cv::CC_STAT_WIDTH], h = s[cv::CC_STAT_HEIGHT];
@@ -339,8 +339,8 @@ std::vector<std::optional<cv::Rect2d>> ForegroundDetector::refit(int component, 
                          std::max(1, static_cast<int>(std::lround(b.width * scale_))),
                          std::max(1, static_cast<int>(std::lround(b.height * scale_))));
   }
-  const detail::FitSettings fit{limits_.fit_background_cost, limits_.fit_min_gain, limits_.fit_min_new, limits_.fit_max_persons};
-  const auto boxes = detail::fitSeeded(labels_, component, box, *grid_, scale_, fit, in_mask, reach_share);
+  const auto boxes = detail::fitSeeded(labels_, component, box, *grid_, scale_, detail::FitSettings::from(limits_), in_mask,
+                                       reach_share);
   const double to_image = 1.0 / scale_;
   for (std::size_t i = 0; i < boxes.size(); ++i) {
     if (!boxes[i]) continue;

@@ -93,6 +93,16 @@ class Scorer {
     const double fg = sum(fg_integral_, in), bg = sum(bg_integral_, in) + outside;
     return {r, fg - cost_ * bg, fg, fg + bg};
   }
+  // The best scoring of `lattice` (an empty box when none scores).
+  Candidate best(const std::vector<cv::Rect>& lattice) const {
+    Candidate top;
+    top.gain = -1e18;
+    for (const cv::Rect& r : lattice) {
+      const Candidate c = score(r);
+      if (!c.box.empty() && c.gain > top.gain) top = c;
+    }
+    return top;
+  }
 
  private:
   const cv::Mat& mine_;
@@ -165,12 +175,7 @@ std::vector<std::optional<cv::Rect>> fitSeeded(const cv::Mat& labels, int label,
         if (j != i && kept[j]) others.push_back(chosen[j]);
       }
       scorer.setOthers(others);
-      Candidate top;
-      top.gain = -1e18;
-      for (const cv::Rect& r : lattices[i]) {
-        const Candidate c = scorer.score(r);
-        if (!c.box.empty() && c.gain > top.gain) top = c;
-      }
+      const Candidate top = scorer.best(lattices[i]);
       kept[i] = !top.box.empty() && top.fg >= settings.min_new * top.box.area() && top.gain >= settings.min_gain * top.free;
       if (kept[i]) chosen[i] = top.box;
     }
@@ -205,13 +210,7 @@ std::vector<cv::Rect> fitPersons(const cv::Mat& labels, int label, const cv::Rec
   Scorer scorer(mine, settings.background_cost);
   auto best = [&](const std::vector<cv::Rect>& others) {
     scorer.setOthers(others);
-    Candidate top;
-    top.gain = -1e18;
-    for (const cv::Rect& r : lattice) {
-      const Candidate c = scorer.score(r);
-      if (!c.box.empty() && c.gain > top.gain) top = c;
-    }
-    return top;
+    return scorer.best(lattice);
   };
   auto enough = [&](const Candidate& c) {
     return c.fg >= settings.min_new * c.box.area() && c.gain >= settings.min_gain * c.free;

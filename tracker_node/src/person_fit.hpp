@@ -34,6 +34,9 @@ struct FitSettings {
   double min_gain = 0.3;         // share of its uncovered part a box must gain
   double min_new = 0.15;         // share of its area in new foreground a box needs
   int max_persons = 6;
+  static FitSettings from(const BlobLimits& limits) {
+    return {limits.fit_background_cost, limits.fit_min_gain, limits.fit_min_new, limits.fit_max_persons};
+  }
 };
 
 // The person boxes (mask pixels, each fitted to the component's pixels

@@ -29,6 +29,13 @@ namespace panoptes::alarm {
 // Reason -> how many were refused for it.
 using Refusals = std::map<std::string, std::uint64_t>;
 
+// All refusals, whatever their reason.
+inline std::uint64_t total(const Refusals& r) {
+  std::uint64_t n = 0;
+  for (const auto& [reason, k] : r) n += k;
+  return n;
+}
+
 // The step clock, from the times of the Targets3D. A step time more than
 // `max_clock_ahead_s` ahead of the receiving clock is refused
 // ("targets3d_ahead"): taken, it would become the last step and every
