@@ -198,8 +198,13 @@ std::string checkStatus(const msg::NodeStatus& s) {
   if (s.topics_size() > kMaxStatusEntries || static_cast<int>(s.metrics_size()) > kMaxStatusEntries)
     return "status has " + std::to_string(s.topics_size()) + " topics and " + std::to_string(s.metrics_size()) +
            " metrics (at most " + std::to_string(kMaxStatusEntries) + " each)";
+  // A map's order is not its bytes' order (protobuf randomises it per
+  // instance): of the bad names, the reason names the least, so the same
+  // bytes always give the same reason.
+  const std::string* bad = nullptr;
   for (const auto& [name, value] : s.metrics())
-    if (auto why = checkIdField("status metric name", name); !why.empty()) return why;
+    if (!plainId(name) && (bad == nullptr || name < *bad)) bad = &name;
+  if (bad != nullptr) return checkIdField("status metric name", *bad);
   if (!std::isfinite(s.cpu_percent()) || !std::isfinite(s.latency_p50_ms()) || !std::isfinite(s.latency_p99_ms()))
     return "status figures are not finite";
   return {};

@@ -220,5 +220,22 @@ TEST(PayloadChecks, AlarmsAcksAndStatusesThatWouldForgeLogLinesAreRefused) {
   EXPECT_NE(checkPayload(name).find("metric name"), std::string::npos);
 }
 
+// A map's iteration order differs between two parses of the same bytes
+// (protobuf randomises it), so the reason must not depend on it: a Fast DDS
+// and a Cyclone DDS node refusing one sample log the same line (found by
+// fuzz_envelope).
+TEST(PayloadChecks, TheSameBytesGiveTheSameReason) {
+  msg::NodeStatus bad = goodStatus();
+  for (int i = 0; i < 40; ++i) (*bad.mutable_metrics())["m" + std::to_string(i) + (i % 3 ? " x" : "")] = i;
+  const std::string bytes = bad.SerializeAsString();
+  const std::string first = checkPayload(bad);
+  EXPECT_NE(first.find("'m1 x'"), std::string::npos) << first;  // the least bad name
+  for (int i = 0; i < 20; ++i) {
+    msg::NodeStatus again;
+    ASSERT_TRUE(again.ParseFromString(bytes));
+    EXPECT_EQ(checkPayload(again), first);
+  }
+}
+
 }  // namespace
 }  // namespace panoptes
