@@ -1,5 +1,6 @@
 # common/ unit tests: config, flags, time, assignment, geometry, frame codec,
-# the bus's payload checks, the recording file and track overlay (no DDS).
+# the bus's payload checks, the recording file and track overlay, messages
+# of the next release (schema_upgrade_test) (no DDS).
 add_executable(common_unit_tests
   appearance_test.cpp
   assignment_test.cpp
@@ -11,6 +12,7 @@ add_executable(common_unit_tests
   logging_test.cpp
   payload_checks_test.cpp
   recording_test.cpp
+  schema_upgrade_test.cpp
   sequence_tracker_test.cpp)
 target_link_libraries(common_unit_tests PRIVATE panoptes_config panoptes_bus panoptes_node panoptes_geometry panoptes_appearance
   panoptes_frame_codec panoptes_recording
