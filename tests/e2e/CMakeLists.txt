@@ -40,3 +40,15 @@ target_compile_definitions(alarm_restart_test PRIVATE ALARM_NODE="$<TARGET_FILE:
 add_dependencies(alarm_restart_test alarm_node)
 panoptes_warnings(alarm_restart_test)
 gtest_discover_tests(alarm_restart_test PROPERTIES LABELS e2e TIMEOUT 90 DISCOVERY_TIMEOUT 30)
+
+# Rolling upgrades (issue 13): the ten node processes, each node kind in a
+# partition of its own, joined by a relay that reads each payload with the
+# next release's schema and sends it on as that release writes it; ~45 s.
+# Alone, like pipeline_test.
+add_executable(upgrade_test upgrade_test.cpp e2e_support.hpp)
+target_include_directories(upgrade_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(upgrade_test PRIVATE panoptes_bus panoptes_sim panoptes_eval GTest::gtest_main)
+target_compile_definitions(upgrade_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+add_dependencies(upgrade_test camera_node tracker_node fusion_node alarm_node panoptes_site)
+panoptes_warnings(upgrade_test)
+gtest_discover_tests(upgrade_test PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 180 DISCOVERY_TIMEOUT 30)

@@ -175,6 +175,10 @@ class Pipeline {
       : dir_(std::move(dir)), site_(std::move(site)), partition_(std::move(partition)) {}
   ~Pipeline() = default;  // Process kills what is still running
 
+  // Nodes of `role` ("camera", "tracker", ...) join `partition` instead of
+  // the pipeline's (set before start).
+  void partitionOf(const std::string& role, std::string partition) { role_partition_[role] = std::move(partition); }
+
   void startAll() {
     start("fusion");
     start("alarm");
@@ -189,8 +193,10 @@ class Pipeline {
     const std::string role = id.substr(0, dash);
     const std::string exe = role + "_node";
     const std::string dds = role == "camera" ? "cyclonedds" : "fastdds";
+    const auto own = role_partition_.find(role);
     std::vector<std::string> argv = {bin(exe), "--config", site_, "--dds", dds, "--domain",
-                                     std::to_string(testing::testDomain()), "--partition", partition_};
+                                     std::to_string(testing::testDomain()), "--partition",
+                                     own == role_partition_.end() ? partition_ : own->second};
     if (dash != std::string::npos) {
       argv.push_back("--camera");
       argv.push_back(id.substr(dash + 1));
@@ -232,6 +238,7 @@ class Pipeline {
   std::string dir_, site_, partition_;
   std::map<std::string, std::unique_ptr<testing::Process>> procs_;
   std::map<std::string, int> starts_;
+  std::map<std::string, std::string> role_partition_;
 };
 
 // Scenario seconds of a capture time.
