@@ -32,6 +32,7 @@
 #include <sstream>
 #include <thread>
 
+#include "support/sink_receivers.hpp"
 #include "support/temp_dir.hpp"
 #include "panoptes/alarm/sinks.hpp"
 #include "panoptes/config/site.pb.h"
@@ -41,6 +42,10 @@ extern char** environ;
 namespace panoptes::alarm {
 namespace {
 
+using testing::Broker;
+using testing::freePort;
+using testing::kMosquitto;
+using Subscriber = testing::MqttSubscriber;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
@@ -73,19 +78,6 @@ std::string readAll(const fs::path& p) {
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
-}
-
-// A port nobody listens on (bound, read, released).
-int freePort() {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-  socklen_t len = sizeof addr;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-  close(fd);
-  return ntohs(addr.sin_port);
 }
 
 // A data folder for the outboxes of sinks made without one, kept until the
@@ -599,129 +591,6 @@ TEST(SinkQueue, AFullLogQueueDropsAndCountsInsteadOfBlocking) {
 
 // --- MQTT -------------------------------------------------------------------------------
 
-constexpr const char* kMosquitto = "/usr/sbin/mosquitto";
-
-// A mosquitto broker on 127.0.0.1:port, started and stopped (SIGTERM) by
-// the test. Persistent: it keeps its sessions in `dir` across a restart.
-class Broker {
- public:
-  Broker(const fs::path& dir, int port, bool persistent = false) : port_(port) {
-    // Started as root, mosquitto runs as its own user: it must be able to
-    // write its database here.
-    if (persistent) fs::permissions(dir, fs::perms::all, fs::perm_options::add);
-    const fs::path conf = dir / ("mosquitto_" + std::to_string(port) + ".conf");
-    std::ofstream(conf) << "listener " << port << " 127.0.0.1\nallow_anonymous true\n"
-                        << (persistent ? "persistence true\npersistence_location " + dir.string() + "/\n"
-                                       : std::string("persistence false\n"));
-    std::string prog = kMosquitto;
-    std::string flag = "-c";
-    std::string conf_s = conf.string();
-    char* argv[] = {prog.data(), flag.data(), conf_s.data(), nullptr};
-    posix_spawn_file_actions_t files;
-    posix_spawn_file_actions_init(&files);
-    posix_spawn_file_actions_addopen(&files, STDERR_FILENO, (dir / "mosquitto.log").c_str(),
-                                     O_WRONLY | O_CREAT | O_APPEND, 0644);
-    if (posix_spawn(&pid_, kMosquitto, &files, nullptr, argv, environ) != 0) pid_ = -1;
-    posix_spawn_file_actions_destroy(&files);
-  }
-  ~Broker() {
-    if (pid_ > 0) {
-      kill(pid_, SIGTERM);
-      waitpid(pid_, nullptr, 0);
-    }
-  }
-  // Polls a TCP connect every 20 ms for up to 5 s.
-  bool waitListening() const {
-    for (int i = 0; i < 250 && pid_ > 0; ++i) {
-      const int fd = socket(AF_INET, SOCK_STREAM, 0);
-      sockaddr_in addr{};
-      addr.sin_family = AF_INET;
-      addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-      addr.sin_port = htons(static_cast<std::uint16_t>(port_));
-      const bool ok = connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0;
-      close(fd);
-      if (ok) return true;
-      std::this_thread::sleep_for(milliseconds(20));
-    }
-    return false;
-  }
-
- private:
-  int port_;
-  pid_t pid_ = -1;
-};
-
-// A libmosquitto subscriber that collects (topic, payload). With a client
-// id, a persistent session (QoS 1): across a broker restart it reconnects
-// (libmosquitto's loop thread) and gets what was published meanwhile.
-class Subscriber {
- public:
-  Subscriber(int port, const std::string& pattern, const std::string& client_id = "") {
-    mosquitto_lib_init();
-    client_ = mosquitto_new(client_id.empty() ? nullptr : client_id.c_str(), client_id.empty(), this);
-    mosquitto_reconnect_delay_set(client_, 1, 1, false);
-    mosquitto_message_callback_set(client_, [](mosquitto*, void* self, const mosquitto_message* m) {
-      auto* me = static_cast<Subscriber*>(self);
-      std::lock_guard lock(me->mutex_);
-      me->messages_.emplace_back(m->topic,
-                                 std::string(static_cast<const char*>(m->payload),
-                                             static_cast<std::size_t>(m->payloadlen)));
-      me->cv_.notify_all();
-    });
-    mosquitto_subscribe_callback_set(client_, [](mosquitto*, void* self, int, int, const int*) {
-      auto* me = static_cast<Subscriber*>(self);
-      std::lock_guard lock(me->mutex_);
-      me->subscribed_ = true;
-      me->cv_.notify_all();
-    });
-    connected_ = mosquitto_connect(client_, "127.0.0.1", port, 30) == MOSQ_ERR_SUCCESS &&
-                 mosquitto_subscribe(client_, nullptr, pattern.c_str(), 1) == MOSQ_ERR_SUCCESS &&
-                 mosquitto_loop_start(client_) == MOSQ_ERR_SUCCESS;
-  }
-  ~Subscriber() {
-    mosquitto_disconnect(client_);
-    mosquitto_loop_stop(client_, false);
-    mosquitto_destroy(client_);
-  }
-  bool waitSubscribed() {
-    std::unique_lock lock(mutex_);
-    return connected_ && cv_.wait_for(lock, std::chrono::seconds(5), [&] { return subscribed_; });
-  }
-  std::vector<std::pair<std::string, std::string>> waitFor(std::size_t n, int seconds = 5) {
-    std::unique_lock lock(mutex_);
-    cv_.wait_for(lock, std::chrono::seconds(seconds), [&] { return messages_.size() >= n; });
-    return messages_;
-  }
-  // The messages of topics under `prefix` whose payload is an alarm, waiting
-  // up to `seconds` for those of `ids` to have come.
-  std::vector<msg::Alarm> alarmsFor(const std::string& prefix, const std::set<std::string>& ids, int seconds) {
-    const auto until = Clock::now() + std::chrono::seconds(seconds);
-    for (;;) {
-      std::vector<msg::Alarm> out;
-      std::set<std::string> seen;
-      {
-        std::lock_guard lock(mutex_);
-        for (const auto& [topic, payload] : messages_) {
-          msg::Alarm a;
-          if (topic.rfind(prefix, 0) != 0 || !google::protobuf::util::JsonStringToMessage(payload, &a).ok()) continue;
-          seen.insert(a.alarm_id());
-          out.push_back(a);
-        }
-      }
-      if (std::includes(seen.begin(), seen.end(), ids.begin(), ids.end()) || Clock::now() > until) return out;
-      std::this_thread::sleep_for(milliseconds(20));
-    }
-  }
-
- private:
-  mosquitto* client_ = nullptr;
-  bool connected_ = false;
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  bool subscribed_ = false;
-  std::vector<std::pair<std::string, std::string>> messages_;
-};
-
 TEST(SinkMqtt, PublishesEachAlarmOnItsRuleTopic) {
   if (!fs::exists(kMosquitto)) GTEST_SKIP() << kMosquitto << " missing (Debian package mosquitto)";
   TempDir dir;
@@ -900,41 +769,14 @@ TEST(SinkOutage, EveryAlarmReachesMqttAcrossABrokerRestart) {
 }
 
 TEST(SinkOutage, EveryAlarmReachesTheWebhookAcrossAnOutage) {
-  const int port = freePort();
-  std::mutex m;
-  std::vector<msg::Alarm> got;
-  std::vector<std::string> header_keys;
-  auto serve = [&](httplib::Server& server) {
-    server.Post("/alarms", [&](const httplib::Request& req, httplib::Response& res) {
-      msg::Alarm a;
-      std::lock_guard lock(m);
-      if (!google::protobuf::util::JsonStringToMessage(req.body, &a).ok()) {
-        res.status = 400;
-        return;
-      }
-      got.push_back(a);
-      header_keys.push_back(req.get_header_value("Idempotency-Key"));
-      res.status = 200;
-    });
-  };
-  auto up = [&](std::unique_ptr<httplib::Server>& server, std::thread& t) {
-    server = std::make_unique<httplib::Server>();
-    serve(*server);
-    // SO_REUSEADDR (httplib's default): the port can be taken again at once.
-    if (!server->bind_to_port("127.0.0.1", port)) return false;
-    t = std::thread([&server] { server->listen_after_bind(); });
-    return eventually([&] { return server->is_running(); }, 2000);
-  };
-  std::unique_ptr<httplib::Server> server;
-  std::thread serving;
-  ASSERT_TRUE(up(server, serving));
-  auto set = sinks("sinks { id: \"hook\" webhook { url: \"http://127.0.0.1:" + std::to_string(port) +
-                   "/alarms\" timeout_s: 0.5 } outbox { retry_s: 0.1 retry_max_s: 0.8 } }");
+  testing::WebhookReceiver receiver;
+  ASSERT_TRUE(receiver.up());
+  auto set = sinks("sinks { id: \"hook\" webhook { url: \"" + receiver.url() +
+                   "\" timeout_s: 0.5 } outbox { retry_s: 0.1 retry_max_s: 0.8 } }");
   ASSERT_TRUE(set);
   for (int n = 0; n < 5; ++n) set->publish(outageAlarm(n));
   ASSERT_TRUE(set->waitIdle(milliseconds(5000)));
-  server->stop();
-  serving.join();
+  receiver.down();
   const auto down = Clock::now();
   const auto t0 = Clock::now();
   for (int n = 5; n < 15; ++n) {
@@ -943,16 +785,20 @@ TEST(SinkOutage, EveryAlarmReachesTheWebhookAcrossAnOutage) {
   }
   const double publish_s = secondsSince(t0);
   EXPECT_TRUE(set->counters()[0].retrying);
-  ASSERT_TRUE(up(server, serving));
+  ASSERT_TRUE(receiver.up());
   const auto back = Clock::now();
   const bool idle = set->waitIdle(milliseconds(10000));
   const double drained_s = secondsSince(back);
-  server->stop();
-  serving.join();
+  receiver.down();
   ASSERT_TRUE(idle);
-  std::lock_guard lock(m);
+  std::vector<msg::Alarm> got;
+  for (const auto& r : receiver.requests()) {
+    msg::Alarm x;
+    ASSERT_TRUE(google::protobuf::util::JsonStringToMessage(r.body, &x).ok()) << r.body;
+    EXPECT_EQ(r.idempotency_key, x.idempotency_key());
+    got.push_back(x);
+  }
   expectAllInOrder(got, "webhook");
-  for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(header_keys[i], got[i].idempotency_key());
   const auto c = set->counters()[0];
   EXPECT_EQ(c.sent, 15u);
   EXPECT_EQ(c.failed + c.dropped + c.expired, 0u);
