@@ -52,3 +52,21 @@ target_compile_definitions(upgrade_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_
 add_dependencies(upgrade_test camera_node tracker_node fusion_node alarm_node panoptes_site)
 panoptes_warnings(upgrade_test)
 gtest_discover_tests(upgrade_test PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 180 DISCOVERY_TIMEOUT 30)
+
+# The fault matrix (issue 13): the ten processes with a real mosquitto
+# broker and subscriber, an HTTP webhook receiver and the JSON-lines file;
+# each node kind SIGKILLed and restarted, the broker and the webhook down
+# for 30 s, the outboxes' disk full (as root), and the alarm node alone
+# given a burst of 1,000 alarms. About 45-70 s per case. Alone, like
+# pipeline_test.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB_E2E REQUIRED IMPORTED_TARGET cpp-httplib)
+pkg_check_modules(MOSQUITTO_E2E REQUIRED IMPORTED_TARGET libmosquitto)
+add_executable(fault_matrix_test fault_matrix_test.cpp e2e_support.hpp)
+target_include_directories(fault_matrix_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(fault_matrix_test PRIVATE panoptes_bus panoptes_sim panoptes_eval panoptes_alarm_sinks PkgConfig::HTTPLIB_E2E
+  PkgConfig::MOSQUITTO_E2E GTest::gtest_main)
+target_compile_definitions(fault_matrix_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+add_dependencies(fault_matrix_test camera_node tracker_node fusion_node alarm_node panoptes_site)
+panoptes_warnings(fault_matrix_test)
+gtest_discover_tests(fault_matrix_test PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 180 DISCOVERY_TIMEOUT 30)

@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
       .option("data-dir", "DIR", "the site's data_dir: where the alarm node keeps its sinks' outboxes "
               "(relative to the site file)", ".")
       .flag("no-log-sink", "do not add a log sink")
+      .flag("loop", "the cameras play the scenario again from its start when it ends (a soak run)")
       .flag("snapshots", "every rule about targets attaches a JPEG snapshot of the target (snapshot: true)");
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
     case Flags::Outcome::Help: return 0;
@@ -74,7 +75,7 @@ int main(int argc, char** argv) {
     syn->set_scenario(scenario_ref);
     syn->set_scenario_camera(cam.id());
     syn->set_start_time_ns(start);
-    syn->set_loop(false);
+    syn->set_loop(flags.isSet("loop"));
   }
   if (flags.isSet("snapshots"))
     for (auto& r : *site.mutable_rules())

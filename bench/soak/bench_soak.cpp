@@ -1,0 +1,310 @@
+// Soak: the whole system for a long time (issue 13 item 3), and each node's
+// memory over it. Eleven processes as the demo runs them (four synthetic
+// camera nodes on Cyclone DDS looping the standard scenario, or a scenario
+// file's cameras; a tracker each, fusion, alarms and the console on Fast
+// DDS), with one extra rule, a zone over the whole area, so that every
+// target raises an alarm that is updated each second and cleared when it
+// leaves: target ids, alarm ids and alarm instances churn all the time, as
+// on a site over days. Each node's resident set (NodeStatus.rss_bytes, its
+// own /proc reading, 1 Hz) is kept.
+//
+// Printed: each node's RSS every --every seconds; then per node, over the
+// time after --warmup, the least-squares slope (KiB per minute, with its
+// 95 % interval), the growth it implies over that time as a ratio of the
+// node's own RSS at the warm-up's end (the baseline, measured in this run),
+// the residual noise (standard deviation around the line), and a verdict:
+// FLAT when the growth is within the noise (at most twice the residual
+// deviation, or 1 % of the baseline, whichever is more), GROWS otherwise.
+// Exits 1 when a node died or stopped reporting, or (--strict) when any
+// node GROWS; 2 on bad flags.
+//
+//   bench_soak [--seconds S] [--warmup S] [--every S] [--scenario FILE] [--out DIR] [--strict]
+//
+// The documented run is one hour (bench/README.md); CI runs 90 s to keep
+// the bench working (too short to judge a slope).
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <vector>
+
+#include "panoptes/alarm.pb.h"
+#include "panoptes/bus/typed.hpp"
+#include "panoptes/common/flags.hpp"
+#include "panoptes/common/time.hpp"
+#include "panoptes/sim/world.hpp"
+#include "panoptes/status.pb.h"
+#include "panoptes/targets3d.pb.h"
+#include "support/process.hpp"
+
+using namespace panoptes;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr std::uint32_t kDomain = 79;  // this bench's own DDS domain
+constexpr double kStartInS = 10;       // frame 0 this long after the site is written
+
+struct Point {
+  double t_s;  // since the start of the run
+  double rss;  // bytes
+};
+
+// Least squares of y on t: slope, its standard error, residual deviation.
+struct Fit {
+  double slope = 0, slope_se = 0, residual_sd = 0, mean = 0;
+  std::size_t n = 0;
+};
+Fit fitLine(const std::vector<Point>& p) {
+  Fit f;
+  f.n = p.size();
+  if (p.size() < 3) return f;
+  double mt = 0, my = 0;
+  for (const auto& x : p) mt += x.t_s, my += x.rss;
+  mt /= static_cast<double>(p.size());
+  my /= static_cast<double>(p.size());
+  double stt = 0, sty = 0;
+  for (const auto& x : p) stt += (x.t_s - mt) * (x.t_s - mt), sty += (x.t_s - mt) * (x.rss - my);
+  if (stt <= 0) return f;
+  f.slope = sty / stt;
+  f.mean = my;
+  double sse = 0;
+  for (const auto& x : p) {
+    const double r = x.rss - (my + f.slope * (x.t_s - mt));
+    sse += r * r;
+  }
+  const double dof = static_cast<double>(p.size()) - 2;
+  f.residual_sd = std::sqrt(sse / dof);
+  f.slope_se = f.residual_sd / std::sqrt(stt);
+  return f;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+double mib(double bytes) { return bytes / (1024.0 * 1024.0); }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Flags flags("bench_soak", "The whole system for a long time: each node's RSS over time and its slope.");
+  flags.option("seconds", "S", "how long to run (the documented run: 3600)", "3600")
+      .option("warmup", "S", "seconds left out of the slope at the start (default: a tenth of the run, at least 30)")
+      .option("every", "S", "print every node's RSS this often (default: a twelfth of the run)")
+      .option("scenario", "FILE", "a scenario file, looped (default: the built-in standard scenario)")
+      .option("out", "DIR", "run folder to keep, with each node's log and rss.csv (default: a temporary one, removed)")
+      .flag("strict", "exit 1 when a node's memory grows beyond the noise");
+  switch (flags.parse(argc, argv, std::cout, std::cerr)) {
+    case Flags::Outcome::Help: return 0;
+    case Flags::Outcome::Error: return 2;
+    case Flags::Outcome::Ok: break;
+  }
+  const auto seconds = flags.getDouble("seconds", std::cerr);
+  if (!seconds || *seconds < 30 || *seconds > 7 * 86400) {
+    std::cerr << "bench_soak: --seconds must be within 30..604800\n";
+    return 2;
+  }
+  double warmup = std::max(30.0, *seconds / 10);
+  if (flags.isSet("warmup")) {
+    const auto w = flags.getDouble("warmup", std::cerr);
+    if (!w || *w < 0 || *w > *seconds - 20) {
+      std::cerr << "bench_soak: --warmup must be within 0..(--seconds - 20)\n";
+      return 2;
+    }
+    warmup = *w;
+  }
+  double every = *seconds / 12;
+  if (flags.isSet("every")) {
+    const auto e = flags.getDouble("every", std::cerr);
+    if (!e || *e < 1) {
+      std::cerr << "bench_soak: --every must be at least 1 (seconds)\n";
+      return 2;
+    }
+    every = *e;
+  }
+  const std::string scenario_file = flags.get("scenario");
+  std::string error;
+  auto scenario = sim::scenarioFrom(scenario_file.empty() ? "standard" : scenario_file, &error);
+  if (!scenario) {
+    std::cerr << "bench_soak: --scenario " << scenario_file << ": " << error << "\n";
+    return 2;
+  }
+  const bool keep = flags.isSet("out");
+  const fs::path dir = keep ? fs::path(flags.get("out")) : fs::temp_directory_path() / ("bench-soak-" + std::to_string(getpid()));
+  fs::create_directories(dir / "logs");
+  const std::string bin = std::string(BUILD_DIR) + "/bin/";
+
+  // The site: the scenario looped, a JSON-lines sink, the whole-area zone.
+  const std::string site = (dir / "site.pbtxt").string();
+  {
+    std::vector<std::string> args = {bin + "panoptes_site", "--out", site, "--start-in", std::to_string(kStartInS),
+                                     "--loop", "--no-log-sink", "--sink-jsonl", (dir / "alarms.jsonl").string(),
+                                     "--data-dir", (dir / "data").string()};
+    if (scenario_file.empty()) args.push_back("--standard");
+    else args.insert(args.end(), {"--scenario", scenario_file});
+    testing::Process p(args, {}, (dir / "logs" / "site.log").string());
+    if (p.wait(std::chrono::seconds(30)) != 0) {
+      std::cerr << "bench_soak: panoptes_site failed:\n" << slurp(dir / "logs" / "site.log");
+      return 1;
+    }
+    const config::Site& a = scenario->site();
+    std::ofstream(site, std::ios::app)
+        << "\n# bench_soak: every target in the area raises an alarm, updated each second, cleared when it leaves.\n"
+        << "zones { id: \"soak_all\" name: \"whole area\" points { x: " << a.area_min_x() - 1 << " y: " << a.area_min_y() - 1
+        << " } points { x: " << a.area_max_x() + 1 << " y: " << a.area_min_y() - 1 << " } points { x: " << a.area_max_x() + 1
+        << " y: " << a.area_max_y() + 1 << " } points { x: " << a.area_min_x() - 1 << " y: " << a.area_max_y() + 1 << " } }\n"
+           "rules { id: \"r_soak_all\" kind: RULE_ZONE_INTRUSION zone: \"soak_all\" }\n";
+  }
+
+  // A listener (Fast DDS) on the bus before the nodes start: their status (RSS), the
+  // alarms and targets (churn, to say how much the run went through).
+  const std::string partition = "soak-" + std::to_string(getpid());
+  bus::ParticipantOptions o;
+  o.vendor = bus::Vendor::FastDds;  // as the alarm node (a Cyclone reader traces each dispose: docs/dds.md)
+  o.domain_id = kDomain;
+  o.partition = partition;
+  auto participant = bus::Participant::open(o);
+  std::mutex mutex;
+  std::map<std::string, std::vector<Point>> rss;  // node id -> points
+  std::map<std::string, double> last_report;       // node id -> time of its last status
+  std::set<std::string> stopped;
+  std::set<std::string> alarm_ids;
+  std::set<std::uint64_t> target_ids;
+  long alarm_messages = 0, steps = 0;
+  const Nanos t0 = wallNs();
+  bus::Subscriber<msg::NodeStatus> status(*participant, bus::Topic::Status, [&](bus::Sample<msg::NodeStatus>&& s) {
+    std::lock_guard lock(mutex);
+    const double t = toSeconds(s.info.receive_ns - t0);
+    if (s.msg.state() == msg::STOPPING) {
+      stopped.insert(s.msg.node_id());
+      return;
+    }
+    if (s.msg.rss_bytes() > 0) rss[s.msg.node_id()].push_back({t, static_cast<double>(s.msg.rss_bytes())});
+    last_report[s.msg.node_id()] = t;
+  });
+  bus::Subscriber<msg::Alarm> alarms(*participant, bus::Topic::Alarms, [&](bus::Sample<msg::Alarm>&& s) {
+    std::lock_guard lock(mutex);
+    ++alarm_messages;
+    alarm_ids.insert(s.msg.alarm_id());
+  });
+  bus::Subscriber<msg::Targets3D> targets(*participant, bus::Topic::Targets3D, [&](bus::Sample<msg::Targets3D>&& s) {
+    std::lock_guard lock(mutex);
+    ++steps;
+    for (const auto& x : s.msg.targets()) target_ids.insert(x.global_id());
+  });
+
+  // The nodes, as deploy/run-local.sh starts them (no recording: the soak
+  // is about state, bench_e2e --record about the recording's cost).
+  std::vector<std::string> cameras;
+  for (const auto& c : scenario->site().cameras()) cameras.push_back(c.id());
+  std::map<std::string, std::unique_ptr<testing::Process>> nodes;
+  const std::vector<std::string> common = {"--config", site, "--domain", std::to_string(kDomain), "--partition", partition,
+                                           "--log-level", "warn"};
+  auto start = [&](const std::string& id, const std::string& exe, const std::string& dds, std::vector<std::string> extra) {
+    std::vector<std::string> args = {bin + exe, "--dds", dds};
+    args.insert(args.end(), common.begin(), common.end());
+    args.insert(args.end(), extra.begin(), extra.end());
+    nodes[id] = std::make_unique<testing::Process>(args, std::vector<std::string>{}, (dir / "logs" / (id + ".log")).string());
+  };
+  start("console", "console_node", "fastdds", {"--port", "0", "--node-id", "console"});
+  start("fusion", "fusion_node", "fastdds", {"--node-id", "fusion"});
+  start("alarm", "alarm_node", "fastdds", {"--node-id", "alarm"});
+  for (const auto& cam : cameras) {
+    start("tracker-" + cam, "tracker_node", "fastdds", {"--camera", cam, "--node-id", "tracker-" + cam});
+    start("camera-" + cam, "camera_node", "cyclonedds", {"--camera", cam, "--node-id", "camera-" + cam});
+  }
+  std::printf("bench_soak: %zu processes (%zu cameras looping scenario '%s' of %.0f s; trackers, fusion, alarms and the\n"
+              "console on Fast DDS), %.0f s, slope after %.0f s of warm-up; every target raises an alarm\n\n",
+              nodes.size(), cameras.size(), scenario->name().c_str(), scenario->duration_s(), *seconds, warmup);
+
+  // Run, printing every node's RSS every `every` seconds.
+  std::vector<std::string> ids;
+  for (const auto& [id, p] : nodes) ids.push_back(id);
+  std::printf("%8s", "t s");
+  for (const auto& id : ids) std::printf(" %12s", id.c_str());
+  std::printf("   (RSS MiB)\n");
+  std::string failure;
+  const double end_s = kStartInS + *seconds;
+  double next_print = kStartInS + every;
+  while (failure.empty()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+    const double now = toSeconds(wallNs() - t0);
+    for (auto& [id, p] : nodes)
+      if (!p->running()) failure = id + " died (log: " + (dir / "logs" / (id + ".log")).string() + ")";
+    std::lock_guard lock(mutex);
+    if (now > kStartInS + 20)
+      for (const auto& id : ids)
+        if (!last_report.count(id) || now - last_report[id] > 10)
+          failure = id + " has not reported its status for 10 s";
+    if (now >= next_print || now >= end_s) {
+      std::printf("%8.0f", now);
+      for (const auto& id : ids) {
+        const auto it = rss.find(id);
+        if (it == rss.end() || it->second.empty()) std::printf(" %12s", "-");
+        else std::printf(" %12.1f", mib(it->second.back().rss));
+      }
+      std::printf("\n");
+      std::fflush(stdout);
+      next_print += every;
+    }
+    if (now >= end_s) break;
+  }
+  std::vector<std::string> unclean;
+  for (auto& [id, p] : nodes)
+    if (p->running()) p->signal(SIGTERM);
+  for (auto& [id, p] : nodes)
+    if (p->wait(std::chrono::seconds(10)) != 0) unclean.push_back(id);
+
+  std::lock_guard lock(mutex);
+  {
+    std::ofstream csv(dir / "rss.csv");
+    csv << "node,t_s,rss_bytes\n";
+    for (const auto& [id, points] : rss)
+      for (const auto& p : points) csv << id << "," << p.t_s << "," << static_cast<long long>(p.rss) << "\n";
+  }
+  std::printf("\nchurn: %zu target ids, %zu alarms (%ld alarm messages), %ld Targets3D steps\n\n", target_ids.size(),
+              alarm_ids.size(), alarm_messages, steps);
+  std::printf("%-14s %9s %9s %16s %12s %9s %8s  %s\n", "node", "base MiB", "end MiB", "slope KiB/min", "growth/base",
+              "noise KiB", "samples", "verdict");
+  bool grows = false;
+  const double from = kStartInS + warmup;
+  for (const auto& id : ids) {
+    std::vector<Point> after;
+    for (const auto& p : rss[id])
+      if (p.t_s >= from) after.push_back(p);
+    if (after.size() < 10) {
+      std::printf("%-14s %9s %9s %16s %12s %9s %8zu  %s\n", id.c_str(), "-", "-", "-", "-", "-", after.size(),
+                  "too few samples");
+      if (failure.empty()) failure = id + ": fewer than 10 status reports after the warm-up";
+      continue;
+    }
+    const Fit f = fitLine(after);
+    const double span_s = after.back().t_s - after.front().t_s;
+    const double base = after.front().rss;
+    const double growth = f.slope * span_s;
+    const double noise = std::max(2 * f.residual_sd, 0.01 * base);
+    const bool flat = std::abs(growth) <= noise;
+    grows = grows || !flat;
+    char slope[48];
+    std::snprintf(slope, sizeof slope, "%.1f +- %.1f", f.slope * 60 / 1024, 1.96 * f.slope_se * 60 / 1024);
+    std::printf("%-14s %9.1f %9.1f %16s %+12.4f %9.0f %8zu  %s\n", id.c_str(), mib(base), mib(after.back().rss), slope,
+                growth / base, f.residual_sd / 1024, after.size(), flat ? "FLAT" : "GROWS");
+  }
+  for (const auto& id : unclean) std::printf("note: %s did not stop cleanly within 10 s of SIGTERM\n", id.c_str());
+  if (!failure.empty()) {
+    std::printf("FAIL: %s\n", failure.c_str());
+    return 1;
+  }
+  if (!keep) fs::remove_all(dir);
+  return flags.isSet("strict") && grows ? 1 : 0;
+}
