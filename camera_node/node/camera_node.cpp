@@ -11,14 +11,6 @@ namespace panoptes::camera_node {
 
 namespace {
 
-msg::Encoding encodingOf(config::FrameEncoding e) {
-  switch (e) {
-    case config::FRAME_GRAY8: return msg::GRAY8;
-    case config::FRAME_JPEG: return msg::JPEG;
-    default: return msg::BGR8;
-  }
-}
-
 std::unique_ptr<sources::FrameSource> makeSource(const NodeContext& ctx, const config::Camera& cam) {
   auto made = sources::makeSource(cam, *ctx.site);
   if (!made.ok()) throw std::runtime_error(made.error);

@@ -129,4 +129,35 @@ cv::Mat decodeFrame(const msg::Frame& frame, std::string* error) {
   }
 }
 
+msg::Encoding encodingOf(config::FrameEncoding e) {
+  switch (e) {
+    case config::FRAME_GRAY8: return msg::GRAY8;
+    case config::FRAME_JPEG: return msg::JPEG;
+    default: return msg::BGR8;
+  }
+}
+
+FrameShape frameShapeOf(const config::Camera& camera, cv::Size calibrated) {
+  FrameShape s;
+  s.encoding = encodingOf(camera.encoding());
+  if (camera.resize_width() > 0 && camera.resize_height() > 0) {
+    s.width = camera.resize_width();
+    s.height = camera.resize_height();
+  } else if (calibrated.width > 0 && calibrated.height > 0) {
+    s.width = static_cast<std::uint32_t>(calibrated.width);
+    s.height = static_cast<std::uint32_t>(calibrated.height);
+  }
+  return s;
+}
+
+std::string checkFrameShape(const msg::Frame& frame, const FrameShape& shape) {
+  if (frame.encoding() != shape.encoding)
+    return "frame encoded " + msg::Encoding_Name(frame.encoding()) + ", camera " + frame.camera_id() + " sends " +
+           msg::Encoding_Name(shape.encoding);
+  if (shape.width > 0 && (frame.width() != shape.width || frame.height() != shape.height))
+    return "frame of " + std::to_string(frame.width()) + "x" + std::to_string(frame.height()) + ", camera " +
+           frame.camera_id() + " sends " + std::to_string(shape.width) + "x" + std::to_string(shape.height);
+  return {};
+}
+
 }  // namespace panoptes

@@ -265,14 +265,26 @@ bool refusedBySubscriber(const Injection& i) {
 }
 
 // Messages that parse and pass the bus's checks but lie: under the wrong
-// camera's key (a camera's frames and tracks are keyed by its id), or
-// captured an hour from now (fusion's steps only go forward: one such step
+// camera's key (a camera's frames and tracks are keyed by its id), frames
+// of another size or encoding than the camera's, or captured an hour from
+// now (fusion's steps only go forward: one such step
 // would stall it). The nodes must refuse them too.
 std::vector<Injection> lies(Nanos now) {
   const Nanos hour = 3600 * kNsPerSecond;
   std::vector<Injection> v;
   v.push_back({bus::Topic::Frames, "cam1", "cam3's frame under key cam1", serialize(realFrame("cam3", now))});
   v.push_back({bus::Topic::Frames, "cam1", "cam1's frame from an hour ahead", serialize(realFrame("cam1", now + hour))});
+  // Not what cam1 sends (640x480 BGR8, the size its calibration is for):
+  // refused before the tracker's queue.
+  msg::Frame big = realFrame("cam1", now);
+  big.set_width(1280);
+  big.set_height(720);
+  big.set_data(std::string(1280 * 720 * 3, '\x40'));
+  v.push_back({bus::Topic::Frames, "cam1", "a 1280x720 frame as cam1's", serialize(big)});
+  msg::Frame gray = realFrame("cam1", now);
+  gray.set_encoding(msg::GRAY8);
+  gray.set_data(std::string(640 * 480, '\x40'));
+  v.push_back({bus::Topic::Frames, "cam1", "a GRAY8 frame as cam1's", serialize(gray)});
   v.push_back({bus::Topic::Tracks2D, "cam1", "cam3's tracks under key cam1", serialize(realTracks("cam3", now))});
   v.push_back({bus::Topic::Tracks2D, "cam1", "cam1's tracks from an hour ahead", serialize(realTracks("cam1", now + hour))});
   v.push_back({bus::Topic::Tracks2D, "cam9", "tracks of an unknown camera from an hour ahead",

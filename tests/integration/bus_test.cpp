@@ -325,6 +325,35 @@ TEST_P(BusPair, HostileIdsAreRefusedAndCounted) {
   EXPECT_EQ(sub.stats().received, 1u);
 }
 
+// A subscriber's own check (a tracker's: the camera's frame size) refuses
+// before the queue: a refused frame is counted as malformed and never
+// takes a place in it; the good frames around it are delivered.
+TEST_P(BusPair, ACheckOfTheNodesRefusesBeforeTheQueue) {
+  bus::Publisher<msg::Frame> pub(*pub_, bus::Topic::Frames, "cam1");
+  bus::Subscriber<msg::Frame> sub(*sub_, bus::Topic::Frames, {}, 2, bus::Channels::one("cam1"));
+  sub.setCheck([](const msg::Frame& f) {
+    return f.width() == 64 && f.height() == 48 ? std::string() : "frame of " + std::to_string(f.width()) + "x" +
+                                                                     std::to_string(f.height()) + ", camera sends 64x48";
+  });
+  connect(pub, sub);
+  // Reliable enough on loopback when spaced out (frames are best effort).
+  for (std::uint64_t i = 0; i < 6; ++i) {
+    ASSERT_TRUE(pub.publish(i % 2 ? makeFrame("cam1", i, 640, 480) : makeFrame("cam1", i, 64, 48), "cam1", wallNs()));
+    std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_TRUE(waitUntil([&] { return sub.stats().malformed + sub.stats().received >= 6; }, 5s))
+      << "malformed " << sub.stats().malformed << ", received " << sub.stats().received;
+  EXPECT_EQ(sub.stats().malformed, 3u);
+  EXPECT_EQ(sub.stats().received, 3u);
+  EXPECT_EQ(sub.stats().overflow, 1u) << "three good frames in a queue of two: only good ones took places";
+  for (int i = 0; i < 2; ++i) {
+    auto f = sub.take();
+    ASSERT_TRUE(f);
+    EXPECT_EQ(f->msg.width(), 64u);
+  }
+  EXPECT_FALSE(sub.take());
+}
+
 // Gaps in a key's sequence are counted as drops; a sequence going back is a
 // publisher restart, not a drop.
 TEST_P(BusPair, SequenceGapsAreCountedAsDrops) {

@@ -41,6 +41,18 @@ tracker::Tracker makeTracker(const NodeContext& ctx, const config::TrackerConfig
   return std::move(made.value());
 }
 
+// The image size the camera's intrinsics are for ({} when not calibrated):
+// the only size its frames may have.
+cv::Size calibratedSize(const NodeContext& ctx) {
+  const config::Camera& camera = *config::findCamera(ctx.site->site, ctx.camera_id);
+  if (!camera.has_calibration()) return {};
+  const auto& in = camera.calibration().intrinsics();
+  if (in.width() > 0 && in.height() > 0) return {static_cast<int>(in.width()), static_cast<int>(in.height())};
+  if (!camera.calibration().has_extrinsics()) return {};
+  auto model = geometry::CameraModel::fromCalibration(ctx.camera_id, camera.calibration(), ctx.site->dir);
+  return model ? model->imageSize() : cv::Size{};
+}
+
 config::TrackerConfig trackerConfig(const NodeContext& ctx) {
   if (!ctx.site) throw std::runtime_error("--config is required");
   return config::trackerFor(ctx.site->site, *config::findCamera(ctx.site->site, ctx.camera_id));
@@ -122,6 +134,11 @@ TrackerNode::TrackerNode(NodeContext& ctx)
       tracks_pub_(ctx.participant, bus::Topic::Tracks2D),
       stages_({"receive", "parse", "queue", "decode", "track", "publish", "mot", "draw", "encode", "frame", "record"}) {
   frames_.setKeyFilter(camera_id_);
+  // A frame of another encoding or size than the camera's is refused before
+  // it takes a place in the queue (a rogue's 8K frames would otherwise hold
+  // 100 MB each there), counted as malformed with the reason.
+  frames_.setCheck([shape = frameShapeOf(*config::findCamera(ctx.site->site, camera_id_), calibratedSize(ctx))](
+                       const msg::Frame& f) { return checkFrameShape(f, shape); });
   // One thread by default: with a tracker per camera on a host, each one's
   // OpenCV pool competes with the others' for the same cores (bench_e2e:
   // 4 trackers and 4 cameras on 2 cores; with a pool each, 80-83 % of a

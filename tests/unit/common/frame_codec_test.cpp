@@ -89,5 +89,28 @@ TEST(FrameCodec, JpegWhoseScanIsGarbledDoesNotCrash) {
   else EXPECT_FALSE(error.empty());
 }
 
+// What a camera sends: its encoding always, its size where the site fixes
+// it (resize first, else the calibration's image size).
+TEST(FrameShape, TheCamerasEncodingAndFixedSize) {
+  config::Camera cam;
+  cam.set_id("cam1");
+  cam.set_encoding(config::FRAME_JPEG);
+  msg::Frame f;
+  f.set_camera_id("cam1");
+  f.set_encoding(msg::JPEG);
+  f.set_width(1280);
+  f.set_height(720);
+  EXPECT_EQ(checkFrameShape(f, frameShapeOf(cam)), "") << "no size fixed: any";
+  EXPECT_EQ(checkFrameShape(f, frameShapeOf(cam, {1280, 720})), "");
+  EXPECT_EQ(checkFrameShape(f, frameShapeOf(cam, {640, 480})), "frame of 1280x720, camera cam1 sends 640x480");
+  cam.set_resize_width(1280);
+  cam.set_resize_height(720);
+  EXPECT_EQ(checkFrameShape(f, frameShapeOf(cam, {640, 480})), "") << "the resize is what goes out";
+  f.set_encoding(msg::BGR8);
+  EXPECT_EQ(checkFrameShape(f, frameShapeOf(cam)), "frame encoded BGR8, camera cam1 sends JPEG");
+  config::Camera plain;  // the default encoding
+  EXPECT_EQ(frameShapeOf(plain).encoding, msg::BGR8);
+}
+
 }  // namespace
 }  // namespace panoptes

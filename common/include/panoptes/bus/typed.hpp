@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <deque>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <unordered_map>
@@ -201,6 +202,15 @@ class Subscriber {
     std::lock_guard lock(mutex_);
     key_filter_ = std::move(key);
   }
+  // A check of the node's own, after the bus's: a sample it refuses ("" =
+  // taken, else why) is counted as malformed and reported like one, and
+  // never queued nor handed on (a tracker's frames of another size than
+  // its camera's take no room in its queue).
+  using Check = std::function<std::string(const Msg&)>;
+  void setCheck(Check check) {
+    std::lock_guard lock(mutex_);
+    check_ = std::make_shared<const Check>(std::move(check));
+  }
   Subscriber(const Subscriber&) = delete;
   Subscriber& operator=(const Subscriber&) = delete;
 
@@ -243,7 +253,15 @@ class Subscriber {
     }
     const std::int64_t parse_start = panoptes::steadyNs();
     Sample<Msg> s;
-    const std::string why = decodePayload(raw, &s.msg);
+    std::string why = decodePayload(raw, &s.msg);
+    if (why.empty()) {
+      std::shared_ptr<const Check> check;
+      {
+        std::lock_guard lock(mutex_);
+        check = check_;
+      }
+      if (check && *check) why = (*check)(s.msg);
+    }
     const std::int64_t parsed_at = panoptes::steadyNs();
     {
       std::unique_lock lock(mutex_);
@@ -281,6 +299,7 @@ class Subscriber {
   std::deque<Sample<Msg>> queue_;
   bool closed_ = false;
   std::string key_filter_;
+  std::shared_ptr<const Check> check_;
   SubscriberStats stats_;
   SequenceTracker seq_;
   std::unique_ptr<RawReader> reader_;  // last: destroyed first

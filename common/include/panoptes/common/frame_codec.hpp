@@ -6,6 +6,7 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "panoptes/config/camera.pb.h"
 #include "panoptes/frame.pb.h"
 
 namespace panoptes {
@@ -30,5 +31,21 @@ std::optional<cv::Size> jpegSize(std::string_view data);
 // Whether `data` ends with JPEG's end-of-image marker (trailing zero bytes
 // allowed).
 bool jpegEnds(std::string_view data);
+
+// The bus encoding of a camera's configured one (unspecified: BGR8).
+msg::Encoding encodingOf(config::FrameEncoding e);
+
+// What a camera of the site sends: its configured encoding, and its size
+// where the site fixes it (resize_width/height, else the size its
+// intrinsics are for, `calibrated`, since they hold for no other size);
+// width 0: any size.
+struct FrameShape {
+  msg::Encoding encoding = msg::BGR8;
+  std::uint32_t width = 0, height = 0;
+};
+FrameShape frameShapeOf(const config::Camera& camera, cv::Size calibrated = {});
+// "" when `frame` has that encoding and size, else why not ("frame of
+// 1280x720, camera cam1 sends 640x480").
+std::string checkFrameShape(const msg::Frame& frame, const FrameShape& shape);
 
 }  // namespace panoptes
