@@ -4,8 +4,11 @@
   UDP only on 127.0.0.1 (4 MB socket buffers: untuned Fast DDS lost 7-69% of
   1 MB best-effort samples, docs/dds.md) plus shared memory (8 MB segment,
   room for 640x480x3 frames), discovery by unicast to 127.0.0.1 only.
-  maxInitialPeersRange 40: the participants of one host get ids 0..39 and
-  each is probed (the default 4 would miss the 6th node of the demo).
+  maxInitialPeersRange 120: every participant id a domain has room for
+  (0..119) is probed on 127.0.0.1, so any number of nodes on one host find
+  each other (the default 4 missed the 6th node of the demo; 40 missed the
+  41st participant: a host of 20 cameras, or a process that had opened 40
+  participants in its life, since Fast DDS does not reuse a closed one's id).
   Discovery: announcements every second (default 3 s) and 10 initial ones
   200 ms apart, lease 10 s: a restarted node (a tracker killed and started
   again) was found by its Fast DDS peers only at the next periodic
@@ -20,7 +23,7 @@
         <type>UDPv4</type>
         <sendBufferSize>4194304</sendBufferSize>
         <receiveBufferSize>4194304</receiveBufferSize>
-        <maxInitialPeersRange>40</maxInitialPeersRange>
+        <maxInitialPeersRange>120</maxInitialPeersRange>
         <interfaceWhiteList>
           <address>127.0.0.1</address>
         </interfaceWhiteList>

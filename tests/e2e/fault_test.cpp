@@ -80,12 +80,18 @@ struct Injection {
   Bytes payload;
 };
 
-// Is `payload` refused by a subscriber of this message type (parse or check)?
+// What a subscriber of this message type does with `payload` under `key`
+// (bus::decodePayload): -1 when it refuses it (parse or checks), else how
+// many bad elements it drops from it (0: taken whole).
 template <class Msg>
-bool refused(const Bytes& payload) {
+int verdict(const std::string& key, const Bytes& payload) {
+  bus::RawSample raw;
+  raw.key = key;
+  raw.payload = std::span<const std::uint8_t>(payload.data(), payload.size());
   Msg m;
-  if (!m.ParseFromArray(payload.data(), static_cast<int>(payload.size()))) return true;
-  return !bus::checkPayload(m).empty();
+  bus::Dropped dropped;
+  if (!bus::decodePayload(raw, &m, &dropped).empty()) return -1;
+  return dropped.count;
 }
 
 msg::Frame realFrame(const std::string& camera, Nanos capture_ns) {
@@ -252,16 +258,16 @@ std::vector<Injection> corruptions(Nanos now) {
   return v;
 }
 
-bool refusedBySubscriber(const Injection& i) {
+int verdictOf(const Injection& i) {
   switch (i.topic) {
-    case bus::Topic::Frames: return refused<msg::Frame>(i.payload);
-    case bus::Topic::Tracks2D: return refused<msg::Tracks2D>(i.payload);
-    case bus::Topic::Targets3D: return refused<msg::Targets3D>(i.payload);
-    case bus::Topic::Alarms: return refused<msg::Alarm>(i.payload);
-    case bus::Topic::Status: return refused<msg::NodeStatus>(i.payload);
-    case bus::Topic::AlarmAcks: return refused<msg::AlarmAck>(i.payload);
+    case bus::Topic::Frames: return verdict<msg::Frame>(i.key, i.payload);
+    case bus::Topic::Tracks2D: return verdict<msg::Tracks2D>(i.key, i.payload);
+    case bus::Topic::Targets3D: return verdict<msg::Targets3D>(i.key, i.payload);
+    case bus::Topic::Alarms: return verdict<msg::Alarm>(i.key, i.payload);
+    case bus::Topic::Status: return verdict<msg::NodeStatus>(i.key, i.payload);
+    case bus::Topic::AlarmAcks: return verdict<msg::AlarmAck>(i.key, i.payload);
   }
-  return false;
+  return -1;
 }
 
 // Messages that parse and pass the bus's checks but lie: under the wrong
@@ -461,19 +467,22 @@ TEST(Faults, CorruptedMessagesThenTrackerRestart) {
   const auto bad = corruptions(wallNs());
   const auto wrong = lies(wallNs());
   std::map<bus::Topic, std::uint64_t> injected;  // corrupted: refused by every subscriber
+  std::map<bus::Topic, std::uint64_t> elements;  // one bad element: dropped by every subscriber, the rest taken
   std::map<bus::Topic, std::uint64_t> misplaced;  // valid but lying: refused by the nodes
   const Nanos burst_from = wallNs();
   std::uint64_t seq = 1u << 30;  // far from the real publishers' sequences
   for (const auto* list : {&bad, &wrong})
     for (const auto& i : *list) {
-      if (list == &bad) ASSERT_TRUE(refusedBySubscriber(i)) << "not a corrupted payload: " << i.what;
-      else ASSERT_FALSE(refusedBySubscriber(i)) << "not a valid payload: " << i.what;
+      const int v = verdictOf(i);
+      if (list == &bad) ASSERT_NE(v, 0) << "not a corrupted payload: " << i.what;
+      else ASSERT_EQ(v, 0) << "not a valid payload: " << i.what;
       writers[i.topic]->write(i.key, ++seq, wallNs(), wallNs(), i.payload);
-      ++(list == &bad ? injected : misplaced)[i.topic];
+      ++(list == &wrong ? misplaced : v < 0 ? injected : elements)[i.topic];
       std::this_thread::sleep_for(30ms);  // keep-last writers: do not replace what is not yet delivered
     }
   const Nanos burst_to = wallNs();
-  std::printf("burst: %zu corrupted and %zu lying messages in %.2f s\n", bad.size(), wrong.size(),
+  std::printf("burst: %zu corrupted (%zu with one bad element) and %zu lying messages in %.2f s\n", bad.size(),
+              static_cast<std::size_t>(elements[bus::Topic::Tracks2D] + elements[bus::Topic::Targets3D]), wrong.size(),
               toSeconds(burst_to - burst_from));
   for (auto& [t, w] : writers) w->flush(2000ms);
 
@@ -507,6 +516,21 @@ TEST(Faults, CorruptedMessagesThenTrackerRestart) {
   const long at_fusion = malformedAt("fusion", "panoptes/tracks2d");
   const long at_alarm = malformedAt("alarm", "panoptes/targets3d");
   const long other_trackers = malformedAt("tracker-cam3", "panoptes/frames");
+  auto droppedAt = [&](const std::string& node, const std::string& topic) -> long {
+    const msg::NodeStatus* s = statusBefore(run, node, kill_ns);
+    const msg::TopicCounters* c = s ? e2e::counters(*s, topic, "sub") : nullptr;
+    return c ? static_cast<long>(c->elements_dropped()) : -1;
+  };
+  const long fusion_elements = droppedAt("fusion", "panoptes/tracks2d");
+  const long alarm_elements = droppedAt("alarm", "panoptes/targets3d");
+  std::printf("bad elements dropped, the rest of their message taken: fusion tracks %ld of %llu, alarm targets %ld of "
+              "%llu, observer targets %llu\n",
+              fusion_elements, static_cast<unsigned long long>(elements[bus::Topic::Tracks2D]), alarm_elements,
+              static_cast<unsigned long long>(elements[bus::Topic::Targets3D]),
+              static_cast<unsigned long long>(observer.targetStats().elements_dropped));
+  EXPECT_EQ(fusion_elements, static_cast<long>(elements[bus::Topic::Tracks2D]));
+  EXPECT_EQ(alarm_elements, static_cast<long>(elements[bus::Topic::Targets3D]));
+  EXPECT_EQ(observer.targetStats().elements_dropped, elements[bus::Topic::Targets3D]);
   std::printf("malformed counted: tracker-cam1 frames %ld of %llu+%llu, fusion tracks2d %ld of %llu+%llu, alarm targets3d %ld of "
               "%llu, observer targets3d %llu, alarms %llu of %llu, status %llu of %llu; tracker-cam3 frames %ld\n",
               at_tracker, static_cast<unsigned long long>(injected[bus::Topic::Frames]),
@@ -527,7 +551,11 @@ TEST(Faults, CorruptedMessagesThenTrackerRestart) {
   const long want_fusion = static_cast<long>(injected[bus::Topic::Tracks2D] + misplaced[bus::Topic::Tracks2D]);
   const long want_tracker = static_cast<long>(injected[bus::Topic::Frames] + misplaced[bus::Topic::Frames]);
   EXPECT_EQ(at_fusion, want_fusion) << "fusion: malformed tracks2d counted (corrupted and under the wrong key)";
-  EXPECT_EQ(at_alarm, static_cast<long>(injected[bus::Topic::Targets3D])) << "alarm: malformed targets3d counted";
+  // The steps that kept their other targets then meet the alarm node's
+  // step gate: made before the burst, they are older than its last step
+  // by the time they arrive and are refused as behind (counted too).
+  EXPECT_GE(at_alarm, static_cast<long>(injected[bus::Topic::Targets3D])) << "alarm: malformed targets3d counted";
+  EXPECT_LE(at_alarm, static_cast<long>(injected[bus::Topic::Targets3D] + elements[bus::Topic::Targets3D]));
   EXPECT_EQ(observer.targetStats().malformed, injected[bus::Topic::Targets3D]);
   EXPECT_EQ(observer.alarmStats().malformed, injected[bus::Topic::Alarms]);
   EXPECT_EQ(observer.statusStats().malformed, injected[bus::Topic::Status]);

@@ -2,8 +2,8 @@
 // on a received sample (bus::decodePayload): input = a topic selector byte,
 // then the protobuf payload. Properties: a sample that is accepted is
 // accepted again after a serialize/parse round trip (a relay or recorder
-// passing it on does not turn it malformed), and checkPayload says the same
-// of the parsed message as decodePayload did.
+// passing it on does not turn it malformed, nor loses it more elements),
+// and checkPayload takes what decodePayload kept (its bad elements dropped).
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -27,7 +27,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     std::decay_t<decltype(msg)> copy;
     bus::RawSample raw2 = raw;
     raw2.payload = std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(again.data()), again.size());
-    FUZZ_CHECK(bus::decodePayload(raw2, &copy).empty());
+    bus::Dropped dropped;
+    FUZZ_CHECK(bus::decodePayload(raw2, &copy, &dropped).empty());
+    FUZZ_CHECK(dropped.count == 0);  // what was kept has nothing left to drop
   });
   return 0;
 }

@@ -110,6 +110,14 @@ std::string checkAppearance(const msg::Appearance& a) {
   return {};
 }
 
+// One track: "" or why it is bad (it is dropped from its message).
+std::string checkTrack(const msg::Track2D& x) {
+  if (!finite(x.box()) || !std::isfinite(x.score())) return "a non-finite or negative box or score";
+  if (!finite(x.foot()) || !finite(x.velocity()) || !std::isfinite(x.coast_s()) || x.coast_s() < 0)
+    return "a non-finite foot, velocity or coast time";
+  return checkAppearance(x.appearance());
+}
+
 std::string checkTracks(const msg::Tracks2D& t) {
   if (t.camera_id().empty()) return "tracks2d has no camera_id";
   if (auto why = checkIdField("tracks2d camera_id", t.camera_id()); !why.empty()) return why;
@@ -117,13 +125,26 @@ std::string checkTracks(const msg::Tracks2D& t) {
   if (t.width() > kMaxSide || t.height() > kMaxSide) return "tracks2d image size is not plausible";
   if (t.tracks_size() > kMaxTracks)
     return "tracks2d has " + std::to_string(t.tracks_size()) + " tracks (at most " + std::to_string(kMaxTracks) + ")";
-  for (int i = 0; i < t.tracks_size(); ++i) {
-    const auto& x = t.tracks(i);
-    if (!finite(x.box()) || !std::isfinite(x.score()))
-      return "track " + std::to_string(i) + " has a non-finite or negative box or score";
-    if (!finite(x.foot()) || !finite(x.velocity()) || !std::isfinite(x.coast_s()) || x.coast_s() < 0)
-      return "track " + std::to_string(i) + " has a non-finite foot, velocity or coast time";
-    if (auto why = checkAppearance(x.appearance()); !why.empty()) return "track " + std::to_string(i) + ": " + why;
+  for (int i = 0; i < t.tracks_size(); ++i)
+    if (auto why = checkTrack(t.tracks(i)); !why.empty()) return "track " + std::to_string(i) + ": " + why;
+  return {};
+}
+
+// One target: "" or why it is bad (it is dropped from its message).
+std::string checkTarget(const msg::Target3D& x) {
+  if (!finite(x.position()) || !finite(x.velocity())) return "a non-finite position or velocity";
+  if (x.covariance_size() != 0 && x.covariance_size() != 9)
+    return "covariance has " + std::to_string(x.covariance_size()) + " values, not 9";
+  for (double v : x.covariance())
+    if (!std::isfinite(v)) return "covariance is not finite";
+  if (!std::isfinite(x.height_m()) || !std::isfinite(x.residual_px())) return "height or residual is not finite";
+  if (x.cameras_size() > kMaxCamerasPerTarget || x.tracks_size() > kMaxCamerasPerTarget)
+    return "names " + std::to_string(std::max(x.cameras_size(), x.tracks_size())) + " cameras or tracks";
+  for (const auto& c : x.cameras())
+    if (auto why = checkIdField("camera", c); !why.empty()) return why;
+  for (const auto& r : x.tracks()) {
+    if (auto why = checkIdField("track camera", r.camera_id()); !why.empty()) return why;
+    if (!std::isfinite(r.reprojection_error_px())) return "track reprojection error is not finite";
   }
   return {};
 }
@@ -137,26 +158,26 @@ std::string checkTargets(const msg::Targets3D& t) {
     if (auto why = checkIdField("Targets3D camera timing id", c.camera_id()); !why.empty()) return why;
     if (!std::isfinite(c.lag_ms())) return "Targets3D camera timing lag_ms is not finite";
   }
-  for (int i = 0; i < t.targets_size(); ++i) {
-    const auto& x = t.targets(i);
-    const std::string which = "target " + std::to_string(i);
-    if (!finite(x.position()) || !finite(x.velocity())) return which + " has a non-finite position or velocity";
-    if (x.covariance_size() != 0 && x.covariance_size() != 9)
-      return which + " covariance has " + std::to_string(x.covariance_size()) + " values, not 9";
-    for (double v : x.covariance())
-      if (!std::isfinite(v)) return which + " covariance is not finite";
-    if (!std::isfinite(x.height_m()) || !std::isfinite(x.residual_px()))
-      return which + " height or residual is not finite";
-    if (x.cameras_size() > kMaxCamerasPerTarget || x.tracks_size() > kMaxCamerasPerTarget)
-      return which + " names " + std::to_string(std::max(x.cameras_size(), x.tracks_size())) + " cameras or tracks";
-    for (const auto& c : x.cameras())
-      if (auto why = checkIdField(which + " camera", c); !why.empty()) return why;
-    for (const auto& r : x.tracks()) {
-      if (auto why = checkIdField(which + " track camera", r.camera_id()); !why.empty()) return why;
-      if (!std::isfinite(r.reprojection_error_px())) return which + " track reprojection error is not finite";
-    }
-  }
+  for (int i = 0; i < t.targets_size(); ++i)
+    if (auto why = checkTarget(t.targets(i)); !why.empty()) return "target " + std::to_string(i) + ": " + why;
   return {};
+}
+
+// Removes the elements of `list` that `bad` names, keeping the others in
+// order; returns how many went, the first one's reason in `first`.
+template <class List, class Check>
+int dropBad(List* list, std::string_view what, Check bad, std::string* first) {
+  int kept = 0, dropped = 0;
+  for (int i = 0; i < list->size(); ++i) {
+    if (auto why = bad(list->Get(i)); !why.empty()) {
+      if (dropped++ == 0 && first) *first = std::string(what) + " " + std::to_string(i) + ": " + why;
+      continue;
+    }
+    if (kept != i) list->SwapElements(kept, i);
+    ++kept;
+  }
+  while (list->size() > kept) list->RemoveLast();
+  return dropped;
 }
 
 std::string checkAlarm(const msg::Alarm& a) {
@@ -234,6 +255,15 @@ std::string printable(std::string_view s) {
     }
   }
   return out;
+}
+
+int dropBadElements(google::protobuf::Message* m, std::string* first) {
+  // A count past its bound is an attack on the message, refused whole.
+  if (auto* t = dynamic_cast<msg::Tracks2D*>(m); t && t->tracks_size() <= kMaxTracks)
+    return dropBad(t->mutable_tracks(), "track", checkTrack, first);
+  if (auto* t = dynamic_cast<msg::Targets3D*>(m); t && t->targets_size() <= kMaxTargets)
+    return dropBad(t->mutable_targets(), "target", checkTarget, first);
+  return 0;
 }
 
 std::string checkPayload(const google::protobuf::Message& m) {

@@ -18,6 +18,10 @@ namespace panoptes {
 namespace {
 
 using bus::checkPayload;
+using bus::decodePayload;
+using bus::dropBadElements;
+using bus::Dropped;
+using bus::RawSample;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 msg::Frame grayFrame(std::uint32_t w, std::uint32_t h) {
@@ -235,6 +239,50 @@ TEST(PayloadChecks, TheSameBytesGiveTheSameReason) {
     ASSERT_TRUE(again.ParseFromString(bytes));
     EXPECT_EQ(checkPayload(again), first);
   }
+}
+
+// One bad track or target drops itself, not the whole message: the others
+// are delivered in order, the drop is counted with its reason. A count past
+// its bound still refuses the message whole.
+TEST(PayloadChecks, OneBadElementDropsItselfNotTheMessage) {
+  msg::Tracks2D t;
+  t.set_camera_id("cam1");
+  for (int i = 0; i < 4; ++i) {
+    auto* x = t.add_tracks();
+    x->set_id(static_cast<std::uint64_t>(10 + i));
+    x->mutable_box()->set_w(20);
+    x->mutable_box()->set_h(40);
+  }
+  t.mutable_tracks(1)->set_score(kNaN);
+  t.mutable_tracks(3)->mutable_foot()->set_x(kNaN);
+  ASSERT_NE(checkPayload(t), "") << "checkPayload itself stays strict";
+  const std::string bytes = t.SerializeAsString();
+  RawSample raw;
+  raw.key = "cam1";
+  raw.payload = std::span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size());
+  msg::Tracks2D got;
+  Dropped dropped;
+  EXPECT_EQ(decodePayload(raw, &got, &dropped), "");
+  EXPECT_EQ(dropped.count, 2);
+  EXPECT_EQ(dropped.first, "track 1: a non-finite or negative box or score");
+  ASSERT_EQ(got.tracks_size(), 2);
+  EXPECT_EQ(got.tracks(0).id(), 10u);
+  EXPECT_EQ(got.tracks(1).id(), 12u);
+
+  msg::Targets3D m;
+  m.set_time_ns(1);
+  for (int i = 0; i < 3; ++i) m.add_targets()->set_global_id(static_cast<std::uint64_t>(i + 1));
+  m.mutable_targets(0)->mutable_position()->set_z(kNaN);
+  EXPECT_EQ(dropBadElements(&m), 1);
+  ASSERT_EQ(m.targets_size(), 2);
+  EXPECT_EQ(m.targets(0).global_id(), 2u);
+  EXPECT_EQ(checkPayload(m), "");
+
+  msg::Tracks2D many;  // past the bound: refused whole, nothing dropped
+  many.set_camera_id("cam1");
+  for (int i = 0; i < 1100; ++i) many.add_tracks()->set_score(kNaN);
+  EXPECT_EQ(dropBadElements(&many), 0);
+  EXPECT_NE(checkPayload(many).find("1100 tracks"), std::string::npos);
 }
 
 }  // namespace

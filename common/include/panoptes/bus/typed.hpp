@@ -41,6 +41,12 @@ namespace panoptes::bus {
 // with width, height and encoding, a non-finite coordinate, ...). Returns ""
 // when the message is fine, else what is wrong.
 std::string checkPayload(const google::protobuf::Message& msg);
+// One bad element drops itself, not its message: the tracks of a Tracks2D
+// and the targets of a Targets3D that checkPayload would refuse are
+// removed (the others kept, in order). Returns how many, with the first
+// one's reason in `first` ("track 2: a non-finite foot, ..."). A count
+// past its bound is left for checkPayload to refuse the whole message.
+int dropBadElements(google::protobuf::Message* msg, std::string* first = nullptr);
 
 // An id that came from the bus (a key, a camera, node or alarm id): 1-128
 // characters of A-Z a-z 0-9 _ . : / @ + -, so it cannot forge a log line,
@@ -57,16 +63,26 @@ void reportMalformed(std::string_view topic, std::string_view key, std::uint64_t
 
 std::int64_t wallNs();  // ns since the Unix epoch
 
+// Elements a sample lost to dropBadElements.
+struct Dropped {
+  int count = 0;
+  std::string first;  // the first one's reason
+};
+
 // What a Subscriber makes of a received sample before it is delivered: ""
-// with `msg` parsed from the payload and checked (checkPayload), else why
-// the sample is malformed (a key that is not a plain id, a payload that
-// does not parse as Msg, one that fails its checks). A function of its own
-// so that it is fuzzed without DDS (tests/fuzz).
+// with `msg` parsed from the payload, its bad elements dropped (counted in
+// `dropped`) and checked (checkPayload), else why the sample is malformed
+// (a key that is not a plain id, a payload that does not parse as Msg, one
+// that fails its checks). A function of its own so that it is fuzzed
+// without DDS (tests/fuzz).
 template <class Msg>
-std::string decodePayload(const RawSample& raw, Msg* msg) {
+std::string decodePayload(const RawSample& raw, Msg* msg, Dropped* dropped = nullptr) {
   if (!raw.key.empty() && !plainId(raw.key)) return "the sample's key is not a plain id";
   if (!msg->ParseFromArray(raw.payload.data(), static_cast<int>(raw.payload.size())))
     return std::string("payload does not parse as ") + msg->GetTypeName();
+  std::string first;
+  const int n = dropBadElements(msg, &first);
+  if (dropped) *dropped = {n, std::move(first)};
   return checkPayload(*msg);
 }
 
@@ -99,6 +115,7 @@ struct SubscriberStats {
   std::uint64_t malformed = 0;   // payloads that did not parse or failed checks
   std::uint64_t overflow = 0;    // samples pushed out of a full wait queue (oldest first)
   std::uint64_t restarts = 0;    // a key's sequence went back (publisher restarted)
+  std::uint64_t elements_dropped = 0;  // bad tracks or targets dropped from samples taken (dropBadElements)
 };
 
 // Counts sequence gaps per key and writer (RawSample::writer): what came
@@ -253,7 +270,8 @@ class Subscriber {
     }
     const std::int64_t parse_start = panoptes::steadyNs();
     Sample<Msg> s;
-    std::string why = decodePayload(raw, &s.msg);
+    Dropped dropped;
+    std::string why = decodePayload(raw, &s.msg, &dropped);
     if (why.empty()) {
       std::shared_ptr<const Check> check;
       {
@@ -270,6 +288,13 @@ class Subscriber {
         lock.unlock();
         reportMalformed(spec(topic_).name, raw.key, n, why);
         return;
+      }
+      if (dropped.count > 0) {
+        const auto n = stats_.elements_dropped += static_cast<std::uint64_t>(dropped.count);
+        lock.unlock();
+        reportMalformed(spec(topic_).name, raw.key, n,
+                        "dropped " + std::to_string(dropped.count) + " element(s) and kept the rest; " + dropped.first);
+        lock.lock();
       }
       bool restarted = false;
       stats_.drops += seq_.observe(raw.key, raw.writer, raw.seq, &restarted);
