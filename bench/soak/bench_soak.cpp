@@ -12,13 +12,17 @@
 // time after --warmup, the least-squares slope (KiB per minute, with its
 // 95 % interval), the growth it implies over that time as a ratio of the
 // node's own RSS at the warm-up's end (the baseline, measured in this run),
-// the residual noise (standard deviation around the line), and a verdict:
-// FLAT when the growth is within the noise (at most twice the residual
-// deviation, or 1 % of the baseline, whichever is more), GROWS otherwise.
-// Exits 1 when a node died or stopped reporting, or (--strict) when any
-// node GROWS; 2 on bad flags.
+// the residual noise (standard deviation around the line), the same growth
+// over the last half of that time alone, and a verdict: FLAT when the
+// growth is within the noise (at most twice the residual deviation, or 1 %
+// of the baseline, whichever is more); PLATEAU when it is not but the last
+// half's is (a high-water mark reached late: the tracker keeps freed heap
+// for speed, so its RSS is its peak working set); GROWS otherwise (a leak
+// grows in both halves). Exits 1 when a node died or stopped reporting, or
+// (--strict) when any node GROWS; 2 on bad flags.
 //
 //   bench_soak [--seconds S] [--warmup S] [--every S] [--scenario FILE] [--out DIR] [--strict]
+//   bench_soak --analyze DIR [--warmup S]   (the table again from a kept run)
 //
 // The documented run is one hour (bench/README.md); CI runs 90 s to keep
 // the bench working (too short to judge a slope).
@@ -94,6 +98,81 @@ std::string slurp(const fs::path& p) {
 
 double mib(double bytes) { return bytes / (1024.0 * 1024.0); }
 
+struct Table {
+  bool grows = false;
+  std::string failure;
+};
+
+// The verdict table over the points at or after `from` (seconds of the run).
+Table printTable(const std::map<std::string, std::vector<Point>>& rss, const std::vector<std::string>& ids, double from) {
+  std::printf("%-14s %9s %9s %16s %12s %9s %14s %8s  %s\n", "node", "base MiB", "end MiB", "slope KiB/min", "growth/base",
+              "noise KiB", "last half/base", "samples", "verdict");
+  Table out;
+  for (const auto& id : ids) {
+    std::vector<Point> after;
+    const auto it = rss.find(id);
+    if (it != rss.end())
+      for (const auto& p : it->second)
+        if (p.t_s >= from) after.push_back(p);
+    if (after.size() < 10) {
+      std::printf("%-14s %9s %9s %16s %12s %9s %14s %8zu  %s\n", id.c_str(), "-", "-", "-", "-", "-", "-", after.size(),
+                  "too few samples");
+      if (out.failure.empty()) out.failure = id + ": fewer than 10 status reports after the warm-up";
+      continue;
+    }
+    const Fit f = fitLine(after);
+    const double span_s = after.back().t_s - after.front().t_s;
+    const double base = after.front().rss;
+    const double growth = f.slope * span_s;
+    const double noise = std::max(2 * f.residual_sd, 0.01 * base);
+    const bool flat = std::abs(growth) <= noise;
+    // The last half on its own.
+    const std::vector<Point> late(after.begin() + static_cast<std::ptrdiff_t>(after.size() / 2), after.end());
+    const Fit g = fitLine(late);
+    const double late_growth = g.slope * (late.back().t_s - late.front().t_s);
+    const bool late_flat = std::abs(late_growth) <= std::max(2 * g.residual_sd, 0.01 * base);
+    const char* verdict = flat ? "FLAT" : late_flat ? "PLATEAU" : "GROWS";
+    out.grows = out.grows || (!flat && !late_flat);
+    char slope[48];
+    std::snprintf(slope, sizeof slope, "%.1f +- %.1f", f.slope * 60 / 1024, 1.96 * f.slope_se * 60 / 1024);
+    std::printf("%-14s %9.1f %9.1f %16s %+12.4f %9.0f %+14.4f %8zu  %s\n", id.c_str(), mib(base), mib(after.back().rss),
+                slope, growth / base, f.residual_sd / 1024, late_growth / base, after.size(), verdict);
+  }
+  return out;
+}
+
+// --analyze: the table again from a kept run's rss.csv (another warm-up).
+int analyze(const fs::path& csv_path, double warmup) {
+  std::ifstream csv(csv_path);
+  if (!csv) {
+    std::cerr << "bench_soak: cannot read " << csv_path.string() << "\n";
+    return 2;
+  }
+  std::map<std::string, std::vector<Point>> rss;
+  std::string line;
+  std::getline(csv, line);  // header
+  for (int n = 2; std::getline(csv, line); ++n) {
+    std::stringstream ss(line);
+    std::string id, t, b;
+    if (!std::getline(ss, id, ',') || !std::getline(ss, t, ',') || !std::getline(ss, b)) {
+      std::cerr << "bench_soak: " << csv_path.string() << ":" << n << ": not 'node,t_s,rss_bytes'\n";
+      return 2;
+    }
+    try {
+      rss[id].push_back({std::stod(t), std::stod(b)});
+    } catch (const std::exception&) {
+      std::cerr << "bench_soak: " << csv_path.string() << ":" << n << ": not numbers: " << line << "\n";
+      return 2;
+    }
+  }
+  std::vector<std::string> ids;
+  for (const auto& [id, p] : rss) ids.push_back(id);
+  std::printf("bench_soak: %s, %zu nodes, slope after %.0f s of warm-up\n\n", csv_path.string().c_str(), ids.size(), warmup);
+  const Table t = printTable(rss, ids, kStartInS + warmup);
+  if (!t.failure.empty()) std::printf("FAIL: %s\n", t.failure.c_str());
+  return t.failure.empty() ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -103,6 +182,7 @@ int main(int argc, char** argv) {
       .option("every", "S", "print every node's RSS this often (default: a twelfth of the run)")
       .option("scenario", "FILE", "a scenario file, looped (default: the built-in standard scenario)")
       .option("out", "DIR", "run folder to keep, with each node's log and rss.csv (default: a temporary one, removed)")
+      .option("analyze", "DIR", "print the table again from a kept run folder's rss.csv (with --warmup), run nothing")
       .flag("strict", "exit 1 when a node's memory grows beyond the noise");
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
     case Flags::Outcome::Help: return 0;
@@ -123,6 +203,7 @@ int main(int argc, char** argv) {
     }
     warmup = *w;
   }
+  if (flags.isSet("analyze")) return analyze(fs::path(flags.get("analyze")) / "rss.csv", warmup);
   double every = *seconds / 12;
   if (flags.isSet("every")) {
     const auto e = flags.getDouble("every", std::cerr);
@@ -274,32 +355,9 @@ int main(int argc, char** argv) {
   }
   std::printf("\nchurn: %zu target ids, %zu alarms (%ld alarm messages), %ld Targets3D steps\n\n", target_ids.size(),
               alarm_ids.size(), alarm_messages, steps);
-  std::printf("%-14s %9s %9s %16s %12s %9s %8s  %s\n", "node", "base MiB", "end MiB", "slope KiB/min", "growth/base",
-              "noise KiB", "samples", "verdict");
-  bool grows = false;
-  const double from = kStartInS + warmup;
-  for (const auto& id : ids) {
-    std::vector<Point> after;
-    for (const auto& p : rss[id])
-      if (p.t_s >= from) after.push_back(p);
-    if (after.size() < 10) {
-      std::printf("%-14s %9s %9s %16s %12s %9s %8zu  %s\n", id.c_str(), "-", "-", "-", "-", "-", after.size(),
-                  "too few samples");
-      if (failure.empty()) failure = id + ": fewer than 10 status reports after the warm-up";
-      continue;
-    }
-    const Fit f = fitLine(after);
-    const double span_s = after.back().t_s - after.front().t_s;
-    const double base = after.front().rss;
-    const double growth = f.slope * span_s;
-    const double noise = std::max(2 * f.residual_sd, 0.01 * base);
-    const bool flat = std::abs(growth) <= noise;
-    grows = grows || !flat;
-    char slope[48];
-    std::snprintf(slope, sizeof slope, "%.1f +- %.1f", f.slope * 60 / 1024, 1.96 * f.slope_se * 60 / 1024);
-    std::printf("%-14s %9.1f %9.1f %16s %+12.4f %9.0f %8zu  %s\n", id.c_str(), mib(base), mib(after.back().rss), slope,
-                growth / base, f.residual_sd / 1024, after.size(), flat ? "FLAT" : "GROWS");
-  }
+  const Table table = printTable(rss, ids, kStartInS + warmup);
+  if (failure.empty()) failure = table.failure;
+  const bool grows = table.grows;
   for (const auto& id : unclean) std::printf("note: %s did not stop cleanly within 10 s of SIGTERM\n", id.c_str());
   if (!failure.empty()) {
     std::printf("FAIL: %s\n", failure.c_str());
