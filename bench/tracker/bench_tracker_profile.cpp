@@ -160,8 +160,12 @@ int main(int argc, char** argv) {
 
   const std::string dir = std::filesystem::temp_directory_path() / ("bench-tracker-profile-" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
+  // The node's site says how the camera sends its frames: the node takes
+  // only frames of that encoding.
+  config::Site node_site = site;
+  node_site.mutable_cameras(0)->set_encoding(o->encoding == msg::JPEG ? config::FRAME_JPEG : config::FRAME_BGR8);
   std::string text;
-  google::protobuf::TextFormat::PrintToString(site, &text);
+  google::protobuf::TextFormat::PrintToString(node_site, &text);
   std::ofstream(dir + "/site.pbtxt") << text;
 
   const std::string partition = "bench-tracker-profile-" + std::to_string(getpid());
