@@ -8,7 +8,7 @@
 //   BrokerDown: the broker stopped for 30 s from 11 s, then started again;
 //   WebhookDown: the webhook receiver down for 30 s, then back;
 //   OutboxDiskFull: the outboxes' disk (a 4 MiB tmpfs the test mounts, as
-//     root) filled for 10 s, then freed.
+//     root) filled for 10 s from scenario 7 s, then freed.
 //
 // Must hold in each: every alarm message (idempotency key) that any
 // receiver or the bus saw reaches every receiver, but for OutboxDiskFull
@@ -250,7 +250,9 @@ TEST_P(FaultMatrix, EveryAlarmReachesEveryReceiver) {
   // after the first tripwire crossing and with two zone alarms active, so
   // that a killed alarm node has alarms to restore and a killed fusion
   // takes targets with alarms away.
-  const Nanos fault_at = std::max(wallNs() + 4 * kNsPerSecond, start + 11 * kNsPerSecond);
+  // The full disk instead from scenario 7 s, over the first crossing and
+  // zone entries (7.9-9.3 s): alarms must be raised while it is full.
+  const Nanos fault_at = std::max(wallNs() + 4 * kNsPerSecond, start + (disk ? 7 : 11) * kNsPerSecond);
   ASSERT_TRUE(runUntil(fault_at));
   Nanos fault_end = fault_at;
   std::string killed;
@@ -317,6 +319,7 @@ TEST_P(FaultMatrix, EveryAlarmReachesEveryReceiver) {
     std::printf("fault matrix %s: %zu messages missing somewhere, %.0f drops counted by the sinks\n", c.name,
                 excused.size(), dropped);
     EXPECT_GE(dropped, static_cast<double>(excused.empty() ? 0 : 1)) << "a loss that no counter shows";
+    EXPECT_GT(dropped, 0) << "nothing was refused while the disk was full: the run tested nothing";
     // Every excused message was raised while the disk was full (the alarm's
     // time within the fault, 1 s of margin for the step in flight).
     std::map<std::string, Nanos> time_of;
