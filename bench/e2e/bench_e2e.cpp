@@ -41,10 +41,13 @@
 #include "panoptes/common/time.hpp"
 #include "panoptes/frame.pb.h"
 #include "panoptes/sim/world.hpp"
+#include "support/files.hpp"
 #include "support/process.hpp"
+#include "support/site_text.hpp"
 
 using namespace panoptes;
 namespace fs = std::filesystem;
+using testing::slurp;
 using google::protobuf::Struct;
 using google::protobuf::Value;
 
@@ -114,13 +117,6 @@ std::vector<double> frameHop(int frames) {
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   std::lock_guard lock(mutex);
   return ms;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 const Value* at(const Struct& s, const std::string& path) {
@@ -253,10 +249,7 @@ int main(int argc, char** argv) {
     const config::Site& a = scenario->site();
     std::ofstream(site, std::ios::app)
         << "\n# bench_e2e: every target in the area raises an alarm, updated each second.\n"
-        << "zones { id: \"bench_all\" name: \"whole area\" points { x: " << a.area_min_x() - 1 << " y: " << a.area_min_y() - 1
-        << " } points { x: " << a.area_max_x() + 1 << " y: " << a.area_min_y() - 1 << " } points { x: " << a.area_max_x() + 1
-        << " y: " << a.area_max_y() + 1 << " } points { x: " << a.area_min_x() - 1 << " y: " << a.area_max_y() + 1 << " } }\n"
-           "rules { id: \"r_bench_all\" kind: RULE_ZONE_INTRUSION zone: \"bench_all\" }\n";
+        << testing::wholeAreaRule(a, "bench_all");
   }
   const std::string run_dir = (dir / "run").string();
   const double run_s = kStartInS + *seconds + 1;  // start delay, scenario, the last steps

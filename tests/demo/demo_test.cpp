@@ -23,12 +23,14 @@
 
 #include "panoptes/common/recording.hpp"
 #include "support/bus_fixture.hpp"
+#include "support/files.hpp"
 #include "support/process.hpp"
 
 namespace panoptes {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::slurp;
 using namespace std::chrono_literals;
 using google::protobuf::Struct;
 using google::protobuf::Value;
@@ -40,13 +42,6 @@ std::string freshDir(const std::string& name) {
   fs::remove_all(d);
   fs::create_directories(d);
   return d.string();
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 // Processes other than `except` whose command line mentions `needle` (every

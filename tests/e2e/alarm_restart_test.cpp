@@ -20,6 +20,7 @@
 #include "panoptes/status.pb.h"
 #include "panoptes/targets3d.pb.h"
 #include "support/bus_fixture.hpp"
+#include "support/files.hpp"
 #include "support/process.hpp"
 #include "support/temp_dir.hpp"
 
@@ -28,6 +29,7 @@ namespace {
 
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
+using testing::slurp;
 
 struct VendorCase {
   bus::Vendor node;
@@ -61,13 +63,6 @@ std::vector<msg::Alarm> readJsonl(const fs::path& p) {
     if (google::protobuf::util::JsonStringToMessage(line, &a).ok()) out.push_back(std::move(a));
   }
   return out;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::ostringstream b;
-  b << in.rdbuf();
-  return b.str();
 }
 
 class AlarmNodeRestart : public ::testing::TestWithParam<VendorCase> {};

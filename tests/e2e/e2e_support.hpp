@@ -13,6 +13,7 @@
 #include <mutex>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -244,6 +245,20 @@ class Pipeline {
 // Scenario seconds of a capture time.
 inline double scenarioSeconds(Nanos t, Nanos start) { return toSeconds(t - start); }
 
+// Sleeps until wall time `t`, checking every 100 ms that every node but
+// `down` is running; false (and a test failure) if one died.
+inline bool runUntil(Pipeline& p, Nanos t, const std::vector<std::string>& down = {}) {
+  while (wallNs() < t) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(std::clamp<Nanos>((t - wallNs()) / kNsPerMs, 1, 100)));
+    const auto dead = p.dead(down);
+    if (!dead.empty()) {
+      ADD_FAILURE() << dead.front() << " died; logs in " << p.dir();
+      return false;
+    }
+  }
+  return true;
+}
+
 // The walkers inside the area at scenario time `t_s` (nearest frame).
 inline std::vector<sim::WalkerState> walkersAt(const sim::World& world, double t_s) {
   const int frame = static_cast<int>(std::lround(t_s * world.fps()));
@@ -347,6 +362,28 @@ inline const msg::TopicCounters* counters(const msg::NodeStatus& s, const std::s
 inline double metric(const msg::NodeStatus& s, const std::string& name, double fallback = -1) {
   const auto it = s.metrics().find(name);
   return it == s.metrics().end() ? fallback : it->second;
+}
+
+// The standard scenario's end checks, as every e2e run of it makes them:
+// the 3-D accuracy of [from_s, window_s + 1) and the expected alarms of the
+// window. Measured on a loaded 2-core machine (CI and a run beside a
+// build): RMSE 0.12-0.14 m, recall 0.99, MODA 0.91-0.99. The thresholds
+// leave room for load; they catch a broken stage (no targets, wrong
+// calibration, vendors not talking, a flood of false targets). At most one
+// expected alarm may be missed (tracker output is not ground truth).
+inline AlarmMatch expectStandardRun(const char* label, const Observed& run, const sim::World& world, Nanos start,
+                                    double from_s, double window_s) {
+  const eval::Accuracy acc = accuracy(run.targets, world, start, from_s, window_s + 1);
+  EXPECT_GT(acc.steps, static_cast<long>((window_s - from_s) * 10)) << "Targets3D steps received: fusion below 10 Hz";
+  print((std::string(label) + " 3-D").c_str(), acc);
+  EXPECT_LT(acc.rmse_m, 0.25);
+  EXPECT_GT(acc.recall, 0.85);
+  EXPECT_GT(acc.moda, 0.60);
+  AlarmMatch alarms = matchAlarms(world, run.alarms, start, window_s, from_s);
+  print((std::string(label) + " alarms").c_str(), alarms);
+  EXPECT_GT(alarms.expected, 0);
+  EXPECT_GE(alarms.found, alarms.expected - 1) << "at most one expected alarm may be missed";
+  return alarms;
 }
 
 }  // namespace panoptes::e2e

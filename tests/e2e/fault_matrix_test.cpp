@@ -234,17 +234,7 @@ TEST_P(FaultMatrix, EveryAlarmReachesEveryReceiver) {
   const double up_s = e2e::scenarioSeconds(wallNs(), start);
   const double from_s = std::max(2.0, up_s + 2.0);
   ASSERT_LT(up_s, 12.0) << "the nodes took too long to start (machine overloaded?)";
-  auto runUntil = [&](Nanos t, const std::vector<std::string>& down = {}) {
-    while (wallNs() < t) {
-      std::this_thread::sleep_for(100ms);
-      const auto dead = pipeline.dead(down);
-      if (!dead.empty()) {
-        ADD_FAILURE() << dead.front() << " died; logs in " << dir;
-        return false;
-      }
-    }
-    return true;
-  };
+  auto runUntil = [&](Nanos t, const std::vector<std::string>& down = {}) { return e2e::runUntil(pipeline, t, down); };
 
   // The fault at scenario 11 s (or 4 s after the pipeline is up, if later):
   // after the first tripwire crossing and with two zone alarms active, so

@@ -404,19 +404,7 @@ RunDir prepare(const std::string& name, const std::string& extra_site = "") {
   return r;
 }
 
-// Sleeps until wall time `t`, checking every 200 ms that every node but
-// `down` is running; false (and a test failure) if one died.
-bool runUntil(e2e::Pipeline& p, Nanos t, const std::vector<std::string>& down = {}) {
-  while (wallNs() < t) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(std::clamp<Nanos>((t - wallNs()) / kNsPerMs, 1, 200)));
-    const auto dead = p.dead(down);
-    if (!dead.empty()) {
-      ADD_FAILURE() << dead.front() << " died; logs in " << p.dir();
-      return false;
-    }
-  }
-  return true;
-}
+using e2e::runUntil;
 
 // ------------------------------------------------------------ run 1
 
@@ -507,19 +495,21 @@ TEST(Faults, CorruptedMessagesThenTrackerRestart) {
   const Observed run = observer.snapshot();
 
   // ---- corrupted messages: counted where they arrive, nothing stops.
-  auto malformedAt = [&](const std::string& node, const std::string& topic) -> long {
+  // A subscription counter of `node`'s last status before the kill (-1 when none).
+  auto counterAt = [&](const std::string& node, const std::string& topic, auto field) -> long {
     const msg::NodeStatus* s = statusBefore(run, node, kill_ns);
     const msg::TopicCounters* c = s ? e2e::counters(*s, topic, "sub") : nullptr;
-    return c ? static_cast<long>(c->malformed()) : -1;
+    return c ? static_cast<long>((c->*field)()) : -1;
+  };
+  auto malformedAt = [&](const std::string& node, const std::string& topic) {
+    return counterAt(node, topic, &msg::TopicCounters::malformed);
   };
   const long at_tracker = malformedAt("tracker-cam1", "panoptes/frames");
   const long at_fusion = malformedAt("fusion", "panoptes/tracks2d");
   const long at_alarm = malformedAt("alarm", "panoptes/targets3d");
   const long other_trackers = malformedAt("tracker-cam3", "panoptes/frames");
-  auto droppedAt = [&](const std::string& node, const std::string& topic) -> long {
-    const msg::NodeStatus* s = statusBefore(run, node, kill_ns);
-    const msg::TopicCounters* c = s ? e2e::counters(*s, topic, "sub") : nullptr;
-    return c ? static_cast<long>(c->elements_dropped()) : -1;
+  auto droppedAt = [&](const std::string& node, const std::string& topic) {
+    return counterAt(node, topic, &msg::TopicCounters::elements_dropped);
   };
   const long fusion_elements = droppedAt("fusion", "panoptes/tracks2d");
   const long alarm_elements = droppedAt("alarm", "panoptes/targets3d");

@@ -36,11 +36,7 @@ TEST(Pipeline, StandardScenarioTracksWalkersIn3DAndRaisesTheExpectedAlarms) {
   std::printf("e2e: pipeline up at scenario %.2f s\n", from_s - 2.0);
   ASSERT_LT(from_s, kScenarioSeconds - 15) << "the nodes took too long to start (machine overloaded?)";
   const Nanos end = start + fromSeconds(kScenarioSeconds);
-  while (wallNs() < end + kNsPerSecond) {
-    std::this_thread::sleep_for(200ms);
-    const auto dead = pipeline.dead();
-    ASSERT_TRUE(dead.empty()) << dead.front() << " died; logs in " << dir;
-  }
+  ASSERT_TRUE(e2e::runUntil(pipeline, end + kNsPerSecond));
   observer.with([&](const e2e::Observed& run) {
     EXPECT_EQ(run.status.size(), 10u) << "nodes seen on the status topic";
     for (const auto& [id, s] : run.status) EXPECT_NE(s.state(), msg::OFFLINE) << id << ": " << s.detail();
@@ -54,27 +50,8 @@ TEST(Pipeline, StandardScenarioTracksWalkersIn3DAndRaisesTheExpectedAlarms) {
   ASSERT_TRUE(world) << error;
   const e2e::Observed run = observer.snapshot();
 
-  const eval::Accuracy acc = e2e::accuracy(run.targets, *world, start, from_s, kScenarioSeconds + 1);
-  ASSERT_GT(acc.steps, static_cast<long>((kScenarioSeconds - from_s) * 10)) << "Targets3D steps received: fusion below 10 Hz";
-  e2e::print("e2e 3-D", acc);
-  // Measured on a loaded 2-core machine (CI and a run beside a build):
-  // RMSE 0.14 m, recall 0.99, MODA 0.91 (before the tracker's hidden
-  // targets coasted and before targets outside the area were left out of
-  // the false positives: RMSE 0.20 m, MODA 0.02-0.68). The thresholds leave
-  // room for load; they catch a broken stage (no targets, wrong
-  // calibration, vendors not talking, a flood of false targets).
-  EXPECT_LT(acc.rmse_m, 0.25);
-  EXPECT_GT(acc.recall, 0.85);
-  EXPECT_GT(acc.moda, 0.60);
-
-  // Alarms: each expected event of the window that names a rule raises an
-  // alarm of that rule within its debounce plus a margin.
-  const e2e::AlarmMatch alarms = e2e::matchAlarms(*world, run.alarms, start, kScenarioSeconds, from_s);
-  e2e::print("e2e alarms", alarms);
+  const e2e::AlarmMatch alarms = e2e::expectStandardRun("e2e", run, *world, start, from_s, kScenarioSeconds);
   std::printf("e2e alarms: %zu alarm messages\n", run.alarms.size());
-  // 5 events with the pipeline up at ~3 s; fewer when it came up late.
-  ASSERT_GT(alarms.expected, 0);
-  EXPECT_GE(alarms.found, alarms.expected - 1) << "at most one expected alarm may be missed (tracker output is not ground truth)";
 
   // The JSON-lines sink wrote the alarms too.
   std::ifstream jsonl(dir + "/alarms.jsonl");

@@ -157,11 +157,7 @@ TEST(RollingUpgrade, EveryNodeKindReadsTheNextReleaseAndIsReadByIt) {
   std::printf("upgrade: pipeline up at scenario %.2f s\n", from_s - 2.0);
   ASSERT_LT(from_s, kScenarioSeconds - 15) << "the nodes took too long to start (machine overloaded?)";
   const Nanos end = start + fromSeconds(kScenarioSeconds);
-  while (wallNs() < end + kNsPerSecond) {
-    std::this_thread::sleep_for(200ms);
-    const auto dead = pipeline.dead();
-    ASSERT_TRUE(dead.empty()) << dead.front() << " died; logs in " << dir;
-  }
+  ASSERT_TRUE(e2e::runUntil(pipeline, end + kNsPerSecond));
   const e2e::Observed run = observer.snapshot();
   const auto unclean = pipeline.stopAll();
   EXPECT_TRUE(unclean.empty()) << unclean.front() << " did not stop cleanly; logs in " << dir;
@@ -196,20 +192,11 @@ TEST(RollingUpgrade, EveryNodeKindReadsTheNextReleaseAndIsReadByIt) {
   std::string error;
   auto world = sim::World::create(sim::standardScenario(), &error);
   ASSERT_TRUE(world) << error;
-  const eval::Accuracy acc = e2e::accuracy(run.targets, *world, start, from_s, kScenarioSeconds + 1);
-  ASSERT_GT(acc.steps, static_cast<long>((kScenarioSeconds - from_s) * 10)) << "Targets3D steps received: fusion below 10 Hz";
-  e2e::print("upgrade 3-D", acc);
-  EXPECT_LT(acc.rmse_m, 0.25);
-  EXPECT_GT(acc.recall, 0.85);
-  EXPECT_GT(acc.moda, 0.60);
-  const e2e::AlarmMatch alarms = e2e::matchAlarms(*world, run.alarms, start, kScenarioSeconds, from_s);
-  e2e::print("upgrade alarms", alarms);
+  const e2e::AlarmMatch alarms = e2e::expectStandardRun("upgrade", run, *world, start, from_s, kScenarioSeconds);
   for (int i : alarms.report.false_alarms) {
     const auto& a = run.alarms[static_cast<std::size_t>(i)].msg;
     std::printf("  other: %s (%s) %s\n", a.rule_id().c_str(), msg::AlarmState_Name(a.state()).c_str(), a.message().c_str());
   }
-  ASSERT_GT(alarms.expected, 0);
-  EXPECT_GE(alarms.found, alarms.expected - 1);
 }
 
 }  // namespace

@@ -13,14 +13,10 @@
 #include <thread>
 #include <vector>
 
+#include "support/files.hpp"
 #include "support/process.hpp"
 
 namespace panoptes::testing {
-
-inline std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
 
 class RtspServer {
  public:

@@ -32,6 +32,7 @@
 #include <sstream>
 #include <thread>
 
+#include "support/files.hpp"
 #include "support/sink_receivers.hpp"
 #include "support/temp_dir.hpp"
 #include "panoptes/alarm/sinks.hpp"
@@ -47,6 +48,7 @@ using testing::freePort;
 using testing::kMosquitto;
 using Subscriber = testing::MqttSubscriber;
 namespace fs = std::filesystem;
+using testing::slurp;
 using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
 
@@ -72,13 +74,6 @@ msg::Alarm alarm(const std::string& id, const std::string& rule = "r1") {
 struct TempDir : testing::TempDir {
   TempDir() : testing::TempDir("panoptes_sink_test") {}
 };
-
-std::string readAll(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 // A data folder for the outboxes of sinks made without one, kept until the
 // test program ends.
@@ -241,7 +236,7 @@ TEST(SinkLog, AWriterThatThrowsCountsAsFailed) {
 // fails the test.
 std::vector<msg::Alarm> alarmsIn(const fs::path& file) {
   std::vector<msg::Alarm> out;
-  std::istringstream lines(readAll(file));
+  std::istringstream lines(slurp(file));
   for (std::string line; std::getline(lines, line);) {
     msg::Alarm back;
     EXPECT_TRUE(google::protobuf::util::JsonStringToMessage(line, &back).ok()) << "not a whole alarm: " << line;
@@ -281,8 +276,8 @@ TEST(SinkJsonl, StartsANewFileWhenTheOldOneIsRotatedAway) {
   fs::rename(file, dir.path / "alarms.jsonl.1");
   set->publish(alarm("second"));
   ASSERT_TRUE(set->waitIdle(milliseconds(2000)));
-  EXPECT_NE(readAll(dir.path / "alarms.jsonl.1").find("\"first\""), std::string::npos);
-  const std::string fresh = readAll(file);
+  EXPECT_NE(slurp(dir.path / "alarms.jsonl.1").find("\"first\""), std::string::npos);
+  const std::string fresh = slurp(file);
   EXPECT_EQ(fresh.find("\"first\""), std::string::npos);
   EXPECT_NE(fresh.find("\"second\""), std::string::npos);
 }
@@ -369,7 +364,7 @@ TEST(SinkSet, RuleFilterSendsOnlyTheListedRules) {
   ASSERT_TRUE(set->waitIdle(milliseconds(2000)));
   EXPECT_EQ(set->counters()[0].sent, 2u);
   EXPECT_EQ(set->counters()[0].dropped, 0u);
-  const std::string content = readAll(dir.path / "a.jsonl");
+  const std::string content = slurp(dir.path / "a.jsonl");
   EXPECT_EQ(content.find("\"rule_id\":\"r1\""), std::string::npos);
   EXPECT_NE(content.find("\"rule_id\":\"r3\""), std::string::npos);
 }
@@ -512,7 +507,7 @@ TEST(SinkCommand, TheHookGetsTheAlarmJsonOnItsInput) {
   ASSERT_EQ(c.size(), 1u);
   msg::Alarm expected = alarm("r1/t7/1");
   expected.set_idempotency_key("r1/t7/1/RAISED");
-  EXPECT_EQ(readAll(out), alarmJson(expected));
+  EXPECT_EQ(slurp(out), alarmJson(expected));
   EXPECT_EQ(c[0].sent, 1u);
 }
 
@@ -548,7 +543,7 @@ TEST(SinkCommand, AHangingHookIsKilledAtTheTimeoutAndTriedAgain) {
   EXPECT_GE(took, 0.5);
   EXPECT_LT(took, 2.0);  // the timeout plus process start and kill on a busy machine
   EXPECT_EQ(set->counters()[0].failed, 0u);
-  const pid_t sleeper = static_cast<pid_t>(std::stol(readAll(pidfile)));
+  const pid_t sleeper = static_cast<pid_t>(std::stol(slurp(pidfile)));
   EXPECT_TRUE(eventually([&] { return processGone(sleeper); }, 1000))
       << "sleep " << sleeper << " outlived the hook's timeout";
 }
@@ -596,7 +591,7 @@ TEST(SinkMqtt, PublishesEachAlarmOnItsRuleTopic) {
   TempDir dir;
   const int port = freePort();
   Broker broker(dir.path, port);
-  ASSERT_TRUE(broker.waitListening()) << readAll(dir.path / "mosquitto.log");
+  ASSERT_TRUE(broker.waitListening()) << slurp(dir.path / "mosquitto.log");
   Subscriber sub(port, "site/alarms/#");
   ASSERT_TRUE(sub.waitSubscribed());
   auto set = sinks("sinks { mqtt { port: " + std::to_string(port) +
@@ -758,7 +753,7 @@ TEST(SinkOutage, EveryAlarmReachesMqttAcrossABrokerRestart) {
     for (const auto& a : sub.alarmsFor("site/alarms/", ids, 0)) cleared += a.state() == msg::CLEARED;
   }
   expectAllInOrder(sub.alarmsFor("site/alarms/", ids, 0), "mqtt");
-  if (HasFailure()) std::printf("mosquitto.log:\n%s\n", readAll(dir.path / "mosquitto.log").c_str());
+  if (HasFailure()) std::printf("mosquitto.log:\n%s\n", slurp(dir.path / "mosquitto.log").c_str());
   const auto c = set->counters()[0];
   EXPECT_GE(c.sent, 15u);
   EXPECT_EQ(c.failed + c.dropped + c.expired, 0u);

@@ -9,12 +9,14 @@
 #include <sstream>
 
 #include "panoptes/alarm/state_file.hpp"
+#include "support/files.hpp"
 #include "support/temp_dir.hpp"
 
 namespace panoptes::alarm {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::slurp;
 
 msg::Alarm alarm(const std::string& id, msg::AlarmState state, std::uint32_t updates) {
   msg::Alarm a;
@@ -41,12 +43,6 @@ msg::AlarmNodeState twoActive() {
   return s;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream b;
-  b << in.rdbuf();
-  return b.str();
-}
 void put(const fs::path& p, const std::string& bytes) {
   std::ofstream out(p, std::ios::binary | std::ios::trunc);
   out << bytes;
