@@ -1,5 +1,6 @@
 # common/: libraries every node shares.
-#   panoptes_util    time, percentiles, the assignment solver, Expected/Error
+#   panoptes_util    time, percentiles, the assignment solver, Expected/Error,
+#                    the heap trim after a backlog
 #                    (no DDS, no logging; cores may use it)
 #   panoptes_geometry the camera model (intrinsics, distortion, pose, project,
 #                    unproject, rays, ground hits), chessboard calibration,
@@ -14,7 +15,7 @@
 #   panoptes_file_io little-endian integers, CRC-32, write loop, folder fsync
 #   panoptes_recording a camera's recording file and the track overlay
 
-add_library(panoptes_util STATIC src/time.cpp src/assignment.cpp)
+add_library(panoptes_util STATIC src/time.cpp src/assignment.cpp src/heap_trim.cpp)
 target_include_directories(panoptes_util PUBLIC include)
 target_compile_features(panoptes_util PUBLIC cxx_std_20)
 panoptes_warnings(panoptes_util)

@@ -22,11 +22,13 @@
 // (--strict) when any node GROWS; 2 on bad flags.
 //
 //   bench_soak [--seconds S] [--warmup S] [--every S] [--scenario FILE] [--out DIR] [--strict]
+//              [--load-every S] [--load-threads N] [--trim-after S]
 //   bench_soak --analyze DIR [--warmup S]   (the table again from a kept run)
 //
 // The documented run is one hour (bench/README.md); CI runs 90 s to keep
 // the bench working (too short to judge a slope).
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -36,6 +38,7 @@
 #include <mutex>
 #include <set>
 #include <sstream>
+#include <thread>
 #include <vector>
 
 #include "panoptes/alarm.pb.h"
@@ -45,10 +48,13 @@
 #include "panoptes/sim/world.hpp"
 #include "panoptes/status.pb.h"
 #include "panoptes/targets3d.pb.h"
+#include "support/files.hpp"
 #include "support/process.hpp"
+#include "support/site_text.hpp"
 
 using namespace panoptes;
 namespace fs = std::filesystem;
+using testing::slurp;
 
 namespace {
 
@@ -87,13 +93,6 @@ Fit fitLine(const std::vector<Point>& p) {
   f.residual_sd = std::sqrt(sse / dof);
   f.slope_se = f.residual_sd / std::sqrt(stt);
   return f;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 double mib(double bytes) { return bytes / (1024.0 * 1024.0); }
@@ -182,6 +181,11 @@ int main(int argc, char** argv) {
       .option("every", "S", "print every node's RSS this often (default: a twelfth of the run)")
       .option("scenario", "FILE", "a scenario file, looped (default: the built-in standard scenario)")
       .option("out", "DIR", "run folder to keep, with each node's log and rss.csv (default: a temporary one, removed)")
+      .option("load-every", "S",
+              "after the warm-up, every S seconds, load the cores for 20 s with busy threads of the bench's own (a "
+              "host's load peaks: the trackers fall behind and frames queue up)")
+      .option("load-threads", "N", "busy threads of each load peak (default: two per core)")
+      .option("trim-after", "S", "the trackers' --trim-after (0: they keep the heap a backlog took)")
       .option("analyze", "DIR", "print the table again from a kept run folder's rss.csv (with --warmup), run nothing")
       .flag("strict", "exit 1 when a node's memory grows beyond the noise");
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
@@ -213,6 +217,26 @@ int main(int argc, char** argv) {
     }
     every = *e;
   }
+  double load_every = 0;
+  if (flags.isSet("load-every")) {
+    const auto l = flags.getDouble("load-every", std::cerr);
+    if (!l || *l < 30) {
+      std::cerr << "bench_soak: --load-every must be at least 30 (seconds; each load lasts 20)\n";
+      return 2;
+    }
+    load_every = *l;
+  }
+  unsigned load_threads = 2 * std::max(1u, std::thread::hardware_concurrency());
+  if (flags.isSet("load-threads")) {
+    const auto n = flags.getInt("load-threads", std::cerr);
+    if (!n || *n < 1 || *n > 256) {
+      std::cerr << "bench_soak: --load-threads must be within 1..256\n";
+      return 2;
+    }
+    load_threads = static_cast<unsigned>(*n);
+  }
+  std::vector<std::string> tracker_extra;
+  if (flags.isSet("trim-after")) tracker_extra = {"--trim-after", flags.get("trim-after")};
   const std::string scenario_file = flags.get("scenario");
   std::string error;
   auto scenario = sim::scenarioFrom(scenario_file.empty() ? "standard" : scenario_file, &error);
@@ -241,10 +265,7 @@ int main(int argc, char** argv) {
     const config::Site& a = scenario->site();
     std::ofstream(site, std::ios::app)
         << "\n# bench_soak: every target in the area raises an alarm, updated each second, cleared when it leaves.\n"
-        << "zones { id: \"soak_all\" name: \"whole area\" points { x: " << a.area_min_x() - 1 << " y: " << a.area_min_y() - 1
-        << " } points { x: " << a.area_max_x() + 1 << " y: " << a.area_min_y() - 1 << " } points { x: " << a.area_max_x() + 1
-        << " y: " << a.area_max_y() + 1 << " } points { x: " << a.area_min_x() - 1 << " y: " << a.area_max_y() + 1 << " } }\n"
-           "rules { id: \"r_soak_all\" kind: RULE_ZONE_INTRUSION zone: \"soak_all\" }\n";
+        << testing::wholeAreaRule(a, "soak_all");
   }
 
   // A listener (Fast DDS) on the bus before the nodes start: their status (RSS), the
@@ -301,7 +322,9 @@ int main(int argc, char** argv) {
   start("fusion", "fusion_node", "fastdds", {"--node-id", "fusion"});
   start("alarm", "alarm_node", "fastdds", {"--node-id", "alarm"});
   for (const auto& cam : cameras) {
-    start("tracker-" + cam, "tracker_node", "fastdds", {"--camera", cam, "--node-id", "tracker-" + cam});
+    std::vector<std::string> tracker_args = {"--camera", cam, "--node-id", "tracker-" + cam};
+    tracker_args.insert(tracker_args.end(), tracker_extra.begin(), tracker_extra.end());
+    start("tracker-" + cam, "tracker_node", "fastdds", tracker_args);
     start("camera-" + cam, "camera_node", "cyclonedds", {"--camera", cam, "--node-id", "camera-" + cam});
   }
   std::printf("bench_soak: %zu processes (%zu cameras looping scenario '%s' of %.0f s; trackers, fusion, alarms and the\n"
@@ -317,9 +340,33 @@ int main(int argc, char** argv) {
   std::string failure;
   const double end_s = kStartInS + *seconds;
   double next_print = kStartInS + every;
+  // --load-every: busy threads (--load-threads), for 20 s each time.
+  std::atomic<bool> loading{false}, quit{false};
+  std::vector<std::thread> burners;
+  if (load_every > 0)
+    for (unsigned i = 0; i < load_threads; ++i)
+      burners.emplace_back([&] {
+        volatile std::uint64_t x = 0;
+        while (!quit) {
+          if (!loading) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            continue;
+          }
+          for (int k = 0; k < 1'000'000; ++k) x = x + static_cast<std::uint64_t>(k);
+        }
+      });
+  double next_load = kStartInS + warmup + load_every, load_until = -1;
+  int loads = 0;
   while (failure.empty()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(250));
     const double now = toSeconds(wallNs() - t0);
+    if (load_every > 0 && now >= next_load && now + 20 < end_s) {
+      loading = true;
+      load_until = now + 20;
+      next_load += load_every;
+      ++loads;
+    }
+    if (loading && now >= load_until) loading = false;
     for (auto& [id, p] : nodes)
       if (!p->running()) failure = id + " died (log: " + (dir / "logs" / (id + ".log")).string() + ")";
     std::lock_guard lock(mutex);
@@ -340,6 +387,9 @@ int main(int argc, char** argv) {
     }
     if (now >= end_s) break;
   }
+  quit = true;
+  for (auto& t : burners) t.join();
+  if (load_every > 0) std::printf("\nload peaks: %d of 20 s each, every %.0f s after the warm-up\n", loads, load_every);
   std::vector<std::string> unclean;
   for (auto& [id, p] : nodes)
     if (p->running()) p->signal(SIGTERM);

@@ -73,6 +73,14 @@ int threadCount(const Flags& flags) {
   return static_cast<int>(*n);
 }
 
+// --trim-after S: 0 = never give the heap back.
+double trimAfterSeconds(const Flags& flags) {
+  std::ostringstream err;
+  auto s = flags.getDouble("trim-after", err);
+  if (!s || !(*s >= 0) || *s > 3600) throw std::runtime_error("--trim-after must be seconds within 0..3600");
+  return *s;
+}
+
 int recordQuality(const Flags& flags) {
   std::ostringstream err;
   auto q = flags.getInt("record-quality", err);
@@ -94,6 +102,10 @@ double motCoastSeconds(const Flags& flags) {
 // (first update 200-340 ms in bench_e2e, 75-120 ms with this; alone 78 ms
 // and 27 ms). 32 MB is glibc's largest mmap threshold; memory the tracker
 // once needed is kept (trim threshold 512 MB).
+// After a backlog (frames waiting in the queue, each one 921,600 bytes
+// raw) that memory would stay as well, and the tracker's RSS would be the
+// high-water mark of its worst burst: run() trims the heap once the queue
+// has stayed short for --trim-after seconds (10) after one (BacklogTrim).
 void keepFreedMemory() {
   if (mallopt(M_MMAP_THRESHOLD, 32 << 20) != 1 || mallopt(M_TRIM_THRESHOLD, 512 << 20) != 1)
     spdlog::warn("mallopt refused the mmap/trim thresholds; the first frames may be slow");
@@ -119,6 +131,10 @@ void addFlags(Flags& flags) {
               "also write coasting tracks' predicted boxes to the --mot file, for up to S seconds after their last measurement",
               "0")
       .option("queue", "N", "frames waiting to be processed; when full the oldest is dropped and counted", "8")
+      .option("trim-after", "S",
+              "after a backlog of frames, give the heap they took back to the system once the queue has stayed short "
+              "for S seconds (0: never; the RSS then stays at the worst burst's)",
+              "10")
       .option("threads", "N", "OpenCV worker threads (0: one per core); a tracker per camera already keeps the cores busy",
               "1");
 }
@@ -148,6 +164,8 @@ TrackerNode::TrackerNode(NodeContext& ctx)
   const int threads = threadCount(ctx.flags);
   cv::setNumThreads(threads == 0 ? -1 : threads);
   keepFreedMemory();
+  trim_after_s_ = trimAfterSeconds(ctx.flags);
+  if (trim_after_s_ > 0) heap_trim_ = BacklogTrim({3, fromSeconds(trim_after_s_)});
   if (const std::string mot = ctx.flags.get("mot"); !mot.empty()) {
     mot_.open(mot);
     if (!mot_) throw std::runtime_error("--mot: cannot write '" + mot + "'");
@@ -187,6 +205,9 @@ void TrackerNode::stop() {
 void TrackerNode::run() {
   while (!stop_) {
     auto frame = frames_.wait(100ms);
+    // Between frames, once a backlog has drained: the heap kept for speed
+    // (keepFreedMemory) gives back what the frames that waited took.
+    if (trim_after_s_ > 0 && heap_trim_.observe(frames_.queued(), steadyNs()) && trimFreedHeap()) ++heap_trims_;
     if (!frame || stop_) continue;
     process(*frame);
   }
@@ -355,6 +376,7 @@ void TrackerNode::fillStatus(msg::NodeStatus& status) {
   m["lost_frames"] = static_cast<double>(fs.drops);
   m["decode_errors"] = static_cast<double>(decode_errors_);
   m["refused_frames"] = static_cast<double>(refused_);
+  m["heap_trims"] = static_cast<double>(heap_trims_.load());
   std::string record_error;
   if (recorder_) {
     const auto r = recorder_->stats();

@@ -13,6 +13,7 @@
 
 #include <opencv2/videoio.hpp>
 
+#include "panoptes/common/heap_trim.hpp"
 #include "panoptes/common/node.hpp"
 #include "panoptes/common/time.hpp"
 #include "panoptes/common/track_overlay.hpp"
@@ -64,6 +65,9 @@ class TrackerNode final : public Node {
   bus::Publisher<msg::Tracks2D> tracks_pub_;
   std::thread thread_;
   std::atomic<bool> stop_{false};
+  double trim_after_s_ = 10;  // --trim-after
+  BacklogTrim heap_trim_;     // the worker's own
+  std::atomic<std::uint64_t> heap_trims_{0};
 
   mutable std::mutex mutex_;  // the figures below, read by the status thread
   RateMeter in_rate_{2.0};

@@ -1,4 +1,5 @@
 # common/ unit tests: config, flags, time, assignment, geometry, frame codec,
+# the heap trim after a backlog,
 # the bus's payload checks, the recording file and track overlay, messages
 # of the next release (schema_upgrade_test) (no DDS).
 add_executable(common_unit_tests
@@ -9,6 +10,7 @@ add_executable(common_unit_tests
   config_test.cpp
   flags_test.cpp
   frame_codec_test.cpp
+  heap_trim_test.cpp
   logging_test.cpp
   payload_checks_test.cpp
   recording_test.cpp

@@ -252,6 +252,11 @@ class Subscriber {
     std::lock_guard lock(mutex_);
     return stats_;
   }
+  // Samples queued for wait()/take() now.
+  std::size_t queued() const {
+    std::lock_guard lock(mutex_);
+    return queue_.size();
+  }
   int matchedWriters() const { return reader_->matchedWriters(); }
   Topic topic() const { return topic_; }
 
@@ -264,22 +269,17 @@ class Subscriber {
   }
 
   void onRaw(const RawSample& raw) {
+    std::shared_ptr<const Check> check;
     {
       std::lock_guard lock(mutex_);
       if (!key_filter_.empty() && raw.key != key_filter_) return;
+      check = check_;
     }
     const std::int64_t parse_start = panoptes::steadyNs();
     Sample<Msg> s;
     Dropped dropped;
     std::string why = decodePayload(raw, &s.msg, &dropped);
-    if (why.empty()) {
-      std::shared_ptr<const Check> check;
-      {
-        std::lock_guard lock(mutex_);
-        check = check_;
-      }
-      if (check && *check) why = (*check)(s.msg);
-    }
+    if (why.empty() && check && *check) why = (*check)(s.msg);
     const std::int64_t parsed_at = panoptes::steadyNs();
     {
       std::unique_lock lock(mutex_);
