@@ -7,13 +7,15 @@
 #   panoptes_alarm_outbox a sink's outbox on disk: CRC'd records in segments, a delivery cursor
 #                         (no DDS, no alarm types)
 #   panoptes_alarm_state  the node's state file: announced active alarms (no DDS)
-#   panoptes_alarm_sinks  log, JSON lines, webhook (libcurl), MQTT (libmosquitto), command hook;
+#   panoptes_alarm_sinks  log, JSON lines, webhook (libcurl; TLS, auth header, HMAC signature),
+#                         MQTT (libmosquitto; TLS, login), command hook (clean environment);
 #                         a worker per sink over its outbox
 #   panoptes_alarm_messages  the node adapter's conversions: Targets3D to the core's targets,
 #                         the core's alarms to msg::Alarm (no DDS; unit-tested)
 #   alarm_node            the executable (node adapter over panoptes_node)
 find_package(PkgConfig REQUIRED)
 find_package(CURL REQUIRED)
+find_package(OpenSSL REQUIRED)
 pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET libmosquitto)
 
 add_library(panoptes_alarm STATIC
@@ -64,7 +66,7 @@ add_library(panoptes_alarm_sinks STATIC
 target_include_directories(panoptes_alarm_sinks PUBLIC include)
 target_link_libraries(panoptes_alarm_sinks
   PUBLIC panoptes_proto panoptes_alarm_outbox Threads::Threads
-  PRIVATE CURL::libcurl PkgConfig::MOSQUITTO)
+  PRIVATE panoptes_config CURL::libcurl PkgConfig::MOSQUITTO OpenSSL::Crypto)
 panoptes_warnings(panoptes_alarm_sinks)
 
 add_library(panoptes_alarm_messages STATIC node/messages.cpp)

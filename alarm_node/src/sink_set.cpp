@@ -467,6 +467,16 @@ std::filesystem::path outboxDir(const config::Sink& s, const std::string& id, co
   return env.data_dir / (dir.empty() ? std::filesystem::path("outbox") / id : dir);
 }
 
+// A file named in a sink's config, as it is to be opened.
+std::string resolve(const SinkEnvironment& env, const std::string& path) {
+  return env.resolve_path ? env.resolve_path(path) : path;
+}
+void resolveFiles(const SinkEnvironment& env, config::TlsClient* tls) {
+  if (!tls->ca_file().empty()) tls->set_ca_file(resolve(env, tls->ca_file()));
+  if (!tls->certificate_file().empty()) tls->set_certificate_file(resolve(env, tls->certificate_file()));
+  if (!tls->key_file().empty()) tls->set_key_file(resolve(env, tls->key_file()));
+}
+
 }  // namespace
 
 SinkSetOrErrors SinkSet::create(const google::protobuf::RepeatedPtrField<config::Sink>& sinks,
@@ -494,21 +504,32 @@ SinkSetOrErrors SinkSet::create(const google::protobuf::RepeatedPtrField<config:
       case config::Sink::kJsonl:
         kind = "jsonl";
         output = makeJsonlOutput(
-            env.resolve_path ? env.resolve_path(s.jsonl().path()) : s.jsonl().path(), &error);
+            resolve(env, s.jsonl().path()), &error);
         break;
-      case config::Sink::kWebhook:
+      case config::Sink::kWebhook: {
         kind = "webhook";
-        output = makeWebhookOutput(s.webhook(), &error);
+        config::WebhookSink webhook = s.webhook();
+        if (webhook.has_tls()) resolveFiles(env, webhook.mutable_tls());
+        if (!webhook.auth_header_file().empty()) webhook.set_auth_header_file(resolve(env, webhook.auth_header_file()));
+        if (!webhook.hmac_secret_file().empty()) webhook.set_hmac_secret_file(resolve(env, webhook.hmac_secret_file()));
+        std::vector<std::string> warnings;
+        output = makeWebhookOutput(webhook, &error, &warnings);
+        for (const auto& w : warnings) result.warnings.push_back(field + ".webhook." + w);
         if (s.webhook().has_retries() || s.webhook().has_backoff_s()) {
           result.warnings.push_back(field + ".webhook: retries and backoff_s are no longer used: the outbox "
                                     "tries again until delivered (outbox.retry_s, outbox.retry_max_s)");
         }
         break;
+      }
       case config::Sink::kMqtt: {
         kind = "mqtt";
         config::MqttSink mqtt = s.mqtt();
         if (mqtt.client_id().empty()) mqtt.set_client_id("panoptes-" + hostName() + "-" + id_or_index);
-        output = makeMqttOutput(mqtt, &error);
+        if (mqtt.has_tls()) resolveFiles(env, mqtt.mutable_tls());
+        if (!mqtt.password_file().empty()) mqtt.set_password_file(resolve(env, mqtt.password_file()));
+        std::vector<std::string> warnings;
+        output = makeMqttOutput(mqtt, &error, &warnings, env.problem);
+        for (const auto& w : warnings) result.warnings.push_back(field + ".mqtt." + w);
         break;
       }
       case config::Sink::kCommand:

@@ -31,18 +31,6 @@ bool isStreamUrl(const std::string& s) { return s.find("://") != std::string::np
 
 }  // namespace
 
-std::string maskCredentials(const std::string& url) {
-  const auto scheme = url.find("://");
-  if (scheme == std::string::npos) return url;
-  const auto start = scheme + 3;
-  const auto end = url.find_first_of("/?#", start);  // the authority ends here
-  const auto at = url.rfind('@', end == std::string::npos ? std::string::npos : end);
-  if (at == std::string::npos || at < start) return url;
-  const auto colon = url.find(':', start);
-  if (colon == std::string::npos || colon > at) return url;  // a user without a password
-  return url.substr(0, colon + 1) + "***" + url.substr(at);
-}
-
 double FreezeDetector::update(const cv::Mat& bgr, std::int64_t now_ns) {
   cv::cvtColor(bgr, grey_, cv::COLOR_BGR2GRAY);
   // Nearest, not area: averaging would hide a live scene's small changes.

@@ -3,6 +3,7 @@
 
 #include <cctype>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 #include <stdexcept>
 #include <system_error>
@@ -192,6 +193,41 @@ std::optional<std::string> readFile(const std::filesystem::path& file, Diagnosti
     return std::nullopt;
   }
   return s.str();
+}
+
+std::optional<std::string> readSecretFile(const std::filesystem::path& file, std::string* error, std::string* warning) {
+  const std::string name = "'" + file.string() + "'";
+  std::error_code ec;
+  const auto st = std::filesystem::status(file, ec);
+  if (ec || !std::filesystem::is_regular_file(st)) {
+    *error = "cannot read " + name + (ec ? ": " + ec.message() : ": not a file");
+    return std::nullopt;
+  }
+  if (std::filesystem::file_size(file, ec) > 4096) {
+    *error = name + " is larger than a secret (4 KiB at most)";
+    return std::nullopt;
+  }
+  std::ifstream in(file, std::ios::binary);
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!in.good() && !in.eof()) {
+    *error = "cannot read " + name;
+    return std::nullopt;
+  }
+  if (!text.empty() && text.back() == '\n') text.pop_back();
+  if (!text.empty() && text.back() == '\r') text.pop_back();
+  if (text.empty()) {
+    *error = name + " is empty";
+    return std::nullopt;
+  }
+  for (const char c : text)
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+      *error = name + " holds more than one line or a control character";
+      return std::nullopt;
+    }
+  using std::filesystem::perms;
+  if ((st.permissions() & (perms::group_read | perms::others_read)) != perms::none)
+    *warning = name + " may be read by other users than its owner (chmod 600 it)";
+  return text;
 }
 
 std::filesystem::path LoadedSite::resolve(const std::string& p) const {

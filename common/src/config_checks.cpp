@@ -10,6 +10,7 @@
 #include <string>
 
 #include "panoptes/common/config.hpp"
+#include "panoptes/common/redact.hpp"
 
 namespace panoptes::config {
 
@@ -259,6 +260,23 @@ void checkConsole(Checker& c, const ConsoleConfig& k) {
     if (k.expected_nodes(i).empty()) c.error(idx("console.expected_nodes", i), "node id is empty");
 }
 
+void checkTlsClient(Checker& c, const std::string& p, const config::TlsClient& tls) {
+  if (tls.certificate_file().empty() != tls.key_file().empty())
+    c.error(p + (tls.certificate_file().empty() ? ".key_file" : ".certificate_file"),
+            "give both certificate_file and key_file, or neither");
+}
+
+// The host of "scheme://[user[:password]@]host[:port]/...", brackets of an
+// IPv6 address taken off.
+std::string urlHost(const std::string& url) {
+  const auto scheme = url.find("://");
+  if (scheme == std::string::npos) return {};
+  std::string authority = url.substr(scheme + 3, url.find_first_of("/?#", scheme + 3) - (scheme + 3));
+  if (const auto at = authority.rfind('@'); at != std::string::npos) authority.erase(0, at + 1);
+  if (!authority.empty() && authority[0] == '[') return authority.substr(1, authority.find(']') - 1);
+  return authority.substr(0, authority.find(':'));
+}
+
 }  // namespace
 
 bool isLoopbackAddress(const std::string& address) {
@@ -400,15 +418,35 @@ void checkSite(const Site& site, const Locations& where, Diagnostics* errors) {
       case Sink::kJsonl:
         if (s.jsonl().path().empty()) c.error(p + ".jsonl.path", "JSON-lines sink needs a path");
         break;
-      case Sink::kWebhook:
-        if (s.webhook().url().rfind("http://", 0) != 0)
-          c.error(p + ".webhook.url", "webhook url must start with http:// (is '" + s.webhook().url() + "')");
-        c.positive(p + ".webhook.timeout_s", s.webhook().timeout_s());
+      case Sink::kWebhook: {
+        const auto& w = s.webhook();
+        const bool https = w.url().rfind("https://", 0) == 0;
+        if (w.url().rfind("http://", 0) != 0 && !https)
+          c.error(p + ".webhook.url", "webhook url must start with http:// or https:// (is '" + maskCredentials(w.url()) + "')");
+        c.positive(p + ".webhook.timeout_s", w.timeout_s());
+        if (w.has_tls() && !https) c.error(p + ".webhook.tls", "TLS settings need an https:// url");
+        checkTlsClient(c, p + ".webhook.tls", w.tls());
+        // A bearer token or a password sent in clear is a password given away.
+        if (!w.auth_header_file().empty() && !https && !isLoopbackAddress(urlHost(w.url())))
+          c.error(p + ".webhook.auth_header_file",
+                  "would be sent in clear to '" + urlHost(w.url()) + "': use an https:// url");
+        if (maskCredentials(w.url()) != w.url())
+          c.error(p + ".webhook.url", "holds a password: put it in auth_header_file instead");
         break;
-      case Sink::kMqtt:
-        if (s.mqtt().port() < 1 || s.mqtt().port() > 65535) c.error(p + ".mqtt.port", "must be within 1..65535");
-        if (s.mqtt().qos() > 2) c.error(p + ".mqtt.qos", "MQTT QoS is 0, 1 or 2");
+      }
+      case Sink::kMqtt: {
+        const auto& m = s.mqtt();
+        if (m.port() < 1 || m.port() > 65535) c.error(p + ".mqtt.port", "must be within 1..65535");
+        if (m.qos() > 2) c.error(p + ".mqtt.qos", "MQTT QoS is 0, 1 or 2");
+        if (m.username().empty() != m.password_file().empty())
+          c.error(p + (m.username().empty() ? ".mqtt.password_file" : ".mqtt.username"),
+                  "give both username and password_file, or neither");
+        checkTlsClient(c, p + ".mqtt.tls", m.tls());
+        if (!m.password_file().empty() && !m.has_tls() && !isLoopbackAddress(m.host()))
+          c.error(p + ".mqtt.password_file",
+                  "would be sent in clear to '" + m.host() + "': set mqtt.tls (the broker's TLS port)");
         break;
+      }
       case Sink::kCommand:
         if (s.command().argv_size() == 0) c.error(p + ".command.argv", "command sink needs a program (argv)");
         c.positive(p + ".command.timeout_s", s.command().timeout_s());

@@ -61,11 +61,12 @@ gtest_discover_tests(upgrade_test PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 
 # pipeline_test.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB_E2E REQUIRED IMPORTED_TARGET cpp-httplib)
+find_package(OpenSSL REQUIRED)
 pkg_check_modules(MOSQUITTO_E2E REQUIRED IMPORTED_TARGET libmosquitto)
 add_executable(fault_matrix_test fault_matrix_test.cpp e2e_support.hpp)
 target_include_directories(fault_matrix_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(fault_matrix_test PRIVATE panoptes_bus panoptes_sim panoptes_eval panoptes_alarm_sinks PkgConfig::HTTPLIB_E2E
-  PkgConfig::MOSQUITTO_E2E GTest::gtest_main)
+  PkgConfig::MOSQUITTO_E2E OpenSSL::SSL OpenSSL::Crypto GTest::gtest_main)
 target_compile_definitions(fault_matrix_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(fault_matrix_test camera_node tracker_node fusion_node alarm_node panoptes_site)
 panoptes_warnings(fault_matrix_test)

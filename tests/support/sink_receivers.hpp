@@ -57,18 +57,33 @@ inline int freePort() {
 
 constexpr const char* kMosquitto = "/usr/sbin/mosquitto";
 
+// A broker's TLS listener and logins (all empty: plain, anonymous).
+struct BrokerSecurity {
+  fs::path ca, certificate, key;  // TLS with this server certificate
+  fs::path password_file;         // mosquitto_passwd's; no anonymous clients
+  bool require_certificate = false;
+};
+
 // A mosquitto broker on 127.0.0.1:port, started and stopped (SIGTERM) by
 // the test. Persistent: it keeps its sessions in `dir` across a restart.
 class Broker {
  public:
-  Broker(const fs::path& dir, int port, bool persistent = false) : port_(port) {
+  Broker(const fs::path& dir, int port, bool persistent = false, const BrokerSecurity& sec = {}) : port_(port) {
     // Started as root, mosquitto runs as its own user: it must be able to
-    // write its database here.
-    if (persistent) fs::permissions(dir, fs::perms::all, fs::perm_options::add);
+    // write its database here (and read its files).
+    if (persistent || !sec.certificate.empty() || !sec.password_file.empty())
+      fs::permissions(dir, fs::perms::all, fs::perm_options::add);
     const fs::path conf = dir / ("mosquitto_" + std::to_string(port) + ".conf");
-    std::ofstream(conf) << "listener " << port << " 127.0.0.1\nallow_anonymous true\n"
-                        << (persistent ? "persistence true\npersistence_location " + dir.string() + "/\n"
-                                       : std::string("persistence false\n"));
+    std::ofstream out(conf);
+    out << "listener " << port << " 127.0.0.1\n"
+        << "allow_anonymous " << (sec.password_file.empty() ? "true" : "false") << "\n"
+        << (persistent ? "persistence true\npersistence_location " + dir.string() + "/\n"
+                       : std::string("persistence false\n"));
+    if (!sec.password_file.empty()) out << "password_file " << sec.password_file.string() << "\n";
+    if (!sec.certificate.empty())
+      out << "cafile " << sec.ca.string() << "\ncertfile " << sec.certificate.string() << "\nkeyfile "
+          << sec.key.string() << "\nrequire_certificate " << (sec.require_certificate ? "true" : "false") << "\n";
+    out.close();
     std::string prog = kMosquitto;
     std::string flag = "-c";
     std::string conf_s = conf.string();
@@ -110,11 +125,21 @@ class Broker {
 // A libmosquitto subscriber that collects (topic, payload). With a client
 // id, a persistent session (QoS 1): across a broker restart it reconnects
 // (libmosquitto's loop thread) and gets what was published meanwhile.
+// A subscriber's TLS and login, for a secured broker (all empty: none).
+struct SubscriberLogin {
+  std::string ca, certificate, key, username, password;
+};
+
 class MqttSubscriber {
  public:
-  MqttSubscriber(int port, const std::string& pattern, const std::string& client_id = "") {
+  MqttSubscriber(int port, const std::string& pattern, const std::string& client_id = "",
+                 const SubscriberLogin& login = {}) {
     mosquitto_lib_init();
     client_ = mosquitto_new(client_id.empty() ? nullptr : client_id.c_str(), client_id.empty(), this);
+    if (!login.username.empty()) mosquitto_username_pw_set(client_, login.username.c_str(), login.password.c_str());
+    if (!login.ca.empty())
+      mosquitto_tls_set(client_, login.ca.c_str(), nullptr, login.certificate.empty() ? nullptr : login.certificate.c_str(),
+                        login.key.empty() ? nullptr : login.key.c_str(), nullptr);
     mosquitto_reconnect_delay_set(client_, 1, 1, false);
     mosquitto_message_callback_set(client_, [](mosquitto*, void* self, const mosquitto_message* m) {
       auto* me = static_cast<MqttSubscriber*>(self);
@@ -184,24 +209,46 @@ class MqttSubscriber {
 };
 
 // An HTTP receiver of webhook POSTs on 127.0.0.1:port (a free one unless
-// given): each request's body and Idempotency-Key header, answered 200.
-// down() stops it (connections are refused); up() brings it back on the
-// same port.
+// given): each request's body and headers, answered 200. down() stops it
+// (connections are refused); up() brings it back on the same port. With a
+// certificate and key, HTTPS (and with a client CA, clients must present
+// a certificate it signed).
 class WebhookReceiver {
  public:
   struct Request {
     std::string body, idempotency_key;
+    std::string authorization, timestamp, signature;
+    bool client_certificate = false;  // the client presented one (HTTPS)
   };
-  explicit WebhookReceiver(int port = 0) : port_(port > 0 ? port : freePort()) {}
+  struct Tls {
+    std::string certificate, key, client_ca;
+  };
+  explicit WebhookReceiver(int port = 0, Tls tls = {}) : port_(port > 0 ? port : freePort()), tls_(std::move(tls)) {}
   ~WebhookReceiver() { down(); }
-  std::string url() const { return "http://127.0.0.1:" + std::to_string(port_) + "/alarms"; }
+  std::string url() const {
+    return (tls_.certificate.empty() ? "http" : "https") + std::string("://127.0.0.1:") + std::to_string(port_) + "/alarms";
+  }
   int port() const { return port_; }
   bool up() {
     if (server_) return true;
-    server_ = std::make_unique<httplib::Server>();
+    if (tls_.certificate.empty()) {
+      server_ = std::make_unique<httplib::Server>();
+    } else {
+      server_ = std::make_unique<httplib::SSLServer>(tls_.certificate.c_str(), tls_.key.c_str(),
+                                                     tls_.client_ca.empty() ? nullptr : tls_.client_ca.c_str());
+      if (!server_->is_valid()) {
+        server_.reset();
+        return false;
+      }
+    }
     server_->Post("/alarms", [this](const httplib::Request& req, httplib::Response& res) {
+      X509* peer = req.ssl ? SSL_get1_peer_certificate(req.ssl) : nullptr;
+      const bool client_certificate = peer != nullptr;
+      X509_free(peer);
       std::lock_guard lock(mutex_);
-      requests_.push_back({req.body, req.get_header_value("Idempotency-Key")});
+      requests_.push_back({req.body, req.get_header_value("Idempotency-Key"), req.get_header_value("Authorization"),
+                           req.get_header_value("X-Panoptes-Timestamp"), req.get_header_value("X-Panoptes-Signature"),
+                           client_certificate});
       res.status = 200;
     });
     // SO_REUSEADDR (httplib's default): the port can be taken again at once.
@@ -226,6 +273,7 @@ class WebhookReceiver {
 
  private:
   int port_;
+  Tls tls_;
   std::unique_ptr<httplib::Server> server_;
   std::thread thread_;
   mutable std::mutex mutex_;

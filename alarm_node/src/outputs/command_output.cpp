@@ -2,7 +2,10 @@
 // standard output to /dev/null; killed (its whole process group) once
 // timeout_s has passed, so a hanging hook costs at most timeout_s.
 // Exit 0: delivered; exit 75 (EX_TEMPFAIL), killed or timed out: tried
-// again; any other exit, or a program that does not start: refused.
+// again; any other exit, or a program that does not start: refused. The
+// hook gets a clean environment (PATH, LANG and the sink's `env`) and none
+// of the node's file descriptors but stderr: no credentials of the node's
+// environment, no DDS or broker socket, no outbox file.
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -10,14 +13,16 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <chrono>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "panoptes/alarm/sinks.hpp"
-
-extern char** environ;
 
 namespace panoptes::alarm {
 namespace {
@@ -28,8 +33,15 @@ class CommandOutput final : public AlarmOutput {
  public:
   explicit CommandOutput(const config::CommandSink& config)
       : argv_(config.argv().begin(), config.argv().end()),
+        env_{"PATH=/usr/local/bin:/usr/bin:/bin", "LANG=C.UTF-8"},
         timeout_(std::chrono::duration_cast<Clock::duration>(
-            std::chrono::duration<double>(config.timeout_s()))) {}
+            std::chrono::duration<double>(config.timeout_s()))) {
+    for (const auto& e : config.env()) {
+      const std::string name = e.substr(0, e.find('=') + 1);
+      std::erase_if(env_, [&](const std::string& x) { return x.rfind(name, 0) == 0; });  // the sink's wins
+      env_.push_back(e);
+    }
+  }
 
   Delivery deliver(const msg::Alarm&, const std::string& json) override {
     const auto deadline = Clock::now() + timeout_;
@@ -57,6 +69,7 @@ class CommandOutput final : public AlarmOutput {
     posix_spawn_file_actions_init(&files);
     posix_spawn_file_actions_adddup2(&files, stdin_fd, STDIN_FILENO);
     posix_spawn_file_actions_addopen(&files, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addclosefrom_np(&files, STDERR_FILENO + 1);  // the node's sockets and files
     posix_spawnattr_t attr;
     posix_spawnattr_init(&attr);
     // Own process group, so a timeout kills the hook's children too; no
@@ -72,7 +85,10 @@ class CommandOutput final : public AlarmOutput {
     posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSIGMASK |
                                         POSIX_SPAWN_SETSIGDEF);
     pid_t pid = 0;
-    const int rc = posix_spawnp(&pid, argv[0], &files, &attr, argv.data(), environ);
+    std::vector<char*> envp;
+    for (std::string& e : env_) envp.push_back(e.data());
+    envp.push_back(nullptr);
+    const int rc = posix_spawnp(&pid, argv[0], &files, &attr, argv.data(), envp.data());
     posix_spawn_file_actions_destroy(&files);
     posix_spawnattr_destroy(&attr);
     return rc == 0 ? pid : -1;
@@ -129,6 +145,7 @@ class CommandOutput final : public AlarmOutput {
   static constexpr int kTempFail = 75;  // EX_TEMPFAIL
 
   std::vector<std::string> argv_;
+  std::vector<std::string> env_;  // NAME=value
   const Clock::duration timeout_;
   std::atomic<bool> cancelled_{false};
 };
@@ -144,6 +161,17 @@ std::unique_ptr<AlarmOutput> makeCommandOutput(const config::CommandSink& config
   if (config.timeout_s() <= 0) {
     *error = "timeout_s: must be > 0";
     return nullptr;
+  }
+  for (int i = 0; i < config.env_size(); ++i) {
+    const std::string& e = config.env(i);
+    const auto eq = e.find('=');
+    bool ok = eq != std::string::npos && eq > 0 && !std::isdigit(static_cast<unsigned char>(e[0]));
+    for (std::size_t k = 0; ok && k < eq; ++k) ok = std::isalnum(static_cast<unsigned char>(e[k])) || e[k] == '_';
+    for (std::size_t k = 0; ok && k < e.size(); ++k) ok = e[k] != '\0' && e[k] != '\n';
+    if (!ok) {
+      *error = "env[" + std::to_string(i) + "]: must be NAME=value (a name of letters, digits and _)";
+      return nullptr;
+    }
   }
   return std::make_unique<CommandOutput>(config);
 }

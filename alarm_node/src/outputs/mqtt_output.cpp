@@ -4,27 +4,32 @@
 // acknowledgement of the message, else it is tried again from the outbox.
 // A persistent session (clean_session false, a fixed client id) and a
 // retained status: "online" once connected, "offline" as the last will
-// and at a clean stop.
+// and at a clean stop. TLS to the broker (its certificate verified, its
+// name against `host`) and a login whose password comes from a file.
 #include <mosquitto.h>
 #include <pthread.h>
 #include <signal.h>
 
 #include <algorithm>
 #include <condition_variable>
+#include <functional>
 #include <mutex>
 #include <set>
 #include <thread>
+#include <vector>
 
 #include "panoptes/alarm/sinks.hpp"
+#include "panoptes/common/config.hpp"
 
 namespace panoptes::alarm {
 namespace {
 
 class MqttOutput final : public AlarmOutput {
  public:
-  MqttOutput(const config::MqttSink& config, mosquitto* client)
+  MqttOutput(const config::MqttSink& config, mosquitto* client, std::function<void(const std::string&)> problem)
       : config_(config),
         client_(client),
+        problem_(std::move(problem)),
         status_topic_(config.status_topic().empty() ? config.topic_prefix() + "/status" : config.status_topic()) {
     mosquitto_user_data_set(client_, this);
     mosquitto_will_set(client_, status_topic_.c_str(), 7, "offline", 1, true);
@@ -140,6 +145,11 @@ class MqttOutput final : public AlarmOutput {
   static void onConnect(mosquitto* client, void* self, int rc) {
     auto* me = static_cast<MqttOutput*>(self);
     if (rc == 0) mosquitto_publish(client, nullptr, me->status_topic_.c_str(), 6, "online", 1, true);
+    // A refusal (bad login, not authorised) once per kind, not per retry.
+    if (rc != 0 && rc != me->refused_ && me->problem_)
+      me->problem_("mqtt " + me->config_.host() + ":" + std::to_string(me->config_.port()) +
+                   ": the broker refused the connection: " + mosquitto_connack_string(rc));
+    me->refused_ = rc;
     std::function<void()> ready;
     {
       std::lock_guard lock(me->mutex_);
@@ -165,6 +175,8 @@ class MqttOutput final : public AlarmOutput {
 
   const config::MqttSink config_;
   mosquitto* client_;
+  const std::function<void(const std::string&)> problem_;
+  int refused_ = 0;  // the network thread's: the last CONNACK refusal told
   const std::string status_topic_;
   std::function<void()> ready_;
   std::mutex mutex_;
@@ -177,7 +189,9 @@ class MqttOutput final : public AlarmOutput {
 
 }  // namespace
 
-std::unique_ptr<AlarmOutput> makeMqttOutput(const config::MqttSink& config, std::string* error) {
+std::unique_ptr<AlarmOutput> makeMqttOutput(const config::MqttSink& config, std::string* error,
+                                            std::vector<std::string>* warnings,
+                                            std::function<void(const std::string&)> problem) {
   if (config.host().empty() || config.port() == 0 || config.port() > 65535) {
     *error = "host and port (1..65535) are required";
     return nullptr;
@@ -189,6 +203,26 @@ std::unique_ptr<AlarmOutput> makeMqttOutput(const config::MqttSink& config, std:
   if (config.timeout_s() <= 0) {
     *error = "timeout_s: must be > 0";
     return nullptr;
+  }
+  if (config.username().empty() != config.password_file().empty()) {
+    *error = config.username().empty() ? "password_file: needs a username" : "username: needs a password_file";
+    return nullptr;
+  }
+  const config::TlsClient& tls = config.tls();
+  if (tls.certificate_file().empty() != tls.key_file().empty()) {
+    *error = "tls: give both certificate_file and key_file, or neither";
+    return nullptr;
+  }
+  std::string password;
+  if (!config.password_file().empty()) {
+    std::string why, warning;
+    auto secret = config::readSecretFile(config.password_file(), &why, &warning);
+    if (!secret) {
+      *error = "password_file: " + why;
+      return nullptr;
+    }
+    if (!warning.empty() && warnings) warnings->push_back("password_file: " + warning);
+    password = std::move(*secret);
   }
   static const int init = mosquitto_lib_init();
   if (init != MOSQ_ERR_SUCCESS) {
@@ -205,7 +239,28 @@ std::unique_ptr<AlarmOutput> makeMqttOutput(const config::MqttSink& config, std:
     *error = "cannot create an MQTT client";
     return nullptr;
   }
-  return std::make_unique<MqttOutput>(config, client);
+  auto fail = [&](std::string why) {
+    mosquitto_destroy(client);
+    *error = std::move(why);
+    return nullptr;
+  };
+  if (!password.empty() &&
+      mosquitto_username_pw_set(client, config.username().c_str(), password.c_str()) != MOSQ_ERR_SUCCESS)
+    return fail("username: cannot be used (not UTF-8?)");
+  if (config.has_tls()) {
+    // Verified against ca_file, else the system's CAs; TLS 1.2 at least.
+    const char* ca_file = tls.ca_file().empty() ? nullptr : tls.ca_file().c_str();
+    const char* ca_path = ca_file ? nullptr : "/etc/ssl/certs";
+    const int rc = mosquitto_tls_set(client, ca_file, ca_path,
+                                     tls.certificate_file().empty() ? nullptr : tls.certificate_file().c_str(),
+                                     tls.key_file().empty() ? nullptr : tls.key_file().c_str(), nullptr);
+    if (rc != MOSQ_ERR_SUCCESS)
+      return fail("tls: cannot use ca_file '" + tls.ca_file() + "', certificate_file '" + tls.certificate_file() +
+                  "' or key_file '" + tls.key_file() + "' (" + mosquitto_strerror(rc) + ")");
+    if (mosquitto_tls_opts_set(client, 1 /* SSL_VERIFY_PEER */, "tlsv1.2", nullptr) != MOSQ_ERR_SUCCESS)
+      return fail("tls: TLS 1.2 is not available");
+  }
+  return std::make_unique<MqttOutput>(config, client, std::move(problem));
 }
 
 }  // namespace panoptes::alarm

@@ -41,9 +41,12 @@ gtest_discover_tests(alarm_outbox_test PROPERTIES LABELS unit)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB_ALARM_TEST REQUIRED IMPORTED_TARGET cpp-httplib)
 pkg_check_modules(MOSQUITTO_TEST REQUIRED IMPORTED_TARGET libmosquitto)
-add_executable(alarm_sinks_test sinks_test.cpp)
+find_package(OpenSSL REQUIRED)
+# sink_security_test: TLS to the webhook and the broker (a PKI made with the
+# openssl command), logins and signatures, the hook's clean environment.
+add_executable(alarm_sinks_test sinks_test.cpp sink_security_test.cpp)
 target_link_libraries(alarm_sinks_test PRIVATE panoptes_alarm_sinks PkgConfig::MOSQUITTO_TEST
-  PkgConfig::HTTPLIB_ALARM_TEST GTest::gtest_main)
+  PkgConfig::HTTPLIB_ALARM_TEST OpenSSL::SSL OpenSSL::Crypto GTest::gtest_main)
 target_include_directories(alarm_sinks_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 panoptes_warnings(alarm_sinks_test)
 gtest_discover_tests(alarm_sinks_test PROPERTIES LABELS unit TIMEOUT 60)

@@ -35,6 +35,7 @@
 #include "support/files.hpp"
 #include "support/sink_receivers.hpp"
 #include "support/temp_dir.hpp"
+#include "sink_test_support.hpp"
 #include "panoptes/alarm/sinks.hpp"
 #include "panoptes/config/site.pb.h"
 
@@ -56,41 +57,10 @@ double secondsSince(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-msg::Alarm alarm(const std::string& id, const std::string& rule = "r1") {
-  msg::Alarm a;
-  a.set_alarm_id(id);
-  a.set_rule_id(rule);
-  a.set_rule_kind("zone_intrusion");
-  a.set_state(msg::RAISED);
-  a.set_severity(msg::WARNING);
-  a.add_target_ids(7);
-  a.set_raised_time_ns(1'765'000'000'000'000'000);
-  a.set_time_ns(1'765'000'000'000'000'000);
-  a.set_message("target 7 in zone 'lobby'");
-  a.mutable_evidence()->add_cameras("cam1");
-  return a;
-}
-
-struct TempDir : testing::TempDir {
-  TempDir() : testing::TempDir("panoptes_sink_test") {}
-};
-
-// A data folder for the outboxes of sinks made without one, kept until the
-// test program ends.
-fs::path scratchDataDir() {
-  static std::vector<std::unique_ptr<TempDir>> dirs;
-  dirs.push_back(std::make_unique<TempDir>());
-  return dirs.back()->path;
-}
-
-std::unique_ptr<SinkSet> sinks(const std::string& text, SinkEnvironment env = {}) {
-  config::Site site;
-  EXPECT_TRUE(google::protobuf::TextFormat::ParseFromString(text, &site)) << text;
-  if (env.data_dir.empty()) env.data_dir = scratchDataDir();
-  auto made = SinkSet::create(site.sinks(), env);
-  for (const auto& e : made.errors) ADD_FAILURE() << e;
-  return std::move(made.sinks);
-}
+using sink_test::alarm;
+using sink_test::scratchDataDir;
+using sink_test::sinks;
+using sink_test::TempDir;
 
 // Builds the sinks, offers them one alarm, waits until they are idle (up to
 // 5 s) and returns every sink's counters.

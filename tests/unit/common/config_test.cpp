@@ -204,6 +204,33 @@ TEST(Config, SinkOutboxSettingsAreChecked) {
               "sinks[2].outbox.dir", 26, "another sink's outbox");
 }
 
+TEST(Config, SinkSecretsAreNeverSentInClearNorWrittenInTheSite) {
+  const std::string sink = "sinks { log {} }";
+  auto with = [&](const std::string& extra) { return replace(kGood, sink, sink + " " + extra); };
+  expectError(with("sinks { webhook { url: \"http://alarms.example:8080/in\" auth_header_file: \"token\" } }"),
+              "sinks[1].webhook.auth_header_file", 24, "sent in clear to 'alarms.example'");
+  expectError(with("sinks { webhook { url: \"https://ops:hunter2@alarms.example/in\" } }"), "sinks[1].webhook.url", 24,
+              "holds a password");
+  expectError(with("sinks { webhook { url: \"ftp://alarms.example/in\" } }"), "sinks[1].webhook.url", 24,
+              "http:// or https://");
+  expectError(with("sinks { webhook { url: \"http://alarms.example/in\" tls { ca_file: \"ca.pem\" } } }"),
+              "sinks[1].webhook.tls", 24, "https://");
+  expectError(with("sinks { mqtt { host: \"broker.example\" username: \"u\" password_file: \"pw\" } }"),
+              "sinks[1].mqtt.password_file", 24, "set mqtt.tls");
+  expectError(with("sinks { mqtt { username: \"u\" } }"), "sinks[1].mqtt.username", 24, "password_file");
+  expectError(with("sinks { mqtt { tls { certificate_file: \"c.pem\" } } }"), "sinks[1].mqtt.tls.certificate_file", 24,
+              "key_file");
+  // What is fine: secrets over TLS, or to a receiver on this host.
+  for (const char* ok :
+       {"sinks { webhook { url: \"https://alarms.example/in\" auth_header_file: \"t\" hmac_secret_file: \"k\" } }",
+        "sinks { webhook { url: \"http://127.0.0.1:8080/in\" auth_header_file: \"t\" } }",
+        "sinks { mqtt { host: \"broker.example\" port: 8883 tls {} username: \"u\" password_file: \"pw\" } }",
+        "sinks { mqtt { username: \"u\" password_file: \"pw\" } }"}) {
+    const LoadResult r = parse(with(std::string(ok)));
+    EXPECT_TRUE(r.ok()) << ok << "\n" << all(r);
+  }
+}
+
 TEST(Config, BadVendor) {
   expectError(replace(kGood, "vendor: \"fastdds\"", "vendor: \"opendds\""), "dds.vendor", 26, "fastdds or cyclonedds");
 }

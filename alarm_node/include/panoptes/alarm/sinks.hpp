@@ -103,7 +103,7 @@ class SinkSet;
 struct SinkSetOrErrors {
   std::unique_ptr<SinkSet> sinks;
   std::vector<std::string> errors;  // "sinks[1].webhook.url: ..."
-  std::vector<std::string> warnings;  // settings that no longer do anything
+  std::vector<std::string> warnings;  // settings that no longer do anything, secret files others may read
   bool ok() const { return sinks != nullptr; }
 };
 
@@ -153,10 +153,20 @@ class SinkSet {
 std::unique_ptr<AlarmOutput> makeLogOutput(
     std::function<void(const msg::Alarm&, const std::string&)> writer);
 std::unique_ptr<AlarmOutput> makeJsonlOutput(const std::string& path, std::string* error);
-std::unique_ptr<AlarmOutput> makeWebhookOutput(const config::WebhookSink& config,
-                                               std::string* error);
-std::unique_ptr<AlarmOutput> makeMqttOutput(const config::MqttSink& config, std::string* error);
+// Paths in `config` as they are to be opened (SinkSet::create resolves
+// them); secrets are read from their files here, and `warnings` told of a
+// secret file others may read.
+std::unique_ptr<AlarmOutput> makeWebhookOutput(const config::WebhookSink& config, std::string* error,
+                                               std::vector<std::string>* warnings = nullptr);
+// `problem`: told when the broker refuses the connection (once per reason).
+std::unique_ptr<AlarmOutput> makeMqttOutput(const config::MqttSink& config, std::string* error,
+                                            std::vector<std::string>* warnings = nullptr,
+                                            std::function<void(const std::string&)> problem = {});
 std::unique_ptr<AlarmOutput> makeCommandOutput(const config::CommandSink& config,
                                                std::string* error);
+
+// The X-Panoptes-Signature of a webhook POST: "sha256=" and the hex
+// HMAC-SHA256, keyed with `secret`, of `timestamp` + "." + `body`.
+std::string webhookSignature(const std::string& secret, const std::string& timestamp, const std::string& body);
 
 }  // namespace panoptes::alarm

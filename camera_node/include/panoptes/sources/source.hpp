@@ -17,6 +17,7 @@
 #include <opencv2/core.hpp>
 
 #include "panoptes/common/config.hpp"
+#include "panoptes/common/redact.hpp"
 #include "panoptes/config/camera.pb.h"
 
 namespace cv {
@@ -146,9 +147,9 @@ class ImageFolderSource final : public FrameSource {
   std::optional<std::int64_t> pace_start_ns_;
 };
 
-// `url` with the password of its user info masked: "rtsp://u:***@host/x".
-// Every message and description of a capture source goes through it.
-std::string maskCredentials(const std::string& url);
+// Every message and description of a capture source shows its url
+// through maskCredentials (panoptes/common/redact.hpp).
+using panoptes::maskCredentials;
 
 // Compares each frame with the one before on a small grey copy: a camera
 // that repeats one picture (a stuck encoder, a frozen stream) is frozen

@@ -106,6 +106,12 @@ LoadedSite loadSiteOrThrow(const std::filesystem::path& file);
 // Reads a whole text file; nullopt (and a diagnostic) when it cannot be read.
 std::optional<std::string> readFile(const std::filesystem::path& file, Diagnostics* errors);
 
+// A secret named in the site (a password, a token, an HMAC key): the one
+// line of `file`, its final newline not part of it. nullopt and `*error`
+// ("cannot read '<file>'", "'<file>' is empty", ...) when it is not such a
+// file; `*warning` set when others than its owner may read it.
+std::optional<std::string> readSecretFile(const std::filesystem::path& file, std::string* error, std::string* warning);
+
 const Camera* findCamera(const Site& site, std::string_view id);
 // The site's tracker defaults with the camera's own settings merged over.
 TrackerConfig trackerFor(const Site& site, const Camera& camera);
