@@ -22,7 +22,7 @@ std::string StepGate::admit(std::int64_t time_ns, std::int64_t now_ns) {
 }
 
 CameraReports::CameraReports(const config::Site& site, double max_clock_ahead_s, double hold_s)
-    : max_ahead_s_(max_clock_ahead_s), hold_ns_(fromSeconds(hold_s)) {
+    : max_ahead_s_(max_clock_ahead_s), holders_(fromSeconds(hold_s)) {
   for (const auto& c : site.cameras()) cameras_.insert(c.id());
 }
 
@@ -47,18 +47,10 @@ bool CameraReports::take(const CameraStatus& s, std::int64_t now_ns, std::string
       refused = refuse("status_ahead", std::move(ahead));
       return false;
     }
-    if (s.writer != 0) {
-      auto [h, fresh] = holders_.try_emplace(s.camera_id, Holder{s.writer, now_ns, false});
-      if (!fresh && h->second.writer != s.writer) {
-        if (!h->second.stopped && now_ns - h->second.last_ns < hold_ns_) {
-          refused = refuse("status_writer", "status for camera '" + s.camera_id +
-                                                "' from another writer than the one that holds it");
-          return false;
-        }
-        h->second = Holder{s.writer, now_ns, false};  // the holder stopped or went silent: a restart
-      }
-      h->second.last_ns = now_ns;
-      h->second.stopped = s.stopping;
+    if (!holders_.admit(s.camera_id, s.writer, now_ns, s.stopping)) {
+      refused = refuse("status_writer", "status for camera '" + s.camera_id +
+                                            "' from another writer than the one that holds it");
+      return false;
     }
     if (!s.running) return false;
     // Frames stopped while the status goes on: not seen. None sent yet

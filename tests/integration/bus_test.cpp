@@ -2,11 +2,13 @@
 #include <atomic>
 #include <map>
 #include <mutex>
+#include <set>
 
 #include <gtest/gtest.h>
 
 #include "panoptes/alarm.pb.h"
 #include "panoptes/bus/typed.hpp"
+#include "panoptes/common/writer_hold.hpp"
 #include "panoptes/common/time.hpp"
 #include "panoptes/frame.pb.h"
 #include "panoptes/status.pb.h"
@@ -352,6 +354,41 @@ TEST_P(BusPair, ACheckOfTheNodesRefusesBeforeTheQueue) {
     EXPECT_EQ(f->msg.width(), 64u);
   }
   EXPECT_FALSE(sub.take());
+}
+
+// A channel pinned to its first writer (the tracker's WriterHold check): a
+// second writer's frames on it are refused while the first speaks, and
+// taken once it has been silent for the hold (a restarted camera).
+TEST_P(BusPair, AChannelPinnedToItsWriterRefusesASecondOne) {
+  bus::Publisher<msg::Frame> camera(*pub_, bus::Topic::Frames, "cam1");
+  bus::Publisher<msg::Frame> rogue(*pub_, bus::Topic::Frames, "cam1");
+  bus::Subscriber<msg::Frame> sub(*sub_, bus::Topic::Frames, {}, 16, bus::Channels::one("cam1"));
+  std::mutex m;
+  WriterHold hold(400 * kNsPerMs);
+  sub.setWriterCheck([&](const msg::Frame&, std::uint64_t writer) {
+    std::lock_guard lock(m);
+    return hold.admit("cam1", writer, steadyNs()) ? std::string() : std::string("another writer");
+  });
+  connect(camera, sub);
+  connect(rogue, sub);
+  auto send = [&](bus::Publisher<msg::Frame>& p, std::uint64_t i, int width) {
+    ASSERT_TRUE(p.publish(makeFrame("cam1", i, width, 48), "cam1", wallNs()));
+    std::this_thread::sleep_for(50ms);
+  };
+  for (std::uint64_t i = 0; i < 3; ++i) {
+    send(camera, i, 64);
+    send(rogue, i, 65);
+  }
+  ASSERT_TRUE(waitUntil([&] { return sub.stats().malformed + sub.stats().received >= 6; }, 5s))
+      << "malformed " << sub.stats().malformed << ", received " << sub.stats().received;
+  EXPECT_EQ(sub.stats().received, 3u);
+  EXPECT_EQ(sub.stats().malformed, 3u) << "the second writer's frames";
+  std::this_thread::sleep_for(600ms);  // the camera falls silent past the hold
+  send(rogue, 9, 65);
+  ASSERT_TRUE(waitUntil([&] { return sub.stats().received >= 4; }, 5s));
+  std::set<unsigned> widths;
+  while (auto f = sub.take()) widths.insert(f->msg.width());
+  EXPECT_EQ(widths, (std::set<unsigned>{64, 65})) << "the camera's three, then the new writer's once the old was silent";
 }
 
 // Gaps in a key's sequence are counted as drops; a sequence going back is a

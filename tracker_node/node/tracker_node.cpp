@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include "panoptes/common/frame_codec.hpp"
+#include "panoptes/common/writer_hold.hpp"
 #include "panoptes/tracker/geometry.hpp"
 #include "panoptes/eval/mot.hpp"
 
@@ -111,6 +112,21 @@ void keepFreedMemory() {
     spdlog::warn("mallopt refused the mmap/trim thresholds; the first frames may be slow");
 }
 
+// How long a camera's frames writer must be silent before another writer
+// on its channel is taken (a restarted camera node): 30 frames at 15 fps.
+constexpr double kFrameWriterHoldS = 2.0;
+
+// The middleware may call the check from more than one thread.
+struct FrameWriterHold {
+  explicit FrameWriterHold(Nanos hold_ns) : hold(hold_ns) {}
+  bool admit(const std::string& key, std::uint64_t writer, Nanos now_ns) {
+    std::lock_guard lock(mutex);
+    return hold.admit(key, writer, now_ns);
+  }
+  std::mutex mutex;
+  WriterHold hold;
+};
+
 }  // namespace
 
 // --queue 8 (533 ms at 15 fps): the core's first frame sets up its models
@@ -153,8 +169,19 @@ TrackerNode::TrackerNode(NodeContext& ctx)
   // A frame of another encoding or size than the camera's is refused before
   // it takes a place in the queue (a rogue's 8K frames would otherwise hold
   // 100 MB each there), counted as malformed with the reason.
-  frames_.setCheck([shape = frameShapeOf(*config::findCamera(ctx.site->site, camera_id_), calibratedSize(ctx))](
-                       const msg::Frame& f) { return checkFrameShape(f, shape); });
+  // And the channel is pinned to one writer (WriterHold): while the camera
+  // node's writer is alive, frames of another writer on its channel are
+  // refused the same way; a restarted camera (a new writer) is taken once
+  // the old one has been silent for 2 s.
+  frames_.setWriterCheck(
+      [shape = frameShapeOf(*config::findCamera(ctx.site->site, camera_id_), calibratedSize(ctx)),
+       hold = std::make_shared<FrameWriterHold>(fromSeconds(kFrameWriterHoldS)),
+       cam = camera_id_](const msg::Frame& f, std::uint64_t writer) {
+        std::string why = checkFrameShape(f, shape);
+        if (why.empty() && !hold->admit(cam, writer, steadyNs()))
+          why = "frame from another writer than the one that holds camera " + cam + "'s channel";
+        return why;
+      });
   // One thread by default: with a tracker per camera on a host, each one's
   // OpenCV pool competes with the others' for the same cores (bench_e2e:
   // 4 trackers and 4 cameras on 2 cores; with a pool each, 80-83 % of a
@@ -377,6 +404,12 @@ void TrackerNode::fillStatus(msg::NodeStatus& status) {
   m["decode_errors"] = static_cast<double>(decode_errors_);
   m["refused_frames"] = static_cast<double>(refused_);
   m["heap_trims"] = static_cast<double>(heap_trims_.load());
+  // The heap as malloc sees it: held by someone (used) and kept free for
+  // reuse (what a trim gives back). RSS beyond both is code, shared memory
+  // and the middleware's own maps.
+  const struct mallinfo2 heap = mallinfo2();
+  m["heap_used_bytes"] = static_cast<double>(heap.uordblks + heap.hblkhd);
+  m["heap_free_bytes"] = static_cast<double>(heap.fordblks);
   std::string record_error;
   if (recorder_) {
     const auto r = recorder_->stats();

@@ -11,6 +11,7 @@ add_executable(common_unit_tests
   flags_test.cpp
   frame_codec_test.cpp
   heap_trim_test.cpp
+  writer_hold_test.cpp
   logging_test.cpp
   payload_checks_test.cpp
   recording_test.cpp

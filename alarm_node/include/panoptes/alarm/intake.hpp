@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "panoptes/common/writer_hold.hpp"
 #include "panoptes/alarm/types.hpp"
 #include "panoptes/config/site.pb.h"
 
@@ -84,7 +85,7 @@ struct CameraStatus {
 //  status_ahead    made more than max_clock_ahead_s ahead of the receiving
 //                  clock: taken, it would keep its camera "seen" until then;
 //  status_writer   the camera is held by another writer (below).
-// Writers: the first writer (CameraStatus::writer) that reports a camera
+// Writers (WriterHold): the first writer (CameraStatus::writer) that reports a camera
 // holds it; another writer's statuses for that camera are refused until the
 // holder has said STOPPING or been silent for `hold_s` (received clock).
 // So a second publisher cannot speak for a camera whose own node is alive
@@ -103,17 +104,11 @@ class CameraReports {
   const Refusals& refusals() const { return refusals_; }
 
  private:
-  struct Holder {
-    std::uint64_t writer = 0;
-    std::int64_t last_ns = 0;  // received clock
-    bool stopped = false;
-  };
   std::string refuse(const char* reason, std::string why);
   std::set<std::string> cameras_;
   double max_ahead_s_;
-  std::int64_t hold_ns_;
   std::map<std::string, std::int64_t> seen_;
-  std::map<std::string, Holder> holders_;
+  WriterHold holders_;  // per camera
   Refusals refusals_;
 };
 

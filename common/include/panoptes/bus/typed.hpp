@@ -225,8 +225,15 @@ class Subscriber {
   // its camera's take no room in its queue).
   using Check = std::function<std::string(const Msg&)>;
   void setCheck(Check check) {
+    setWriterCheck([check = std::move(check)](const Msg& m, std::uint64_t) { return check ? check(m) : std::string(); });
+  }
+  // The same, told the writer number of the sample too (a tracker pins
+  // its camera's channel to one writer: WriterHold). Called on the
+  // middleware's threads, possibly several: its state needs its own lock.
+  using WriterCheck = std::function<std::string(const Msg&, std::uint64_t writer)>;
+  void setWriterCheck(WriterCheck check) {
     std::lock_guard lock(mutex_);
-    check_ = std::make_shared<const Check>(std::move(check));
+    check_ = std::make_shared<const WriterCheck>(std::move(check));
   }
   Subscriber(const Subscriber&) = delete;
   Subscriber& operator=(const Subscriber&) = delete;
@@ -269,7 +276,7 @@ class Subscriber {
   }
 
   void onRaw(const RawSample& raw) {
-    std::shared_ptr<const Check> check;
+    std::shared_ptr<const WriterCheck> check;
     {
       std::lock_guard lock(mutex_);
       if (!key_filter_.empty() && raw.key != key_filter_) return;
@@ -279,7 +286,7 @@ class Subscriber {
     Sample<Msg> s;
     Dropped dropped;
     std::string why = decodePayload(raw, &s.msg, &dropped);
-    if (why.empty() && check && *check) why = (*check)(s.msg);
+    if (why.empty() && check && *check) why = (*check)(s.msg, raw.writer);
     const std::int64_t parsed_at = panoptes::steadyNs();
     {
       std::unique_lock lock(mutex_);
@@ -324,7 +331,7 @@ class Subscriber {
   std::deque<Sample<Msg>> queue_;
   bool closed_ = false;
   std::string key_filter_;
-  std::shared_ptr<const Check> check_;
+  std::shared_ptr<const WriterCheck> check_;
   SubscriberStats stats_;
   SequenceTracker seq_;
   std::unique_ptr<RawReader> reader_;  // last: destroyed first
