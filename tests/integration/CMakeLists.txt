@@ -13,6 +13,21 @@ target_link_libraries(channels_test PRIVATE panoptes_bus GTest::gtest_main)
 panoptes_warnings(channels_test)
 gtest_discover_tests(channels_test PROPERTIES LABELS integration TIMEOUT 60 DISCOVERY_TIMEOUT 30)
 
+# DDS-Security (issue 12): a site provisioned by deploy/security/provision.sh,
+# the four vendor pairs secured, rogue participants without a certificate
+# and with another role's.
+add_executable(panoptes_test_peer ${PROJECT_SOURCE_DIR}/tests/support/secure_peer.cpp)
+target_link_libraries(panoptes_test_peer PRIVATE panoptes_bus)
+panoptes_warnings(panoptes_test_peer)
+add_executable(security_test security_test.cpp)
+target_include_directories(security_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(security_test PRIVATE panoptes_bus GTest::gtest_main)
+target_compile_definitions(security_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
+  SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(security_test panoptes panoptes_site panoptes_test_peer)
+panoptes_warnings(security_test)
+gtest_discover_tests(security_test PROPERTIES LABELS integration TIMEOUT 90 DISCOVERY_TIMEOUT 30)
+
 add_executable(node_process_test node_process_test.cpp)
 target_include_directories(node_process_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(node_process_test PRIVATE panoptes_bus GTest::gtest_main)

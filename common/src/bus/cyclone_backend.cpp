@@ -1,6 +1,7 @@
 // Cyclone DDS 0.10 (C API) backend. Cyclone types stay in this file.
 #include <atomic>
 #include <cstring>
+#include <initializer_list>
 #include <map>
 #include <mutex>
 #include <stdexcept>
@@ -185,10 +186,37 @@ class CycloneParticipant final : public Participant {
     std::string origin;
     const std::string xml = profileXml(o, &origin);
     ensureDomain(o.domain_id, xml, origin);
-    participant_ = dds_create_participant(static_cast<dds_domainid_t>(o.domain_id), nullptr, nullptr);
+    dds_qos_t* qos = nullptr;
+    if (o.security.enabled()) {
+      // The security plugins and their files as participant properties
+      // (Cyclone takes file:/abs/path).
+      qos = dds_create_qos();
+      const auto file = [](const std::string& p) { return "file:" + p; };
+      for (const auto& [k, v] : std::initializer_list<std::pair<const char*, std::string>>{
+               {"dds.sec.auth.library.path", "dds_security_auth"},
+               {"dds.sec.auth.library.init", "init_authentication"},
+               {"dds.sec.auth.library.finalize", "finalize_authentication"},
+               {"dds.sec.crypto.library.path", "dds_security_crypto"},
+               {"dds.sec.crypto.library.init", "init_crypto"},
+               {"dds.sec.crypto.library.finalize", "finalize_crypto"},
+               {"dds.sec.access.library.path", "dds_security_ac"},
+               {"dds.sec.access.library.init", "init_access_control"},
+               {"dds.sec.access.library.finalize", "finalize_access_control"},
+               {"dds.sec.auth.identity_ca", file(o.security.identity_ca)},
+               {"dds.sec.auth.identity_certificate", file(o.security.certificate)},
+               {"dds.sec.auth.private_key", file(o.security.private_key)},
+               {"dds.sec.access.permissions_ca", file(o.security.permissions_ca)},
+               {"dds.sec.access.governance", file(o.security.governance)},
+               {"dds.sec.access.permissions", file(o.security.permissions)}})
+        dds_qset_prop(qos, k, v.c_str());
+    }
+    participant_ = dds_create_participant(static_cast<dds_domainid_t>(o.domain_id), qos, nullptr);
+    if (qos) dds_delete_qos(qos);
     if (participant_ < 0)
-      throw std::runtime_error("Cyclone DDS could not create a participant on domain " + std::to_string(o.domain_id) +
-                               " (config from " + origin + "): " + err(participant_));
+      throw std::runtime_error("Cyclone DDS could not create a " + std::string(o.security.enabled() ? "secure " : "") +
+                               "participant on domain " + std::to_string(o.domain_id) + " (config from " + origin +
+                               (o.security.enabled() ? "; certificate " + o.security.certificate : std::string()) +
+                               "): " + err(participant_));
     pubs_ = dds_create_reader(participant_, DDS_BUILTIN_TOPIC_DCPSPUBLICATION, nullptr, nullptr);
     subs_ = dds_create_reader(participant_, DDS_BUILTIN_TOPIC_DCPSSUBSCRIPTION, nullptr, nullptr);
     spdlog::debug("Cyclone DDS participant on domain {} ({})", o.domain_id, origin);

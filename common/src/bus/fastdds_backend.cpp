@@ -1,5 +1,6 @@
 // Fast DDS 2.9 backend. Fast DDS types stay in this file.
 #include <atomic>
+#include <initializer_list>
 #include <map>
 #include <mutex>
 #include <set>
@@ -9,6 +10,7 @@
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/DataWriterListener.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
@@ -202,7 +204,33 @@ class FastParticipant final : public Participant, private dds::DomainParticipant
       }
     }
     const dds::StatusMask mask = dds::StatusMask::none();
-    participant_ = factory->create_participant_with_profile(o.domain_id, "panoptes", this, mask);
+    if (o.security.enabled()) {
+      dds::DomainParticipantQos qos;
+      if (factory->get_participant_qos_from_profile("panoptes", qos) != ReturnCode_t::RETCODE_OK)
+        throw std::runtime_error("Fast DDS has no participant profile 'panoptes' in " + origin);
+      auto& props = qos.properties().properties();
+      // Fast DDS 2.9 takes file:///abs/path (not file:/abs/path).
+      const auto file = [](const std::string& p) { return "file://" + p; };
+      for (const auto& [k, v] : std::initializer_list<std::pair<const char*, std::string>>{
+               {"dds.sec.auth.plugin", "builtin.PKI-DH"},
+               {"dds.sec.auth.builtin.PKI-DH.identity_ca", file(o.security.identity_ca)},
+               {"dds.sec.auth.builtin.PKI-DH.identity_certificate", file(o.security.certificate)},
+               {"dds.sec.auth.builtin.PKI-DH.private_key", file(o.security.private_key)},
+               {"dds.sec.access.plugin", "builtin.Access-Permissions"},
+               {"dds.sec.access.builtin.Access-Permissions.permissions_ca", file(o.security.permissions_ca)},
+               {"dds.sec.access.builtin.Access-Permissions.governance", file(o.security.governance)},
+               {"dds.sec.access.builtin.Access-Permissions.permissions", file(o.security.permissions)},
+               {"dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC"}})
+        props.emplace_back(k, v);
+      participant_ = factory->create_participant(o.domain_id, qos, this, mask);
+      if (!participant_)
+        throw std::runtime_error("Fast DDS could not create a secure participant on domain " +
+                                 std::to_string(o.domain_id) + " (certificate " + o.security.certificate +
+                                 ", permissions " + o.security.permissions +
+                                 "): a file missing, expired, not signed by its CA, or not matching the others");
+    } else {
+      participant_ = factory->create_participant_with_profile(o.domain_id, "panoptes", this, mask);
+    }
     if (!participant_)
       throw std::runtime_error("Fast DDS could not create a participant on domain " + std::to_string(o.domain_id) +
                                " with profile 'panoptes' from " + origin);

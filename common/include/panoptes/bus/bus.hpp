@@ -38,6 +38,19 @@ struct ParticipantOptions {
   // under it (see Channels), and a pattern would match other deployments.
   std::string partition;
   std::string name = "panoptes";   // participant name, for tools
+  // DDS-Security (docs/security.md, "DDS-Security"): absolute paths of the
+  // participant's PEM files and signed (S/MIME) XML documents. All empty:
+  // no security; otherwise every one is needed. Authentication PKI-DH,
+  // access control by permissions, AES-GCM-GMAC; works between participants
+  // of one vendor (Fast DDS and Cyclone DDS do not complete the handshake
+  // with each other in the Debian 12 versions).
+  struct Security {
+    std::string identity_ca, certificate, private_key;  // PEM
+    std::string permissions_ca;                          // PEM
+    std::string governance, permissions;                 // signed XML (.p7s)
+    bool enabled() const { return !certificate.empty(); }
+  };
+  Security security;
 };
 
 // A sample as the backend delivers it: the Envelope, payload not yet parsed.
