@@ -279,6 +279,8 @@ int main(int argc, char** argv) {
   std::mutex mutex;
   std::map<std::string, std::vector<Point>> rss;  // node id -> points
   std::map<std::string, double> last_report;       // node id -> time of its last status
+  // node id -> its latest heap figures ("name") and those at the warm-up's end ("name@warmup")
+  std::map<std::string, std::map<std::string, double>> figures;
   std::set<std::string> stopped;
   std::set<std::string> alarm_ids;
   std::set<std::uint64_t> target_ids;
@@ -292,6 +294,12 @@ int main(int argc, char** argv) {
       return;
     }
     if (s.msg.rss_bytes() > 0) rss[s.msg.node_id()].push_back({t, static_cast<double>(s.msg.rss_bytes())});
+    auto& f = figures[s.msg.node_id()];
+    for (const char* name : {"heap_trims", "dropped_frames", "heap_used_bytes", "heap_free_bytes"})
+      if (const auto it = s.msg.metrics().find(name); it != s.msg.metrics().end()) {
+        if (t <= kStartInS + warmup || !f.count(std::string(name) + "@warmup")) f[std::string(name) + "@warmup"] = it->second;
+        f[name] = it->second;
+      }
     last_report[s.msg.node_id()] = t;
   });
   bus::Subscriber<msg::Alarm> alarms(*participant, bus::Topic::Alarms, [&](bus::Sample<msg::Alarm>&& s) {
@@ -406,6 +414,19 @@ int main(int argc, char** argv) {
   std::printf("\nchurn: %zu target ids, %zu alarms (%ld alarm messages), %ld Targets3D steps\n\n", target_ids.size(),
               alarm_ids.size(), alarm_messages, steps);
   const Table table = printTable(rss, ids, kStartInS + warmup);
+  // Where a tracker's memory is: the heap held (used) and kept free, at the
+  // warm-up's end and at the end, with its trims and dropped frames (the
+  // backlogs) over the run.
+  bool heading = false;
+  for (const auto& [id, f] : figures) {
+    if (!f.count("heap_used_bytes")) continue;
+    if (!heading) std::printf("\n%-14s %22s %22s %7s %8s\n", "node", "heap used MiB", "heap free MiB", "trims", "dropped");
+    heading = true;
+    auto at = [&](const std::string& k) { return f.count(k) ? f.at(k) : 0.0; };
+    std::printf("%-14s %10.1f -> %8.1f %10.1f -> %8.1f %7.0f %8.0f\n", id.c_str(), mib(at("heap_used_bytes@warmup")),
+                mib(at("heap_used_bytes")), mib(at("heap_free_bytes@warmup")), mib(at("heap_free_bytes")), at("heap_trims"),
+                at("dropped_frames"));
+  }
   if (failure.empty()) failure = table.failure;
   const bool grows = table.grows;
   for (const auto& id : unclean) std::printf("note: %s did not stop cleanly within 10 s of SIGTERM\n", id.c_str());

@@ -107,6 +107,11 @@ double motCoastSeconds(const Flags& flags) {
 // raw) that memory would stay as well, and the tracker's RSS would be the
 // high-water mark of its worst burst: run() trims the heap once the queue
 // has stayed short for --trim-after seconds (10) after one (BacklogTrim).
+// A trim gives back the top of the main arena only, not of the arenas
+// glibc makes for other threads, where the middleware's threads decode
+// the frames that queue up (bench_soak: heap in use flat at 23 MiB, free
+// heap 4 -> 10 MiB across load peaks, trims or not). So the tracker keeps
+// one arena, set before any thread starts (kOneArena, below).
 void keepFreedMemory() {
   if (mallopt(M_MMAP_THRESHOLD, 32 << 20) != 1 || mallopt(M_TRIM_THRESHOLD, 512 << 20) != 1)
     spdlog::warn("mallopt refused the mmap/trim thresholds; the first frames may be slow");
@@ -126,6 +131,10 @@ struct FrameWriterHold {
   std::mutex mutex;
   WriterHold hold;
 };
+
+// One malloc arena for the whole process, set before main() and so before
+// any thread (the middleware's included) has made one of its own.
+[[maybe_unused]] const bool kOneArena = mallopt(M_ARENA_MAX, 1) == 1;
 
 }  // namespace
 
