@@ -5,8 +5,9 @@
 #   panoptes_report     the demo's recorder; its mosaic, map and summary
 #   panoptes_calibrate  intrinsics from chessboards, stereo pose, PnP
 #   panoptes_moteval    MOTA, IDF1, ... of a MOTChallenge result file
-add_executable(panoptes cli/panoptes_cli.cpp)
-target_link_libraries(panoptes PRIVATE panoptes_node)
+find_package(OpenSSL REQUIRED)
+add_executable(panoptes cli/panoptes_cli.cpp cli/security_check.cpp)
+target_link_libraries(panoptes PRIVATE panoptes_node OpenSSL::Crypto)
 panoptes_warnings(panoptes)
 
 add_executable(panoptes_dataset dataset/panoptes_dataset.cpp)

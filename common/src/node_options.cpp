@@ -1,6 +1,7 @@
 // The flags: the DDS flags and participant options (public, the tools use
 // them too) and the rest of the flags every node takes (node_setup.hpp).
 #include <cstdlib>
+#include <filesystem>
 #include <stdexcept>
 
 #include "node_setup.hpp"
@@ -16,7 +17,7 @@ void addDdsFlags(Flags& flags) {
       .option("partition", "NAME", "DDS partition isolating this site (env PANOPTES_PARTITION)");
 }
 
-bus::ParticipantOptions participantOptions(const Flags& flags, const config::LoadedSite* site) {
+bus::ParticipantOptions participantOptions(const Flags& flags, const config::LoadedSite* site, const std::string& identity) {
   bus::ParticipantOptions o;
   const config::DdsConfig dds = site ? site->site.dds() : config::DdsConfig();
   auto env = [](const char* n) -> std::string {
@@ -49,6 +50,27 @@ bus::ParticipantOptions participantOptions(const Flags& flags, const config::Loa
     if (!p.empty()) o.profile_file = site->resolve(p).string();
   }
   o.partition = flags.isSet("partition") ? flags.get("partition") : (!env("PANOPTES_PARTITION").empty() ? env("PANOPTES_PARTITION") : dds.partition());
+  if (site && !dds.security_dir().empty()) {
+    const auto site_vendor = bus::parseVendor(dds.vendor());
+    if (!site_vendor || o.vendor != *site_vendor)
+      throw std::invalid_argument("the site is secured (dds.security_dir) and so single-vendor, dds.vendor '" + dds.vendor() +
+                                  "'; this process was asked for " + std::string(bus::vendorName(o.vendor)) +
+                                  " (secured Fast DDS and Cyclone DDS do not work together both ways: docs/dds.md)");
+    const std::filesystem::path dir = site->resolve(dds.security_dir());
+    const std::filesystem::path own = dir / identity;
+    o.security.identity_ca = (dir / "identity_ca.pem").string();
+    o.security.permissions_ca = (dir / "permissions_ca.pem").string();
+    o.security.governance = (dir / "governance.p7s").string();
+    o.security.certificate = (own / "cert.pem").string();
+    o.security.private_key = (own / "key.pem").string();
+    o.security.permissions = (own / "permissions.p7s").string();
+    for (const std::string* f : {&o.security.identity_ca, &o.security.permissions_ca, &o.security.governance,
+                                 &o.security.certificate, &o.security.private_key, &o.security.permissions})
+      if (!std::filesystem::is_regular_file(*f))
+        throw std::invalid_argument("DDS-Security: no " + *f + " for '" + identity +
+                                    "' (provision the site: deploy/security/provision.sh --site SITE --out " + dir.string() +
+                                    ")");
+  }
   return o;
 }
 

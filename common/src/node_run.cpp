@@ -35,11 +35,12 @@ int runNode(int argc, char** argv, const NodeSpec& spec) {
 
   std::unique_ptr<bus::Participant> participant;
   try {
-    bus::ParticipantOptions po = participantOptions(flags, setup->site ? &*setup->site : nullptr);
+    bus::ParticipantOptions po = participantOptions(flags, setup->site ? &*setup->site : nullptr, node_id);
     po.name = node_id;
     participant = bus::Participant::open(po);
-    spdlog::info("joined DDS domain {} with {}{}", po.domain_id, bus::vendorName(po.vendor),
-                 po.partition.empty() ? "" : " (partition " + po.partition + ")");
+    spdlog::info("joined DDS domain {} with {}{}{}", po.domain_id, bus::vendorName(po.vendor),
+                 po.partition.empty() ? "" : " (partition " + po.partition + ")",
+                 po.security.enabled() ? ", DDS-Security as " + node_id : "");
   } catch (const std::invalid_argument& e) {
     spdlog::error("{}", e.what());
     return 2;

@@ -24,7 +24,7 @@ target_include_directories(security_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_link_libraries(security_test PRIVATE panoptes_bus GTest::gtest_main)
 target_compile_definitions(security_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
   SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(security_test panoptes panoptes_site panoptes_test_peer)
+add_dependencies(security_test panoptes panoptes_site panoptes_test_peer camera_node tracker_node)
 panoptes_warnings(security_test)
 gtest_discover_tests(security_test PROPERTIES LABELS integration TIMEOUT 90 DISCOVERY_TIMEOUT 30)
 

@@ -6,7 +6,9 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <csignal>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <cstdio>
 #include <string>
@@ -60,6 +62,7 @@ struct Peer {
     r.line = testing::slurp(log);
     if (const auto at = r.line.rfind("created="); at != std::string::npos) {
       r.line = r.line.substr(at);
+      while (!r.line.empty() && (r.line.back() == '\n' || r.line.back() == '\r')) r.line.pop_back();
       std::sscanf(r.line.c_str(), "created=1 matched=%d published=%ld received=%ld low=%ld", &r.matched, &r.published,
                   &r.received, &r.low);
       r.created = r.line.rfind("created=1", 0) == 0;
@@ -174,6 +177,73 @@ TEST_P(Secured, ACertificateOfAnotherRoleCannotPublishTargetsNorReadTracks) {
   EXPECT_EQ(got.received, 10) << "only fusion's 10 Targets3D";
   EXPECT_TRUE(!f.created || f.matched == 0) << f.line;
   EXPECT_TRUE(!s.created || s.received == 0) << s.line;
+}
+
+// A secured site (dds.security_dir, Fast DDS only) run by the real nodes:
+// camera-cam1 and tracker-cam1 join with their identities, a secure
+// subscriber with fusion's identity takes the tracker's Tracks2D, a
+// participant without a certificate none; a node asked for the other vendor
+// refuses to start; `panoptes config check` checks the files.
+TEST(SecuredNodes, ACameraAndItsTrackerRunOnASecuredSite) {
+  ASSERT_FALSE(provisioned().empty()) << "deploy/security/provision.sh failed";
+  const fs::path dir = provisioned().parent_path();
+  const fs::path site = dir / "secured-site.pbtxt";
+  {
+    testing::Process mk({std::string(BIN_DIR) + "/panoptes_site", "--standard", "--out", site.string(), "--start-in", "3"},
+                        {}, (dir / "secured-site.log").string());
+    ASSERT_EQ(mk.wait(30s), 0);
+    std::ofstream(site, std::ios::app) << "\ndds { vendor: \"fastdds\" security_dir: \"security\" }\n";
+  }
+  auto run = [&](std::vector<std::string> args, const std::string& log) {
+    args.insert(args.begin(), std::string(BIN_DIR) + "/" + args.front());
+    args.erase(args.begin() + 1);
+    return std::make_unique<testing::Process>(args, std::vector<std::string>{}, (dir / log).string());
+  };
+  // The files are checked.
+  auto check = run({"panoptes", "config", "check", site.string()}, "check.log");
+  ASSERT_EQ(check->wait(30s), 0) << testing::slurp(dir / "check.log");
+  EXPECT_NE(testing::slurp(dir / "check.log").find("DDS-Security for 12 identities (fastdds only)"), std::string::npos)
+      << testing::slurp(dir / "check.log");
+  // Another vendor than the site's: refused, with why.
+  auto wrong = run({"camera_node", "--config", site.string(), "--camera", "cam1", "--dds", "cyclonedds"}, "wrong.log");
+  EXPECT_EQ(wrong->wait(30s), 2);
+  EXPECT_NE(testing::slurp(dir / "wrong.log").find("single-vendor"), std::string::npos) << testing::slurp(dir / "wrong.log");
+
+  const std::string partition = testing::uniquePartition();
+  const std::vector<std::string> common = {"--config", site.string(), "--partition", partition, "--domain",
+                                           std::to_string(testing::testDomain())};
+  std::vector<std::string> cam = {"camera_node", "--camera", "cam1"}, trk = {"tracker_node", "--camera", "cam1"};
+  cam.insert(cam.end(), common.begin(), common.end());
+  trk.insert(trk.end(), common.begin(), common.end());
+  auto camera = run(cam, "camera.log");
+  auto tracker = run(trk, "tracker.log");
+  Peer fusion = peer(bus::Vendor::FastDds, partition, "fusion", "tracks2d", 0, 12);
+  Peer spy = peer(bus::Vendor::FastDds, partition, "", "tracks2d", 0, 12);
+  Peer spy_other = peer(bus::Vendor::CycloneDds, partition, "", "tracks2d", 0, 12);
+  const auto got = fusion.result(), s1 = spy.result(), s2 = spy_other.result();
+  EXPECT_TRUE(camera->running()) << testing::slurp(dir / "camera.log");
+  EXPECT_TRUE(tracker->running()) << testing::slurp(dir / "tracker.log");
+  camera->signal(SIGTERM);
+  tracker->signal(SIGTERM);
+  EXPECT_EQ(camera->wait(10s), 0);
+  EXPECT_EQ(tracker->wait(10s), 0);
+  std::printf("fusion's identity: %s\nno certificate: %s / %s\n", got.line.c_str(), s1.line.c_str(), s2.line.c_str());
+  EXPECT_GT(got.received, 60) << "the secured tracker's Tracks2D (15 fps for several seconds); logs in " << dir;
+  EXPECT_EQ(s1.received + s2.received, 0);
+  EXPECT_NE(testing::slurp(dir / "tracker.log").find("DDS-Security as tracker-cam1"), std::string::npos);
+
+  // A certificate of the wrong node, and one missing: told by name.
+  fs::copy_file(provisioned() / "fusion" / "cert.pem", dir / "fusion-cert.pem", fs::copy_options::overwrite_existing);
+  fs::copy_file(provisioned() / "camera-cam1" / "cert.pem", provisioned() / "fusion" / "cert.pem",
+                fs::copy_options::overwrite_existing);
+  fs::rename(provisioned() / "tracker-cam2" / "key.pem", dir / "tracker-cam2-key.pem");
+  auto bad = run({"panoptes", "config", "check", site.string()}, "check-bad.log");
+  EXPECT_EQ(bad->wait(30s), 1);
+  const std::string out = testing::slurp(dir / "check-bad.log");
+  fs::copy_file(dir / "fusion-cert.pem", provisioned() / "fusion" / "cert.pem", fs::copy_options::overwrite_existing);
+  fs::rename(dir / "tracker-cam2-key.pem", provisioned() / "tracker-cam2" / "key.pem");
+  EXPECT_NE(out.find("fusion/cert.pem: is for 'camera-cam1', not 'fusion'"), std::string::npos) << out;
+  EXPECT_NE(out.find("tracker-cam2/key.pem: missing"), std::string::npos) << out;
 }
 
 // A secure site is single-vendor: the two same-vendor pairs (the mixed ones: MixedSecured).

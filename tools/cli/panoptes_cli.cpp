@@ -13,6 +13,7 @@
 #include <memory>
 #include <thread>
 
+#include "security_check.hpp"
 #include "panoptes/alarm.pb.h"
 #include "panoptes/bus/typed.hpp"
 #include "panoptes/common/config.hpp"
@@ -76,10 +77,22 @@ int configCheck(int argc, char** argv) {
     std::cerr << r.errors.items().size() << " error(s)\n";
     return 1;
   }
+  std::vector<std::string> warnings;
+  const auto security = cli::checkSecurity(*r.site, &warnings);
+  for (const auto& w : warnings) std::cerr << "warning: " << w << "\n";
+  if (!security.empty()) {
+    for (const auto& e : security) std::cerr << e << "\n";
+    std::cerr << security.size() << " error(s) in the DDS-Security files\n";
+    return 1;
+  }
   const auto& s = r.site->site;
   std::cout << flags.positional()[0] << ": ok: site '" << s.name() << "', " << s.cameras_size() << " camera(s), "
             << s.zones_size() << " zone(s), " << s.tripwires_size() << " tripwire(s), " << s.rules_size()
-            << " rule(s), " << s.sinks_size() << " sink(s)\n";
+            << " rule(s), " << s.sinks_size() << " sink(s)"
+            << (s.dds().security_dir().empty() ? std::string()
+                                               : ", DDS-Security for " + std::to_string(cli::siteIdentities(s).size()) +
+                                                     " identities (" + s.dds().vendor() + " only)")
+            << "\n";
   return 0;
 }
 

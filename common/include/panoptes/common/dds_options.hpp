@@ -12,7 +12,11 @@ namespace panoptes {
 void addDdsFlags(Flags& flags);
 // The participant options from the flags, the environment (PANOPTES_DDS,
 // PANOPTES_DOMAIN, PANOPTES_PARTITION) and the site's dds section, in that
-// order of precedence. Throws std::invalid_argument naming a bad value.
-bus::ParticipantOptions participantOptions(const Flags& flags, const config::LoadedSite* site);
+// order of precedence. On a secured site (dds.security_dir) the DDS-Security
+// files of `identity` (a node id; the tools: "operator"). Throws
+// std::invalid_argument naming a bad value, a missing security file, or
+// another vendor than a secured site's.
+bus::ParticipantOptions participantOptions(const Flags& flags, const config::LoadedSite* site,
+                                           const std::string& identity = "operator");
 
 }  // namespace panoptes
