@@ -71,3 +71,17 @@ target_compile_definitions(fault_matrix_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OU
 add_dependencies(fault_matrix_test camera_node tracker_node fusion_node alarm_node panoptes_site)
 panoptes_warnings(fault_matrix_test)
 gtest_discover_tests(fault_matrix_test PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 180 DISCOVERY_TIMEOUT 30)
+
+# The pipeline on a secured site (issue 12): the ten processes all on one
+# vendor (Cyclone DDS; the Fast DDS variant is disabled, see the file),
+# each with its certificate and permissions, run plain then secured in one
+# test (~65 s): the standard figures both times, the latency cost printed.
+# Alone, like pipeline_test.
+add_executable(secured_pipeline_test secured_pipeline_test.cpp e2e_support.hpp)
+target_include_directories(secured_pipeline_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(secured_pipeline_test PRIVATE panoptes_bus panoptes_sim panoptes_eval GTest::gtest_main)
+target_compile_definitions(secured_pipeline_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}"
+  SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(secured_pipeline_test camera_node tracker_node fusion_node alarm_node panoptes_site panoptes)
+panoptes_warnings(secured_pipeline_test)
+gtest_discover_tests(secured_pipeline_test PROPERTIES LABELS e2e RUN_SERIAL TRUE TIMEOUT 300 DISCOVERY_TIMEOUT 30)

@@ -82,7 +82,9 @@ struct Observed {
 class Observer {
  public:
   Observer(const std::string& partition, bool with_tracks)
-      : participant_(testing::openParticipant(bus::Vendor::CycloneDds, partition)) {
+      : Observer(testing::openParticipant(bus::Vendor::CycloneDds, partition), with_tracks) {}
+  // On a participant of the test's own (a secured one, say).
+  Observer(std::unique_ptr<bus::Participant> participant, bool with_tracks) : participant_(std::move(participant)) {
     targets_ = std::make_unique<bus::Subscriber<msg::Targets3D>>(
         *participant_, bus::Topic::Targets3D, [this](bus::Sample<msg::Targets3D>&& s) {
           std::lock_guard lock(mutex_);
@@ -151,15 +153,20 @@ inline bool waitReady(Observer& o, std::size_t nodes, std::chrono::milliseconds 
       [&] {
         return o.with([&](const Observed& run) {
           std::size_t up = 0;
+          std::string ids;
           // DEGRADED counts as up: a tracker on a loaded machine may be dropping frames.
-          for (const auto& [id, s] : run.status) up += s.state() == msg::RUNNING || s.state() == msg::DEGRADED ? 1 : 0;
+          for (const auto& [id, s] : run.status)
+            if (s.state() == msg::RUNNING || s.state() == msg::DEGRADED) {
+              ++up;
+              ids += (ids.empty() ? "" : " ") + id;
+            }
           std::set<std::string> used;
           for (std::size_t i = run.targets.size() > 15 ? run.targets.size() - 15 : 0; i < run.targets.size(); ++i)
             for (const auto& c : run.targets[i].msg.cameras())
               if (c.used()) used.insert(c.camera_id());
           if (why)
-            *why = std::to_string(up) + " node(s) up, " + std::to_string(run.targets.size()) + " Targets3D, " +
-                   std::to_string(used.size()) + " camera(s) used in the last 15";
+            *why = std::to_string(up) + " node(s) up (" + ids + "), " + std::to_string(run.targets.size()) +
+                   " Targets3D, " + std::to_string(used.size()) + " camera(s) used in the last 15";
           return up >= nodes && used.size() == cameraIds().size();
         });
       },
@@ -179,6 +186,9 @@ class Pipeline {
   // Nodes of `role` ("camera", "tracker", ...) join `partition` instead of
   // the pipeline's (set before start).
   void partitionOf(const std::string& role, std::string partition) { role_partition_[role] = std::move(partition); }
+  // Nodes of `role` speak `vendor` ("fastdds", "cyclonedds") instead of
+  // their default (set before start).
+  void vendorOf(const std::string& role, std::string vendor) { role_vendor_[role] = std::move(vendor); }
 
   void startAll() {
     start("fusion");
@@ -193,7 +203,8 @@ class Pipeline {
     const auto dash = id.find('-');
     const std::string role = id.substr(0, dash);
     const std::string exe = role + "_node";
-    const std::string dds = role == "camera" ? "cyclonedds" : "fastdds";
+    const auto vendor = role_vendor_.find(role);
+    const std::string dds = vendor != role_vendor_.end() ? vendor->second : role == "camera" ? "cyclonedds" : "fastdds";
     const auto own = role_partition_.find(role);
     std::vector<std::string> argv = {bin(exe), "--config", site_, "--dds", dds, "--domain",
                                      std::to_string(testing::testDomain()), "--partition",
@@ -220,7 +231,8 @@ class Pipeline {
       if (std::find(except.begin(), except.end(), id) == except.end() && !p->running()) out.push_back(id);
     return out;
   }
-  // SIGTERM to every running node; ids of those that did not exit 0 within `timeout`.
+  // SIGTERM to every running node; ids of those that did not exit 0 within
+  // `timeout`, each with its exit code ("alarm (exit 139)") or "(still running)".
   std::vector<std::string> stopAll(std::chrono::milliseconds timeout = std::chrono::seconds(5)) {
     std::vector<std::string> live;
     for (auto& [id, p] : procs_)
@@ -230,7 +242,8 @@ class Pipeline {
       }
     std::vector<std::string> bad;
     for (const auto& id : live)
-      if (procs_.at(id)->wait(timeout) != 0) bad.push_back(id);
+      if (const auto code = procs_.at(id)->wait(timeout); code != 0)
+        bad.push_back(id + (code ? " (exit " + std::to_string(*code) + ")" : " (still running)"));
     return bad;
   }
   const std::string& dir() const { return dir_; }
@@ -240,6 +253,7 @@ class Pipeline {
   std::map<std::string, std::unique_ptr<testing::Process>> procs_;
   std::map<std::string, int> starts_;
   std::map<std::string, std::string> role_partition_;
+  std::map<std::string, std::string> role_vendor_;
 };
 
 // Scenario seconds of a capture time.

@@ -22,28 +22,50 @@ dds_duration_t seconds(double s) { return s <= 0 ? DDS_INFINITY : static_cast<dd
 
 std::string err(dds_return_t rc) { return dds_strretcode(rc); }
 
-// Domains are created once per process with their config; a second
-// participant on the same domain reuses it (Cyclone allows one config per
-// domain and process).
+// A domain is created with its config for the first participant on it and
+// reused by the others (Cyclone allows one config per domain and process),
+// and deleted with the last one: its threads must be gone before the
+// process exits, or they run on while exit() tears down OpenSSL under
+// them (a secured participant's receive thread decrypting a sample after
+// OPENSSL_cleanup: SIGSEGV at exit, seen in the alarm node).
 std::mutex& domainMutex() {
   static std::mutex m;
   return m;
 }
 
-void ensureDomain(std::uint32_t domain, const std::string& xml, const std::string& origin) {
+struct DomainEntry {
+  std::string xml;
+  dds_entity_t handle = 0;  // 0: Cyclone had made it already (not ours to delete)
+  int users = 0;
+};
+
+std::map<std::uint32_t, DomainEntry>& domains() {
+  static std::map<std::uint32_t, DomainEntry> d;
+  return d;
+}
+
+void acquireDomain(std::uint32_t domain, const std::string& xml, const std::string& origin) {
   std::lock_guard lock(domainMutex());
-  static std::map<std::uint32_t, std::string> created;
-  auto it = created.find(domain);
-  if (it != created.end()) {
-    if (it->second != xml)
+  auto it = domains().find(domain);
+  if (it != domains().end()) {
+    if (it->second.xml != xml)
       spdlog::warn("Cyclone DDS domain {} already configured in this process; ignoring {}", domain, origin);
+    ++it->second.users;
     return;
   }
   const dds_entity_t d = dds_create_domain(static_cast<dds_domainid_t>(domain), xml.c_str());
   if (d < 0 && d != DDS_RETCODE_PRECONDITION_NOT_MET)
     throw std::runtime_error("Cyclone DDS could not create domain " + std::to_string(domain) + " with config from " +
                              origin + ": " + err(d));
-  created.emplace(domain, xml);
+  domains().emplace(domain, DomainEntry{xml, d > 0 ? d : 0, 1});
+}
+
+void releaseDomain(std::uint32_t domain) {
+  std::lock_guard lock(domainMutex());
+  auto it = domains().find(domain);
+  if (it == domains().end() || --it->second.users > 0) return;
+  if (it->second.handle > 0) dds_delete(it->second.handle);
+  domains().erase(it);
 }
 
 dds_qos_t* makeQos(const TopicSpec& s) {
@@ -185,7 +207,7 @@ class CycloneParticipant final : public Participant {
   explicit CycloneParticipant(const ParticipantOptions& o) : options_(o) {
     std::string origin;
     const std::string xml = profileXml(o, &origin);
-    ensureDomain(o.domain_id, xml, origin);
+    acquireDomain(o.domain_id, xml, origin);
     dds_qos_t* qos = nullptr;
     if (o.security.enabled()) {
       // The security plugins and their files as participant properties
@@ -212,6 +234,7 @@ class CycloneParticipant final : public Participant {
     }
     participant_ = dds_create_participant(static_cast<dds_domainid_t>(o.domain_id), qos, nullptr);
     if (qos) dds_delete_qos(qos);
+    if (participant_ < 0) releaseDomain(o.domain_id);
     if (participant_ < 0)
       throw std::runtime_error("Cyclone DDS could not create a " + std::string(o.security.enabled() ? "secure " : "") +
                                "participant on domain " + std::to_string(o.domain_id) + " (config from " + origin +
@@ -221,7 +244,10 @@ class CycloneParticipant final : public Participant {
     subs_ = dds_create_reader(participant_, DDS_BUILTIN_TOPIC_DCPSSUBSCRIPTION, nullptr, nullptr);
     spdlog::debug("Cyclone DDS participant on domain {} ({})", o.domain_id, origin);
   }
-  ~CycloneParticipant() override { dds_delete(participant_); }
+  ~CycloneParticipant() override {
+    dds_delete(participant_);
+    releaseDomain(options_.domain_id);
+  }
 
   Vendor vendor() const override { return Vendor::CycloneDds; }
   const ParticipantOptions& options() const override { return options_; }
