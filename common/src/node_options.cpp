@@ -57,13 +57,7 @@ bus::ParticipantOptions participantOptions(const Flags& flags, const config::Loa
                                   "'; this process was asked for " + std::string(bus::vendorName(o.vendor)) +
                                   " (secured Fast DDS and Cyclone DDS do not work together both ways: docs/dds.md)");
     const std::filesystem::path dir = site->resolve(dds.security_dir());
-    const std::filesystem::path own = dir / identity;
-    o.security.identity_ca = (dir / "identity_ca.pem").string();
-    o.security.permissions_ca = (dir / "permissions_ca.pem").string();
-    o.security.governance = (dir / "governance.p7s").string();
-    o.security.certificate = (own / "cert.pem").string();
-    o.security.private_key = (own / "key.pem").string();
-    o.security.permissions = (own / "permissions.p7s").string();
+    o.security = bus::ParticipantOptions::Security::provisioned(dir.string(), (dir / identity).string());
     for (const std::string* f : {&o.security.identity_ca, &o.security.permissions_ca, &o.security.governance,
                                  &o.security.certificate, &o.security.private_key, &o.security.permissions})
       if (!std::filesystem::is_regular_file(*f))

@@ -67,8 +67,7 @@ PipelineRun runPipeline(const std::string& name, bool secured, const std::string
     EXPECT_EQ(p.wait(60s), 0) << "provision.sh failed; " << dir << "/provision.log";
     std::ofstream(site, std::ios::app) << "\ndds { vendor: \"" << vendor << "\" security_dir: \"security\" }\n";
     const std::string sec = dir + "/security";
-    o.security = {sec + "/identity_ca.pem", sec + "/operator/cert.pem", sec + "/operator/key.pem",
-                  sec + "/permissions_ca.pem", sec + "/governance.p7s", sec + "/operator/permissions.p7s"};
+    o.security = bus::ParticipantOptions::Security::provisioned(sec, sec + "/operator");
   }
   e2e::Observer observer(bus::Participant::open(o), false);
   e2e::Pipeline pipeline(dir, site, o.partition);

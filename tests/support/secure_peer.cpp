@@ -126,14 +126,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "panoptes_test_peer: give --topic tracks2d|targets3d and one of --publish N, --subscribe\n");
     return 2;
   }
-  if (!identity.empty()) {
-    o.security.identity_ca = ca_dir + "/identity_ca.pem";
-    o.security.permissions_ca = ca_dir + "/permissions_ca.pem";
-    o.security.governance = ca_dir + "/governance.p7s";
-    o.security.certificate = identity + "/cert.pem";
-    o.security.private_key = identity + "/key.pem";
-    o.security.permissions = identity + "/permissions.p7s";
-  }
+  if (!identity.empty()) o.security = bus::ParticipantOptions::Security::provisioned(ca_dir, identity);
   o.name = identity.empty() ? "rogue" : identity.substr(identity.find_last_of('/') + 1);
   try {
     auto p = bus::Participant::open(o);

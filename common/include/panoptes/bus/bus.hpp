@@ -49,6 +49,13 @@ struct ParticipantOptions {
     std::string permissions_ca;                          // PEM
     std::string governance, permissions;                 // signed XML (.p7s)
     bool enabled() const { return !certificate.empty(); }
+    // The files of a folder from deploy/security/provision.sh: the site's
+    // CAs and governance in `site_dir`, the participant's certificate, key
+    // and permissions in `identity_dir` (site_dir/<node id>).
+    static Security provisioned(const std::string& site_dir, const std::string& identity_dir) {
+      return {site_dir + "/identity_ca.pem",     identity_dir + "/cert.pem", identity_dir + "/key.pem",
+              site_dir + "/permissions_ca.pem", site_dir + "/governance.p7s", identity_dir + "/permissions.p7s"};
+    }
   };
   Security security;
 };
