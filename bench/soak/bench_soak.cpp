@@ -22,7 +22,7 @@
 // (--strict) when any node GROWS; 2 on bad flags.
 //
 //   bench_soak [--seconds S] [--warmup S] [--every S] [--scenario FILE] [--out DIR] [--strict]
-//              [--load-every S] [--load-threads N] [--trim-after S]
+//              [--load-every S] [--load-threads N] [--trim-after S] [--trim-every S]
 //   bench_soak --analyze DIR [--warmup S]   (the table again from a kept run)
 //
 // The documented run is one hour (bench/README.md); CI runs 90 s to keep
@@ -186,6 +186,7 @@ int main(int argc, char** argv) {
               "host's load peaks: the trackers fall behind and frames queue up)")
       .option("load-threads", "N", "busy threads of each load peak (default: two per core)")
       .option("trim-after", "S", "the trackers' --trim-after (0: they keep the heap a backlog took)")
+      .option("trim-every", "S", "the trackers' --trim-every (0: they trim only after a backlog)")
       .option("analyze", "DIR", "print the table again from a kept run folder's rss.csv (with --warmup), run nothing")
       .flag("strict", "exit 1 when a node's memory grows beyond the noise");
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
@@ -236,7 +237,11 @@ int main(int argc, char** argv) {
     load_threads = static_cast<unsigned>(*n);
   }
   std::vector<std::string> tracker_extra;
-  if (flags.isSet("trim-after")) tracker_extra = {"--trim-after", flags.get("trim-after")};
+  for (const char* f : {"trim-after", "trim-every"})
+    if (flags.isSet(f)) {
+      tracker_extra.push_back(std::string("--") + f);
+      tracker_extra.push_back(flags.get(f));
+    }
   const std::string scenario_file = flags.get("scenario");
   std::string error;
   auto scenario = sim::scenarioFrom(scenario_file.empty() ? "standard" : scenario_file, &error);

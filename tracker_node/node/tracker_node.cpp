@@ -74,11 +74,11 @@ int threadCount(const Flags& flags) {
   return static_cast<int>(*n);
 }
 
-// --trim-after S: 0 = never give the heap back.
-double trimAfterSeconds(const Flags& flags) {
+// --trim-after S, --trim-every S: 0 = never.
+double trimSeconds(const Flags& flags, const std::string& flag) {
   std::ostringstream err;
-  auto s = flags.getDouble("trim-after", err);
-  if (!s || !(*s >= 0) || *s > 3600) throw std::runtime_error("--trim-after must be seconds within 0..3600");
+  auto s = flags.getDouble(flag, err);
+  if (!s || !(*s >= 0) || *s > 3600) throw std::runtime_error("--" + flag + " must be seconds within 0..3600");
   return *s;
 }
 
@@ -106,7 +106,8 @@ double motCoastSeconds(const Flags& flags) {
 // After a backlog (frames waiting in the queue, each one 921,600 bytes
 // raw) that memory would stay as well, and the tracker's RSS would be the
 // high-water mark of its worst burst: run() trims the heap once the queue
-// has stayed short for --trim-after seconds (10) after one (BacklogTrim).
+// has stayed short for --trim-after seconds (10) after one, and every
+// --trim-every seconds (60) while it is short (HeapTrim).
 // A trim gives back the top of the main arena only, not of the arenas
 // glibc makes for other threads, where the middleware's threads decode
 // the frames that queue up (bench_soak: heap in use flat at 23 MiB, free
@@ -158,8 +159,12 @@ void addFlags(Flags& flags) {
       .option("queue", "N", "frames waiting to be processed; when full the oldest is dropped and counted", "8")
       .option("trim-after", "S",
               "after a backlog of frames, give the heap they took back to the system once the queue has stayed short "
-              "for S seconds (0: never; the RSS then stays at the worst burst's)",
+              "for S seconds (0: never, and no --trim-every either; the RSS then stays at the worst burst's)",
               "10")
+      .option("trim-every", "S",
+              "and, whatever the load, give the heap's free memory back every S seconds while the queue is short (0: "
+              "only after a backlog)",
+              "60")
       .option("threads", "N", "OpenCV worker threads (0: one per core); a tracker per camera already keeps the cores busy",
               "1");
 }
@@ -200,8 +205,8 @@ TrackerNode::TrackerNode(NodeContext& ctx)
   const int threads = threadCount(ctx.flags);
   cv::setNumThreads(threads == 0 ? -1 : threads);
   keepFreedMemory();
-  trim_after_s_ = trimAfterSeconds(ctx.flags);
-  if (trim_after_s_ > 0) heap_trim_ = BacklogTrim({3, fromSeconds(trim_after_s_)});
+  if (const double after = trimSeconds(ctx.flags, "trim-after"); after > 0)
+    heap_trim_.emplace(HeapTrim::Options{3, fromSeconds(after), fromSeconds(trimSeconds(ctx.flags, "trim-every"))});
   if (const std::string mot = ctx.flags.get("mot"); !mot.empty()) {
     mot_.open(mot);
     if (!mot_) throw std::runtime_error("--mot: cannot write '" + mot + "'");
@@ -241,9 +246,10 @@ void TrackerNode::stop() {
 void TrackerNode::run() {
   while (!stop_) {
     auto frame = frames_.wait(100ms);
-    // Between frames, once a backlog has drained: the heap kept for speed
-    // (keepFreedMemory) gives back what the frames that waited took.
-    if (trim_after_s_ > 0 && heap_trim_.observe(frames_.queued(), steadyNs()) && trimFreedHeap()) ++heap_trims_;
+    // Between frames, once a backlog has drained and every --trim-every s:
+    // the heap kept for speed (keepFreedMemory) gives back what it holds
+    // free (what the frames that waited took).
+    if (heap_trim_ && heap_trim_->observe(frames_.queued(), steadyNs()) && trimFreedHeap()) ++heap_trims_;
     if (!frame || stop_) continue;
     process(*frame);
   }

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <mutex>
 #include <thread>
 
@@ -65,8 +66,7 @@ class TrackerNode final : public Node {
   bus::Publisher<msg::Tracks2D> tracks_pub_;
   std::thread thread_;
   std::atomic<bool> stop_{false};
-  double trim_after_s_ = 10;  // --trim-after
-  BacklogTrim heap_trim_;     // the worker's own
+  std::optional<HeapTrim> heap_trim_;  // the worker's own; none: --trim-after 0
   std::atomic<std::uint64_t> heap_trims_{0};
 
   mutable std::mutex mutex_;  // the figures below, read by the status thread

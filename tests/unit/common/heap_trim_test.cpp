@@ -1,5 +1,5 @@
-// BacklogTrim: when a node that keeps freed heap gives it back (after a
-// backlog drained), and trimFreedHeap releasing what such a heap kept.
+// HeapTrim: when a node that keeps freed heap gives it back (after a
+// backlog drained, and every period), and trimFreedHeap releasing what such a heap kept.
 #include "panoptes/common/heap_trim.hpp"
 
 #include <malloc.h>
@@ -17,14 +17,14 @@ namespace {
 
 constexpr Nanos kS = kNsPerSecond;
 
-TEST(BacklogTrim, NothingToTrimWithoutABacklog) {
-  BacklogTrim t;
+TEST(HeapTrim, NothingToTrimWithoutABacklogWhenNotPeriodic) {
+  HeapTrim t({3, 10 * kS, 0});
   for (Nanos now = 0; now < 60 * kS; now += kS / 15) EXPECT_FALSE(t.observe(now % 2, now));
   EXPECT_FALSE(t.pending());
 }
 
-TEST(BacklogTrim, TrimsOnceWhenTheBacklogHasDrainedForTheCalmTime) {
-  BacklogTrim t({3, 10 * kS});
+TEST(HeapTrim, TrimsOnceWhenTheBacklogHasDrainedForTheCalmTime) {
+  HeapTrim t({3, 10 * kS, 0});
   EXPECT_FALSE(t.observe(5, 0));  // a burst: five frames waiting
   EXPECT_TRUE(t.pending());
   EXPECT_FALSE(t.observe(2, kS));       // draining
@@ -35,8 +35,8 @@ TEST(BacklogTrim, TrimsOnceWhenTheBacklogHasDrainedForTheCalmTime) {
   EXPECT_FALSE(t.observe(0, 30 * kS));  // once per backlog
 }
 
-TEST(BacklogTrim, ANewBacklogOrTwoWaitingRestartTheCalm) {
-  BacklogTrim t({3, 10 * kS});
+TEST(HeapTrim, ANewBacklogOrTwoWaitingRestartTheCalm) {
+  HeapTrim t({3, 10 * kS, 0});
   t.observe(4, 0);
   EXPECT_FALSE(t.observe(0, kS));
   EXPECT_FALSE(t.observe(2, 8 * kS));  // not calm: two waiting
@@ -45,6 +45,29 @@ TEST(BacklogTrim, ANewBacklogOrTwoWaitingRestartTheCalm) {
   EXPECT_FALSE(t.observe(0, 16 * kS));
   EXPECT_FALSE(t.observe(0, 25 * kS));
   EXPECT_TRUE(t.observe(0, 26 * kS));
+}
+
+TEST(HeapTrim, TrimsEveryPeriodWhileTheQueueIsShort) {
+  HeapTrim t({3, 10 * kS, 60 * kS});
+  EXPECT_FALSE(t.observe(0, 5 * kS));  // the period counts from the first call
+  EXPECT_FALSE(t.observe(1, 64 * kS));
+  EXPECT_TRUE(t.observe(1, 65 * kS));
+  EXPECT_FALSE(t.observe(0, 100 * kS));
+  EXPECT_FALSE(t.observe(2, 125 * kS));  // due, but two waiting: not now
+  EXPECT_TRUE(t.observe(0, 126 * kS));
+  EXPECT_FALSE(t.observe(0, 185 * kS));
+  EXPECT_TRUE(t.observe(0, 186 * kS));
+}
+
+TEST(HeapTrim, ABacklogTrimRestartsThePeriod) {
+  HeapTrim t({3, 10 * kS, 60 * kS});
+  EXPECT_FALSE(t.observe(0, 0));
+  EXPECT_FALSE(t.observe(6, 40 * kS));
+  EXPECT_FALSE(t.observe(0, 41 * kS));
+  EXPECT_TRUE(t.observe(0, 51 * kS));   // the drained backlog
+  EXPECT_FALSE(t.observe(0, 61 * kS));  // not the period's due time: 60 s after 51
+  EXPECT_FALSE(t.observe(0, 110 * kS));
+  EXPECT_TRUE(t.observe(0, 111 * kS));
 }
 
 long residentBytes() {
