@@ -13,7 +13,7 @@
 # (live map, camera grid, alarms with snapshots, nodes; docs/console.md).
 #   deploy/run-local.sh [--seconds N] [--scenario FILE | --config SITE] [--out DIR] [--build-dir DIR]
 #                       [--camera-dds VENDOR] [--dds VENDOR] [--no-videos] [--start-in S]
-#                       [--console-port PORT] [--no-console] [--annotated]
+#                       [--console-port PORT] [--no-console] [--annotated] [--secure]
 # (--scenario: a scenario file such as deploy/scenarios/courtyard.pbtxt,
 # rendered live with its ground truth in the summary. --start-in: the
 # scenario's frame 0 is captured S seconds after
@@ -21,7 +21,12 @@
 # default 8080 on 127.0.0.1, 0 for any free port. --no-videos: the trackers
 # record nothing and no video is written. --annotated: also write
 # each camera's annotated video, camN.annotated.avi, after the run; later,
-# `panoptes_report annotate --run DIR --config SITE` does the same.)
+# `panoptes_report annotate --run DIR --config SITE` does the same.
+# --secure: the built-in or --scenario site secured with DDS-Security, its
+# certificates and permissions provisioned into DIR/security
+# (deploy/security/provision.sh), every process on Cyclone DDS with its own
+# identity; a --config site that names a security_dir runs secured on its
+# vendor without it. docs/security.md.)
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build="$root/build"
@@ -36,6 +41,8 @@ start_in=4
 console_port=""   # default: 8080 for the built-in scenario, the site's console.port for yours
 no_console=""
 annotated=""
+secure=""
+vendor_given=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --seconds|--config|--scenario|--out|--build-dir|--camera-dds|--dds|--start-in|--console-port)
@@ -46,15 +53,16 @@ while [ $# -gt 0 ]; do
     --config) config=$2; shift ;;
     --out) out=$2; shift ;;
     --build-dir) build=$2; shift ;;
-    --camera-dds) camera_dds=$2; shift ;;
-    --dds) rest_dds=$2; shift ;;
+    --camera-dds) camera_dds=$2; vendor_given=1; shift ;;
+    --dds) rest_dds=$2; vendor_given=1; shift ;;
     --start-in) start_in=$2; shift ;;
     --console-port) console_port=$2; shift ;;
     --no-videos) no_videos=1 ;;
     --no-console) no_console=1 ;;
     --annotated) annotated=1 ;;
+    --secure) secure=1 ;;
     --scenario) scenario=$2; shift ;;
-    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,29p' "$0"; exit 0 ;;
     *) echo "run-local.sh: unknown option $1" >&2; exit 2 ;;
   esac
   shift
@@ -67,6 +75,11 @@ for v in "$seconds" "$start_in"; do
 done
 if [ -n "$scenario" ] && [ -n "$config" ]; then
   echo "run-local.sh: --scenario and --config exclude each other (a site file names its own scenario)" >&2
+  exit 2
+fi
+if [ -n "$secure" ] && [ -n "$config" ]; then
+  echo "run-local.sh: --secure secures the built-in or --scenario site; a --config site is secured by its own" \
+    "dds.security_dir (deploy/security/provision.sh, docs/security.md)" >&2
   exit 2
 fi
 if [ -n "$scenario" ] && [ ! -r "$scenario" ]; then
@@ -100,8 +113,20 @@ if [ -z "$config" ]; then
   else
     source_args=(--standard)
   fi
-  "$bin/panoptes_site" "${source_args[@]}" --out "$config" --start-in "$start_in" --sink-jsonl "$out/alarms.jsonl" \
-    --snapshots || exit 1
+  write_site() {
+    "$bin/panoptes_site" "${source_args[@]}" --out "$config" --start-in "$start_in" --sink-jsonl "$out/alarms.jsonl" \
+      --snapshots || exit 1
+  }
+  write_site
+  if [ -n "$secure" ]; then
+    # Certificates and permissions for the site's nodes and the tools; then
+    # the site again, so that its start time counts from now.
+    rm -rf "$out/security"
+    "$root/deploy/security/provision.sh" --site "$config" --out "$out/security" --panoptes "$bin/panoptes" \
+      >"$out/logs/provision.log" 2>&1 || { echo "run-local.sh: provisioning failed; see $out/logs/provision.log" >&2; exit 1; }
+    write_site
+    printf 'dds {\n  vendor: "cyclonedds"\n  security_dir: "security"\n}\n' >>"$config"
+  fi
   # The console listens on loopback only (no login needed there).
   printf 'console {\n  listen_address: "127.0.0.1"\n  port: %s\n}\n' "${console_port:-8080}" >>"$config"
   console_port=""
@@ -115,6 +140,16 @@ if [ -z "$config" ]; then
   fi
 fi
 "$bin/panoptes" config check "$config" || exit 2
+read -r site_vendor site_security < <("$bin/panoptes" config dds "$config") || exit 2
+if [ "$site_security" = secured ]; then
+  # A secured site is single-vendor (docs/security.md).
+  if [ -n "$vendor_given" ] && { [ "$camera_dds" != "$site_vendor" ] || [ "$rest_dds" != "$site_vendor" ]; }; then
+    echo "run-local.sh: $config is secured on $site_vendor; --camera-dds and --dds cannot choose another vendor" >&2
+    exit 2
+  fi
+  camera_dds=$site_vendor
+  rest_dds=$site_vendor
+fi
 cameras=$("$bin/panoptes" config cameras "$config") || exit 2
 ncam=$(echo "$cameras" | wc -w)
 [ "$ncam" -gt 0 ] || { echo "run-local.sh: $config has no enabled camera" >&2; exit 2; }
@@ -152,10 +187,11 @@ interrupted=0
 trap 'interrupted=1' INT TERM
 
 echo "==> $ncam camera(s) on $camera_dds; trackers, fusion and alarms on $rest_dds; output in $out"
+[ "$site_security" = secured ] && echo "==> secured: DDS-Security, every process with its own certificate and permissions"
 # The recorder (latency, CPU, drops) and the monitor listen before the nodes start.
-"$bin/panoptes_report" record --out "$out/timing.jsonl" --dds "$rest_dds" >"$out/logs/recorder.log" 2>&1 &
+"$bin/panoptes_report" record --out "$out/timing.jsonl" --config "$config" --dds "$rest_dds" >"$out/logs/recorder.log" 2>&1 &
 recorder_pid=$!
-"$bin/panoptes" monitor --dds "$rest_dds" --expect-nodes "$nnodes" --record "$out/record.jsonl" \
+"$bin/panoptes" monitor --config "$config" --dds "$rest_dds" --expect-nodes "$nnodes" --record "$out/record.jsonl" \
   ${seconds:+--seconds "$seconds"} &
 monitor_pid=$!
 if [ -z "$no_console" ]; then

@@ -324,6 +324,40 @@ TEST(Demo, CtrlCStopsEveryProcessAndTheReportIsStillWritten) {
   if (!::testing::Test::HasFailure()) fs::remove_all(dir);  // ~100 MB of video; kept when a check failed
 }
 
+// `--secure`: the built-in site secured with DDS-Security, its certificates
+// provisioned by the script, every process on Cyclone DDS with its own
+// identity. It stops by itself after --seconds 42 (the scenario's first
+// ~38 s: the six events up to the loitering at 31.7 s, 3 s of matching
+// window after it, and not the next at 40.5 s) with the standard figures.
+TEST(Demo, SecuredRunsWithTheStandardFigures) {
+  const std::string dir = freshDir("secure");
+  testing::Process script({"/bin/bash", kScript, "--build-dir", BUILD_DIR, "--out", dir, "--secure", "--seconds", "42",
+                           "--no-videos", "--console-port", "0"},
+                          demoEnv(), dir + "/script.log", true);
+  const auto code = script.wait(150s);
+  ASSERT_TRUE(code.has_value()) << "the secured demo did not stop after its 42 s:\n" << slurp(dir + "/script.log");
+  EXPECT_EQ(*code, 0) << slurp(dir + "/script.log");
+  const std::string log = slurp(dir + "/script.log");
+  EXPECT_NE(log.find("==> secured: DDS-Security"), std::string::npos) << log;
+  EXPECT_EQ(log.find("did not stop within"), std::string::npos) << "a node had to be killed:\n" << log;
+  EXPECT_TRUE(processesMentioning(dir, 0).empty()) << "strays after the script ended";
+  const std::string site = slurp(dir + "/site.pbtxt");
+  EXPECT_NE(site.find("security_dir: \"security\""), std::string::npos) << "the site the demo ran names no security folder";
+  for (const std::string id : {"camera-cam1", "tracker-cam4", "fusion", "alarm", "console", "operator"})
+    EXPECT_TRUE(fs::exists(dir + "/security/" + id + "/cert.pem")) << "no certificate for " << id;
+
+  auto summary = readJson(dir + "/summary.json");
+  ASSERT_TRUE(summary) << "summary.json does not parse:\n" << slurp(dir + "/summary.json");
+  const Struct& s = *summary;
+  ASSERT_NO_FATAL_FAILURE(expectCommonSummary(s, dir));
+  for (const auto& n : at(s, "nodes")->list_value().values()) {
+    const Value* vendor = at(n.struct_value(), "vendor");
+    EXPECT_TRUE(vendor && vendor->string_value() == "cyclonedds") << "a secured site is single-vendor";
+  }
+  expectStandardFigures(s, dir);
+  if (!::testing::Test::HasFailure()) fs::remove_all(dir);
+}
+
 // A site of real video files (written by panoptes_dataset): the demo runs on
 // it, stops by itself at the end of the files, and its summary leaves out
 // the ground-truth parts. Then the report is written again with one camera's

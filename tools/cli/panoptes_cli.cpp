@@ -39,23 +39,43 @@ constexpr const char* kUsage =
     "  topic hz TOPIC [--duration S]          sample rate, per key and in total\n"
     "  config check FILE                      parse and check a site file; exit 0 when it is good\n"
     "  config cameras FILE                    the ids of the site's enabled cameras, one per line\n"
+    "  config dds FILE                        the site's DDS vendor (any: none named) and 'secured' or 'plain'\n"
     "  monitor [--seconds S] [--record FILE]  alarms as they happen and a live one-line status\n\n"
     "TOPIC is frames, tracks2d, targets3d, alarms, status or alarm_acks (or the full name, panoptes/frames).\n"
     "Common options: --dds VENDOR --domain ID --dds-profile FILE --partition NAME --log-level LEVEL\n";
 
-// The ids of a site's enabled cameras, one per line (for scripts).
-int configCameras(int argc, char** argv) {
+// `panoptes config NAME FILE`: the site, loaded and checked, or an error
+// told on stderr.
+std::optional<config::LoadedSite> siteArgument(const char* name, int argc, char** argv) {
   if (argc != 2) {
-    std::cerr << "panoptes config cameras: give exactly one FILE\n";
-    return 2;
+    std::cerr << "panoptes config " << name << ": give exactly one FILE\n";
+    return std::nullopt;
   }
   config::LoadResult r = config::loadSite(argv[1]);
   if (!r.ok()) {
     std::cerr << r.errors.str();
-    return 1;
+    return std::nullopt;
   }
-  for (const auto& c : r.site->site.cameras())
+  return std::move(r.site);
+}
+
+// The ids of a site's enabled cameras, one per line (for scripts).
+int configCameras(int argc, char** argv) {
+  const auto site = siteArgument("cameras", argc, argv);
+  if (!site) return argc != 2 ? 2 : 1;
+  for (const auto& c : site->site.cameras())
     if (c.enabled()) std::cout << c.id() << "\n";
+  return 0;
+}
+
+// The site's DDS vendor ("any" when it names none) and "secured" or
+// "plain" (for scripts: a secured site's nodes must all use its vendor).
+int configDds(int argc, char** argv) {
+  const auto site = siteArgument("dds", argc, argv);
+  if (!site) return argc != 2 ? 2 : 1;
+  const auto& dds = site->site.dds();
+  std::cout << (dds.vendor().empty() ? "any" : dds.vendor()) << " " << (dds.security_dir().empty() ? "plain" : "secured")
+            << "\n";
   return 0;
 }
 
@@ -407,6 +427,7 @@ int main(int argc, char** argv) {
   try {
     if (group == "config" && cmd == "check") return configCheck(sub_argc, sub_argv);
     if (group == "config" && cmd == "cameras") return configCameras(sub_argc, sub_argv);
+    if (group == "config" && cmd == "dds") return configDds(sub_argc, sub_argv);
     if (group == "topic" && cmd == "list") return topicList(sub_argc, sub_argv);
     if (group == "topic" && cmd == "echo") return topicEcho(sub_argc, sub_argv);
     if (group == "topic" && cmd == "hz") return topicHz(sub_argc, sub_argv);

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iostream>
 #include <mutex>
+#include <optional>
 
 #include "panoptes/bus/typed.hpp"
 #include "panoptes/common/logging.hpp"
@@ -46,6 +47,7 @@ int record(int argc, char** argv) {
   Flags flags("panoptes_report record", "Record the times of every Targets3D and Alarm and every NodeStatus.");
   addDdsFlags(flags);
   flags.option("out", "FILE", "where to write (JSON lines)")
+      .option("config", "SITE", "site file, for its dds section (on a secured site: joins as the operator)")
       .option("seconds", "S", "stop after S seconds (0: at SIGINT/SIGTERM)", "0")
       .option("log-level", "LEVEL", "log level", "warn");
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
@@ -65,7 +67,9 @@ int record(int argc, char** argv) {
     std::cerr << "panoptes_report record: cannot write '" << flags.get("out") << "'\n";
     return 2;
   }
-  bus::ParticipantOptions o = participantOptions(flags, nullptr);
+  std::optional<config::LoadedSite> site;
+  if (flags.isSet("config")) site = config::loadSiteOrThrow(flags.get("config"));
+  bus::ParticipantOptions o = participantOptions(flags, site ? &*site : nullptr);
   o.name = "panoptes-report";
   auto participant = bus::Participant::open(o);
   std::mutex mutex;
