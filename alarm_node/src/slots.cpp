@@ -41,12 +41,9 @@ void SlotTable::bind(const Target& target, Nanos t) {
   s.last_seen = t;
   if (s.epoch == 0) {
     s.first_seen = target.first_seen_ns > 0 ? std::min<Nanos>(target.first_seen_ns, t) : t;
-    const double radius = options_.duplicate_radius_m;
-    for (std::size_t k = 0; radius > 0 && k < slots_.size() && !s.born_near; ++k) {
-      s.born_near = k != i && slots_[k].used && slots_[k].epoch != 0 &&
-                    std::hypot(slots_[k].pos.x - s.pos.x, slots_[k].pos.y - s.pos.y) <= radius;
-    }
+    s.born_near = anyWithin(s.pos, options_.duplicate_radius_m, i, [&](std::size_t k) { return slots_[k].epoch != 0; });
   }
+  place(i);
   s.measured = target.state != TargetState::Coasting;
   if (s.epoch == epoch_) {  // the same id twice in one step: keep the last
     present_.erase(std::remove(present_.begin(), present_.end(), i), present_.end());
@@ -76,9 +73,46 @@ void SlotTable::sweepAbsent(Nanos t, Nanos grace) {
 }
 
 void SlotTable::release(std::size_t i) {
+  unplace(i);
   slot_of_.erase(slots_[i].id);
   slots_[i] = Slot{};
   free_.push_back(i);
+}
+
+std::pair<std::int64_t, std::int64_t> SlotTable::cellOf(Vec2 p) const {
+  // Positions are finite (the payload checks); far ones share the edge cells.
+  auto index = [&](double v) {
+    const double c = std::floor(v / options_.duplicate_radius_m);
+    return static_cast<std::int64_t>(std::clamp(c, -1e9, 1e9));
+  };
+  return {index(p.x), index(p.y)};
+}
+
+void SlotTable::place(std::size_t i) {
+  if (options_.duplicate_radius_m <= 0) return;
+  const auto [cx, cy] = cellOf(slots_[i].pos);
+  const std::uint64_t key = cellKey(cx, cy);
+  if (slots_[i].indexed && slots_[i].cell == key) return;
+  unplace(i);
+  std::vector<std::size_t>& cell = cells_[key];
+  if (cell.size() >= kCellCapacity) return;  // denser than people stand: not seen by the checks
+  slots_[i].cell = key;
+  slots_[i].in_cell = static_cast<std::uint32_t>(cell.size());
+  slots_[i].indexed = true;
+  cell.push_back(i);
+}
+
+void SlotTable::unplace(std::size_t i) {
+  Slot& s = slots_[i];
+  if (!s.indexed) return;
+  const auto found = cells_.find(s.cell);
+  std::vector<std::size_t>& cell = found->second;
+  const std::size_t last = cell.back();
+  cell[s.in_cell] = last;
+  slots_[last].in_cell = s.in_cell;
+  cell.pop_back();
+  if (cell.empty()) cells_.erase(found);
+  s.indexed = false;
 }
 
 }  // namespace panoptes::alarm

@@ -3,12 +3,22 @@
 // index that every rule's per-target state shares (a rule keeps a vector
 // by slot). A target's slot is freed when it is gone (deleted, or absent
 // longer than EngineOptions::absent_grace_s) and reused by a later one.
+//
+// The duplicate checks (a new target born within duplicate_radius_m of
+// another; a rule's alarm already held near it) ask which targets are near
+// a point. A grid of cells one radius wide answers from the 3 x 3 cells
+// around it, and holds at most kCellCapacity targets a cell (people do not
+// stand that densely: 32 in 0.25 m^2 at the default radius), so that a
+// message of n targets costs O(n) however they are placed, not a scan of
+// every target for each one.
 
+#include <cmath>
 #include <cstdint>
 #include <deque>
 #include <limits>
 #include <string>
 #include <unordered_map>
+#include <utility>
 #include <vector>
 
 #include "panoptes/alarm/engine.hpp"
@@ -37,6 +47,9 @@ struct Slot {
   bool gone = false;             // deleted or vanished in this step
   std::deque<Vec3> path;         // recent positions, one per path_spacing_s
   Nanos last_path_ns = kNever;
+  std::uint64_t cell = 0;        // its grid cell, when indexed
+  std::uint32_t in_cell = 0;     // its place in that cell's list
+  bool indexed = false;
 };
 
 class SlotTable {
@@ -53,6 +66,29 @@ class SlotTable {
   // Frees the slot of a gone target.
   void release(std::size_t i);
 
+  // Whether a used slot other than `except` for which pred(index) holds
+  // lies within `radius` (at most duplicate_radius_m) of `p`; only the
+  // indexed ones (all but those of an overfull cell) are seen.
+  template <class Pred>
+  bool anyWithin(Vec2 p, double radius, std::size_t except, Pred pred) const {
+    if (options_.duplicate_radius_m <= 0) return false;
+    const auto [cx, cy] = cellOf(p);
+    for (std::int64_t dx = -1; dx <= 1; ++dx)
+      for (std::int64_t dy = -1; dy <= 1; ++dy) {
+        const auto found = cells_.find(cellKey(cx + dx, cy + dy));
+        if (found == cells_.end()) continue;
+        for (const std::size_t k : found->second) {
+          ++distance_checks_;
+          const Slot& o = slots_[k];
+          if (k != except && pred(k) && std::hypot(o.pos.x - p.x, o.pos.y - p.y) <= radius) return true;
+        }
+      }
+    return false;
+  }
+  static constexpr std::size_t kCellCapacity = 32;
+  // Distances computed by anyWithin so far (what the grid bounds; tests).
+  std::uint64_t distanceChecks() const { return distance_checks_; }
+
   std::size_t size() const { return slots_.size(); }
   const Slot& operator[](std::size_t i) const { return slots_[i]; }
   const std::vector<std::size_t>& present() const { return present_; }  // in the order given
@@ -60,6 +96,12 @@ class SlotTable {
 
  private:
   std::size_t slotFor(std::uint64_t id);
+  std::pair<std::int64_t, std::int64_t> cellOf(Vec2 p) const;
+  static std::uint64_t cellKey(std::int64_t x, std::int64_t y) {
+    return (static_cast<std::uint64_t>(x) << 32) ^ (static_cast<std::uint64_t>(y) & 0xffffffffu);
+  }
+  void place(std::size_t i);    // into the cell of its pos
+  void unplace(std::size_t i);
 
   EngineOptions options_;
   std::vector<Slot> slots_;
@@ -68,6 +110,8 @@ class SlotTable {
   std::vector<std::size_t> present_;
   std::vector<std::size_t> gone_;
   std::uint64_t epoch_ = 0;
+  std::unordered_map<std::uint64_t, std::vector<std::size_t>> cells_;
+  mutable std::uint64_t distance_checks_ = 0;
 };
 
 }  // namespace panoptes::alarm

@@ -143,12 +143,7 @@ bool Rule::targetMayRaise(const StepInput& in, std::size_t slot, const std::vect
   if (!s.measured || in.t - s.first_seen < fromSeconds(in.options.min_target_age_s)) return false;
   const double radius = in.options.duplicate_radius_m;
   if (radius <= 0 || !same_rule || !s.born_near) return true;
-  for (std::size_t k = 0; k < in.slots.size(); ++k) {
-    const Slot& other = in.slots[k];
-    if (k == slot || !other.used || !(*same_rule)[k].alarm) continue;
-    if (std::hypot(other.pos.x - s.pos.x, other.pos.y - s.pos.y) <= radius) return false;
-  }
-  return true;
+  return !in.slots.anyWithin(s.pos, radius, slot, [&](std::size_t k) { return (*same_rule)[k].alarm != nullptr; });
 }
 
 void fillTarget(Alarm& a, const Slot& s, const EngineOptions& options) {

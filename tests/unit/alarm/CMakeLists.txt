@@ -2,7 +2,8 @@
 # message conversions (AlarmMessages), the outbox on real files
 # (AlarmOutbox*), the sinks against real servers on 127.0.0.1 (Sink*),
 # outages of those servers included (SinkOutage*).
-add_executable(alarm_engine_test engine_test.cpp)
+add_executable(alarm_engine_test engine_test.cpp slots_test.cpp)
+target_include_directories(alarm_engine_test PRIVATE ${PROJECT_SOURCE_DIR}/alarm_node/src)
 target_link_libraries(alarm_engine_test PRIVATE panoptes_alarm GTest::gtest_main)
 panoptes_warnings(alarm_engine_test)
 gtest_discover_tests(alarm_engine_test PROPERTIES LABELS unit)
