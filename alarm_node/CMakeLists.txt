@@ -77,5 +77,5 @@ panoptes_warnings(panoptes_alarm_messages)
 add_executable(alarm_node main.cpp node/alarm_node.cpp)
 target_include_directories(alarm_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(alarm_node PRIVATE panoptes_node panoptes_alarm panoptes_alarm_messages panoptes_alarm_sinks
-  panoptes_alarm_snapshot panoptes_alarm_state)
+  panoptes_alarm_snapshot panoptes_alarm_state panoptes_frame_gate)
 panoptes_warnings(alarm_node)

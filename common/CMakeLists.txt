@@ -106,6 +106,13 @@ target_include_directories(panoptes_frame_codec PUBLIC include)
 target_link_libraries(panoptes_frame_codec PUBLIC panoptes_proto opencv_core PRIVATE opencv_imgcodecs opencv_imgproc)
 panoptes_warnings(panoptes_frame_codec)
 
+# What a node taking a site's frames refuses before they are queued: the
+# camera, its shape, the clock, the writer holding its channel; no DDS.
+add_library(panoptes_frame_gate STATIC src/frame_gate.cpp)
+target_include_directories(panoptes_frame_gate PUBLIC include)
+target_link_libraries(panoptes_frame_gate PUBLIC panoptes_frame_codec panoptes_config panoptes_util PRIVATE panoptes_geometry)
+panoptes_warnings(panoptes_frame_gate)
+
 # What Panoptes's own file formats share: little-endian integers, CRC-32,
 # a write loop, a folder's fsync (the outbox, the alarm state, recordings).
 find_package(ZLIB REQUIRED)

@@ -39,5 +39,5 @@ add_custom_command(
 
 add_executable(console_node main.cpp node/console_node.cpp node/http_server.cpp ${_web_cpp})
 target_include_directories(console_node PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/node)
-target_link_libraries(console_node PRIVATE panoptes_node panoptes_console PkgConfig::HTTPLIB OpenSSL::Crypto OpenSSL::SSL)
+target_link_libraries(console_node PRIVATE panoptes_node panoptes_console panoptes_frame_gate PkgConfig::HTTPLIB OpenSSL::Crypto OpenSSL::SSL)
 panoptes_warnings(console_node)

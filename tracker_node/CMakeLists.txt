@@ -28,7 +28,7 @@ add_library(panoptes::tracker ALIAS panoptes_tracker)
 add_library(panoptes_tracker_node STATIC node/tracker_node.cpp node/recorder.cpp)
 target_include_directories(panoptes_tracker_node PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(panoptes_tracker_node
-  PUBLIC panoptes_node panoptes_tracker panoptes_recording opencv_videoio
+  PUBLIC panoptes_node panoptes_tracker panoptes_recording panoptes_frame_gate opencv_videoio
   PRIVATE panoptes_eval panoptes_frame_codec opencv_imgcodecs opencv_imgproc)
 panoptes_warnings(panoptes_tracker_node)
 

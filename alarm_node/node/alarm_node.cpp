@@ -108,6 +108,12 @@ AlarmNode::AlarmNode(NodeContext& ctx)
             if (!why.empty()) bus::reportMalformed(bus::spec(bus::Topic::Frames).name, s.info.key, frames_->refusedAhead(), why);
           },
           64, bus::Channels::of(std::vector<std::string>(kept.begin(), kept.end())));
+      // Each camera's shape, the clock and the writer holding its channel
+      // (FrameGate): a rogue's frames neither pin memory nor take a snapshot.
+      frame_gate_ = std::make_shared<FrameGate>(*ctx.site, std::vector<std::string>(kept.begin(), kept.end()));
+      frames_sub_->setWriterCheck([gate = frame_gate_](const msg::Frame& f, std::string_view key, std::uint64_t writer) {
+        return gate->admit(f, key, writer, wallNs(), steadyNs());
+      });
     }
   }
   status_sub_ = std::make_unique<bus::Subscriber<msg::NodeStatus>>(
@@ -392,6 +398,7 @@ void AlarmNode::fillStatus(msg::NodeStatus& status) {
     bus::SubscriberStats frame_stats = frames_sub_->stats();
     const std::uint64_t ahead = frames_->refusedAhead();
     m["refused.frames_ahead"] = static_cast<double>(ahead);
+    frame_gate_->addMetrics(m);  // counted in malformed by the subscriber
     frame_stats.malformed += ahead;
     addTopicCounters(status, bus::Topic::Frames, frame_stats, 0);
   }

@@ -32,6 +32,7 @@
 #include <mutex>
 
 #include "node/messages.hpp"
+#include "panoptes/common/frame_gate.hpp"
 #include "panoptes/alarm/engine.hpp"
 #include "panoptes/alarm/intake.hpp"
 #include "panoptes/alarm/sinks.hpp"
@@ -121,6 +122,7 @@ class AlarmNode final : public Node {
   RateMeter step_rate_{2.0};
   std::uint64_t raised_ = 0, cleared_ = 0;
   std::unique_ptr<bus::Subscriber<msg::NodeStatus>> status_sub_;
+  std::shared_ptr<FrameGate> frame_gate_;  // its check's
   std::unique_ptr<bus::Subscriber<msg::Frame>> frames_sub_;
   std::unique_ptr<bus::Subscriber<msg::Targets3D>> targets_sub_;  // last: stopped first
 };

@@ -72,7 +72,8 @@ ConsoleNode::ConsoleNode(NodeContext& ctx)
       settings_(console::settingsFrom(ctx.site->site)),
       frames_(settings_.jpeg_quality),
       pacer_(settings_.jpeg_max_fps),
-      acks_pub_(ctx.participant, bus::Topic::AlarmAcks) {
+      acks_pub_(ctx.participant, bus::Topic::AlarmAcks),
+      frame_gate_(std::make_shared<FrameGate>(*ctx.site, settings_.cameras)) {
   std::vector<std::string> problems;
   console::SiteMap map = console::siteMap(ctx.site->site, ctx.site->dir, &problems);
   for (const auto& p : problems) spdlog::warn("map: {}", p);
@@ -204,7 +205,6 @@ void ConsoleNode::onTracks(bus::Sample<msg::Tracks2D>&& s) {
 }
 
 void ConsoleNode::onFrame(bus::Sample<msg::Frame>&& s) {
-  if (s.msg.camera_id() != s.info.key || !isCamera(s.msg.camera_id())) return;  // a frame that lies about its camera
   const Nanos now = wallNs();
   const std::uint64_t hash = settings_.frozen_check ? console::frameHash(s.msg) : 0;
   {
@@ -231,6 +231,11 @@ void ConsoleNode::watch(const std::string& camera) {
   f.sub = std::make_unique<bus::Subscriber<msg::Frame>>(
       ctx_.participant, bus::Topic::Frames, [this](bus::Sample<msg::Frame>&& s) { onFrame(std::move(s)); }, 2,
       bus::Channels::one(camera));
+  // The camera, its shape, the clock, the writer holding its channel:
+  // refused before the queue, counted as refused.frames_* (FrameGate).
+  f.sub->setWriterCheck([gate = frame_gate_](const msg::Frame& m, std::string_view key, std::uint64_t writer) {
+    return gate->admit(m, key, writer, wallNs(), steadyNs());
+  });
   spdlog::debug("frames of {} subscribed", camera);
 }
 
@@ -436,6 +441,7 @@ void ConsoleNode::fillStatus(msg::NodeStatus& status) {
   m["requests_refused"] = static_cast<double>(c.requests_refused);
   m["ready"] = ready ? 1 : 0;
   for (const auto& [reason, n] : refusals) m["refused." + reason] = static_cast<double>(n);
+  frame_gate_->addMetrics(m);
   std::lock_guard lock(counters_mutex_);
   m["acks_written"] = static_cast<double>(acks_written_);
   m["acks_republished"] = static_cast<double>(acks_republished_);

@@ -22,6 +22,7 @@
 #include <string>
 #include <thread>
 
+#include "panoptes/common/frame_gate.hpp"
 #include "panoptes/alarm.pb.h"
 #include "panoptes/common/node.hpp"
 #include "panoptes/console/auth.hpp"
@@ -113,6 +114,7 @@ class ConsoleNode final : public Node {
   std::atomic<std::uint64_t> ack_seq_{0};
 
   bus::Publisher<msg::AlarmAck> acks_pub_;
+  std::shared_ptr<FrameGate> frame_gate_;  // the frames subscribers' check
   std::mutex republish_mutex_;
   std::vector<msg::AlarmAck> republish_;   // other consoles' notes, to write again
   std::mutex feeds_mutex_;

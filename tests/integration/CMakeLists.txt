@@ -57,3 +57,13 @@ target_compile_definitions(alarm_node_test PRIVATE ALARM_NODE="$<TARGET_FILE:ala
 add_dependencies(alarm_node_test alarm_node)
 panoptes_warnings(alarm_node_test)
 gtest_discover_tests(alarm_node_test PROPERTIES LABELS integration TIMEOUT 90 DISCOVERY_TIMEOUT 30)
+
+# The frames refusals of each node that takes frames (tracker, alarm,
+# console), as processes on real DDS: ~5 s each.
+add_executable(frame_ingest_test frame_ingest_test.cpp)
+target_include_directories(frame_ingest_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_link_libraries(frame_ingest_test PRIVATE panoptes_bus GTest::gtest_main)
+target_compile_definitions(frame_ingest_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+add_dependencies(frame_ingest_test tracker_node alarm_node console_node)
+panoptes_warnings(frame_ingest_test)
+gtest_discover_tests(frame_ingest_test PROPERTIES LABELS integration TIMEOUT 60 DISCOVERY_TIMEOUT 30)

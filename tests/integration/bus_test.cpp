@@ -365,7 +365,7 @@ TEST_P(BusPair, AChannelPinnedToItsWriterRefusesASecondOne) {
   bus::Subscriber<msg::Frame> sub(*sub_, bus::Topic::Frames, {}, 16, bus::Channels::one("cam1"));
   std::mutex m;
   WriterHold hold(400 * kNsPerMs);
-  sub.setWriterCheck([&](const msg::Frame&, std::uint64_t writer) {
+  sub.setWriterCheck([&](const msg::Frame&, std::string_view, std::uint64_t writer) {
     std::lock_guard lock(m);
     return hold.admit("cam1", writer, steadyNs()) ? std::string() : std::string("another writer");
   });

@@ -8,7 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include "panoptes/common/frame_codec.hpp"
-#include "panoptes/common/writer_hold.hpp"
+#include "panoptes/common/frame_gate.hpp"
 #include "panoptes/tracker/geometry.hpp"
 #include "panoptes/eval/mot.hpp"
 
@@ -44,16 +44,6 @@ tracker::Tracker makeTracker(const NodeContext& ctx, const config::TrackerConfig
 
 // The image size the camera's intrinsics are for ({} when not calibrated):
 // the only size its frames may have.
-cv::Size calibratedSize(const NodeContext& ctx) {
-  const config::Camera& camera = *config::findCamera(ctx.site->site, ctx.camera_id);
-  if (!camera.has_calibration()) return {};
-  const auto& in = camera.calibration().intrinsics();
-  if (in.width() > 0 && in.height() > 0) return {static_cast<int>(in.width()), static_cast<int>(in.height())};
-  if (!camera.calibration().has_extrinsics()) return {};
-  auto model = geometry::CameraModel::fromCalibration(ctx.camera_id, camera.calibration(), ctx.site->dir);
-  return model ? model->imageSize() : cv::Size{};
-}
-
 config::TrackerConfig trackerConfig(const NodeContext& ctx) {
   if (!ctx.site) throw std::runtime_error("--config is required");
   return config::trackerFor(ctx.site->site, *config::findCamera(ctx.site->site, ctx.camera_id));
@@ -118,20 +108,6 @@ void keepFreedMemory() {
     spdlog::warn("mallopt refused the mmap/trim thresholds; the first frames may be slow");
 }
 
-// How long a camera's frames writer must be silent before another writer
-// on its channel is taken (a restarted camera node): 30 frames at 15 fps.
-constexpr double kFrameWriterHoldS = 2.0;
-
-// The middleware may call the check from more than one thread.
-struct FrameWriterHold {
-  explicit FrameWriterHold(Nanos hold_ns) : hold(hold_ns) {}
-  bool admit(const std::string& key, std::uint64_t writer, Nanos now_ns) {
-    std::lock_guard lock(mutex);
-    return hold.admit(key, writer, now_ns);
-  }
-  std::mutex mutex;
-  WriterHold hold;
-};
 
 // One malloc arena for the whole process, set before main() and so before
 // any thread (the middleware's included) has made one of its own.
@@ -182,20 +158,15 @@ TrackerNode::TrackerNode(NodeContext& ctx)
   frames_.setKeyFilter(camera_id_);
   // A frame of another encoding or size than the camera's is refused before
   // it takes a place in the queue (a rogue's 8K frames would otherwise hold
-  // 100 MB each there), counted as malformed with the reason.
-  // And the channel is pinned to one writer (WriterHold): while the camera
-  // node's writer is alive, frames of another writer on its channel are
-  // refused the same way; a restarted camera (a new writer) is taken once
-  // the old one has been silent for 2 s.
-  frames_.setWriterCheck(
-      [shape = frameShapeOf(*config::findCamera(ctx.site->site, camera_id_), calibratedSize(ctx)),
-       hold = std::make_shared<FrameWriterHold>(fromSeconds(kFrameWriterHoldS)),
-       cam = camera_id_](const msg::Frame& f, std::uint64_t writer) {
-        std::string why = checkFrameShape(f, shape);
-        if (why.empty() && !hold->admit(cam, writer, steadyNs()))
-          why = "frame from another writer than the one that holds camera " + cam + "'s channel";
-        return why;
-      });
+  // 100 MB each there), and so is one naming another camera, one stamped
+  // ahead of this host's clock (it would be handed on to fusion as if it
+  // were now) or one of another writer than the camera node's while that
+  // one is alive (FrameGate): counted as malformed, and by reason in the
+  // status (refused.frames_*).
+  gate_ = std::make_shared<FrameGate>(*ctx.site, std::vector<std::string>{camera_id_});
+  frames_.setWriterCheck([gate = gate_](const msg::Frame& f, std::string_view key, std::uint64_t writer) {
+    return gate->admit(f, key, writer, wallNs(), steadyNs());
+  });
   // One thread by default: with a tracker per camera on a host, each one's
   // OpenCV pool competes with the others' for the same cores (bench_e2e:
   // 4 trackers and 4 cameras on 2 cores; with a pool each, 80-83 % of a
@@ -257,23 +228,6 @@ void TrackerNode::run() {
 
 void TrackerNode::process(bus::Sample<msg::Frame>& s) {
   const Nanos t0 = steadyNs();
-  // The key filter passes this camera's key; a payload naming another
-  // camera lies about where it comes from, and a capture time far ahead of
-  // this host's clock would be handed on to fusion as if it were now.
-  std::string why;
-  if (s.msg.camera_id() != camera_id_)
-    why = "frame of camera '" + s.msg.camera_id() + "' under the key of '" + camera_id_ + "'";
-  else
-    why = aheadOfClock(s.msg.capture_time_ns(), ctx_.site->site.max_clock_ahead_s(), "capture time");
-  if (!why.empty()) {
-    std::uint64_t n = 0;
-    {
-      std::lock_guard lock(mutex_);
-      n = ++refused_;
-    }
-    bus::reportMalformed(bus::spec(bus::Topic::Frames).name, s.info.key, n, why);
-    return;
-  }
   {
     std::lock_guard lock(mutex_);
     in_rate_.tick(t0);
@@ -402,7 +356,6 @@ void TrackerNode::fillStatus(msg::NodeStatus& status) {
   const Nanos now = steadyNs();
   auto fs = frames_.stats();
   std::lock_guard lock(mutex_);
-  fs.malformed += refused_;  // parsed, but lying about their camera or time
   status.set_camera_id(camera_id_);
   const double in_hz = in_rate_.rate(now), out_hz = out_rate_.rate(now);
   addTopicCounters(status, bus::Topic::Frames, fs, in_hz);
@@ -417,7 +370,8 @@ void TrackerNode::fillStatus(msg::NodeStatus& status) {
   m["dropped_frames"] = static_cast<double>(fs.overflow);
   m["lost_frames"] = static_cast<double>(fs.drops);
   m["decode_errors"] = static_cast<double>(decode_errors_);
-  m["refused_frames"] = static_cast<double>(refused_);
+  m["refused_frames"] = static_cast<double>(gate_->refused());
+  gate_->addMetrics(m);
   m["heap_trims"] = static_cast<double>(heap_trims_.load());
   // The heap as malloc sees it: held by someone (used) and kept free for
   // reuse (what a trim gives back). RSS beyond both is code, shared memory

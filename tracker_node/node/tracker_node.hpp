@@ -14,6 +14,7 @@
 
 #include <opencv2/videoio.hpp>
 
+#include "panoptes/common/frame_gate.hpp"
 #include "panoptes/common/heap_trim.hpp"
 #include "panoptes/common/node.hpp"
 #include "panoptes/common/time.hpp"
@@ -80,7 +81,7 @@ class TrackerNode final : public Node {
   // Frames refused after parsing: another camera's id under this camera's
   // key, or a capture time more than the site's max_clock_ahead_s ahead of
   // this host's clock.
-  std::uint64_t refused_ = 0;
+  std::shared_ptr<FrameGate> gate_;  // what the frames subscriber refuses (shared with its check)
   std::uint64_t overflow_reported_ = 0;  // frames dropped as of the last status
   std::int64_t last_frame_wall_ns_ = 0;
   std::string last_error_;

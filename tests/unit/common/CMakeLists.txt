@@ -10,6 +10,7 @@ add_executable(common_unit_tests
   config_test.cpp
   flags_test.cpp
   frame_codec_test.cpp
+  frame_gate_test.cpp
   heap_trim_test.cpp
   writer_hold_test.cpp
   logging_test.cpp
@@ -18,7 +19,7 @@ add_executable(common_unit_tests
   schema_upgrade_test.cpp
   sequence_tracker_test.cpp)
 target_link_libraries(common_unit_tests PRIVATE panoptes_config panoptes_bus panoptes_node panoptes_geometry panoptes_appearance
-  panoptes_frame_codec panoptes_recording
+  panoptes_frame_codec panoptes_frame_gate panoptes_recording
   opencv_calib3d opencv_imgproc opencv_imgcodecs GTest::gtest_main)
 target_include_directories(common_unit_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 panoptes_warnings(common_unit_tests)

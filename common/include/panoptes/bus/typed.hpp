@@ -225,12 +225,15 @@ class Subscriber {
   // its camera's take no room in its queue).
   using Check = std::function<std::string(const Msg&)>;
   void setCheck(Check check) {
-    setWriterCheck([check = std::move(check)](const Msg& m, std::uint64_t) { return check ? check(m) : std::string(); });
+    setWriterCheck([check = std::move(check)](const Msg& m, std::string_view, std::uint64_t) {
+      return check ? check(m) : std::string();
+    });
   }
-  // The same, told the writer number of the sample too (a tracker pins
-  // its camera's channel to one writer: WriterHold). Called on the
-  // middleware's threads, possibly several: its state needs its own lock.
-  using WriterCheck = std::function<std::string(const Msg&, std::uint64_t writer)>;
+  // The same, told the sample's key and writer number too (a frames
+  // consumer pins each camera's channel to one writer: FrameGate). Called
+  // on the middleware's threads, possibly several: its state needs its own
+  // lock.
+  using WriterCheck = std::function<std::string(const Msg&, std::string_view key, std::uint64_t writer)>;
   void setWriterCheck(WriterCheck check) {
     std::lock_guard lock(mutex_);
     check_ = std::make_shared<const WriterCheck>(std::move(check));
@@ -286,7 +289,7 @@ class Subscriber {
     Sample<Msg> s;
     Dropped dropped;
     std::string why = decodePayload(raw, &s.msg, &dropped);
-    if (why.empty() && check && *check) why = (*check)(s.msg, raw.writer);
+    if (why.empty() && check && *check) why = (*check)(s.msg, raw.key, raw.writer);
     const std::int64_t parsed_at = panoptes::steadyNs();
     {
       std::unique_lock lock(mutex_);
