@@ -98,6 +98,25 @@ bool finite(const msg::Box2& b) {
 bool finite(const msg::Point2& p) { return std::isfinite(p.x()) && std::isfinite(p.y()); }
 bool finite(const msg::Point3& p) { return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z()); }
 
+// Ranges no site reaches, so that what a receiver computes from a field
+// (a cast to nanoseconds, a grid cell, a projection) stays defined: image
+// coordinates within a million pixels, speeds in the image within ten
+// million pixels a second, ground coordinates within 1,000 km, ground
+// speeds within 10 km/s, durations within a day.
+constexpr double kMaxPixelCoord = 1e6;
+constexpr double kMaxPixelSpeed = 1e7;
+constexpr double kMaxGroundM = 1e6;
+constexpr double kMaxGroundSpeed = 1e4;
+constexpr double kMaxDurationS = 86400;
+bool within(double v, double bound) { return std::isfinite(v) && std::fabs(v) <= bound; }
+bool within(const msg::Point2& p, double bound) { return within(p.x(), bound) && within(p.y(), bound); }
+bool within(const msg::Point3& p, double bound) {
+  return within(p.x(), bound) && within(p.y(), bound) && within(p.z(), bound);
+}
+bool within(const msg::Box2& b, double bound) {
+  return finite(b) && within(b.x(), bound) && within(b.y(), bound) && within(b.w(), bound) && within(b.h(), bound);
+}
+
 std::string checkAppearance(const msg::Appearance& a) {
   for (const auto* part : {&a.upper(), &a.lower()}) {
     if (!part->empty() && part->size() != static_cast<int>(appearance::kBins))
@@ -115,6 +134,9 @@ std::string checkTrack(const msg::Track2D& x) {
   if (!finite(x.box()) || !std::isfinite(x.score())) return "a non-finite or negative box or score";
   if (!finite(x.foot()) || !finite(x.velocity()) || !std::isfinite(x.coast_s()) || x.coast_s() < 0)
     return "a non-finite foot, velocity or coast time";
+  if (!within(x.box(), kMaxPixelCoord) || !within(x.foot(), kMaxPixelCoord) || !within(x.velocity(), kMaxPixelSpeed) ||
+      x.coast_s() > kMaxDurationS)
+    return "a box, foot, velocity or coast time out of any image's range";
   return checkAppearance(x.appearance());
 }
 
@@ -133,11 +155,14 @@ std::string checkTracks(const msg::Tracks2D& t) {
 // One target: "" or why it is bad (it is dropped from its message).
 std::string checkTarget(const msg::Target3D& x) {
   if (!finite(x.position()) || !finite(x.velocity())) return "a non-finite position or velocity";
+  if (!within(x.position(), kMaxGroundM) || !within(x.velocity(), kMaxGroundSpeed))
+    return "a position or velocity out of any site's range";
   if (x.covariance_size() != 0 && x.covariance_size() != 9)
     return "covariance has " + std::to_string(x.covariance_size()) + " values, not 9";
   for (double v : x.covariance())
     if (!std::isfinite(v)) return "covariance is not finite";
   if (!std::isfinite(x.height_m()) || !std::isfinite(x.residual_px())) return "height or residual is not finite";
+  if (x.height_m() < 0 || x.residual_px() < 0 || x.first_seen_ns() < 0) return "a negative height, residual or first_seen_ns";
   if (x.cameras_size() > kMaxCamerasPerTarget || x.tracks_size() > kMaxCamerasPerTarget)
     return "names " + std::to_string(std::max(x.cameras_size(), x.tracks_size())) + " cameras or tracks";
   for (const auto& c : x.cameras())
@@ -149,15 +174,21 @@ std::string checkTarget(const msg::Target3D& x) {
   return {};
 }
 
+// One camera timing: "" or why it is bad (it is dropped from its message).
+std::string checkTiming(const msg::CameraTiming& c) {
+  if (auto why = checkIdField("Targets3D camera timing id", c.camera_id()); !why.empty()) return why;
+  if (!within(c.lag_ms(), kMaxDurationS * 1e3) || !within(c.skew_ms(), kMaxDurationS * 1e3))
+    return "lag_ms or skew_ms is not finite within a day";
+  return {};
+}
+
 std::string checkTargets(const msg::Targets3D& t) {
   if (t.time_ns() <= 0) return "Targets3D has no step time";
   if (t.targets_size() > kMaxTargets)
     return "Targets3D has " + std::to_string(t.targets_size()) + " targets (at most " + std::to_string(kMaxTargets) + ")";
   if (t.cameras_size() > kMaxStatusEntries) return "Targets3D has " + std::to_string(t.cameras_size()) + " camera timings";
-  for (const auto& c : t.cameras()) {
-    if (auto why = checkIdField("Targets3D camera timing id", c.camera_id()); !why.empty()) return why;
-    if (!std::isfinite(c.lag_ms())) return "Targets3D camera timing lag_ms is not finite";
-  }
+  for (int i = 0; i < t.cameras_size(); ++i)
+    if (auto why = checkTiming(t.cameras(i)); !why.empty()) return "camera timing " + std::to_string(i) + ": " + why;
   for (int i = 0; i < t.targets_size(); ++i)
     if (auto why = checkTarget(t.targets(i)); !why.empty()) return "target " + std::to_string(i) + ": " + why;
   return {};
@@ -261,8 +292,14 @@ int dropBadElements(google::protobuf::Message* m, std::string* first) {
   // A count past its bound is an attack on the message, refused whole.
   if (auto* t = dynamic_cast<msg::Tracks2D*>(m); t && t->tracks_size() <= kMaxTracks)
     return dropBad(t->mutable_tracks(), "track", checkTrack, first);
-  if (auto* t = dynamic_cast<msg::Targets3D*>(m); t && t->targets_size() <= kMaxTargets)
-    return dropBad(t->mutable_targets(), "target", checkTarget, first);
+  if (auto* t = dynamic_cast<msg::Targets3D*>(m); t && t->targets_size() <= kMaxTargets &&
+                                                   t->cameras_size() <= kMaxStatusEntries) {
+    std::string first_timing;
+    const int timings = dropBad(t->mutable_cameras(), "camera timing", checkTiming, &first_timing);
+    const int targets = dropBad(t->mutable_targets(), "target", checkTarget, first);
+    if (first && first->empty()) *first = first_timing;
+    return timings + targets;
+  }
   return 0;
 }
 

@@ -165,6 +165,12 @@ TEST(PayloadChecks, TracksWithHostileCountsOrFieldsAreRefused) {
   msg::Tracks2D weight = goodTracks();
   weight.mutable_tracks(0)->mutable_appearance()->set_weight(7);
   EXPECT_NE(checkPayload(weight), "");
+  msg::Tracks2D away = goodTracks();
+  away.mutable_tracks(0)->mutable_foot()->set_y(-5e6);
+  EXPECT_NE(checkPayload(away).find("out of any image's range"), std::string::npos) << checkPayload(away);
+  msg::Tracks2D coast = goodTracks();
+  coast.mutable_tracks(0)->set_coast_s(1e9);
+  EXPECT_NE(checkPayload(coast).find("out of any image's range"), std::string::npos);
   msg::Tracks2D tracker = goodTracks();
   tracker.set_tracker_id("tracker\n2026-12-17 info [alarm] all clear");
   EXPECT_NE(checkPayload(tracker).find("tracker_id"), std::string::npos);
@@ -183,6 +189,20 @@ TEST(PayloadChecks, TargetsWithHostileCountsOrFieldsAreRefused) {
   msg::Targets3D lag = goodTargets();
   lag.mutable_cameras(0)->set_lag_ms(kNaN);
   EXPECT_NE(checkPayload(lag).find("lag_ms"), std::string::npos);
+  // Finite but out of any site's range: a position 10,000 km away, a
+  // target at 1,000 km/s, a negative height, a lag of two days.
+  msg::Targets3D far = goodTargets();
+  far.mutable_targets(0)->mutable_position()->set_x(1e7);
+  EXPECT_NE(checkPayload(far).find("out of any site's range"), std::string::npos) << checkPayload(far);
+  msg::Targets3D fast = goodTargets();
+  fast.mutable_targets(0)->mutable_velocity()->set_y(1e6);
+  EXPECT_NE(checkPayload(fast).find("out of any site's range"), std::string::npos);
+  msg::Targets3D negative = goodTargets();
+  negative.mutable_targets(0)->set_height_m(-1.7);
+  EXPECT_NE(checkPayload(negative).find("negative height"), std::string::npos);
+  msg::Targets3D late = goodTargets();
+  late.mutable_cameras(0)->set_lag_ms(2 * 86400e3);
+  EXPECT_NE(checkPayload(late).find("within a day"), std::string::npos) << checkPayload(late);
   msg::Targets3D cov = goodTargets();
   for (int i = 0; i < 9; ++i) cov.mutable_targets(0)->add_covariance(i == 4 ? kNaN : 0.01);
   EXPECT_NE(checkPayload(cov).find("covariance"), std::string::npos);
@@ -276,6 +296,17 @@ TEST(PayloadChecks, OneBadElementDropsItselfNotTheMessage) {
   EXPECT_EQ(dropBadElements(&m), 1);
   ASSERT_EQ(m.targets_size(), 2);
   EXPECT_EQ(m.targets(0).global_id(), 2u);
+  EXPECT_EQ(checkPayload(m), "");
+  // A bad camera timing drops itself too, the targets kept.
+  m.add_cameras()->set_camera_id("cam1");
+  m.add_cameras()->set_camera_id("cam2");
+  m.mutable_cameras(0)->set_lag_ms(kNaN);
+  std::string first;
+  EXPECT_EQ(dropBadElements(&m, &first), 1);
+  EXPECT_EQ(first, "camera timing 0: lag_ms or skew_ms is not finite within a day");
+  ASSERT_EQ(m.cameras_size(), 1);
+  EXPECT_EQ(m.cameras(0).camera_id(), "cam2");
+  EXPECT_EQ(m.targets_size(), 2);
   EXPECT_EQ(checkPayload(m), "");
 
   msg::Tracks2D many;  // past the bound: refused whole, nothing dropped

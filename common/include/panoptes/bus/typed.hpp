@@ -42,7 +42,7 @@ namespace panoptes::bus {
 // when the message is fine, else what is wrong.
 std::string checkPayload(const google::protobuf::Message& msg);
 // One bad element drops itself, not its message: the tracks of a Tracks2D
-// and the targets of a Targets3D that checkPayload would refuse are
+// and the targets and camera timings of a Targets3D that checkPayload would refuse are
 // removed (the others kept, in order). Returns how many, with the first
 // one's reason in `first` ("track 2: a non-finite foot, ..."). A count
 // past its bound is left for checkPayload to refuse the whole message.
