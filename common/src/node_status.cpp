@@ -45,6 +45,7 @@ void addTopicCounters(msg::NodeStatus& status, bus::Topic topic, const bus::Subs
   c->set_drops(s.drops + s.overflow);
   c->set_malformed(s.malformed);
   c->set_elements_dropped(s.elements_dropped);
+  c->set_last_malformed(s.last_malformed);
 }
 
 void addTopicCounters(msg::NodeStatus& status, bus::Topic topic, std::uint64_t published, double rate_hz) {

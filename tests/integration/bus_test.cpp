@@ -325,6 +325,10 @@ TEST_P(BusPair, HostileIdsAreRefusedAndCounted) {
   EXPECT_EQ(s->info.key, "cam1");
   EXPECT_EQ(s->msg.camera_id(), "cam1");
   EXPECT_EQ(sub.stats().received, 1u);
+  // The status carries why the last one was refused, printable.
+  const std::string why = sub.stats().last_malformed;
+  EXPECT_NE(why.find("camera_id"), std::string::npos) << why;
+  EXPECT_EQ(why.find_first_of("\n\x1b"), std::string::npos) << why;
 }
 
 // A subscriber's own check (a tracker's: the camera's frame size) refuses

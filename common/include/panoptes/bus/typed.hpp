@@ -116,6 +116,7 @@ struct SubscriberStats {
   std::uint64_t overflow = 0;    // samples pushed out of a full wait queue (oldest first)
   std::uint64_t restarts = 0;    // a key's sequence went back (publisher restarted)
   std::uint64_t elements_dropped = 0;  // bad tracks or targets dropped from samples taken (dropBadElements)
+  std::string last_malformed;          // why the last malformed one was refused (printable, <= 200 bytes)
 };
 
 // Counts sequence gaps per key and writer (RawSample::writer): what came
@@ -291,10 +292,12 @@ class Subscriber {
     std::string why = decodePayload(raw, &s.msg, &dropped);
     if (why.empty() && check && *check) why = (*check)(s.msg, raw.key, raw.writer);
     const std::int64_t parsed_at = panoptes::steadyNs();
+    if (!why.empty()) why = printable(why.size() > 200 ? std::string_view(why).substr(0, 200) : std::string_view(why));
     {
       std::unique_lock lock(mutex_);
       if (!why.empty()) {
         const auto n = ++stats_.malformed;
+        stats_.last_malformed = why;
         lock.unlock();
         reportMalformed(spec(topic_).name, raw.key, n, why);
         return;
