@@ -22,15 +22,17 @@ done
 build=$(realpath -m "$build")  # the steps below change folders
 # What runs, and why only this: the tests labelled unit or integration of
 # these programs, the code that takes hostile input from the network and
-# from disk (common_unit_tests: config, frame codec, payload checks,
-# sequence tracking, flags, geometry, logging; alarm_outbox_test: the
-# outbox's records on damaged files; bus_test and channels_test: real Fast
-# DDS and Cyclone DDS participants on loopback, every vendor pair). Built
+# from disk (common_unit_tests: config, frame codec, frame gate, payload
+# checks, sequence tracking, flags, geometry, logging; alarm_outbox_test:
+# the outbox's records on damaged files; alarm_engine_test and
+# alarm_intake_test: the alarm core fed hostile steps, statuses and 4,096
+# targets at once; bus_test and channels_test: real Fast DDS and Cyclone
+# DDS participants on loopback, every vendor pair). Built
 # cold this set costs 800 CPU seconds (measured; about 7 minutes on CI's 2
 # cores) and runs in 2 to 3; all the unit and integration tests would need
 # the whole tree built instrumented: 36 CPU minutes, about 18 minutes on 2
 # cores, past the CI budget. docs/architecture.md, Tests and benchmarks.
-unit_targets=(common_unit_tests alarm_outbox_test)
+unit_targets=(common_unit_tests alarm_outbox_test alarm_engine_test alarm_intake_test)
 integration_targets=(bus_test channels_test)
 targets=("${unit_targets[@]}" "${integration_targets[@]}")
 

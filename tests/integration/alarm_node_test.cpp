@@ -24,22 +24,13 @@
 #include "panoptes/targets3d.pb.h"
 #include "support/bus_fixture.hpp"
 #include "support/process.hpp"
+#include "support/site_text.hpp"
 
 namespace panoptes {
 namespace {
 
 using namespace std::chrono_literals;
 
-// cam1 of the standard scenario.
-const char* kCamera = R"(
-cameras {
-  id: "cam1" file { path: "unused.avi" }
-  calibration {
-    intrinsics { fx: 395.16709009121649 fy: 395.16709009121649 cx: 319.5 cy: 239.5 distortion: [-0.06, 0.012, 0, 0] width: 640 height: 480 }
-    extrinsics { rvec: [1.9705208277526582, -0.993887807464237, 0.53295303048019549] tvec: [-0.16782806430601532, 2.5461028079068129, 3.0346654234693378] }
-  }
-}
-)";
 
 struct VendorCase {
   bus::Vendor node;
@@ -74,7 +65,7 @@ TEST_P(AlarmNodeProcess, SnapshotOnceLateJoinerGetsTheActiveAlarmAndNothingOnceC
   const std::string site_file = dir + "/alarm-node-site-" + partition + ".pbtxt";
   {
     std::ofstream f(site_file);
-    f << kCamera;
+    f << testing::kStandardCam1;
     f << "zones { id: \"lobby\" points { x: " << zx - 1 << " y: " << zy - 1 << " } points { x: " << zx + 1
       << " y: " << zy - 1 << " } points { x: " << zx + 1 << " y: " << zy + 1 << " } points { x: " << zx - 1
       << " y: " << zy + 1 << " } }\n";
@@ -238,7 +229,7 @@ TEST_P(AlarmNodeProcess, ACameraWhoseFramesStopWhileItsStatusGoesOnRaisesCameraH
   const std::string site_file = dir + "/alarm-health-site-" + partition + ".pbtxt";
   {
     std::ofstream f(site_file);
-    f << kCamera;
+    f << testing::kStandardCam1;
     f << "rules { id: \"r_health\" kind: RULE_CAMERA_HEALTH camera: \"cam1\" timeout_s: 1.5 debounce_s: 0 "
          "cooldown_s: 0 }\n";
   }
@@ -294,7 +285,7 @@ TEST_P(AlarmNodeProcess, ARogueStampingStepsAheadDoesNotSuppressAGenuineAlarm) {
   const std::string site_file = dir + "/alarm-rogue-site-" + partition + ".pbtxt";
   {
     std::ofstream f(site_file);
-    f << kCamera;
+    f << testing::kStandardCam1;
     f << "zones { id: \"lobby\" points { x: 0 y: 0 } points { x: 10 y: 0 } points { x: 10 y: 10 } "
          "points { x: 0 y: 10 } }\n";
     f << "rules { id: \"r_lobby\" kind: RULE_ZONE_INTRUSION zone: \"lobby\" debounce_s: 0.2 }\n";

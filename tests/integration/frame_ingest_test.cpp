@@ -19,22 +19,16 @@
 #include "panoptes/status.pb.h"
 #include "support/bus_fixture.hpp"
 #include "support/process.hpp"
+#include "support/site_text.hpp"
 
 namespace panoptes {
 namespace {
 
 using namespace std::chrono_literals;
 
-// cam1 of the standard scenario, 640x480, and a zone with a snapshot rule
-// (so that the alarm node takes cam1's frames).
-const char* kSite = R"(
-cameras {
-  id: "cam1" file { path: "unused.avi" }
-  calibration {
-    intrinsics { fx: 395.16709009121649 fy: 395.16709009121649 cx: 319.5 cy: 239.5 distortion: [-0.06, 0.012, 0, 0] width: 640 height: 480 }
-    extrinsics { rvec: [1.9705208277526582, -0.993887807464237, 0.53295303048019549] tvec: [-0.16782806430601532, 2.5461028079068129, 3.0346654234693378] }
-  }
-}
+// A zone with a snapshot rule beside cam1 (so that the alarm node takes
+// cam1's frames).
+const char* kRules = R"(
 zones { id: "z" points { x: 0 y: 0 } points { x: 4 y: 0 } points { x: 4 y: 4 } points { x: 0 y: 4 } }
 rules { id: "r_z" kind: RULE_ZONE_INTRUSION zone: "z" snapshot: true }
 sinks { id: "log" log {} }
@@ -67,7 +61,7 @@ TEST_P(FrameIngest, LyingFramesAreRefusedAndCountedByReason) {
   const std::string partition = testing::uniquePartition();
   const std::string dir = ::testing::TempDir();
   const std::string site = dir + "/frame-ingest-" + partition + ".pbtxt";
-  std::ofstream(site) << kSite;
+  std::ofstream(site) << testing::kStandardCam1 << kRules;
 
   auto others = testing::openParticipant(bus::Vendor::CycloneDds, partition);
   bus::Publisher<msg::Frame> camera(*others, bus::Topic::Frames, "cam1");  // as cam1's camera node
