@@ -28,8 +28,8 @@ build=$(realpath -m "$build")  # the steps below change folders
 # alarm_intake_test: the alarm core fed hostile steps, statuses and 4,096
 # targets at once; bus_test and channels_test: real Fast DDS and Cyclone
 # DDS participants on loopback, every vendor pair). Built
-# cold this set costs 800 CPU seconds (measured; about 7 minutes on CI's 2
-# cores) and runs in 2 to 3; all the unit and integration tests would need
+# cold this step takes 447 s on CI's 2 cores, about 390 of them compiling
+# (measured, clean-clone CI run); all the unit and integration tests would need
 # the whole tree built instrumented: 36 CPU minutes, about 18 minutes on 2
 # cores, past the CI budget. docs/architecture.md, Tests and benchmarks.
 unit_targets=(common_unit_tests alarm_outbox_test alarm_engine_test alarm_intake_test)
