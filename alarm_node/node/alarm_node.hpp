@@ -32,12 +32,12 @@
 #include <mutex>
 
 #include "node/messages.hpp"
-#include "panoptes/common/frame_gate.hpp"
 #include "panoptes/alarm/engine.hpp"
 #include "panoptes/alarm/intake.hpp"
 #include "panoptes/alarm/sinks.hpp"
 #include "panoptes/alarm/snapshot.hpp"
 #include "panoptes/alarm/state_file.hpp"
+#include "panoptes/common/frame_gate.hpp"
 #include "panoptes/common/node.hpp"
 #include "panoptes/common/time.hpp"
 #include "panoptes/frame.pb.h"

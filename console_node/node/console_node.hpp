@@ -22,8 +22,8 @@
 #include <string>
 #include <thread>
 
-#include "panoptes/common/frame_gate.hpp"
 #include "panoptes/alarm.pb.h"
+#include "panoptes/common/frame_gate.hpp"
 #include "panoptes/common/node.hpp"
 #include "panoptes/console/auth.hpp"
 #include "panoptes/console/frames.hpp"

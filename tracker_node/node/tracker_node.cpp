@@ -42,8 +42,6 @@ tracker::Tracker makeTracker(const NodeContext& ctx, const config::TrackerConfig
   return std::move(made.value());
 }
 
-// The image size the camera's intrinsics are for ({} when not calibrated):
-// the only size its frames may have.
 config::TrackerConfig trackerConfig(const NodeContext& ctx) {
   if (!ctx.site) throw std::runtime_error("--config is required");
   return config::trackerFor(ctx.site->site, *config::findCamera(ctx.site->site, ctx.camera_id));
@@ -107,7 +105,6 @@ void keepFreedMemory() {
   if (mallopt(M_MMAP_THRESHOLD, 32 << 20) != 1 || mallopt(M_TRIM_THRESHOLD, 512 << 20) != 1)
     spdlog::warn("mallopt refused the mmap/trim thresholds; the first frames may be slow");
 }
-
 
 // One malloc arena for the whole process, set before main() and so before
 // any thread (the middleware's included) has made one of its own.

@@ -78,9 +78,8 @@ class TrackerNode final : public Node {
   StageProfile stages_;
   std::size_t live_tracks_ = 0;
   std::uint64_t decode_errors_ = 0;
-  // Frames refused after parsing: another camera's id under this camera's
-  // key, or a capture time more than the site's max_clock_ahead_s ahead of
-  // this host's clock.
+  // Frames refused after parsing and before the queue (another camera's,
+  // another shape, stamped ahead, another writer), counted by reason.
   std::shared_ptr<FrameGate> gate_;  // what the frames subscriber refuses (shared with its check)
   std::uint64_t overflow_reported_ = 0;  // frames dropped as of the last status
   std::int64_t last_frame_wall_ns_ = 0;

@@ -272,12 +272,14 @@ bool plainId(std::string_view id) {
   return true;
 }
 
-std::string printable(std::string_view s) {
+std::string printable(std::string_view s, std::size_t max_bytes) {
   std::string out;
-  out.reserve(s.size());
+  out.reserve(std::min(s.size(), max_bytes));
   static const char* hex = "0123456789abcdef";
   for (unsigned char c : s) {
-    if (c >= 0x20 && c < 0x7f && c != '\\') {
+    const bool plain = c >= 0x20 && c < 0x7f && c != '\\';
+    if (out.size() + (plain ? 1 : 4) > max_bytes) break;
+    if (plain) {
       out += static_cast<char>(c);
     } else {
       out += "\\x";

@@ -114,6 +114,18 @@ TEST(Printable, EscapesEverythingOutsidePrintableAscii) {
   EXPECT_EQ(bus::printable("\xc3\xa9"), "\\xc3\\xa9");
 }
 
+// A status carries at most 200 bytes of a refusal's reason: the bound is on
+// what is written, escapes included, and no escape is cut in two.
+TEST(Printable, StopsAtItsBoundBeforeAnEscapeItCannotFinish) {
+  EXPECT_EQ(bus::printable("abcdef", 4), "abcd");
+  EXPECT_EQ(bus::printable("ab\ncd", 4), "ab");
+  EXPECT_EQ(bus::printable("ab\ncd", 6), "ab\\x0a");
+  const std::string hostile(300, '\n');
+  const std::string out = bus::printable(hostile, 200);
+  EXPECT_EQ(out.size(), 200u);
+  EXPECT_EQ(out.substr(196), "\\x0a");
+}
+
 TEST(PayloadChecks, WhatTheNodesSendPasses) {
   EXPECT_EQ(checkPayload(grayFrame(64, 48)), "");
   EXPECT_EQ(checkPayload(goodTracks()), "");

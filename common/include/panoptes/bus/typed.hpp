@@ -54,8 +54,9 @@ int dropBadElements(google::protobuf::Message* msg, std::string* first = nullptr
 // . -) is one, and so are the ids the nodes make of them.
 bool plainId(std::string_view id);
 // `s` with every byte outside printable ASCII (and the backslash) as \xHH:
-// for logging what came from the network.
-std::string printable(std::string_view s);
+// for logging what came from the network. At most `max_bytes` long: what
+// does not fit is left out, never half an escape.
+std::string printable(std::string_view s, std::size_t max_bytes = std::string::npos);
 
 // Logs a malformed sample (rate-limited: the first few, then every 100th).
 void reportMalformed(std::string_view topic, std::string_view key, std::uint64_t count,
@@ -292,7 +293,7 @@ class Subscriber {
     std::string why = decodePayload(raw, &s.msg, &dropped);
     if (why.empty() && check && *check) why = (*check)(s.msg, raw.key, raw.writer);
     const std::int64_t parsed_at = panoptes::steadyNs();
-    if (!why.empty()) why = printable(why.size() > 200 ? std::string_view(why).substr(0, 200) : std::string_view(why));
+    if (!why.empty()) why = printable(why, 200);
     {
       std::unique_lock lock(mutex_);
       if (!why.empty()) {
