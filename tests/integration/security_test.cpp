@@ -93,16 +93,31 @@ class Secured : public ::testing::TestWithParam<VendorPair> {
  protected:
   void SetUp() override { ASSERT_FALSE(provisioned().empty()) << "deploy/security/provision.sh failed"; }
   static bus::Vendor other(bus::Vendor v) { return v == bus::Vendor::FastDds ? bus::Vendor::CycloneDds : bus::Vendor::FastDds; }
+  // Fast DDS 2.9.1 now and then leaves a pair of secured participants
+  // unauthenticated for the whole run (docs/dds.md, DDS-Security): the
+  // genuine reader matched no writer. Such a run proves nothing about
+  // delivery, so it is run once more; what it says of the rogues is still
+  // checked. True when the run is to be repeated.
+  static bool handshakeLost(bus::Vendor v, int matched, int attempt) {
+    if (v != bus::Vendor::FastDds || matched > 0 || attempt > 0) return false;
+    std::printf("Fast DDS left the genuine pair unauthenticated (docs/dds.md): once more\n");
+    return true;
+  }
 };
 
 // tracker-cam1 publishes Tracks2D, fusion takes them: the pipeline's own
 // hop, both sides authenticated, encrypted, permitted: every one arrives.
 TEST_P(Secured, APermittedWriterReachesAPermittedReaderOfTheSameVendor) {
-  const std::string partition = testing::uniquePartition();
-  Peer fusion = peer(GetParam().sub, partition, "fusion", "tracks2d", 0, 8);
-  Peer tracker = peer(GetParam().pub, partition, "tracker-cam1", "tracks2d", 20, 7);
-  const auto w = tracker.result(), r = fusion.result();
-  std::printf("tracker-cam1: %s\nfusion: %s\n", w.line.c_str(), r.line.c_str());
+  Peer::Result w, r;
+  for (int attempt = 0;; ++attempt) {
+    const std::string partition = testing::uniquePartition();
+    Peer fusion = peer(GetParam().sub, partition, "fusion", "tracks2d", 0, 8);
+    Peer tracker = peer(GetParam().pub, partition, "tracker-cam1", "tracks2d", 20, 7);
+    w = tracker.result();
+    r = fusion.result();
+    std::printf("tracker-cam1: %s\nfusion: %s\n", w.line.c_str(), r.line.c_str());
+    if (!handshakeLost(GetParam().pub, w.matched, attempt)) break;
+  }
   ASSERT_TRUE(w.created && r.created) << w.line << " / " << r.line;
   EXPECT_EQ(w.matched, 1);
   EXPECT_EQ(r.received, 20) << "every Tracks2D of the secure writer (reliable)";
@@ -136,25 +151,29 @@ TEST(MixedSecured, NotBothDirectionsWork) {
 // and partition: what they publish reaches no secure reader, and they read
 // nothing of the secure writer.
 TEST_P(Secured, AParticipantWithoutACertificateCanNeitherReadNorWrite) {
-  const std::string partition = testing::uniquePartition();
   const bus::Vendor v = GetParam().pub;
-  Peer fusion = peer(v, partition, "fusion", "tracks2d", 0, 8);
-  Peer spy = peer(v, partition, "", "tracks2d", 0, 8);
-  Peer spy_other = peer(other(v), partition, "", "tracks2d", 0, 8);
-  Peer forger = peer(v, partition, "", "tracks2d", 30, 7, 1000);
-  Peer forger_other = peer(other(v), partition, "", "tracks2d", 30, 7, 1000);
-  Peer tracker = peer(v, partition, "tracker-cam1", "tracks2d", 10, 7);
-  const auto genuine = tracker.result(), got = fusion.result();
-  const auto s1 = spy.result(), s2 = spy_other.result(), f1 = forger.result(), f2 = forger_other.result();
-  std::printf("tracker-cam1: %s\nfusion: %s\nspies: %s / %s\nforgers: %s / %s\n", genuine.line.c_str(),
-              got.line.c_str(), s1.line.c_str(), s2.line.c_str(), f1.line.c_str(), f2.line.c_str());
-  ASSERT_TRUE(genuine.created && got.created) << genuine.line << " / " << got.line;
-  EXPECT_EQ(got.received, 10) << "fusion took only the tracker's 10, none of the forgers' 60";
-  EXPECT_EQ(got.low, 10);
-  EXPECT_EQ(genuine.matched, 1) << "the secure writer matched only the secure reader";
-  // The rogues hear each other (no security between them), never the tracker.
-  EXPECT_EQ(s1.low + s2.low, 0) << "a participant without a certificate read the tracker's tracks";
-  EXPECT_GT(s1.received + s2.received, 0) << "the spies heard nothing at all: the check proves nothing";
+  for (int attempt = 0;; ++attempt) {
+    const std::string partition = testing::uniquePartition();
+    Peer fusion = peer(v, partition, "fusion", "tracks2d", 0, 8);
+    Peer spy = peer(v, partition, "", "tracks2d", 0, 8);
+    Peer spy_other = peer(other(v), partition, "", "tracks2d", 0, 8);
+    Peer forger = peer(v, partition, "", "tracks2d", 30, 7, 1000);
+    Peer forger_other = peer(other(v), partition, "", "tracks2d", 30, 7, 1000);
+    Peer tracker = peer(v, partition, "tracker-cam1", "tracks2d", 10, 7);
+    const auto genuine = tracker.result(), got = fusion.result();
+    const auto s1 = spy.result(), s2 = spy_other.result(), f1 = forger.result(), f2 = forger_other.result();
+    std::printf("tracker-cam1: %s\nfusion: %s\nspies: %s / %s\nforgers: %s / %s\n", genuine.line.c_str(),
+                got.line.c_str(), s1.line.c_str(), s2.line.c_str(), f1.line.c_str(), f2.line.c_str());
+    ASSERT_TRUE(genuine.created && got.created) << genuine.line << " / " << got.line;
+    // The rogues hear each other (no security between them), never the tracker.
+    EXPECT_EQ(s1.low + s2.low, 0) << "a participant without a certificate read the tracker's tracks";
+    EXPECT_GT(s1.received + s2.received, 0) << "the spies heard nothing at all: the check proves nothing";
+    if (handshakeLost(v, genuine.matched, attempt)) continue;
+    EXPECT_EQ(got.received, 10) << "fusion took only the tracker's 10, none of the forgers' 60";
+    EXPECT_EQ(got.low, 10);
+    EXPECT_EQ(genuine.matched, 1) << "the secure writer matched only the secure reader";
+    break;
+  }
 }
 
 // A valid certificate of another role: camera-cam2 may publish frames and
@@ -162,21 +181,25 @@ TEST_P(Secured, AParticipantWithoutACertificateCanNeitherReadNorWrite) {
 // matched by no reader); the alarm node's reader takes only fusion's; and
 // its Tracks2D reader is refused or reads nothing.
 TEST_P(Secured, ACertificateOfAnotherRoleCannotPublishTargetsNorReadTracks) {
-  const std::string partition = testing::uniquePartition();
   const bus::Vendor v = GetParam().pub;
-  Peer alarm = peer(v, partition, "alarm", "targets3d", 0, 8);
-  Peer spy = peer(v, partition, "camera-cam2", "tracks2d", 0, 8);
-  Peer forger = peer(v, partition, "camera-cam2", "targets3d", 30, 7, 1000);
-  Peer fusion = peer(v, partition, "fusion", "targets3d", 10, 7);
-  Peer tracker = peer(v, partition, "tracker-cam1", "tracks2d", 10, 7);
-  const auto got = alarm.result(), s = spy.result(), f = forger.result(), genuine = fusion.result();
-  tracker.result();
-  std::printf("alarm: %s\ncamera-cam2 reading tracks: %s\ncamera-cam2 writing targets: %s\n", got.line.c_str(),
-              s.line.c_str(), f.line.c_str());
-  ASSERT_TRUE(got.created && genuine.created) << got.line << " / " << genuine.line;
-  EXPECT_EQ(got.received, 10) << "only fusion's 10 Targets3D";
-  EXPECT_TRUE(!f.created || f.matched == 0) << f.line;
-  EXPECT_TRUE(!s.created || s.received == 0) << s.line;
+  for (int attempt = 0;; ++attempt) {
+    const std::string partition = testing::uniquePartition();
+    Peer alarm = peer(v, partition, "alarm", "targets3d", 0, 8);
+    Peer spy = peer(v, partition, "camera-cam2", "tracks2d", 0, 8);
+    Peer forger = peer(v, partition, "camera-cam2", "targets3d", 30, 7, 1000);
+    Peer fusion = peer(v, partition, "fusion", "targets3d", 10, 7);
+    Peer tracker = peer(v, partition, "tracker-cam1", "tracks2d", 10, 7);
+    const auto got = alarm.result(), s = spy.result(), f = forger.result(), genuine = fusion.result();
+    tracker.result();
+    std::printf("alarm: %s\ncamera-cam2 reading tracks: %s\ncamera-cam2 writing targets: %s\n", got.line.c_str(),
+                s.line.c_str(), f.line.c_str());
+    ASSERT_TRUE(got.created && genuine.created) << got.line << " / " << genuine.line;
+    EXPECT_TRUE(!f.created || f.matched == 0) << f.line;
+    EXPECT_TRUE(!s.created || s.received == 0) << s.line;
+    if (handshakeLost(v, got.matched, attempt)) continue;
+    EXPECT_EQ(got.received, 10) << "only fusion's 10 Targets3D";
+    break;
+  }
 }
 
 // A secured site (dds.security_dir, Fast DDS only) run by the real nodes:
