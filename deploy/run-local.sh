@@ -163,7 +163,14 @@ start() {  # name, command...
   node_pids+=($!)
   node_names+=("$name")
 }
-alive() { [ -e "/proc/$1" ] && [ "$(cut -d' ' -f3 "/proc/$1/stat" 2>/dev/null)" != Z ]; }
+# Alive and not a zombie, read with builtins only: this runs for every node
+# twice a second, and a fork per check cost ~9 % of a core at 12 cameras.
+alive() {
+  local stat
+  { read -r stat <"/proc/$1/stat"; } 2>/dev/null || return 1
+  stat=${stat##*) }  # the state follows the command name's closing paren
+  [ "${stat%% *}" != Z ]
+}
 # SIGTERM to the given pids; whatever is still running after 5 s is killed.
 terminate() {
   local p

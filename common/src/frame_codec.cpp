@@ -160,4 +160,18 @@ std::string checkFrameShape(const msg::Frame& frame, const FrameShape& shape) {
   return {};
 }
 
+std::uint32_t PictureRepeats::observe(const msg::Frame& frame) {
+  const bool same = seen_ && frame.width() == width_ && frame.height() == height_ && frame.encoding() == encoding_ &&
+                    frame.data() == last_;
+  repeats_ = same ? repeats_ + 1 : 0;
+  if (!same) {
+    last_.assign(frame.data());  // capacity kept: no allocation from frame to frame
+    width_ = frame.width();
+    height_ = frame.height();
+    encoding_ = frame.encoding();
+    seen_ = true;
+  }
+  return repeats_;
+}
+
 }  // namespace panoptes

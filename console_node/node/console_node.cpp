@@ -93,11 +93,9 @@ ConsoleNode::ConsoleNode(NodeContext& ctx)
       ctx.participant, bus::Topic::Tracks2D, [this](bus::Sample<msg::Tracks2D>&& s) { onTracks(std::move(s)); });
   targets_sub_ = std::make_unique<bus::Subscriber<msg::Targets3D>>(
       ctx.participant, bus::Topic::Targets3D, [this](bus::Sample<msg::Targets3D>&& s) { onTargets(std::move(s)); });
-  if (settings_.frozen_check)
-    for (const auto& cam : settings_.cameras) watch(cam);
   spdlog::info("console for site '{}': {} camera(s), {}{}", ctx.site->site.name(), settings_.cameras.size(),
                ctx.site->site.console().password_file().empty() ? "no login (loopback only)" : "login required",
-               settings_.frozen_check ? ", watching every camera's frames for freezes" : "");
+               settings_.frozen_check ? ", frozen cameras told by their trackers" : "");
 }
 
 ConsoleNode::~ConsoleNode() { stop(); }
@@ -206,10 +204,9 @@ void ConsoleNode::onTracks(bus::Sample<msg::Tracks2D>&& s) {
 
 void ConsoleNode::onFrame(bus::Sample<msg::Frame>&& s) {
   const Nanos now = wallNs();
-  const std::uint64_t hash = settings_.frozen_check ? console::frameHash(s.msg) : 0;
   {
     std::lock_guard lock(state_mutex_);
-    state_->onFrame(s.msg.camera_id(), s.msg.seq(), s.msg.capture_time_ns(), hash, s.msg.width(), s.msg.height(), now);
+    state_->onFrame(s.msg.camera_id(), s.msg.seq(), s.msg.capture_time_ns(), s.msg.width(), s.msg.height(), now);
   }
   {
     std::lock_guard lock(feeds_mutex_);
@@ -301,7 +298,7 @@ void ConsoleNode::runHousekeeping() {
     }
     republishAcks();
     pacer_.prune(now, 60 * kNsPerSecond);
-    if (!settings_.frozen_check) {  // frames only while someone watches
+    {  // frames only while someone watches
       std::vector<std::unique_ptr<bus::Subscriber<msg::Frame>>> gone;
       std::vector<std::string> forget;
       {

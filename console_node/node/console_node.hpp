@@ -2,9 +2,9 @@
 // console_node's adapter (docs/console.md): the bus in, HTTP(S) out.
 //
 // Bus: status, targets3d, alarms, alarm_acks and tracks2d always; frames of
-// every camera while `console.frozen_check` (the frozen test needs each
-// picture's hash), else of a camera only while a viewer watches it. Each
-// sample goes into the core (SiteState, FrameStore) under one lock.
+// a camera only while a viewer watches it (a camera's liveness and whether
+// its picture is frozen come from its tracker's Tracks2D). Each sample goes
+// into the core (SiteState, FrameStore) under one lock.
 // Acknowledgements and comments written on the page are published on
 // panoptes/alarm_acks; those of other consoles are published again by this
 // one, so they outlive the console that wrote them.

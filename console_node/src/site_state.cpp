@@ -20,15 +20,6 @@ std::string fmtSeconds(Nanos ns) {
 
 }  // namespace
 
-std::uint64_t frameHash(const msg::Frame& frame) {
-  const std::uint64_t h = std::hash<std::string_view>{}(frame.data());
-  // Mixed with the size and encoding: a resized or re-encoded picture is another.
-  const std::uint64_t shape = (static_cast<std::uint64_t>(frame.width()) << 40) ^
-                              (static_cast<std::uint64_t>(frame.height()) << 16) ^
-                              static_cast<std::uint64_t>(frame.encoding());
-  return h ^ (shape * 0x9E3779B97F4A7C15ull);
-}
-
 std::string severityName(msg::Severity s) {
   switch (s) {
     case msg::INFO: return "info";
@@ -265,19 +256,11 @@ std::map<std::string, std::uint64_t> SiteState::ackCounts() const { return ack_c
 
 // ---------------------------------------------------------------- cameras
 
-void SiteState::onFrame(const std::string& camera, std::uint64_t seq, Nanos capture_ns, std::uint64_t hash,
-                        std::uint32_t width, std::uint32_t height, Nanos now) {
+void SiteState::onFrame(const std::string& camera, std::uint64_t seq, Nanos capture_ns, std::uint32_t width,
+                        std::uint32_t height, Nanos now) {
   const auto it = cameras_.find(camera);
   if (it == cameras_.end()) return;  // not a camera of the site
   Camera& c = it->second;
-  if (!c.frames_seen || hash != c.last_hash) {
-    c.last_hash = hash;
-    c.same_since = now;
-    c.same_frames = 1;
-  } else {
-    ++c.same_frames;
-  }
-  c.frames_seen = true;
   c.last_frame_ns = std::max(c.last_frame_ns, now);
   c.last_capture_ns = std::max(c.last_capture_ns, capture_ns);
   c.seq = seq;
@@ -289,10 +272,16 @@ void SiteState::onTracks(const msg::Tracks2D& tracks, Nanos now) {
   const auto it = cameras_.find(tracks.camera_id());
   if (it == cameras_.end()) return;
   Camera& c = it->second;
-  // Without frames of our own, the tracker's output says the camera delivers.
-  if (!settings_.frozen_check || !c.frames_seen) {
-    c.last_frame_ns = std::max(c.last_frame_ns, now);
-    c.last_capture_ns = std::max(c.last_capture_ns, tracks.capture_time_ns());
+  // The tracker takes every frame: its output says the camera delivers,
+  // and whether the picture changes (the console takes frames only while
+  // a page shows the camera).
+  c.last_frame_ns = std::max(c.last_frame_ns, now);
+  c.last_capture_ns = std::max(c.last_capture_ns, tracks.capture_time_ns());
+  if (tracks.same_picture_frames() == 0 || c.same_frames == 0) {
+    c.same_since = now;
+    c.same_frames = 1;
+  } else {
+    ++c.same_frames;
   }
   std::uint32_t confirmed = 0;
   for (const auto& t : tracks.tracks()) confirmed += t.state() == msg::CONFIRMED ? 1 : 0;
@@ -345,8 +334,13 @@ CameraView SiteState::cameraView(const std::string& id, Nanos now) const {
   const Nanos silent = now - c.last_frame_ns;
   if (silent > timeout) {
     v.set_health(CAMERA_DOWN);
-    v.set_reason("no frame for " + fmtSeconds(silent) + (cam_up ? "" : "; camera-" + id + " is not reporting"));
-  } else if (settings_.frozen_check && c.frames_seen && c.same_frames >= 2 && now - c.same_since > timeout) {
+    // What the console hears of a camera comes through its tracker (and
+    // its own frames only while a page shows it): name the one that is silent.
+    const std::string who = !cam_up                              ? "; camera-" + id + " is not reporting"
+                            : !nodeUp("tracker-" + id, now) ? "; tracker-" + id + " is not reporting"
+                                                                 : "";
+    v.set_reason("no frame for " + fmtSeconds(silent) + who);
+  } else if (settings_.frozen_check && c.same_frames >= 2 && now - c.same_since > timeout) {
     v.set_health(CAMERA_FROZEN);
     v.set_reason("the same picture for " + fmtSeconds(now - c.same_since) + " (" + std::to_string(c.same_frames) +
                  " frames)");

@@ -12,7 +12,9 @@
 
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <random>
+#include <thread>
 
 #include "panoptes/alarm.pb.h"
 #include "panoptes/bus/typed.hpp"
@@ -48,6 +50,15 @@ class ConsoleNodeTest : public ::testing::Test {
                         << "cameras { id: \"cam1\" synthetic {} }\ncameras { id: \"cam2\" synthetic {} }\n"
                         << "console {\n  expected_nodes: \"nobody\"\n" << console_text << "}\n";
     return path;
+  }
+  // The camera's tracker, a real one: the console hears of a camera
+  // through its Tracks2D (liveness, a repeated picture).
+  testing::Process& tracker(const std::string& site_file, const std::string& camera) {
+    procs_.push_back(std::make_unique<testing::Process>(
+        std::vector<std::string>{TRACKER_NODE, "--config", site_file, "--camera", camera, "--dds", "cyclonedds",
+                                 "--domain", std::to_string(testing::testDomain()), "--partition", partition_},
+        std::vector<std::string>{}, (dir_ / ("tracker-" + camera + ".log")).string()));
+    return *procs_.back();
   }
   // Port 0: the console takes any free one and says which in its log (port()).
   testing::Process& console(const std::string& site_file, const std::string& id, const std::string& dds, int port = 0) {
@@ -165,8 +176,11 @@ msg::Frame frameOf(const std::string& cam, std::uint64_t seq, std::uint8_t grey,
   return f;
 }
 
+// Camera (this test) -> a real tracker_node -> Tracks2D -> the console,
+// which takes no frames of its own until a picture is asked for.
 TEST_F(ConsoleNodeTest, AFrozenThenSilentCameraShowsFrozenThenDown) {
   const std::string s = site("  camera_timeout_s: 1\n");
+  tracker(s, "cam1");
   console(s, "console", "cyclonedds");
   const int port = this->port("console");
   ASSERT_TRUE(up(port)) << log("console");
@@ -198,14 +212,24 @@ TEST_F(ConsoleNodeTest, AFrozenThenSilentCameraShowsFrozenThenDown) {
   const std::string metrics = get(port, "/metrics");
   EXPECT_NE(metrics.find("panoptes_camera_frozen{camera=\"cam1\"} 1"), std::string::npos);
   EXPECT_NE(metrics.find("panoptes_camera_up{camera=\"cam1\"} 0"), std::string::npos);
+  // Told through the tracker: the console took none of the frames itself.
+  EXPECT_NE(metrics.find("panoptes_console_frames_received_total 0"), std::string::npos) << metrics;
   send(0.5, false);
   EXPECT_EQ(health("cam1"), "CAMERA_UP");
-  // A picture of the latest frame, paced and only when asked for.
-  auto pic = httplib::Client("127.0.0.1", port).Get("/api/cameras/cam1/frame.jpg?width=32");
-  ASSERT_TRUE(pic);
+  // A picture of the latest frame, paced and only when asked for: the
+  // request subscribes the camera's frames and waits for one.
+  const std::uint64_t asked_after = seq;
+  std::optional<httplib::Result> got;
+  std::thread viewer([&] { got.emplace(httplib::Client("127.0.0.1", port).Get("/api/cameras/cam1/frame.jpg?width=32")); });
+  send(1.0, false);
+  viewer.join();
+  ASSERT_TRUE(got && *got);
+  const auto& pic = *got;
   EXPECT_EQ(pic->status, 200);
   EXPECT_EQ(pic->get_header_value("Content-Type"), "image/jpeg");
-  EXPECT_GE(std::stoull(pic->get_header_value("X-Frame-Seq")), seq - 3);
+  const std::uint64_t shown = std::stoull(pic->get_header_value("X-Frame-Seq"));
+  EXPECT_GT(shown, asked_after) << "a frame sent after it was asked for";
+  EXPECT_LE(shown, seq);
   // Silence: down after its timeout.
   std::this_thread::sleep_for(1300ms);
   EXPECT_EQ(health("cam1"), "CAMERA_DOWN");

@@ -62,7 +62,8 @@ gtest_discover_tests(alarm_node_test PROPERTIES LABELS integration TIMEOUT 90 DI
 # console), as processes on real DDS: ~5 s each.
 add_executable(frame_ingest_test frame_ingest_test.cpp)
 target_include_directories(frame_ingest_test PRIVATE ${PROJECT_SOURCE_DIR}/tests)
-target_link_libraries(frame_ingest_test PRIVATE panoptes_bus GTest::gtest_main)
+pkg_check_modules(HTTPLIB_INGEST REQUIRED IMPORTED_TARGET cpp-httplib)
+target_link_libraries(frame_ingest_test PRIVATE panoptes_bus PkgConfig::HTTPLIB_INGEST GTest::gtest_main)
 target_compile_definitions(frame_ingest_test PRIVATE BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 add_dependencies(frame_ingest_test tracker_node alarm_node console_node)
 panoptes_warnings(frame_ingest_test)

@@ -6,18 +6,22 @@
 // the channel while the camera's own is alive. Each refusal is counted in
 // the node's status under its reason (refused.frames_*), and the camera's
 // own frames go on being taken. The node runs on Fast DDS, the camera and
-// the rogue on Cyclone DDS.
+// the rogue on Cyclone DDS. The console takes a camera's frames only while
+// a viewer watches it, so a viewer asks it for pictures all along.
+#include <atomic>
 #include <fstream>
 #include <map>
 #include <thread>
 
 #include <gtest/gtest.h>
+#include <httplib.h>
 
 #include "panoptes/bus/typed.hpp"
 #include "panoptes/common/time.hpp"
 #include "panoptes/frame.pb.h"
 #include "panoptes/status.pb.h"
 #include "support/bus_fixture.hpp"
+#include "support/files.hpp"
 #include "support/process.hpp"
 #include "support/site_text.hpp"
 
@@ -39,6 +43,7 @@ struct NodeCase {
   const char* binary;
   const char* node_id;
   std::vector<std::string> extra;
+  bool viewer = false;  // the node takes frames only while its pictures are asked for
 };
 
 class FrameIngest : public ::testing::TestWithParam<NodeCase> {};
@@ -72,7 +77,36 @@ TEST_P(FrameIngest, LyingFramesAreRefusedAndCountedByReason) {
                                    "--domain", std::to_string(testing::testDomain()), "--partition", partition,
                                    "--log-level", "error", "--status-period", "0.5"};
   argv.insert(argv.end(), c.extra.begin(), c.extra.end());
-  testing::Process node(argv, {}, dir + "/frame-ingest-" + std::string(c.name) + "-" + partition + ".log");
+  const std::string log = dir + "/frame-ingest-" + std::string(c.name) + "-" + partition + ".log";
+  testing::Process node(argv, {}, log);
+  // A page showing cam1: a picture asked for every 0.5 s (the console's
+  // port is the one its log names).
+  std::atomic<bool> done{false};
+  std::thread viewer;
+  if (c.viewer)
+    viewer = std::thread([&] {
+      static const std::string kSays = "listening on http://127.0.0.1:";
+      int port = 0;
+      while (!done && port == 0) {
+        const std::string text = testing::slurp(log);
+        if (const auto at = text.find(kSays); at != std::string::npos) port = std::atoi(text.c_str() + at + kSays.size());
+        std::this_thread::sleep_for(100ms);
+      }
+      httplib::Client http("127.0.0.1", port);
+      http.set_read_timeout(2, 0);
+      while (!done) {
+        http.Get("/api/cameras/cam1/frame.jpg?width=32");
+        std::this_thread::sleep_for(500ms);
+      }
+    });
+  struct Join {
+    std::atomic<bool>& done;
+    std::thread& t;
+    ~Join() {
+      done = true;
+      if (t.joinable()) t.join();
+    }
+  } join{done, viewer};
 
   // The camera's own frames at 15 fps, and between them one lie of each kind.
   std::uint64_t seq = 0;
@@ -116,7 +150,7 @@ TEST_P(FrameIngest, LyingFramesAreRefusedAndCountedByReason) {
 INSTANTIATE_TEST_SUITE_P(Nodes, FrameIngest,
                          ::testing::Values(NodeCase{"Tracker", "tracker_node", "tracker-cam1", {"--camera", "cam1"}},
                                            NodeCase{"Alarm", "alarm_node", "alarm", {}},
-                                           NodeCase{"Console", "console_node", "console", {"--port", "0"}}),
+                                           NodeCase{"Console", "console_node", "console", {"--port", "0", "--log-level", "info"}, true}),
                          [](const ::testing::TestParamInfo<NodeCase>& i) { return std::string(i.param.name); });
 
 }  // namespace

@@ -256,6 +256,7 @@ void TrackerNode::process(bus::Sample<msg::Frame>& s) {
   out.set_width(s.msg.width());
   out.set_height(s.msg.height());
   out.set_tracker_id(ctx_.node_id);
+  out.set_same_picture_frames(repeats_.observe(s.msg));
   std::size_t live = 0;
   for (const auto& tr : tracks) {
     auto* m = out.add_tracks();

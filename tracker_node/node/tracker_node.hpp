@@ -14,6 +14,7 @@
 
 #include <opencv2/videoio.hpp>
 
+#include "panoptes/common/frame_codec.hpp"
 #include "panoptes/common/frame_gate.hpp"
 #include "panoptes/common/heap_trim.hpp"
 #include "panoptes/common/node.hpp"
@@ -63,6 +64,7 @@ class TrackerNode final : public Node {
   std::string camera_id_;
   config::TrackerConfig config_;
   tracker::Tracker tracker_;
+  PictureRepeats repeats_;  // Tracks2D.same_picture_frames (the worker's own)
   bus::Subscriber<msg::Frame> frames_;
   bus::Publisher<msg::Tracks2D> tracks_pub_;
   std::thread thread_;

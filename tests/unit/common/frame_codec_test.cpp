@@ -112,5 +112,34 @@ TEST(FrameShape, TheCamerasEncodingAndFixedSize) {
   EXPECT_EQ(frameShapeOf(plain).encoding, msg::BGR8);
 }
 
+// The tracker's frozen-picture count: a repeat of the bytes, size and
+// encoding counts up, any change (one grey level, another shape) is 0.
+TEST(PictureRepeats, CountsTheSamePictureInARowAndResetsOnAnyChange) {
+  msg::Frame a;
+  a.set_width(2);
+  a.set_height(1);
+  a.set_encoding(msg::BGR8);
+  a.set_data(std::string(6, '\x10'));
+  PictureRepeats r;
+  EXPECT_EQ(r.observe(a), 0u) << "the first picture is new";
+  EXPECT_EQ(r.observe(a), 1u);
+  EXPECT_EQ(r.observe(a), 2u);
+  msg::Frame b = a;
+  b.mutable_data()->at(5) = '\x11';  // one grey level of noise, in the last byte
+  EXPECT_EQ(r.observe(b), 0u);
+  EXPECT_EQ(r.observe(b), 1u);
+  msg::Frame c = b;
+  c.set_width(1);
+  c.set_height(2);
+  EXPECT_EQ(r.observe(c), 0u) << "the same bytes in another shape";
+  c.set_encoding(msg::GRAY8);
+  c.set_width(6);
+  c.set_height(1);
+  EXPECT_EQ(r.observe(c), 0u) << "the same bytes in another encoding";
+  msg::Frame shorter = c;
+  shorter.set_data(std::string(5, '\x10'));
+  EXPECT_EQ(r.observe(shorter), 0u);
+}
+
 }  // namespace
 }  // namespace panoptes

@@ -105,7 +105,7 @@ SiteState fedState() {
   st.onStatus(fusion, kT0);
   for (int i = 1; i <= 10; ++i) {
     const Nanos t = kT0 + i * kS / 15;
-    st.onFrame("cam1", static_cast<std::uint64_t>(i), t, static_cast<std::uint64_t>(i), 640, 480, t);
+    st.onFrame("cam1", static_cast<std::uint64_t>(i), t, 640, 480, t);
     msg::Tracks2D tr;
     tr.set_camera_id("cam1");
     tr.set_processing_ns(i * 3 * kNsPerMs);  // 3 .. 30 ms

@@ -60,22 +60,6 @@ TEST(ConsoleSettings, CameraTimeoutComesFromTheHealthRuleThenTheConsole) {
             (std::vector<std::string>{"fusion", "alarm", "camera-cam1", "tracker-cam1", "camera-cam2", "tracker-cam2"}));
 }
 
-TEST(ConsoleCameras, FrameHashTellsPicturesApart) {
-  msg::Frame a;
-  a.set_width(2);
-  a.set_height(1);
-  a.set_encoding(msg::BGR8);
-  a.set_data(std::string(6, '\x10'));
-  msg::Frame b = a;
-  EXPECT_EQ(frameHash(a), frameHash(b));
-  b.mutable_data()->at(4) = '\x11';  // one grey level of noise
-  EXPECT_NE(frameHash(a), frameHash(b));
-  b = a;
-  b.set_width(1);
-  b.set_height(2);
-  EXPECT_NE(frameHash(a), frameHash(b));
-}
-
 TEST(ConsoleCameras, DownAfterItsTimeoutWithoutFrames) {
   SiteState st = stateOf(twoCameras());
   // Nothing yet, within the timeout of the console's start: waiting.
@@ -84,7 +68,7 @@ TEST(ConsoleCameras, DownAfterItsTimeoutWithoutFrames) {
   EXPECT_EQ(camera(st.health(kT0 + 4 * kS), "cam1").health(), CAMERA_DOWN);
   Nanos t = kT0 + 5 * kS;
   for (int i = 1; i <= 30; ++i, t += kS / 15)
-    st.onFrame("cam1", static_cast<std::uint64_t>(i), t, static_cast<std::uint64_t>(i), 640, 480, t);
+    st.onFrame("cam1", static_cast<std::uint64_t>(i), t, 640, 480, t);
   EXPECT_EQ(camera(st.health(t), "cam1").health(), CAMERA_UP);
   EXPECT_EQ(camera(st.health(t), "cam1").frame_seq(), 30u);
   // The frames stop: still up for its timeout (3 s), down after.
@@ -96,19 +80,26 @@ TEST(ConsoleCameras, DownAfterItsTimeoutWithoutFrames) {
   EXPECT_EQ(camera(st.health(t), "cam2").health(), CAMERA_DOWN);
 }
 
-TEST(ConsoleCameras, FrozenWhenTheSamePictureComesForItsTimeout) {
+// The tracker says how many frames in a row repeated the picture
+// (Tracks2D.same_picture_frames); the console needs no frames of its own.
+TEST(ConsoleCameras, FrozenWhenItsTrackerSaysTheSamePictureCameForItsTimeout) {
   SiteState st = stateOf(twoCameras());
   Nanos t = kT0;
-  std::uint64_t seq = 0;
-  for (int i = 0; i < 15; ++i, t += kS / 15) {
-    ++seq;
-    st.onFrame("cam1", seq, t, 1000 + seq, 640, 480, t);
-  }
+  auto tracks = [&](std::uint32_t same) {
+    msg::Tracks2D tr;
+    tr.set_camera_id("cam1");
+    tr.set_capture_time_ns(t);
+    tr.set_same_picture_frames(same);
+    st.onTracks(tr, t);
+  };
+  for (int i = 0; i < 15; ++i, t += kS / 15) tracks(0);
   EXPECT_EQ(camera(st.health(t), "cam1").health(), CAMERA_UP);
   // The same picture again and again (a stuck encoder, a frozen stream).
   const Nanos frozen_from = t;
-  for (; t < frozen_from + 4 * kS; t += kS / 15) {
-    st.onFrame("cam1", ++seq, t, 42, 640, 480, t);
+  tracks(0);  // the picture that then repeats
+  std::uint32_t same = 0;
+  for (t += kS / 15; t < frozen_from + 4 * kS; t += kS / 15) {
+    tracks(++same);
     const auto h = camera(st.health(t), "cam1").health();
     if (t - frozen_from <= 3 * kS) {
       EXPECT_EQ(h, CAMERA_UP) << toSeconds(t - frozen_from);
@@ -116,10 +107,41 @@ TEST(ConsoleCameras, FrozenWhenTheSamePictureComesForItsTimeout) {
   }
   const CameraView v = camera(st.health(t), "cam1");
   EXPECT_EQ(v.health(), CAMERA_FROZEN);
-  EXPECT_NE(v.reason().find("the same picture"), std::string::npos);
+  EXPECT_NE(v.reason().find("the same picture"), std::string::npos) << v.reason();
+  // Frames a viewer's page brings in change nothing of it.
+  st.onFrame("cam1", 99, t, 640, 480, t);
+  EXPECT_EQ(camera(st.health(t), "cam1").health(), CAMERA_FROZEN);
   // A new picture: up at once.
-  st.onFrame("cam1", ++seq, t, 43, 640, 480, t);
+  tracks(0);
   EXPECT_EQ(camera(st.health(t), "cam1").health(), CAMERA_UP);
+  // Without frozen_check, the same repeats are only a live camera.
+  config::Site site = twoCameras();
+  site.mutable_console()->set_frozen_check(false);
+  SiteState off = stateOf(site);
+  t = kT0;
+  for (std::uint32_t k = 0; k < 90; ++k, t += kS / 15) {
+    msg::Tracks2D tr;
+    tr.set_camera_id("cam1");
+    tr.set_same_picture_frames(k);
+    off.onTracks(tr, t);
+  }
+  EXPECT_EQ(camera(off.health(t), "cam1").health(), CAMERA_UP);
+}
+
+// Silence names who is silent: the camera node, or its tracker (through
+// which the console hears of the camera).
+TEST(ConsoleCameras, DownNamesTheSilentNode) {
+  SiteState st = stateOf(twoCameras());
+  msg::Tracks2D tr;
+  tr.set_camera_id("cam1");
+  tr.set_capture_time_ns(kT0 + kS);
+  st.onTracks(tr, kT0 + kS);
+  for (int i = 1; i <= 6; ++i) st.onStatus(status("camera-cam1", msg::RUNNING), kT0 + i * kS);
+  const CameraView v = camera(st.health(kT0 + 6 * kS), "cam1");
+  EXPECT_EQ(v.health(), CAMERA_DOWN);
+  EXPECT_NE(v.reason().find("tracker-cam1 is not reporting"), std::string::npos) << v.reason();
+  const CameraView both = camera(st.health(kT0 + 30 * kS), "cam1");
+  EXPECT_NE(both.reason().find("camera-cam1 is not reporting"), std::string::npos) << both.reason();
 }
 
 TEST(ConsoleCameras, WaitingWhileItsNodeRunsWithoutFramesAndTracksCountWithoutFrozenCheck) {

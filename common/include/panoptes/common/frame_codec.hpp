@@ -1,5 +1,6 @@
 #pragma once
 // Frames between cv::Mat and panoptes.msg.Frame: raw BGR8/GRAY8 or JPEG.
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -47,5 +48,26 @@ FrameShape frameShapeOf(const config::Camera& camera, cv::Size calibrated = {});
 // "" when `frame` has that encoding and size, else why not ("frame of
 // 1280x720, camera cam1 sends 640x480").
 std::string checkFrameShape(const msg::Frame& frame, const FrameShape& shape);
+
+// How many frames in a row before this one showed the very same picture
+// (the same bytes, size and encoding): 0 for a new picture. A camera whose
+// stream is stuck repeats its picture while its frames go on; sensor noise
+// alone makes a live camera's pictures differ. The tracker counts this on
+// every frame it takes and says it in Tracks2D.same_picture_frames, so the
+// console tells a frozen camera without taking every frame itself. Costs a
+// copy of the frame's bytes (kept for the next one) and a compare that
+// stops at the first differing byte: 15-50 us for 640x480 BGR here,
+// against 133 us for hashing it.
+class PictureRepeats {
+ public:
+  std::uint32_t observe(const msg::Frame& frame);
+
+ private:
+  std::string last_;
+  std::uint32_t width_ = 0, height_ = 0;
+  msg::Encoding encoding_ = msg::ENCODING_UNSPECIFIED;
+  bool seen_ = false;
+  std::uint32_t repeats_ = 0;
+};
 
 }  // namespace panoptes

@@ -7,7 +7,8 @@
 //   SiteState state(site, settingsFrom(site), site_dir);
 //   state.onStatus(status, now);    state.onTargets(targets, now);
 //   state.onAlarm(alarm, now);      state.onAck(ack, now);
-//   state.onFrame(camera, seq, capture_ns, frameHash(frame), w, h, now);
+//   state.onTracks(tracks, now);     // the camera delivers; its same_picture_frames
+//   state.onFrame(camera, seq, capture_ns, w, h, now);  // a watched camera's frame
 //   state.health(now).cameras[0].health() == CAMERA_FROZEN  // same picture for its timeout
 
 #include <cstdint>
@@ -30,10 +31,6 @@
 #include "panoptes/tracks2d.pb.h"
 
 namespace panoptes::console {
-
-// A hash of a frame's pixel data (and size and encoding): the same picture
-// sent again gives the same hash; sensor noise alone changes it.
-std::uint64_t frameHash(const msg::Frame& frame);
 
 // The still map: area, zones, tripwires, cameras with their ground field of
 // view (from each camera's calibration; a camera without one is listed
@@ -85,8 +82,8 @@ class SiteState {
   bool onAlarm(const msg::Alarm& alarm, Nanos now);
   // False when the ack is refused (see checkAck) or already known (same ack_id).
   bool onAck(const msg::AlarmAck& ack);
-  void onFrame(const std::string& camera, std::uint64_t seq, Nanos capture_ns, std::uint64_t hash,
-               std::uint32_t width, std::uint32_t height, Nanos now);
+  void onFrame(const std::string& camera, std::uint64_t seq, Nanos capture_ns, std::uint32_t width,
+               std::uint32_t height, Nanos now);
   void onTracks(const msg::Tracks2D& tracks, Nanos now);
 
   // ---- output
@@ -127,15 +124,15 @@ class SiteState {
 
  private:
   struct Camera {
-    std::uint64_t last_hash = 0;
-    Nanos same_since = 0;       // receipt of the first frame with last_hash
+    // From the tracker's Tracks2D.same_picture_frames: receipt of the first
+    // Tracks2D of the picture its latest ones repeat, and how many came.
+    Nanos same_since = 0;
     std::uint64_t same_frames = 0;
     Nanos last_frame_ns = 0;    // receipt of the latest frame or Tracks2D (wall clock)
     Nanos last_capture_ns = 0;
     std::uint64_t seq = 0;
     std::uint32_t width = 0, height = 0;
     std::uint32_t tracks = 0;
-    bool frames_seen = false;   // frames themselves (not only tracks) reached us
     Histogram processing{processingBuckets()};
   };
   struct AlarmEntry {
