@@ -63,12 +63,13 @@ constexpr double kTargetP50Ms = 40, kTargetP99Ms = 100;
 // no tracker or bus counter could count.
 constexpr double kStartInS = 8;
 
-// One hop of a 640x480 BGR frame, Cyclone DDS publisher -> Fast DDS
-// subscriber, paced at 15 Hz: one-way latency samples in ms.
-std::vector<double> frameHop(int frames) {
+// One hop of a 640x480 BGR frame, the cameras' vendor's publisher -> a
+// Fast DDS subscriber (as a tracker), paced at 15 Hz: one-way latency
+// samples in ms.
+std::vector<double> frameHop(int frames, bus::Vendor camera_vendor) {
   const std::string partition = "bench-e2e-hop-" + std::to_string(getpid());
   bus::ParticipantOptions po, so;
-  po.vendor = bus::Vendor::CycloneDds;
+  po.vendor = camera_vendor;
   so.vendor = bus::Vendor::FastDds;
   po.domain_id = so.domain_id = kDomain;
   po.partition = so.partition = partition;
@@ -178,6 +179,8 @@ int main(int argc, char** argv) {
       .option("scenario", "FILE", "a scenario file (default: the built-in standard scenario)")
       .option("cameras", "N", "N cameras around the scenario's area instead of its own (1..32)")
       .flag("record", "recording on: each tracker records its camera (--record), then the mosaic and map are written")
+      .option("camera-dds", "VENDOR", "the camera nodes' DDS vendor (default: cyclonedds, as the demo; fastdds: "
+                                      "all Fast DDS, camera to tracker over its shared memory)")
       .option("out", "DIR", "run folder to keep (default: a temporary one, removed)")
       .flag("strict", "exit 1 when a target is missed (default: only when nothing could be measured)");
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {
@@ -193,6 +196,14 @@ int main(int argc, char** argv) {
     return 2;
   }
   const bool record = flags.isSet("record");
+  const std::string camera_dds_flag = flags.isSet("camera-dds") ? flags.get("camera-dds") : "cyclonedds";
+  const auto camera_vendor = bus::parseVendor(camera_dds_flag);
+  if (!camera_vendor) {
+    std::cerr << "bench_e2e: --camera-dds " << camera_dds_flag << ": not a vendor (fastdds or cyclonedds)\n";
+    return 2;
+  }
+  const std::string camera_dds(bus::vendorName(*camera_vendor));
+  const char* camera_dds_title = *camera_vendor == bus::Vendor::FastDds ? "Fast DDS" : "Cyclone DDS";
   const bool keep = flags.isSet("out");
   const fs::path dir = keep ? fs::path(flags.get("out")) : fs::temp_directory_path() / ("bench-e2e-" + std::to_string(getpid()));
   fs::create_directories(dir);
@@ -223,7 +234,7 @@ int main(int argc, char** argv) {
   const std::string bin = std::string(BUILD_DIR) + "/bin";
 
   // Baseline 1: one bus hop of a frame, in this run.
-  const std::vector<double> hop = frameHop(45);
+  const std::vector<double> hop = frameHop(45, *camera_vendor);
   if (hop.empty()) {
     std::cerr << "bench_e2e: no frame crossed the bus in the baseline\n";
     return 1;
@@ -254,7 +265,8 @@ int main(int argc, char** argv) {
   const std::string run_dir = (dir / "run").string();
   const double run_s = kStartInS + *seconds + 1;  // start delay, scenario, the last steps
   std::vector<std::string> run_args = {"/bin/bash", std::string(SOURCE_DIR) + "/deploy/run-local.sh", "--build-dir",
-                                       BUILD_DIR, "--out", run_dir, "--config", site, "--seconds", std::to_string(run_s)};
+                                       BUILD_DIR, "--out", run_dir, "--config", site, "--seconds", std::to_string(run_s),
+                                       "--camera-dds", camera_dds};
   if (!record) run_args.push_back("--no-videos");
   testing::Process run(run_args, {"PANOPTES_DOMAIN=" + std::to_string(kDomain)}, (dir / "run.log").string());
   const auto code = run.wait(std::chrono::milliseconds(static_cast<long>((run_s + 60) * 1000)));
@@ -278,12 +290,12 @@ int main(int argc, char** argv) {
   const int an = static_cast<int>(num(s, "latency.capture_to_alarm_any_state_ms.count"));
   const int rn = static_cast<int>(num(s, "latency.capture_to_alarm_ms.count"));
 
-  std::printf("bench_e2e: %d cameras at %.0f fps (scenario '%s', %.0f s), cameras on Cyclone DDS, trackers,\n"
+  std::printf("bench_e2e: %d cameras at %.0f fps (scenario '%s', %.0f s), cameras on %s, trackers,\n"
               "fusion and alarms on Fast DDS; latency from capture to a listener's receipt, after a 2 s warm-up\n",
-              cameras, scenario->fps(), scenario->name().c_str(), *seconds);
-  std::printf("baselines: one bus hop of a 640x480 frame (Cyclone -> Fast, 15 Hz, %zu frames) p50 %.2f ms, p99 %.2f ms;"
+              cameras, scenario->fps(), scenario->name().c_str(), *seconds, camera_dds_title);
+  std::printf("baselines: one bus hop of a 640x480 frame (%s -> Fast, 15 Hz, %zu frames) p50 %.2f ms, p99 %.2f ms;"
               " frame period %.1f ms\n\n",
-              hop.size(), hop50, hop99, period_ms);
+              *camera_vendor == bus::Vendor::FastDds ? "Fast" : "Cyclone", hop.size(), hop50, hop99, period_ms);
   std::printf("%-34s %8s %8s %7s %9s %9s %12s  %s\n", "figure", "p50 ms", "p99 ms", "samples", "p50/hop", "p50/period",
               "target", "result");
   auto row = [&](const char* name, double p50, double p99, int n, const char* target, const char* result) {

@@ -82,6 +82,13 @@ void CameraNode::run() {
   bool outage = false;       // frames stopped (offline) since the latest frame
   while (!stop_) {
     if (auto due = source_->nextDueNs(); due && *due > wallNs()) {
+      // Work for the next frame that may be done ahead (a synthetic
+      // camera's render), at its time; then the frame leaves when due.
+      if (auto at = source_->prepareAtNs(); at && *at < *due) {
+        if (*at <= wallNs()) source_->prepare();
+        else sleepUntilWall(*at);
+        continue;
+      }
       sleepUntilWall(*due);
       continue;
     }

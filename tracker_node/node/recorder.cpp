@@ -1,5 +1,11 @@
 #include "recorder.hpp"
 
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <ctime>
 
 #include <spdlog/spdlog.h>
@@ -50,6 +56,17 @@ FrameRecorder::Stats FrameRecorder::stats() const {
 }
 
 void FrameRecorder::run() {
+  // Behind tracking: a recording may wait (its queue holds options_.queue
+  // frames, drops counted), the tracks and the alarms they lead to may
+  // not. On a loaded host the recorder writes in the time the frames leave
+  // free, not in the moment every tracker starts its frame. (Linux: a
+  // thread's own nice value.)
+  constexpr int kNicer = 10;
+  const auto tid = static_cast<id_t>(::gettid());
+  errno = 0;
+  const int nice_now = ::getpriority(PRIO_PROCESS, tid);
+  if (errno == 0 && ::setpriority(PRIO_PROCESS, tid, std::min(19, nice_now + kNicer)) != 0)
+    spdlog::debug("recorder: could not lower its priority: {}", std::strerror(errno));
   for (;;) {
     msg::RecordedFrame item;
     {

@@ -317,6 +317,58 @@ TEST(SourcesSynthetic, FramesHeldByTheCallerAreNeverOverwritten) {
   EXPECT_EQ(cv::norm(first->bgr, copy, cv::NORM_INF), 0.0);
 }
 
+// Rendered ahead (half a period before it is due), a frame is the very
+// frame rendered when due; a frame a caller still holds is never drawn
+// over; an outage or a skip after a stall leaves nothing stale behind.
+TEST(SourcesSynthetic, FramesRenderedAheadAreTheFramesDue) {
+  const auto world = makeWorld(shortScenario("outage_start_s: 0.5 outage_end_s: 1.0"));
+  SyntheticSource::Options o;
+  o.camera = 1;
+  o.loop = false;
+  o.start_ns = 1000 * kSecond;
+  SyntheticSource src(world, o);
+  ASSERT_TRUE(src.next(1000 * kSecond));  // frame 0: the clock is set
+  cv::Mat expected;
+  std::vector<cv::Mat> held;
+  std::vector<int> got;
+  for (int call = 0; call < 40 && !src.finished(); ++call) {
+    const auto due = src.nextDueNs();
+    ASSERT_TRUE(due);
+    const auto at = src.prepareAtNs();
+    ASSERT_TRUE(at) << "call " << call;
+    EXPECT_EQ(*at, *due - kSecond / 20) << "half of the 0.1 s period ahead";
+    src.prepare();
+    EXPECT_FALSE(src.prepareAtNs()) << "once per frame";
+    auto f = src.next(*due);
+    if (!f) continue;  // the outage, or the end
+    got.push_back(f->scenario_frame);
+    world->render(1, f->scenario_frame, expected);
+    EXPECT_EQ(cv::norm(f->bgr, expected, cv::NORM_INF), 0.0) << "frame " << f->scenario_frame;
+    held.push_back(f->bgr);  // held: the next renders must go elsewhere
+  }
+  const std::vector<int> want = {1, 2, 3, 4, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19};
+  EXPECT_EQ(got, want);
+  for (std::size_t i = 0; i < held.size(); ++i) {
+    world->render(1, got[i], expected);
+    EXPECT_EQ(cv::norm(held[i], expected, cv::NORM_INF), 0.0) << "held frame " << got[i] << " was drawn over";
+  }
+  // Prepared, then a stall of 2 s: the frame due after it, not the prepared one.
+  SyntheticSource late(world, [] {
+    SyntheticSource::Options l;
+    l.camera = 0;
+    l.loop = true;
+    l.start_ns = 0;
+    return l;
+  }());
+  ASSERT_TRUE(late.next(0));
+  late.prepare();
+  auto f = late.next(2 * kSecond + kSecond / 100);
+  ASSERT_TRUE(f);
+  EXPECT_EQ(f->index, 20u);
+  world->render(0, f->scenario_frame, expected);
+  EXPECT_EQ(cv::norm(f->bgr, expected, cv::NORM_INF), 0.0);
+}
+
 TEST(SourcesSynthetic, OutageIsSkippedAndReportedOffline) {
   const auto world = makeWorld(shortScenario("outage_start_s: 0.5 outage_end_s: 1.0"));
   SyntheticSource::Options o;

@@ -58,6 +58,15 @@ class FrameSource {
   // When the next frame is due or the next reconnect is tried (ns, the
   // caller's clock); nullopt: now.
   virtual std::optional<std::int64_t> nextDueNs() const { return std::nullopt; }
+  // When the work for the next frame may begin before it is due (ns, the
+  // caller's clock), and that work; nullopt: none to do ahead (the caller
+  // then waits for nextDueNs). A synthetic camera renders its next frame
+  // then, as a real camera has exposed and read out a frame before it
+  // leaves at its capture time; until 2026-12-18 it rendered at the due
+  // time, which put the render between capture and the frame's departure
+  // and into the moment every tracker of the host starts its frame.
+  virtual std::optional<std::int64_t> prepareAtNs() const { return std::nullopt; }
+  virtual void prepare() {}
   virtual double nominalFps() const = 0;
   virtual std::string describe() const = 0;  // "video file 'x.avi'"
 
@@ -227,18 +236,27 @@ class SyntheticSource final : public FrameSource {
   SyntheticSource(std::shared_ptr<const sim::World> world, Options options);
   std::optional<SourceFrame> next(std::int64_t now_ns) override;
   std::optional<std::int64_t> nextDueNs() const override;
+  // Half a frame period before the next frame is due (realtime only).
+  std::optional<std::int64_t> prepareAtNs() const override;
+  void prepare() override;  // renders the next frame ahead
   double nominalFps() const override { return fps_; }
   std::string describe() const override;
   const sim::World& world() const { return *world_; }
 
  private:
+  static constexpr std::uint64_t kNone = ~std::uint64_t{0};
   std::int64_t timeOf(std::uint64_t k) const;
+  // The world frame source frame k shows (modulo the scenario when it
+  // loops); nullopt past the end of a scenario that does not loop.
+  std::optional<int> worldFrameOf(std::uint64_t k) const;
   std::shared_ptr<const sim::World> world_;
   Options options_;
   double fps_ = 0;
   std::uint64_t next_k_ = 0;
   std::optional<std::int64_t> start_ns_;
   cv::Mat buffer_;
+  cv::Mat prepared_;                 // rendered ahead: source frame prepared_k_
+  std::uint64_t prepared_k_ = kNone;
 };
 
 struct MadeSource {
