@@ -262,7 +262,12 @@ void AlarmNode::runOutput() {
       kept = a;
       kept.mutable_evidence()->clear_snapshot_jpeg();
     }
+    const Nanos ahead_from = steadyNs();
     saveState(b.alarms);
+    {
+      std::lock_guard lock(mutex_);
+      write_ahead_ms_.add(toMs(steadyNs() - ahead_from));
+    }
     for (const auto& a : b.alarms) alarms_pub_.publish(a, a.alarm_id(), b.stamp_ns);
     sinks_->publish(b.alarms);
     saveState({});
@@ -409,6 +414,10 @@ void AlarmNode::fillStatus(msg::NodeStatus& status) {
   m["steps_hz"] = hz;
   m["step_p50_ms"] = step_ms_.percentile(50);
   m["step_p99_ms"] = step_ms_.percentile(99);
+  // The state file written (fdatasync'd) before each batch of alarms goes
+  // out: what durability adds to capture -> alarm.
+  m["write_ahead_p50_ms"] = write_ahead_ms_.percentile(50);
+  m["write_ahead_p99_ms"] = write_ahead_ms_.percentile(99);
   m["alarms_raised"] = static_cast<double>(raised_);
   m["alarms_cleared"] = static_cast<double>(cleared_);
   m["alarms_active"] = static_cast<double>(active);
@@ -446,6 +455,7 @@ void AlarmNode::fillStatus(msg::NodeStatus& status) {
   }
   step_ms_.reset();
   latency_ms_.reset();
+  write_ahead_ms_.reset();
 }
 
 }  // namespace panoptes::alarm_node

@@ -119,6 +119,9 @@ class AlarmNode final : public Node {
   std::thread output_;
   Percentiles step_ms_{512};
   Percentiles latency_ms_{512};
+  // Under mutex_: the write-ahead of the state file before a batch goes to
+  // the bus (its fdatasync is on the capture -> alarm path).
+  Percentiles write_ahead_ms_{512};
   RateMeter step_rate_{2.0};
   std::uint64_t raised_ = 0, cleared_ = 0;
   std::unique_ptr<bus::Subscriber<msg::NodeStatus>> status_sub_;
