@@ -203,7 +203,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::string camera_dds(bus::vendorName(*camera_vendor));
-  const char* camera_dds_title = *camera_vendor == bus::Vendor::FastDds ? "Fast DDS" : "Cyclone DDS";
+  const bool cameras_on_fast = *camera_vendor == bus::Vendor::FastDds;
   const bool keep = flags.isSet("out");
   const fs::path dir = keep ? fs::path(flags.get("out")) : fs::temp_directory_path() / ("bench-e2e-" + std::to_string(getpid()));
   fs::create_directories(dir);
@@ -292,10 +292,10 @@ int main(int argc, char** argv) {
 
   std::printf("bench_e2e: %d cameras at %.0f fps (scenario '%s', %.0f s), cameras on %s, trackers,\n"
               "fusion and alarms on Fast DDS; latency from capture to a listener's receipt, after a 2 s warm-up\n",
-              cameras, scenario->fps(), scenario->name().c_str(), *seconds, camera_dds_title);
+              cameras, scenario->fps(), scenario->name().c_str(), *seconds, cameras_on_fast ? "Fast DDS" : "Cyclone DDS");
   std::printf("baselines: one bus hop of a 640x480 frame (%s -> Fast, 15 Hz, %zu frames) p50 %.2f ms, p99 %.2f ms;"
               " frame period %.1f ms\n\n",
-              *camera_vendor == bus::Vendor::FastDds ? "Fast" : "Cyclone", hop.size(), hop50, hop99, period_ms);
+              cameras_on_fast ? "Fast" : "Cyclone", hop.size(), hop50, hop99, period_ms);
   std::printf("%-34s %8s %8s %7s %9s %9s %12s  %s\n", "figure", "p50 ms", "p99 ms", "samples", "p50/hop", "p50/period",
               "target", "result");
   auto row = [&](const char* name, double p50, double p99, int n, const char* target, const char* result) {

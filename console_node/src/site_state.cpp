@@ -277,12 +277,8 @@ void SiteState::onTracks(const msg::Tracks2D& tracks, Nanos now) {
   // a page shows the camera).
   c.last_frame_ns = std::max(c.last_frame_ns, now);
   c.last_capture_ns = std::max(c.last_capture_ns, tracks.capture_time_ns());
-  if (tracks.same_picture_frames() == 0 || c.same_frames == 0) {
-    c.same_since = now;
-    c.same_frames = 1;
-  } else {
-    ++c.same_frames;
-  }
+  if (tracks.same_picture_frames() == 0 || c.same_frames == 0) c.same_since = now;
+  c.same_frames = std::uint64_t{tracks.same_picture_frames()} + 1;  // the tracker counts every frame
   std::uint32_t confirmed = 0;
   for (const auto& t : tracks.tracks()) confirmed += t.state() == msg::CONFIRMED ? 1 : 0;
   c.tracks = confirmed;

@@ -125,7 +125,8 @@ class SiteState {
  private:
   struct Camera {
     // From the tracker's Tracks2D.same_picture_frames: receipt of the first
-    // Tracks2D of the picture its latest ones repeat, and how many came.
+    // Tracks2D of the picture its latest ones repeat (or of the first one
+    // this console got), and the frames showing it.
     Nanos same_since = 0;
     std::uint64_t same_frames = 0;
     Nanos last_frame_ns = 0;    // receipt of the latest frame or Tracks2D (wall clock)
