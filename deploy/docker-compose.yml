@@ -39,6 +39,8 @@ x-panoptes: &panoptes
     network: host
   image: "${PANOPTES_IMAGE:-panoptes:latest}"
   network_mode: host
+  # The built-in profiles use no shared memory (docs/dds.md); the host's IPC
+  # namespace is kept for an operator's Fast DDS profile with SHM.
   ipc: host
   init: true
   user: "${PANOPTES_UID:-10001}:${PANOPTES_GID:-10001}"

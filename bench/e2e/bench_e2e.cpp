@@ -180,7 +180,7 @@ int main(int argc, char** argv) {
       .option("cameras", "N", "N cameras around the scenario's area instead of its own (1..32)")
       .flag("record", "recording on: each tracker records its camera (--record), then the mosaic and map are written")
       .option("camera-dds", "VENDOR", "the camera nodes' DDS vendor (default: cyclonedds, as the demo; fastdds: "
-                                      "all Fast DDS, camera to tracker over its shared memory)")
+                                      "every node on Fast DDS)")
       .option("out", "DIR", "run folder to keep (default: a temporary one, removed)")
       .flag("strict", "exit 1 when a target is missed (default: only when nothing could be measured)");
   switch (flags.parse(argc, argv, std::cout, std::cerr)) {

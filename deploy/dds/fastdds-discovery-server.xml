@@ -20,8 +20,13 @@
   - @HOST_ADDRESS@: this host's address on the site network.
   - @SERVER_ADDRESS@: the discovery server's address.
   deploy/dds/render-profile.sh fills both from its options.
-  Transport settings as in fastdds-unicast.xml (4 MB socket buffers, shared
-  memory between nodes of one host). A client still joins the default
+  Transport settings: 4 MB socket buffers as in fastdds-unicast.xml, and,
+  unlike it, shared memory between nodes of one host: without it the lab's
+  clients on the server's host got no data at all (Lab.FastDdsDiscoveryServer,
+  2026-12-18; not traced). The price is that of SHM in Fast DDS 2.9.1: a
+  node SIGKILLed and restarted is heard by its peers 2-4 s after its start
+  instead of at once, and may not be heard again (docs/dds.md, "Shared
+  memory and a killed node"). A client still joins the default
   discovery multicast group (it listens; discovery goes to the server). An
   empty metatraffic unicast locator, as in fastdds-unicast.xml, would stop
   that, but then clients on the server's own host lost their data traffic

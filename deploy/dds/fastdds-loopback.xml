@@ -2,8 +2,12 @@
 <!--
   Fast DDS default profile of Panoptes: all traffic stays on this host.
   UDP only on 127.0.0.1 (4 MB socket buffers: untuned Fast DDS lost 7-69% of
-  1 MB best-effort samples, docs/dds.md) plus shared memory (8 MB segment,
-  room for 640x480x3 frames), discovery by unicast to 127.0.0.1 only.
+  1 MB best-effort samples, docs/dds.md), discovery by unicast to 127.0.0.1
+  only. No shared-memory transport: with it, a node SIGKILLed and started
+  again was heard by its Fast DDS peers 2-4.4 s after its start instead of
+  0.05-1.05 s (Fast DDS 2.9.1 waits out the dead process's ports), and once
+  (fault e2e test, CI) fusion never heard the restarted tracker again while
+  a Cyclone peer did (docs/dds.md, "Shared memory and a killed node").
   maxInitialPeersRange 120: every participant id a domain has room for
   (0..119) is probed on 127.0.0.1, so any number of nodes on one host find
   each other (the default 4 missed the 6th node of the demo; 40 missed the
@@ -28,17 +32,11 @@
           <address>127.0.0.1</address>
         </interfaceWhiteList>
       </transport_descriptor>
-      <transport_descriptor>
-        <transport_id>panoptes_shm</transport_id>
-        <type>SHM</type>
-        <segment_size>8388608</segment_size>
-      </transport_descriptor>
     </transport_descriptors>
 
     <participant profile_name="panoptes" is_default_profile="true">
       <rtps>
         <userTransports>
-          <transport_id>panoptes_shm</transport_id>
           <transport_id>panoptes_udp_lo</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>

@@ -16,8 +16,9 @@
   Settings kept from the loopback profile (fastdds-loopback.xml): 4 MB UDP
   socket buffers (untuned Fast DDS lost 7-69% of 1 MB best-effort samples;
   the kernel caps them at net.core.rmem_max / wmem_max, so raise those to
-  4194304 on every host) and shared memory for nodes on the same host (8 MB
-  segment, room for 640x480x3 frames).
+  4194304 on every host), and no shared-memory transport (nodes of one host
+  talk UDP too: a killed and restarted node was heard late or never by its
+  Fast DDS peers through shared memory; docs/dds.md).
   An empty metatraffic unicast locator makes Fast DDS listen for discovery
   on the whitelisted interface without joining the multicast group, so
   nothing multicast is sent. maxInitialPeersRange 10: each peer is probed on
@@ -38,17 +39,11 @@
           <address>@HOST_ADDRESS@</address>
         </interfaceWhiteList>
       </transport_descriptor>
-      <transport_descriptor>
-        <transport_id>panoptes_shm</transport_id>
-        <type>SHM</type>
-        <segment_size>8388608</segment_size>
-      </transport_descriptor>
     </transport_descriptors>
 
     <participant profile_name="panoptes" is_default_profile="true">
       <rtps>
         <userTransports>
-          <transport_id>panoptes_shm</transport_id>
           <transport_id>panoptes_udp</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>

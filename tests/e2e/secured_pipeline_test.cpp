@@ -113,13 +113,12 @@ void securedAgainstPlain(const std::string& vendor) {
 
 TEST(SecuredPipeline, CycloneGivesTheStandardFiguresAndItsLatencyCostIsMeasured) { securedAgainstPlain("cyclonedds"); }
 
-// Known to fail (docs/dds.md, "DDS-Security"): with Fast DDS 2.9.1, eleven
-// secured participants started together on a loaded 2-core host left one
-// pair unauthenticated for good in 3 of 5 runs (the observer never heard
-// tracker-cam1, or a camera's tracks never reached fusion), where the same
-// runs unsecured passed. Run it by hand with --gtest_also_run_disabled_tests;
-// a secured site should use Cyclone DDS until it passes.
-TEST(SecuredPipeline, DISABLED_FastDdsGivesTheStandardFiguresAndItsLatencyCostIsMeasured) {
+// Disabled until 2026-12-18 (docs/dds.md, "DDS-Security"): while the Fast
+// DDS profile carried shared memory beside UDP, eleven secured participants
+// started together on a loaded 2-core host left one pair without data for
+// good in 3 of 5 runs (the observer never heard tracker-cam1, or a camera's
+// tracks never reached fusion); with UDP only, 5 of 5 passed.
+TEST(SecuredPipeline, FastDdsGivesTheStandardFiguresAndItsLatencyCostIsMeasured) {
   securedAgainstPlain("fastdds");
 }
 

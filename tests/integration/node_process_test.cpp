@@ -1,6 +1,8 @@
 // Each node executable starts, joins the bus, publishes NodeStatus at 1 Hz,
 // and exits cleanly within 1 s of SIGTERM (or SIGINT), on both vendors.
+#include <cstdio>
 #include <map>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -79,6 +81,52 @@ const NodeCase kCases[] = {
     {"alarm", ALARM_NODE, bus::Vendor::CycloneDds, SIGINT},     {"alarm", ALARM_NODE, bus::Vendor::FastDds, SIGTERM},
 };
 INSTANTIATE_TEST_SUITE_P(Nodes, NodeProcess, ::testing::ValuesIn(kCases), caseName);
+
+// A node SIGKILLed and started again is heard again, by a reader that lived
+// through it, at once: by its third status at the latest (it sends one when
+// it starts, then one a second), every time. A dead process leaves transport
+// state behind; through Fast DDS 2.9.1's shared memory the restarted node
+// was heard only at its 3rd to 5th status (2-4.4 s), and once, in the fault
+// e2e test, never (deploy/dds/fastdds-loopback.xml, docs/dds.md).
+class NodeRestart : public ::testing::TestWithParam<bus::Vendor> {};
+
+TEST_P(NodeRestart, AKilledNodeIsHeardAgainByItsThirdStatus) {
+  const bus::Vendor vendor = GetParam();
+  const std::string partition = testing::uniquePartition();
+  auto listener = testing::openParticipant(vendor, partition);
+  bus::Subscriber<msg::NodeStatus> status(*listener, bus::Topic::Status);
+  const std::string log = std::string(::testing::TempDir()) + "/node-restart.log";
+  const std::vector<std::string> argv = {FUSION_NODE, "--config", STANDARD_SCENARIO, "--dds",
+                                         std::string(bus::vendorName(vendor)), "--domain",
+                                         std::to_string(testing::testDomain()), "--partition", partition,
+                                         "--node-id", "test-restart", "--log-level", "warn"};
+  constexpr int kStarts = 6;
+  std::vector<std::uint64_t> first_heard;  // the sequence number of each start's first status heard (0: none)
+  std::string seen;
+  for (int i = 0; i < kStarts; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    testing::Process node(argv, {}, log);
+    std::uint64_t seq = 0;
+    while (!seq && std::chrono::steady_clock::now() < t0 + 8s)
+      if (auto s = status.wait(50ms); s && s->msg.pid() == static_cast<std::uint32_t>(node.pid())) seq = s->info.seq;
+    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    first_heard.push_back(seq);
+    char one[48];
+    std::snprintf(one, sizeof one, " #%llu at %.2f s", static_cast<unsigned long long>(seq), took);
+    seen += seq ? one : " none in 8 s";
+    node.signal(SIGKILL);
+    ASSERT_TRUE(node.wait(5s).has_value()) << "the node did not die of SIGKILL";
+    std::this_thread::sleep_for(300ms);
+  }
+  std::printf("%s: first status heard of each start:%s\n", std::string(bus::vendorName(vendor)).c_str(), seen.c_str());
+  for (int i = 0; i < kStarts; ++i) {
+    EXPECT_NE(first_heard[i], 0u) << "start " << i + 1 << " was never heard";
+    EXPECT_LE(first_heard[i], 3u) << "start " << i + 1 << " was heard only at its status #" << first_heard[i];
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Vendors, NodeRestart, ::testing::Values(bus::Vendor::FastDds, bus::Vendor::CycloneDds),
+                         [](const auto& i) { return i.param == bus::Vendor::FastDds ? "Fast" : "Cyclone"; });
 
 // Bad flags and bad configs are refused with exit code 2 and a message.
 TEST(NodeFlags, BadInputIsRefusedWithExitCode2) {

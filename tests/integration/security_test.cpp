@@ -227,8 +227,6 @@ TEST(SecuredNodes, ACameraAndItsTrackerRunOnASecuredSite) {
   ASSERT_EQ(check->wait(30s), 0) << testing::slurp(dir / "check.log");
   EXPECT_NE(testing::slurp(dir / "check.log").find("DDS-Security for 12 identities (fastdds only)"), std::string::npos)
       << testing::slurp(dir / "check.log");
-  EXPECT_NE(testing::slurp(dir / "check.log").find("use 'cyclonedds' for a secured site"), std::string::npos)
-      << "a secured Fast DDS site is warned of: " << testing::slurp(dir / "check.log");
   // What scripts read to keep a secured site on its vendor (deploy/run-local.sh).
   auto dds = run({"panoptes", "config", "dds", site.string()}, "dds.log");
   ASSERT_EQ(dds->wait(30s), 0) << testing::slurp(dir / "dds.log");

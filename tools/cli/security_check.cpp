@@ -57,9 +57,6 @@ std::vector<std::string> checkSecurity(const config::LoadedSite& site, std::vect
   const auto& dds = site.site.dds();
   if (dds.security_dir().empty()) return errors;
   const fs::path dir = site.resolve(dds.security_dir());
-  if (dds.vendor() == "fastdds" && warnings)
-    warnings->push_back("dds.vendor 'fastdds' secured: Fast DDS 2.9.1 left a participant pair unauthenticated in 3 of 5 "
-                        "runs of the ten-node pipeline (docs/security.md); use 'cyclonedds' for a secured site");
   auto need = [&](const fs::path& p) {
     if (fs::is_regular_file(p)) return true;
     errors.push_back(p.string() + ": missing (provision the site: deploy/security/provision.sh)");

@@ -14,8 +14,7 @@ std::vector<std::string> siteIdentities(const config::Site& site);
 
 // Problems with the site's DDS-Security files, one line each naming the
 // file ("<dir>/fusion/cert.pem: expired on 2026-12-01 ..."); `warnings`
-// gets certificates that expire within 30 days, and a secured Fast DDS
-// site (its handshakes are not reliable at the pipeline's size). Empty: all good, or the
+// gets certificates that expire within 30 days. Empty: all good, or the
 // site is not secured.
 std::vector<std::string> checkSecurity(const config::LoadedSite& site, std::vector<std::string>* warnings);
 
