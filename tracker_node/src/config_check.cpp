@@ -92,6 +92,7 @@ std::optional<Error> checkConfig(const config::TrackerConfig& c) {
       range("hold_margin", c.hold_margin(), 0, 10),
       range("look_learn_hits", c.look_learn_hits(), 0, 1e6),
       range("look_window", c.look_window(), 1, 1e6),
+      range("tuned_fps", c.tuned_fps(), 0, 1000),
   };
   for (const auto& e : checks) {
     if (e) return e;

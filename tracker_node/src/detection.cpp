@@ -248,7 +248,15 @@ void ForegroundDetector::heldForeground(const cv::Mat& compensated) {
   }
 }
 
-std::vector<Blob> ForegroundDetector::detect(const cv::Mat& image, const std::vector<cv::Rect2d>& hold) {
+double learningRateFor(double per_frame, double interval_s, double tuned_fps) {
+  if (per_frame < 0 || !(tuned_fps > 0) || !(interval_s > 0)) return per_frame;
+  if (per_frame >= 1) return 1;
+  const double frames = std::min(interval_s, 1.0) * tuned_fps;
+  return 1.0 - std::pow(1.0 - per_frame, frames);
+}
+
+std::vector<Blob> ForegroundDetector::detect(const cv::Mat& image, const std::vector<cv::Rect2d>& hold,
+                                             double interval_s) {
   // Downscale first (area averaging), then blur at the small size with the
   // kernel scaled alike: the same smoothing for a quarter of the work.
   const cv::Mat* input = &image;
@@ -289,18 +297,19 @@ std::vector<Blob> ForegroundDetector::detect(const cv::Mat& image, const std::ve
     if (background_.empty() || (frames_ - config_.warmup_frames()) % kBackgroundEvery == 0)
       model_->getBackgroundImage(background_);
     compareWithBackground(*input);
+    const double rate = learningRateFor(config_.learning_rate(), interval_s, config_.tuned_fps());
     if (config_.compensate_brightness() && std::abs(gain_ - 1.0) > kGainTolerance) {
       input->convertTo(compensated_, -1, 1.0 / gain_, 0);
       input = &compensated_;
     }
     if (hold.empty()) {
-      model_->apply(*input, raw_mask_, config_.learning_rate());
+      model_->apply(*input, raw_mask_, rate);
     } else {
       // The background goes in where targets are tracked, so the model does
       // not learn them; there the foreground is the difference from it.
       input->copyTo(composite_);
       for (const cv::Rect& r : hold_rects_) background_(r).copyTo(composite_(r));
-      model_->apply(composite_, raw_mask_, config_.learning_rate());
+      model_->apply(composite_, raw_mask_, rate);
       heldForeground(*input);
     }
   }

@@ -49,6 +49,7 @@ Tracks Tracker::Impl::step(const cv::Mat& frame, std::int64_t t_ns) {
   const double dt = frames == 0 ? 0.0 : std::max(0.0, toSeconds(t_ns - last_ns));
   last_ns = t_ns;
   ++frames;
+  interval_s = dt;
   preprocess(frame);
   std::vector<Blob> detections = detect(frame);
   predict(dt);
@@ -105,7 +106,7 @@ std::vector<Blob> Tracker::Impl::detect(const cv::Mat& frame) {
       hold.emplace_back(b.x - m * b.width / 2, b.y - m * b.height / 2, b.width * (1 + m), b.height * (1 + m));
     }
   }
-  return detector->detect(config.detect_in_color() && frame.channels() == 3 ? frame : gray, hold);
+  return detector->detect(config.detect_in_color() && frame.channels() == 3 ? frame : gray, hold, interval_s);
 }
 
 void Tracker::Impl::splitByTracks(std::vector<Blob>& detections) const {

@@ -62,6 +62,7 @@ struct Tracker::Impl {
   using TrackData = detail::TrackData;
 
   config::TrackerConfig config;
+  double interval_s = 0;  // this frame's time since the one before (0: the first)
   MatchMethod method;
   SearchSettings settings;
   SearchSettings anchor_settings;  // finer steps, around the running match

@@ -2,6 +2,7 @@
 add_executable(panoptes_tracker_tests
   blob_filter_test.cpp
   config_test.cpp
+  learning_rate_test.cpp
   template_match_test.cpp
   tracker_test.cpp)
 target_include_directories(panoptes_tracker_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -76,6 +76,16 @@ std::vector<Blob> findBlobs(const cv::Mat& mask, const BlobLimits& limits, doubl
                             cv::Mat& labels, cv::Mat& stats, cv::Mat& centroids,
                             const detail::PersonSizeGrid* grid = nullptr);
 
+// The background model's learning rate for a frame `interval_s` after the
+// one before: `per_frame` (TrackerConfig.learning_rate, tuned at
+// `tuned_fps` frames a second) applied for that time,
+// 1 - (1 - per_frame)^(interval_s * tuned_fps), so that the model forgets
+// at the same speed in seconds whatever the camera's frame rate, and a
+// dropped frame's time is learnt too. The interval is capped at 1 s (after
+// an outage the model learns one second's worth). `per_frame` < 0
+// (automatic), tuned_fps <= 0 or interval_s <= 0: `per_frame` as given.
+double learningRateFor(double per_frame, double interval_s, double tuned_fps);
+
 class ForegroundDetector {
  public:
   explicit ForegroundDetector(const config::TrackerConfig& config, PersonSize person_size = {});
@@ -92,7 +102,9 @@ class ForegroundDetector {
   // person who stands still stays foreground (and leaves no ghost when they
   // go); there the foreground is the frame's difference from the background
   // model, beyond the model's own threshold on the frame's noise.
-  std::vector<Blob> detect(const cv::Mat& image, const std::vector<cv::Rect2d>& hold = {});
+  // `interval_s`: the time since the frame before; after the warm-up the
+  // model learns for that time (learningRateFor); 0: one frame's.
+  std::vector<Blob> detect(const cv::Mat& image, const std::vector<cv::Rect2d>& hold = {}, double interval_s = 0);
   const cv::Mat& mask() const { return mask_; }
   // This frame's component `component` (Blob::component) explained by one
   // person box per seed (image pixels: where tracked people are
