@@ -49,9 +49,8 @@ Tracks Tracker::Impl::step(const cv::Mat& frame, std::int64_t t_ns) {
   const double dt = frames == 0 ? 0.0 : std::max(0.0, toSeconds(t_ns - last_ns));
   last_ns = t_ns;
   ++frames;
-  interval_s = dt;
   preprocess(frame);
-  std::vector<Blob> detections = detect(frame);
+  std::vector<Blob> detections = detect(frame, dt);
   predict(dt);
   splitByTracks(detections);
   search();
@@ -95,7 +94,7 @@ const cv::Mat& Tracker::Impl::blurredBgr(const cv::Mat& frame) {
   return blurred_bgr;
 }
 
-std::vector<Blob> Tracker::Impl::detect(const cv::Mat& frame) {
+std::vector<Blob> Tracker::Impl::detect(const cv::Mat& frame, double interval_s) {
   if (!detector) return {};
   hold.clear();
   if (config.hold_tracked()) {

@@ -62,7 +62,6 @@ struct Tracker::Impl {
   using TrackData = detail::TrackData;
 
   config::TrackerConfig config;
-  double interval_s = 0;  // this frame's time since the one before (0: the first)
   MatchMethod method;
   SearchSettings settings;
   SearchSettings anchor_settings;  // finer steps, around the running match
@@ -116,7 +115,8 @@ struct Tracker::Impl {
   Tracks step(const cv::Mat& frame, std::int64_t t_ns);
   void preprocess(const cv::Mat& frame);
   const cv::Mat& blurredBgr(const cv::Mat& frame);
-  std::vector<Blob> detect(const cv::Mat& frame);
+  // `interval_s`: the time since the frame before (0: the first).
+  std::vector<Blob> detect(const cv::Mat& frame, double interval_s);
   // Blobs holding more tracked people than they were split into, fitted
   // again with a box per person seeded at their predictions.
   void splitByTracks(std::vector<Blob>& detections) const;
