@@ -268,7 +268,10 @@ void AlarmNode::runOutput() {
       std::lock_guard lock(mutex_);
       write_ahead_ms_.add(toMs(steadyNs() - ahead_from));
     }
-    for (const auto& a : b.alarms) alarms_pub_.publish(a, a.alarm_id(), b.stamp_ns);
+    // One burst: a step that raises or updates many alarms at once (a crowd
+    // in a zone) sends them in a few datagrams instead of one each.
+    alarms_pub_.publishMany(b.alarms, [](const msg::Alarm& a) -> const std::string& { return a.alarm_id(); },
+                            b.stamp_ns);
     sinks_->publish(b.alarms);
     saveState({});
     for (const auto& a : b.alarms)

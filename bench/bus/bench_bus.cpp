@@ -15,14 +15,18 @@
 //   throughput raw flood on panoptes/tracks2d (reliable, keep-last 8), as fast
 //              as the writer takes it, bounded in time and count; the rate is
 //              what the subscriber received, first to last sample. ddsperf
-//              runs with the same history (-k 8), so like meets like.
+//              runs with the same history (-k 8), so like meets like. Two
+//              floods: one sample per write() (each sent at once, as tracks
+//              and statuses are), and bursts of --burst N samples per
+//              writeMany() (packed into as few datagrams as fit, as ddsperf
+//              packs its writes: it batches, dds_write_set_batch).
 //
 // The pong and the flood subscriber run in a separate process (this
 // executable with --peer), on the second vendor of the pair, in a partition
 // of this run's own. ddsperf runs with CYCLONEDDS_URI = the project's
 // loopback profile, so nothing leaves this host.
 //
-//   bench_bus [--seconds S] [--brief] [--sizes 100,100k,921600]
+//   bench_bus [--seconds S] [--brief] [--sizes 100,100k,921600] [--burst N]
 //             [--pairs ff,cc,fc,cf] [--domain N] [--enforce] [--max-ratio X] [--no-ddsperf]
 // --max-ratio X: exit 1 when a Cyclone->Cyclone figure of the targets is more
 // than X times worse than ddsperf's in the same run (latency > X times
@@ -92,6 +96,7 @@ struct Options {
   bool enforce = false;
   double max_ratio = 0;  // 0: off
   bool ddsperf = true;
+  std::size_t burst = 100;  // samples per writeMany in the burst flood
   std::vector<std::size_t> sizes = {100, 102400, 921600};
   std::vector<Pair> pairs = {{Vendor::FastDds, Vendor::FastDds},
                              {Vendor::CycloneDds, Vendor::CycloneDds},
@@ -163,8 +168,9 @@ bool parseList(const std::optional<std::string>& value, Parse parse, std::vector
 void usage() {
   std::fprintf(stderr,
                "usage: bench_bus [--seconds S] [--brief] [--sizes 100,100k,921600] [--pairs ff,cc,fc,cf]\n"
-               "                 [--domain N] [--enforce] [--max-ratio X] [--no-ddsperf]\n"
+               "                 [--burst N] [--domain N] [--enforce] [--max-ratio X] [--no-ddsperf]\n"
                "  --seconds S   per measurement (default 3)\n"
+               "  --burst N     samples per writeMany in the burst flood (default 100; 1-10000)\n"
                "  --brief       0.4 s per measurement (CI)\n"
                "  --pairs       publisher vendor then subscriber vendor: f = Fast DDS, c = Cyclone DDS\n"
                "  --enforce     exit 1 when a target is missed or could not be measured\n"
@@ -193,6 +199,11 @@ std::optional<Options> parseArgs(int argc, char** argv) {
       const auto v = value();
       if (!v || !(std::atof(v->c_str()) >= 1)) return std::nullopt;
       o.max_ratio = std::atof(v->c_str());
+    } else if (a == "--burst") {
+      const auto v = value();
+      const long n = v ? std::atol(v->c_str()) : 0;
+      if (n < 1 || n > 10000) return std::nullopt;
+      o.burst = static_cast<std::size_t>(n);
     } else if (a == "--no-ddsperf") {
       o.ddsperf = false;
     } else if (a == "--domain") {
@@ -549,7 +560,8 @@ Latency measureLatency(bus::Participant& p, Peer& peer, std::size_t size, double
   return r;
 }
 
-Flood measureFlood(bus::Participant& p, Peer& peer, std::size_t size, double seconds) {
+// burst 1: write() each sample; else writeMany() `burst` samples at a time.
+Flood measureFlood(bus::Participant& p, Peer& peer, std::size_t size, double seconds, std::size_t burst) {
   Flood r;
   auto writer = p.createWriter(kFloodTopic);
   const auto ready = peer.ask("sink", kMatchTimeoutS + 2);
@@ -562,10 +574,18 @@ Flood measureFlood(bus::Participant& p, Peer& peer, std::size_t size, double sec
   for (std::size_t i = 0; i < size; ++i) payload[i] = static_cast<std::uint8_t>(i * 131 + 7);
   const Nanos deadline = steadyNs() + fromSeconds(seconds);
   std::uint64_t seq = 0;
+  std::vector<bus::OutSample> samples(burst);
   while (seq < kMaxFloodSamples && steadyNs() < deadline) {
     const Nanos now = wallNs();
-    if (writer->write("flood", ++seq, now, now, payload)) ++r.sent;
-    else ++r.write_failures;
+    if (burst == 1) {
+      if (writer->write("flood", ++seq, now, now, payload)) ++r.sent;
+      else ++r.write_failures;
+      continue;
+    }
+    for (auto& o : samples) o = {"flood", ++seq, now, now, payload};
+    const std::size_t ok = writer->writeMany(samples);
+    r.sent += ok;
+    r.write_failures += burst - ok;
   }
   const auto result = peer.ask("end " + std::to_string(r.sent), 8.0);
   std::uint64_t count = 0;
@@ -590,7 +610,8 @@ struct Row {
   std::size_t size = 0;
   Pair pair{};
   Latency typed, raw;
-  Flood flood;
+  Flood flood;        // a write() each
+  Flood flood_burst;  // writeMany() of --burst
 };
 
 struct Baseline {
@@ -612,7 +633,7 @@ std::optional<double> ratio(const std::optional<double>& a, const std::optional<
 
 std::string sizeName(std::size_t s) { return std::to_string(s) + " B"; }
 
-void printTables(const std::vector<Row>& rows, const std::map<std::size_t, Baseline>& base) {
+void printTables(const std::vector<Row>& rows, const std::map<std::size_t, Baseline>& base, std::size_t burst) {
   std::printf("\nLatency: round trip / 2 in us (p50 / p99), as ddsperf reports it; reliable QoS (ours: keep-last %d;"
               " ddsperf: keep-last 1)\n",
               static_cast<int>(bus::spec(kPingTopic).depth));
@@ -627,23 +648,27 @@ void printTables(const std::vector<Row>& rows, const std::map<std::size_t, Basel
                 num(ratio(r.raw.p50_us, b.p50_us), 2).c_str(), num(r.typed.cpu_us_per_roundtrip, 0).c_str(),
                 num(r.raw.cpu_us_per_roundtrip, 0).c_str(), num(b.cpu_us_per_roundtrip, 0).c_str());
   }
-  std::printf("\nThroughput: flood received at the subscriber, reliable QoS (both keep-last %d; ours: raw layer)\n",
-              static_cast<int>(bus::spec(kFloodTopic).depth));
-  std::printf("%-10s %-16s %14s %10s %14s %14s %10s %10s\n", "size", "pair", "ours samp/s", "ours MB/s",
-              "recv/sent", "ddsperf samp/s", "dp MB/s", "ours/dp");
+  std::printf("\nThroughput: flood received at the subscriber, reliable QoS (both keep-last %d; ours: raw layer),\n"
+              "a write() each, and bursts of %zu per writeMany() (ddsperf batches its writes)\n",
+              static_cast<int>(bus::spec(kFloodTopic).depth), burst);
+  std::printf("%-10s %-16s %14s %14s %10s %16s %14s %10s %9s %9s\n", "size", "pair", "write samp/s", "burst samp/s",
+              "burst MB/s", "burst recv/sent", "ddsperf samp/s", "dp MB/s", "write/dp", "burst/dp");
   for (const auto& r : rows) {
     const auto& b = base.at(r.size).flood;
-    const std::string delivered = std::to_string(r.flood.received) + "/" + std::to_string(r.flood.sent);
-    std::printf("%-10s %-16s %14s %10s %14s %14s %10s %10s\n", sizeName(r.size).c_str(), pairName(r.pair).c_str(),
-                num(r.flood.samples_per_s, 0).c_str(), num(r.flood.mbytes_per_s, 1).c_str(), delivered.c_str(),
-                num(b.samples_per_s, 0).c_str(), num(b.mbytes_per_s, 1).c_str(),
-                num(ratio(r.flood.samples_per_s, b.samples_per_s), 2).c_str());
+    const std::string delivered = std::to_string(r.flood_burst.received) + "/" + std::to_string(r.flood_burst.sent);
+    std::printf("%-10s %-16s %14s %14s %10s %16s %14s %10s %9s %9s\n", sizeName(r.size).c_str(),
+                pairName(r.pair).c_str(), num(r.flood.samples_per_s, 0).c_str(),
+                num(r.flood_burst.samples_per_s, 0).c_str(), num(r.flood_burst.mbytes_per_s, 1).c_str(),
+                delivered.c_str(), num(b.samples_per_s, 0).c_str(), num(b.mbytes_per_s, 1).c_str(),
+                num(ratio(r.flood.samples_per_s, b.samples_per_s), 2).c_str(),
+                num(ratio(r.flood_burst.samples_per_s, b.samples_per_s), 2).c_str());
   }
   bool notes = false;
   for (const auto& r : rows) {
     for (const auto& [what, note] : {std::pair<const char*, const std::string&>{"typed latency", r.typed.note},
                                      {"raw latency", r.raw.note},
-                                     {"flood", r.flood.note}}) {
+                                     {"flood", r.flood.note},
+                                     {"burst flood", r.flood_burst.note}}) {
       if (note.empty()) continue;
       if (!notes) std::printf("\nNotes:\n");
       notes = true;
@@ -656,11 +681,12 @@ void printTables(const std::vector<Row>& rows, const std::map<std::size_t, Basel
                   pairName(r.pair).c_str(), static_cast<unsigned long>(r.typed.lost),
                   static_cast<unsigned long>(r.raw.lost));
     }
-    if (r.flood.write_failures > 0) {
+    for (const auto& [what, f] : {std::pair<const char*, const Flood&>{"flood", r.flood}, {"burst flood", r.flood_burst}}) {
+      if (f.write_failures == 0) continue;
       if (!notes) std::printf("\nNotes:\n");
       notes = true;
-      std::printf("  %s %s flood: %lu write(s) refused (reliable writer blocked past max_blocking_time)\n",
-                  sizeName(r.size).c_str(), pairName(r.pair).c_str(), static_cast<unsigned long>(r.flood.write_failures));
+      std::printf("  %s %s %s: %lu write(s) refused (reliable writer blocked past max_blocking_time)\n",
+                  sizeName(r.size).c_str(), pairName(r.pair).c_str(), what, static_cast<unsigned long>(f.write_failures));
     }
   }
   for (const auto& [size, b] : base) {
@@ -685,18 +711,19 @@ struct TargetCount {
 };
 
 TargetCount printTargets(const std::vector<Row>& rows, const std::map<std::size_t, Baseline>& base, double max_ratio) {
-  std::printf("\nTargets (issue 2): Cyclone->Cyclone against ddsperf\n");
+  std::printf("\nTargets (issues 2 and 16): Cyclone->Cyclone against ddsperf (and Fast->Cyclone's flood when run)\n");
   TargetCount count;
-  auto find = [&](std::size_t size) -> const Row* {
+  auto find = [&](std::size_t size, Vendor from = Vendor::CycloneDds) -> const Row* {
     for (const auto& r : rows)
-      if (r.size == size && r.pair.from == Vendor::CycloneDds && r.pair.to == Vendor::CycloneDds) return &r;
+      if (r.size == size && r.pair.from == from && r.pair.to == Vendor::CycloneDds) return &r;
     return nullptr;
   };
-  auto check = [&](const std::string& what, std::optional<double> value, bool at_most, double limit) {
+  // bounded: counted against --max-ratio (Cyclone->Cyclone figures only).
+  auto check = [&](const std::string& what, std::optional<double> value, bool at_most, double limit, bool bounded = true) {
     const char* verdict = !value ? "NOT MEASURED" : (at_most ? *value <= limit : *value >= limit) ? "PASS" : "FAIL";
     if (std::string(verdict) != "PASS") ++count.missed;
     std::string bound;
-    if (max_ratio > 0) {
+    if (max_ratio > 0 && bounded) {
       const bool within = value && (at_most ? *value <= max_ratio : *value >= 1 / max_ratio);
       if (!within) ++count.beyond;
       char buf[64];
@@ -719,9 +746,15 @@ TargetCount printTargets(const std::vector<Row>& rows, const std::map<std::size_
     check("p50 latency " + sizeName(t.size) + ", typed (protobuf, what nodes get) / ddsperf",
           r ? ratio(r->typed.p50_us, b) : std::nullopt, true, t.limit);
   }
-  const Row* r = find(102400);
-  const auto b = base.count(102400) ? base.at(102400).flood.samples_per_s : std::nullopt;
-  check("throughput 102400 B, raw flood / ddsperf", r ? ratio(r->flood.samples_per_s, b) : std::nullopt, false, 0.8);
+  for (const std::size_t size : {std::size_t{100}, std::size_t{102400}}) {
+    const auto b = base.count(size) ? base.at(size).flood.samples_per_s : std::nullopt;
+    const Row* r = find(size);
+    check("throughput " + sizeName(size) + ", raw flood in bursts / ddsperf",
+          r ? ratio(r->flood_burst.samples_per_s, b) : std::nullopt, false, 0.8);
+    if (const Row* f = find(size, Vendor::FastDds))
+      check("throughput " + sizeName(size) + ", Fast->Cyclone flood in bursts / ddsperf",
+            ratio(f->flood_burst.samples_per_s, b), false, 0.5, false);
+  }
   return count;
 }
 
@@ -771,25 +804,27 @@ int runBenchmark(const Options& o) {
         if (!part) part = openParticipant(pair.from, o.domain, partition);
         auto peer = Peer::start(pair.to, o, partition, &error);
         if (!peer) {
-          row.typed.note = row.raw.note = row.flood.note = error;
+          row.typed.note = row.raw.note = row.flood.note = row.flood_burst.note = error;
         } else {
           row.typed = measureLatency(*part, *peer, size, o.seconds, true);
           row.raw = measureLatency(*part, *peer, size, o.seconds, false);
-          row.flood = measureFlood(*part, *peer, size, o.seconds);
+          row.flood = measureFlood(*part, *peer, size, o.seconds, 1);
+          row.flood_burst = measureFlood(*part, *peer, size, o.seconds, o.burst);
         }
       } catch (const std::exception& e) {
-        row.typed.note = row.raw.note = row.flood.note = e.what();
+        row.typed.note = row.raw.note = row.flood.note = row.flood_burst.note = e.what();
       }
       if (row.typed.p50_us || row.raw.p50_us || row.flood.samples_per_s) ++measured;
-      std::printf("  %-10s %-18s rtt/2 p50 typed %s / raw %s us, flood %s samples/s\n", sizeName(size).c_str(),
-                  pairName(pair).c_str(), num(row.typed.p50_us).c_str(), num(row.raw.p50_us).c_str(),
-                  num(row.flood.samples_per_s, 0).c_str());
+      std::printf("  %-10s %-18s rtt/2 p50 typed %s / raw %s us, flood %s samples/s (bursts of %zu: %s)\n",
+                  sizeName(size).c_str(), pairName(pair).c_str(), num(row.typed.p50_us).c_str(),
+                  num(row.raw.p50_us).c_str(), num(row.flood.samples_per_s, 0).c_str(), o.burst,
+                  num(row.flood_burst.samples_per_s, 0).c_str());
       std::fflush(stdout);
       rows.push_back(std::move(row));
     }
   }
   participants.clear();
-  printTables(rows, base);
+  printTables(rows, base, o.burst);
   const auto [missed, beyond] = printTargets(rows, base, o.max_ratio);
   std::fflush(stdout);
   if (measured == 0) {

@@ -135,6 +135,55 @@ TEST_P(BusPair, AlarmsArriveIntact) {
                         [](const auto& x, const auto& y) { return x.SerializeAsString() == y.SerializeAsString(); });
 }
 
+// A burst (publishMany: Cyclone packs it into few datagrams) arrives
+// whole: every alarm once, intact, in order, its own sequence from 1, with
+// a message too large for one datagram (a snapshot) inside it; a second
+// burst over some of the same keys continues their sequences.
+TEST_P(BusPair, ABurstArrivesWholeAndInOrder) {
+  bus::Publisher<msg::Alarm> pub(*pub_, bus::Topic::Alarms);
+  bus::Subscriber<msg::Alarm> sub(*sub_, bus::Topic::Alarms, {}, 1024);
+  ASSERT_NO_FATAL_FAILURE(connect(pub, sub));
+  constexpr int kAlarms = 300;
+  std::vector<msg::Alarm> burst;
+  for (int i = 0; i < kAlarms; ++i) {
+    msg::Alarm a;
+    a.set_alarm_id("burst-" + std::to_string(i));
+    a.set_rule_id("zone-east");
+    a.set_state(msg::RAISED);
+    a.add_target_ids(static_cast<std::uint64_t>(i));
+    if (i == kAlarms / 2) a.mutable_evidence()->set_snapshot_jpeg(std::string(150'000, '\x5a'));
+    burst.push_back(a);
+  }
+  const auto key = [](const msg::Alarm& a) -> const std::string& { return a.alarm_id(); };
+  const std::int64_t stamp = 1'700'000'000'000'000'000;
+  std::map<std::string, std::uint64_t> seq;
+  // Receives n alarms of `sent`, in order, each as sent.
+  const auto receive = [&](const std::vector<msg::Alarm>& sent, std::int64_t at) {
+    int last_index = -1;
+    for (std::size_t n = 0; n < sent.size(); ++n) {
+      auto s = sub.wait(5s);
+      ASSERT_TRUE(s) << "alarm " << n << " of a burst of " << sent.size() << " not delivered";
+      const int index = std::stoi(s->info.key.substr(6));
+      EXPECT_GT(index, last_index) << "out of order";
+      last_index = index;
+      EXPECT_EQ(s->info.stamp_ns, at);
+      EXPECT_EQ(s->info.seq, ++seq[s->info.key]) << s->info.key;
+      EXPECT_EQ(s->msg.SerializeAsString(), sent[n].SerializeAsString()) << s->info.key;
+    }
+  };
+  ASSERT_EQ(pub.publishMany(burst, key, stamp), static_cast<std::size_t>(kAlarms));
+  ASSERT_NO_FATAL_FAILURE(receive(burst, stamp));
+  std::vector<msg::Alarm> again(burst.begin(), burst.begin() + 10);
+  for (auto& a : again) a.set_state(msg::UPDATED);
+  ASSERT_EQ(pub.publishMany(again, key, stamp + 1), again.size());
+  ASSERT_NO_FATAL_FAILURE(receive(again, stamp + 1));
+  EXPECT_EQ(pub.published(), static_cast<std::uint64_t>(kAlarms + 10));
+  EXPECT_EQ(seq.size(), static_cast<std::size_t>(kAlarms));
+  EXPECT_EQ(seq["burst-0"], 2u);
+  EXPECT_EQ(sub.stats().malformed, 0u);
+  EXPECT_EQ(sub.stats().drops, 0u);
+}
+
 TEST_P(BusPair, StatusArrivesIntact) {
   std::vector<std::pair<std::string, msg::NodeStatus>> msgs;
   for (int i = 0; i < 10; ++i) {

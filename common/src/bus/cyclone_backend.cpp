@@ -58,6 +58,13 @@ void acquireDomain(std::uint32_t domain, const std::string& xml, const std::stri
     throw std::runtime_error("Cyclone DDS could not create domain " + std::to_string(domain) + " with config from " +
                              origin + ": " + err(d));
   domains().emplace(domain, DomainEntry{xml, d > 0 ? d : 0, 1});
+  // Writers hold what they write until they are flushed, and every
+  // CycloneWriter flushes after each write, dispose and burst: one sample
+  // goes at once as before, and a burst (writeMany) leaves in as few
+  // datagrams as fit. (Cyclone 0.10 has the switch for every domain of the
+  // process only, and each writer takes it when made; set for the domains
+  // there are, so it is set again for each new one.)
+  dds_write_set_batch(true);
 }
 
 void releaseDomain(std::uint32_t domain) {
@@ -96,23 +103,16 @@ class CycloneWriter final : public RawWriter {
   bool write(std::string_view key, std::uint64_t seq, std::int64_t stamp_ns, std::int64_t sent_ns,
              std::span<const std::uint8_t> payload) override {
     std::lock_guard lock(mutex_);
-    key_.assign(key);
-    panoptes_wire_Envelope s{};
-    s.key = key_.data();
-    s.seq = seq;
-    s.stamp_ns = stamp_ns;
-    s.sent_ns = sent_ns;
-    // Cyclone serialises from our buffer; no copy into the sample.
-    s.payload._buffer = const_cast<std::uint8_t*>(payload.data());
-    s.payload._length = static_cast<std::uint32_t>(payload.size());
-    s.payload._maximum = s.payload._length;
-    s.payload._release = false;
-    const dds_return_t rc = dds_write(writer_, &s);
-    if (rc == DDS_RETCODE_OK) return true;
-    if (std::uint64_t more = 0; failures_.shouldLog(&more))
-      spdlog::warn("Cyclone DDS write on {} failed (key '{}', {} bytes): {}{}", name_, key, payload.size(), err(rc),
-                   more ? fmt::format(" ({} more failed in the last second)", more) : std::string());
-    return false;
+    const bool ok = writeHeld({key, seq, stamp_ns, sent_ns, payload});
+    dds_write_flush(writer_);
+    return ok;
+  }
+  std::size_t writeMany(std::span<const OutSample> samples) override {
+    std::lock_guard lock(mutex_);
+    std::size_t ok = 0;
+    for (const auto& s : samples) ok += writeHeld(s) ? 1 : 0;
+    dds_write_flush(writer_);
+    return ok;
   }
   bool dispose(std::string_view key) override {
     std::lock_guard lock(mutex_);
@@ -123,6 +123,7 @@ class CycloneWriter final : public RawWriter {
     // message, disposed and unregistered, and Cyclone drops the instance from
     // a transient-local writer's cache, so a late joiner gets nothing of it.
     const dds_return_t rc = dds_unregister_instance(writer_, &s);
+    dds_write_flush(writer_);
     if (rc == DDS_RETCODE_OK) return true;
     if (std::uint64_t more = 0; failures_.shouldLog(&more))
       spdlog::warn("Cyclone DDS unregister on {} failed (key '{}'): {}{}", name_, key, err(rc),
@@ -138,6 +139,28 @@ class CycloneWriter final : public RawWriter {
   }
 
  private:
+  // Writes one sample into the writer's pending datagram (sent at the next
+  // flush, or when it is full). Under mutex_.
+  bool writeHeld(const OutSample& o) {
+    key_.assign(o.key);
+    panoptes_wire_Envelope s{};
+    s.key = key_.data();
+    s.seq = o.seq;
+    s.stamp_ns = o.stamp_ns;
+    s.sent_ns = o.sent_ns;
+    // Cyclone serialises from our buffer; no copy into the sample.
+    s.payload._buffer = const_cast<std::uint8_t*>(o.payload.data());
+    s.payload._length = static_cast<std::uint32_t>(o.payload.size());
+    s.payload._maximum = s.payload._length;
+    s.payload._release = false;
+    const dds_return_t rc = dds_write(writer_, &s);
+    if (rc == DDS_RETCODE_OK) return true;
+    if (std::uint64_t more = 0; failures_.shouldLog(&more))
+      spdlog::warn("Cyclone DDS write on {} failed (key '{}', {} bytes): {}{}", name_, o.key, o.payload.size(), err(rc),
+                   more ? fmt::format(" ({} more failed in the last second)", more) : std::string());
+    return false;
+  }
+
   std::string name_;
   dds_entity_t writer_ = 0;
   std::mutex mutex_;

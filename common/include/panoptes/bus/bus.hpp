@@ -75,12 +75,33 @@ struct RawSample {
 };
 using RawCallback = std::function<void(const RawSample&)>;
 
+// A sample to write, one of a burst (RawWriter::writeMany).
+struct OutSample {
+  std::string_view key;
+  std::uint64_t seq = 0;
+  std::int64_t stamp_ns = 0;
+  std::int64_t sent_ns = 0;
+  std::span<const std::uint8_t> payload;
+};
+
 class RawWriter {
  public:
   virtual ~RawWriter() = default;
   // False when the middleware refused the sample (logged by the backend).
+  // The sample is on its way when this returns: nothing waits for a flush.
   virtual bool write(std::string_view key, std::uint64_t seq, std::int64_t stamp_ns,
                      std::int64_t sent_ns, std::span<const std::uint8_t> payload) = 0;
+  // A burst: the samples in order, each as write() would (a refused one is
+  // logged and the rest still go), but the middleware may pack them into
+  // as few datagrams as fit (Cyclone DDS: one flush after the last, so 100
+  // small samples take a handful of datagrams instead of 100). On their way
+  // when this returns. Returns how many were accepted. The default writes
+  // them one by one.
+  virtual std::size_t writeMany(std::span<const OutSample> samples) {
+    std::size_t ok = 0;
+    for (const auto& s : samples) ok += write(s.key, s.seq, s.stamp_ns, s.sent_ns, s.payload) ? 1 : 0;
+    return ok;
+  }
   // Ends the instance `key`: unregisters it, disposed (autodispose), so the writer
   // keeps nothing of it and a reader that joins later (transient-local)
   // receives nothing of it. Readers already matched get a notice without

@@ -176,6 +176,41 @@ class Publisher {
     return ok;
   }
 
+  // Publishes a burst in one go (RawWriter::writeMany: as few datagrams as
+  // fit): each message of `msgs` under the key `key_of(msg)` gives, all
+  // with capture time `stamp_ns`, in order. Returns how many the middleware
+  // took (a message that does not serialise is not sent).
+  template <class Range, class KeyOf>
+  std::size_t publishMany(const Range& msgs, KeyOf key_of, std::int64_t stamp_ns) {
+    std::lock_guard lock(mutex_);
+    burst_.clear();
+    burst_keys_.clear();
+    burst_ends_.clear();
+    buffer_.clear();
+    for (const Msg& m : msgs) {
+      const std::size_t at = buffer_.size(), size = m.ByteSizeLong();
+      buffer_.resize(at + size);
+      if (size > 0 && !m.SerializeToArray(buffer_.data() + at, static_cast<int>(size))) {
+        buffer_.resize(at);
+        continue;
+      }
+      burst_keys_.emplace_back(key_of(m));
+      burst_ends_.push_back(buffer_.size());
+    }
+    const std::int64_t sent = wallNs();
+    std::size_t begin = 0;
+    for (std::size_t i = 0; i < burst_keys_.size(); ++i) {
+      auto [it, inserted] = seq_.try_emplace(burst_keys_[i], 0);
+      const std::size_t end = burst_ends_[i];
+      burst_.push_back({burst_keys_[i], ++it->second, stamp_ns, sent,
+                        std::span<const std::uint8_t>(buffer_.data() + begin, end - begin)});
+      begin = end;
+    }
+    const std::size_t ok = burst_.empty() ? 0 : writer_->writeMany(burst_);
+    published_ += ok;
+    return ok;
+  }
+
   // Ends instance `key` (RawWriter::dispose: after its last sample was
   // acknowledged, see flush()); its sequence is forgotten.
   bool dispose(std::string_view key) {
@@ -194,6 +229,9 @@ class Publisher {
   std::unique_ptr<RawWriter> writer_;
   std::mutex mutex_;
   std::vector<std::uint8_t> buffer_;
+  std::vector<OutSample> burst_;  // publishMany's, kept for their capacity
+  std::vector<std::string> burst_keys_;
+  std::vector<std::size_t> burst_ends_;
   std::unordered_map<std::string, std::uint64_t> seq_;
   std::atomic<std::uint64_t> published_{0};
 };
