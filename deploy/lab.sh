@@ -240,7 +240,8 @@ run_on() {
 site=(--config "$out/site.pbtxt")
 say "discovery: $discovery; cameras on $camera_dds, trackers, fusion and alarms on fastdds"
 if [ "$discovery" = server ]; then
-  run_on corehost discovery-server fast-discovery-server -i 0 -l "${addr[corehost]}" -p 11811
+  render "$dds/fastdds-discovery-server-server.xml" --server "${addr[corehost]}" >"$out/dds/fastdds-discovery-server.xml"
+  run_on corehost discovery-server fast-discovery-server -x "$out/dds/fastdds-discovery-server.xml"
   sleep 0.5
 fi
 nodes=0

@@ -10,27 +10,29 @@
   fastdds), or give Cyclone nodes cyclonedds-unicast.xml listing every host
   (they then see only what they find by unicast themselves).
 
-  The server (one per site; on a host every node can reach):
-      fastdds discovery -i 0 -l SERVER_ADDRESS -p 11811
+  The server (one per site; on a host every node can reach), with its
+  own profile, fastdds-discovery-server-server.xml, rendered the same way:
+      fast-discovery-server -x fastdds-discovery-server-server.xml
   Server id 0 has the GUID prefix 44.53.00.5f.45.50.52.4f.53.49.4d.41 used
-  below (the third byte is the server id: id 1 is 44.53.01.5f...); 11811
-  is the CLI's default. Open UDP 11811 on the server host.
+  below (the third byte is the server id: id 1 is 44.53.01.5f...); it
+  listens on UDP 11811 and takes 11812 for its data. Do not start it with
+  `-l ADDRESS -p 11811` alone: it then holds 0.0.0.0 on port 7411, the data
+  port of a participant with id 0, and the clients on its host got no data
+  at all (Lab.FastDdsDiscoveryServer failed so, 2026-12-18; passes with
+  the server's profile, 2026-12-24). Open UDP 11811-11812 on that host.
 
   Fill in before use (docs/multi-host.md); each host gets its own copy:
   - @HOST_ADDRESS@: this host's address on the site network.
   - @SERVER_ADDRESS@: the discovery server's address.
   deploy/dds/render-profile.sh fills both from its options.
-  Transport settings: 4 MB socket buffers as in fastdds-unicast.xml, and,
-  unlike it, shared memory between nodes of one host: without it the lab's
-  clients on the server's host got no data at all (Lab.FastDdsDiscoveryServer,
-  2026-12-18; not traced). The price is that of SHM in Fast DDS 2.9.1: a
-  node SIGKILLed and restarted is heard by its peers 2-4 s after its start
-  instead of at once, and may not be heard again (docs/dds.md, "Shared
-  memory and a killed node"). A client still joins the default
-  discovery multicast group (it listens; discovery goes to the server). An
-  empty metatraffic unicast locator, as in fastdds-unicast.xml, would stop
-  that, but then clients on the server's own host lost their data traffic
-  in the lab (the server holds 0.0.0.0 on port 7411), so it is left out.
+  Transport: UDP only, 4 MB socket buffers, as fastdds-unicast.xml. No
+  shared memory: through Fast DDS 2.9.1's, a node SIGKILLed and restarted
+  was heard by its peers only 2-4 s after its start, and once never again
+  (docs/dds.md, "Shared memory and a killed node"). A client still joins
+  the default discovery multicast group (it listens; discovery goes to the
+  server). An empty metatraffic unicast locator, as in fastdds-unicast.xml,
+  would stop that; it was tried only while the server held port 7411 (its
+  clients on that host then lost their data traffic too) and is left out.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
@@ -44,17 +46,11 @@
           <address>@HOST_ADDRESS@</address>
         </interfaceWhiteList>
       </transport_descriptor>
-      <transport_descriptor>
-        <transport_id>panoptes_shm</transport_id>
-        <type>SHM</type>
-        <segment_size>8388608</segment_size>
-      </transport_descriptor>
     </transport_descriptors>
 
     <participant profile_name="panoptes" is_default_profile="true">
       <rtps>
         <userTransports>
-          <transport_id>panoptes_shm</transport_id>
           <transport_id>panoptes_udp</transport_id>
         </userTransports>
         <useBuiltinTransports>false</useBuiltinTransports>

@@ -1,6 +1,6 @@
 #!/bin/bash
 # Fills the placeholders of a multi-host DDS profile template (one of
-# deploy/dds/*-unicast.xml, fastdds-discovery-server.xml) and writes the
+# deploy/dds/*-unicast.xml, fastdds-discovery-server*.xml) and writes the
 # result to stdout:
 #   @HOST_ADDRESS@    this host's address on the site network   (--address)
 #   @SERVER_ADDRESS@  the Fast DDS discovery server's address   (--server)
