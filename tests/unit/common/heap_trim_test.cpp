@@ -70,7 +70,7 @@ TEST(HeapTrim, ABacklogTrimRestartsThePeriod) {
   EXPECT_TRUE(t.observe(0, 111 * kS));
 }
 
-long residentBytes() {
+[[maybe_unused]] long residentBytes() {  // unused under ASan (the test that reads it is skipped)
   std::ifstream statm("/proc/self/statm");
   long size = 0, resident = 0;
   statm >> size >> resident;
