@@ -184,6 +184,7 @@ class CycloneReader final : public RawReader {
     // progress, so none runs once it returns.
     dds_set_listener(reader_, nullptr);
     dds_delete(reader_);
+    for (auto& e : samples_) dds_sample_free(&e, &panoptes_wire_Envelope_desc, DDS_FREE_CONTENTS);
   }
   int matchedWriters() const override {
     dds_subscription_matched_status_t st{};
@@ -193,36 +194,51 @@ class CycloneReader final : public RawReader {
  private:
   static void onData(dds_entity_t reader, void* arg) { static_cast<CycloneReader*>(arg)->drain(reader); }
 
+  // Takes into samples of our own, which Cyclone fills again and again:
+  // their key and payload buffers are reused from one take to the next. (A
+  // loan, dds_take into null pointers, has every key and payload allocated
+  // and freed again per sample: a third of the receive thread in a 100 B
+  // flood.) A payload buffer larger than kKeepBytes is freed after its
+  // callback, so a reader of frames holds no batch of frames between them.
   void drain(dds_entity_t reader) {
-    constexpr int kBatch = 16;
+    std::lock_guard lock(drain_mutex_);  // (Cyclone calls one listener of a reader at a time already)
     for (;;) {
-      void* samples[kBatch] = {nullptr};
+      void* ptrs[kBatch];
+      for (int i = 0; i < kBatch; ++i) ptrs[i] = &samples_[i];
       dds_sample_info_t infos[kBatch];
-      // samples[0] == nullptr: Cyclone lends its own buffers (no copy).
-      const dds_return_t n = dds_take(reader, samples, infos, kBatch, kBatch);
+      const dds_return_t n = dds_take(reader, ptrs, infos, kBatch, kBatch);
       if (n <= 0) return;
       const std::int64_t now = panoptes::wallNs();
       for (int i = 0; i < n; ++i) {
         if (!infos[i].valid_data) continue;
-        const auto* e = static_cast<const panoptes_wire_Envelope*>(samples[i]);
+        const panoptes_wire_Envelope& e = samples_[i];
         RawSample s;
-        s.key = e->key ? std::string_view(e->key) : std::string_view();
-        s.seq = e->seq;
-        s.stamp_ns = e->stamp_ns;
-        s.sent_ns = e->sent_ns;
+        s.key = e.key ? std::string_view(e.key) : std::string_view();
+        s.seq = e.seq;
+        s.stamp_ns = e.stamp_ns;
+        s.sent_ns = e.sent_ns;
         s.receive_ns = now;
         s.writer = infos[i].publication_handle;
-        s.payload = std::span<const std::uint8_t>(e->payload._buffer, e->payload._length);
+        s.payload = std::span<const std::uint8_t>(e.payload._buffer, e.payload._length);
         cb_(s);
       }
-      dds_return_loan(reader, samples, n);
+      for (int i = 0; i < n; ++i) {
+        auto& p = samples_[i].payload;
+        if (p._maximum <= kKeepBytes) continue;
+        if (p._release) dds_free(p._buffer);
+        p = {};
+      }
       if (n < kBatch) return;
     }
   }
 
+  static constexpr int kBatch = 16;
+  static constexpr std::uint32_t kKeepBytes = 64 * 1024;
   std::string name_;
   RawCallback cb_;
   dds_entity_t reader_ = 0;
+  std::mutex drain_mutex_;
+  panoptes_wire_Envelope samples_[kBatch] = {};
 };
 
 class CycloneParticipant final : public Participant {
