@@ -701,12 +701,13 @@ constexpr double kSameBoxIoU = 0.3;
 // image holds the target's whole body (a person of default_height_m at its
 // position), not hidden behind a nearer target, either saw it (one of its
 // 2-D tracks is the target's) or contradicts it (no box of that camera, of
-// any track state, covers where the body would be). A target seen by one
-// camera while another contradicts it, or by fewer cameras than contradict
-// it, is weak; weak for longer than contradicted_max_s it is deleted (a
-// wrong cross-camera cluster, one camera's false track, a target that lost
-// its person). Confirmation asks for confirm_hits steps and one step seen
-// by confirm_min_cameras cameras, or (0) by two where two cameras can say.
+// any track state, covers where the body would be). A target seen by fewer
+// cameras than contradict it is weak, and so is a tentative one seen by one
+// camera while another contradicts it; weak for longer than
+// contradicted_max_s it is deleted (a wrong cross-camera cluster, one
+// camera's false track, a target that lost its person). Confirmation asks
+// for confirm_hits steps and one step seen by confirm_min_cameras cameras,
+// or (0) by two where two cameras can say.
 void Fusion::State::weighEvidence(Nanos step_ns) {
   for (std::size_t c = 0; c < cameras.size(); ++c) {
     if (!camera_used[c]) continue;
@@ -750,7 +751,12 @@ void Fusion::State::weighEvidence(Nanos step_ns) {
     const int asked = config.confirm_min_cameras() > 0 ? config.confirm_min_cameras()
                                                        : std::clamp(t.clear, 1, 2);
     t.strong = t.strong || (t.measured && t.seen >= asked);
-    const bool weak = t.contradicted > 0 && (t.seen < 2 || t.contradicted > t.seen);
+    // A tentative target needs two views against one contradiction; a
+    // confirmed one is kept until more cameras contradict it than see it
+    // (fusion knows nothing of pillars and signs: a person behind one, in
+    // one camera's view, is contradicted there while another sees them).
+    const bool weak = t.state == TargetState::kTentative ? t.contradicted > 0 && (t.seen < 2 || t.contradicted > t.seen)
+                                                         : t.contradicted > t.seen;
     if (!weak)
       t.weak_since = -1;
     else if (t.weak_since < 0)

@@ -479,6 +479,50 @@ TEST(FusionEvidence, ContradictedTargetIsDeletedBeforeMaxCoast) {
   }
 }
 
+TEST(FusionEvidence, ConfirmedTargetBehindAPillarInOneViewIsKept) {
+  // Two cameras see a standing person for 1 s; then camera 2's view of
+  // them is blocked by something fusion does not know of (a pillar): it
+  // contradicts the target while camera 1 still sees it. One camera
+  // against one is no reason to drop a confirmed target: it stays, with
+  // its global id, for the 2 s the pillar hides it.
+  auto rig = ringRig(2);
+  Fusion fusion = makeFusion(rig);
+  const std::vector<Walker> walkers = {{[](double) { return cv::Point2d(0.5, 0.5); }}};
+  std::uint64_t id = 0;
+  for (int k = 0; k < 45; ++k) {
+    const double s = k / 15.0;
+    Observations obs;
+    for (std::size_t c = 0; c < rig.size(); ++c)
+      obs.push_back(frameOf(rig, c, walkers, s, [](std::size_t cam, std::size_t w, double t) {
+        return cam == 0 || t < 1.0 ? alwaysSeen(cam, w, t) : 0;
+      }));
+    const Targets out = fusion.fuse(obs, atSeconds(s));
+    if (s < 0.5) continue;
+    const Target* t = nearest(out, walkers[0].at(s), 0.3);
+    ASSERT_NE(t, nullptr) << s;
+    EXPECT_EQ(live(out), 1u) << s;
+    if (id == 0) id = t->global_id;
+    EXPECT_EQ(t->global_id, id) << s;
+  }
+}
+
+TEST(FusionEvidence, TentativeTargetOneCameraContradictsIsDropped) {
+  // Camera 1 starts tracking someone camera 2, clear, does not see: one
+  // view against one contradiction is not enough for a new target.
+  auto rig = ringRig(2);
+  Fusion fusion = makeFusion(rig);
+  const std::vector<Walker> walkers = {{[](double) { return cv::Point2d(0.5, 0.5); }}};
+  for (int k = 0; k < 30; ++k) {
+    const double s = k / 15.0;
+    Observations obs;
+    for (std::size_t c = 0; c < rig.size(); ++c)
+      obs.push_back(frameOf(rig, c, walkers, s, [](std::size_t cam, std::size_t w, double t) {
+        return cam == 0 ? alwaysSeen(cam, w, t) : 0;
+      }));
+    EXPECT_EQ(live(fusion.fuse(obs, atSeconds(s))), 0u) << s;
+  }
+}
+
 TEST(FusionTimeAlignment, CamerasAt15And10FpsWithADroppedFrame) {
   auto rig = ringRig(2);
   Fusion fusion = makeFusion(rig);  // sync window 50 ms
