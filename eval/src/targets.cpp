@@ -14,18 +14,29 @@ double WalkerAccuracy::keptOneId() const {
 }
 
 std::vector<int> matchToWalkers(const std::vector<const sim::WalkerState*>& walkers,
-                                const std::vector<GroundTarget>& targets, double match_m, AssignmentScratch* scratch) {
+                                const std::vector<GroundTarget>& targets, double match_m, AssignmentScratch* scratch,
+                                const std::map<std::uint32_t, std::uint64_t>* previous) {
   AssignmentScratch local;
   if (scratch == nullptr) scratch = &local;
   const int rows = static_cast<int>(walkers.size()), cols = static_cast<int>(targets.size());
   std::vector<double> costs(static_cast<std::size_t>(rows) * static_cast<std::size_t>(cols), kInfeasible);
-  for (int r = 0; r < rows; ++r)
+  for (int r = 0; r < rows; ++r) {
+    const sim::WalkerState& w = *walkers[static_cast<std::size_t>(r)];
+    const std::uint64_t* before = nullptr;
+    if (previous) {
+      const auto it = previous->find(w.id);
+      if (it != previous->end()) before = &it->second;
+    }
     for (int k = 0; k < cols; ++k) {
       const auto& t = targets[static_cast<std::size_t>(k)];
-      const double d = std::hypot(walkers[static_cast<std::size_t>(r)]->position.x - t.x,
-                                  walkers[static_cast<std::size_t>(r)]->position.y - t.y);
-      if (d <= match_m) costs[static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(k)] = d;
+      const double d = std::hypot(w.position.x - t.x, w.position.y - t.y);
+      if (d > match_m) continue;
+      // Continuing pairs first (at most one per walker and per target, so
+      // any set of them beats any set with fewer), then by distance.
+      costs[static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(k)] =
+          d - (before && *before == t.global_id ? 1000.0 : 0.0);
     }
+  }
   std::vector<int> assignment;
   solveAssignment(costs, rows, cols, scratch, &assignment);
   return assignment;
@@ -41,7 +52,8 @@ void TargetScorer::add(int frame, const std::vector<GroundTarget>& targets, Trac
   std::vector<const sim::WalkerState*> walkers;
   for (const auto& w : all)
     if (w.active) walkers.push_back(&w);
-  const std::vector<int> match = matchToWalkers(walkers, targets, options_.match_m, &scratch_);
+  const std::vector<int> match = matchToWalkers(walkers, targets, options_.match_m, &scratch_, &previous_step_);
+  previous_step_.clear();
   std::vector<char> used(targets.size(), 0);
   for (std::size_t r = 0; r < walkers.size(); ++r) {
     const int k = match[r];
@@ -68,6 +80,7 @@ void TargetScorer::add(int frame, const std::vector<GroundTarget>& targets, Trac
       if (trace) trace->switches.emplace_back(w.id, last->second, g.global_id);
     }
     last_id_[w.id] = g.global_id;
+    previous_step_[w.id] = g.global_id;
   }
   const config::Site& site = world_->site();
   for (std::size_t k = 0; k < targets.size(); ++k) {

@@ -1,6 +1,8 @@
 // eval::TargetScorer and matchToWalkers on the standard scenario's walkers:
 // targets placed from the ground truth, so the expected score is known.
 #include <cmath>
+#include <map>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -81,6 +83,32 @@ TEST(EvalTargets, MatchingIsOneToOneAndMinimisesTheTotalDistance) {
   ASSERT_EQ(m.size(), 2u);
   EXPECT_EQ(m[0], 0);  // A - target 1
   EXPECT_EQ(m[1], 1);
+}
+
+TEST(EvalTargets, AContinuingMatchWithinReachIsKeptOverANearerOne) {
+  // Two walkers side by side, 0.3 m apart, and two targets between them
+  // whose nearer walker swaps from one step to the next: each target stays
+  // within 0.5 m of its own walker, so CLEAR MOT keeps the pairs and counts
+  // no switch (nearest pairs each step would count four).
+  sim::WalkerState a, b;
+  a.id = 1;
+  b.id = 2;
+  const std::vector<const sim::WalkerState*> walkers = {&a, &b};
+  std::map<std::uint32_t, std::uint64_t> previous;
+  a.position = {0, 0, 0};
+  b.position = {0.3, 0, 0};
+  std::vector<int> m = matchToWalkers(walkers, {{10, 0.05, 0}, {20, 0.25, 0}}, 0.5, nullptr, &previous);
+  ASSERT_EQ(m, (std::vector<int>{0, 1}));
+  previous = {{1, 10}, {2, 20}};
+  // Now target 10 is nearer to B and target 20 nearer to A.
+  m = matchToWalkers(walkers, {{10, 0.2, 0}, {20, 0.1, 0}}, 0.5, nullptr, &previous);
+  EXPECT_EQ(m, (std::vector<int>{0, 1}));
+  // Without the previous step the nearer pairs win.
+  m = matchToWalkers(walkers, {{10, 0.2, 0}, {20, 0.1, 0}}, 0.5);
+  EXPECT_EQ(m, (std::vector<int>{1, 0}));
+  // Beyond reach a continuing pair is not kept.
+  m = matchToWalkers(walkers, {{10, 0.9, 0}, {20, 0.1, 0}}, 0.5, nullptr, &previous);
+  EXPECT_EQ(m, (std::vector<int>{-1, 1}));
 }
 
 TEST(EvalTargets, RecordedStepsAreScoredAtTheirFrame) {

@@ -68,10 +68,15 @@ struct Accuracy {
 
 // The one-to-one matching of one step: for each walker of `walkers` the
 // index of its target in `targets`, or -1. Used by the scorer and by anyone
-// who maps global ids to walkers (bench_alarm_eval).
+// who maps global ids to walkers (bench_alarm_eval). With `previous` (walker
+// id -> global id matched in the step before), a pair that continues is
+// kept whenever it is within match_m, before any nearer one (CLEAR MOT's
+// rule, as the 2-D evaluator and TrackEval have it): two targets passing
+// close to two walkers are not an id switch each time the nearer swaps.
 std::vector<int> matchToWalkers(const std::vector<const sim::WalkerState*>& walkers,
                                 const std::vector<GroundTarget>& targets, double match_m,
-                                AssignmentScratch* scratch = nullptr);
+                                AssignmentScratch* scratch = nullptr,
+                                const std::map<std::uint32_t, std::uint64_t>* previous = nullptr);
 
 // Scores step by step; result() at any time.
 class TargetScorer {
@@ -96,6 +101,7 @@ class TargetScorer {
   Accuracy acc_;
   double squared_sum_ = 0, modp_sum_ = 0;
   std::map<std::uint32_t, std::uint64_t> last_id_;
+  std::map<std::uint32_t, std::uint64_t> previous_step_;  // walker id -> global id matched in the step before
   AssignmentScratch scratch_;
 };
 
