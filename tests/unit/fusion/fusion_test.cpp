@@ -438,12 +438,13 @@ TEST(FusionAssociation, RememberedViewsHaveAWiderGate) {
   for (std::size_t k = 0; k < all.size(); ++k) EXPECT_EQ(all[k].targets.size(), 1u) << "step " << k;
 }
 
-TEST(FusionEvidence, OneCamerasFalseTrackIsNeverConfirmed) {
-  // Camera 1 tracks someone at (1, 1) for 2 s; cameras 2 and 3 look at
-  // that point, clear, and see nobody: it never becomes a target.
-  auto rig = ringRig(3);
+// Camera 1 tracks someone standing at `at` for 2 s; the other cameras of a
+// ring of `cameras` look at that point, clear, and see nobody: no step has
+// a live target.
+void expectNoTargetWhenOnlyCamera1Sees(int cameras, cv::Point2d at) {
+  auto rig = ringRig(cameras);
   Fusion fusion = makeFusion(rig);
-  const std::vector<Walker> walkers = {{[](double) { return cv::Point2d(1, 1); }}};
+  const std::vector<Walker> walkers = {{[at](double) { return at; }}};
   for (int k = 0; k < 30; ++k) {
     const double s = k / 15.0;
     Observations obs;
@@ -453,6 +454,12 @@ TEST(FusionEvidence, OneCamerasFalseTrackIsNeverConfirmed) {
       }));
     EXPECT_EQ(live(fusion.fuse(obs, atSeconds(s))), 0u) << s;
   }
+}
+
+TEST(FusionEvidence, OneCamerasFalseTrackIsNeverConfirmed) {
+  // Camera 1 tracks someone at (1, 1) for 2 s; cameras 2 and 3 look at
+  // that point, clear, and see nobody: it never becomes a target.
+  expectNoTargetWhenOnlyCamera1Sees(3, {1, 1});
 }
 
 TEST(FusionEvidence, ContradictedTargetIsDeletedBeforeMaxCoast) {
@@ -509,18 +516,7 @@ TEST(FusionEvidence, ConfirmedTargetBehindAPillarInOneViewIsKept) {
 TEST(FusionEvidence, TentativeTargetOneCameraContradictsIsDropped) {
   // Camera 1 starts tracking someone camera 2, clear, does not see: one
   // view against one contradiction is not enough for a new target.
-  auto rig = ringRig(2);
-  Fusion fusion = makeFusion(rig);
-  const std::vector<Walker> walkers = {{[](double) { return cv::Point2d(0.5, 0.5); }}};
-  for (int k = 0; k < 30; ++k) {
-    const double s = k / 15.0;
-    Observations obs;
-    for (std::size_t c = 0; c < rig.size(); ++c)
-      obs.push_back(frameOf(rig, c, walkers, s, [](std::size_t cam, std::size_t w, double t) {
-        return cam == 0 ? alwaysSeen(cam, w, t) : 0;
-      }));
-    EXPECT_EQ(live(fusion.fuse(obs, atSeconds(s))), 0u) << s;
-  }
+  expectNoTargetWhenOnlyCamera1Sees(2, {0.5, 0.5});
 }
 
 TEST(FusionTimeAlignment, CamerasAt15And10FpsWithADroppedFrame) {
