@@ -791,6 +791,26 @@ bool Fusion::State::inseparable(const Track3D& a, const Track3D& b) const {
   return true;
 }
 
+namespace {
+
+// A target made twice follows one person: its two velocities agree within
+// their uncertainty and what one body's two estimates differ by
+// (kSameBodySpeed, m/s). Beyond that (chi-square, 2 degrees of freedom,
+// 99 %) they are two people passing each other: a runner past a walker
+// was merged into the walker and made again 0.1 s later, without the
+// speed it had shown (its running alarm came 2.7 s late).
+constexpr double kSameBodySpeed = 0.5;
+constexpr double kApartChi2 = 9.21;
+
+bool movingApart(const detail::GroundKalman& a, const detail::GroundKalman& b) {
+  const cv::Vec2d dv = a.velocity() - b.velocity();
+  const cv::Matx22d S =
+      a.velocityCovariance() + b.velocityCovariance() + cv::Matx22d::eye() * (kSameBodySpeed * kSameBodySpeed);
+  return (dv.t() * S.inv() * dv)(0) > kApartChi2;
+}
+
+}  // namespace
+
 void Fusion::State::mergeDuplicates() {
   const double limit = config.merge_distance_m();
   if (!(limit > 0)) return;
@@ -801,6 +821,10 @@ void Fusion::State::mergeDuplicates() {
       if (!a.measured || !b.measured || a.state == TargetState::kDeleted || b.state == TargetState::kDeleted) continue;
       if ((a.cameras & b.cameras) != 0) continue;  // both seen by one camera: two objects
       if (cv::norm(a.z - b.z) > limit) continue;
+      // A tentative target's velocity is a few steps of a cluster that may
+      // be a split of one person: it is merged on place alone.
+      if (a.state != TargetState::kTentative && b.state != TargetState::kTentative && movingApart(a.filter, b.filter))
+        continue;
       const bool keep_a = a.hits > b.hits || (a.hits == b.hits && a.id < b.id);
       Track3D& keep = keep_a ? a : b;
       Track3D& drop = keep_a ? b : a;

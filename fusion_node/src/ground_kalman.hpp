@@ -45,6 +45,7 @@ class GroundKalman {
   cv::Vec2d position() const { return {x_[0], x_[1]}; }
   cv::Vec2d velocity() const { return {x_[2], x_[3]}; }
   cv::Matx22d positionCovariance() const { return {P_(0, 0), P_(0, 1), P_(1, 0), P_(1, 1)}; }
+  cv::Matx22d velocityCovariance() const { return {P_(2, 2), P_(2, 3), P_(3, 2), P_(3, 3)}; }
 
  private:
   cv::Vec4d x_;

@@ -422,6 +422,26 @@ TEST(FusionAssociation, TwoPeopleStandingCloseAreNotMerged) {
   EXPECT_NE(*ids[0].begin(), *ids[1].begin());
 }
 
+TEST(FusionAssociation, ARunnerPassingAWalkerIsNotMergedIntoThem) {
+  // A runner (4.5 m/s east) passes 0.1 m beside a walker (1.2 m/s west).
+  // For the two steps nearest the passing, cameras 1 and 2 see only the
+  // walker's box and cameras 3 and 4 only the runner's: two targets seen by
+  // disjoint cameras, closer than merge_distance_m, one box in every
+  // camera. Their velocities tell them apart: each keeps its id.
+  auto rig = ringRig(4);
+  Fusion fusion = makeFusion(rig);
+  constexpr double kPass = 2.0;  // s
+  const std::vector<Walker> walkers = {{[](double s) { return cv::Point2d(-1.2 * (s - kPass), 0.05); }},
+                                       {[](double s) { return cv::Point2d(4.5 * (s - kPass), -0.05); }}};
+  const Visibility visible = [](std::size_t c, std::size_t w, double s) -> std::uint64_t {
+    if (std::abs(s - kPass) < 0.1 && (w == 0) != (c < 2)) return 0;
+    return alwaysSeen(c, w, s);
+  };
+  const auto ids = run(fusion, rig, walkers, visible, 3.0, 15, 1.0, 0.3);
+  EXPECT_EQ(ids[0].size(), 1u);
+  EXPECT_EQ(ids[1].size(), 1u);
+}
+
 TEST(FusionAssociation, RememberedViewsHaveAWiderGate) {
   // A standing walker's boxes in every camera jump by 0.55 m (a sidestep
   // between two steps, or the trackers re-fitting their boxes): beyond the
