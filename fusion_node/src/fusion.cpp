@@ -38,6 +38,16 @@ constexpr float kLookWindow = 30;
 // reach (metres per second since lost).
 constexpr double kReachSpeed = 2.0;
 
+// A standing person's identity taken by a passer-by (reclaimStolen): a
+// confirmed target that stood within kStillRadius metres for kStillFor
+// seconds and then moved off, while a new target was made where it stood
+// within kStealWindow seconds of its leaving and has stood there since
+// (within kStillRadius for kStandProof seconds).
+constexpr double kStillRadius = 0.5;
+constexpr double kStillFor = 3.0;
+constexpr double kStealWindow = 2.0;
+constexpr double kStandProof = 1.0;
+
 using CameraMask = std::uint64_t;
 
 // One 2-D track of one camera, moved to the step time.
@@ -82,6 +92,15 @@ struct Track3D {
   int seen = 0, contradicted = 0, clear = 0;  // clear: cameras with a clear view of it
   bool strong = false;  // seen once by as many cameras as confirmation asks
   Nanos weak_since = -1;  // first step of the current run of contradicted steps, -1: none
+  // Standing (measured within kStillRadius of still_at since still_since,
+  // -1: moving), and where it last stood long enough before moving off.
+  Nanos still_since = -1;
+  cv::Point2d still_at;  // where it stood when it stopped
+  cv::Point2d still_sum;  // of its positions since
+  int still_count = 0;
+  Nanos left_ns = -1, left_still_since = -1;
+  cv::Point2d left_from;
+  bool reclaim_checked = false;  // reclaimStolen has looked at this stay
 };
 
 // A confirmed target that was deleted, for reidentify().
@@ -179,6 +198,8 @@ struct Fusion::State {
   void mergeDuplicates();
   bool inseparable(const Track3D& a, const Track3D& b) const;
   bool measure(Track3D& t, cv::Vec2d* z, cv::Matx22d* R);
+  void noteStanding(Nanos step_ns);
+  void reclaimStolen(Nanos step_ns);
   void reidentify(Nanos step_ns);
   void rememberAndPrune(Nanos step_ns);
   void report(Targets* out);
@@ -225,6 +246,8 @@ Targets Fusion::State::fuse(const Observations& arrived, Nanos step_ns) {
   updateTargets(step_ns);
   weighEvidence(step_ns);
   mergeDuplicates();
+  noteStanding(step_ns);
+  reclaimStolen(step_ns);
   reidentify(step_ns);
   rememberAndPrune(step_ns);
   report(&out);
@@ -844,6 +867,86 @@ void Fusion::State::mergeDuplicates() {
       drop.state = TargetState::kDeleted;
       drop.merged = true;
     }
+  }
+}
+
+// Where each measured target stands, and where a confirmed one stood for
+// kStillFor before it moved off.
+void Fusion::State::noteStanding(Nanos step_ns) {
+  for (Track3D& t : targets) {
+    if (!t.measured || t.state == TargetState::kDeleted) continue;
+    const cv::Point2d at(t.z[0], t.z[1]);
+    if (t.still_since >= 0 && distance(at, t.still_at) <= kStillRadius) {
+      t.still_sum += at;
+      ++t.still_count;
+      continue;
+    }
+    if (t.still_since >= 0 && t.state != TargetState::kTentative &&
+        toSeconds(step_ns - t.still_since) >= kStillFor) {
+      t.left_ns = step_ns;
+      t.left_still_since = t.still_since;
+      t.left_from = t.still_sum / t.still_count;
+    }
+    t.still_since = step_ns;
+    t.still_at = t.still_sum = at;
+    t.still_count = 1;
+    t.reclaim_checked = false;
+  }
+}
+
+// A person standing still whose 2-D tracks a passer-by took (the trackers
+// swap ids when two boxes merge and part) loses their target to the
+// passer-by, and a new target is made where they stand: their dwell in a
+// zone starts again, and the passer-by carries their id away. A confirmed
+// target made where another stood for kStillFor, within kStealWindow of
+// that one moving off, and standing there since for kStandProof, takes
+// its id, first-seen time, look and height; the one that moved off goes on
+// with the new id, and the 2-D tracks remembered for either follow the
+// ids. (Looks cannot tell: a swapped 2-D track's look changes over a
+// second or two, and one person's looks differ between cameras.)
+void Fusion::State::reclaimStolen(Nanos step_ns) {
+  const Nanos tolerance = fromSeconds(config.sync_window_s());
+  for (Track3D& n : targets) {
+    if (n.reclaim_checked || n.still_since < 0 || n.state == TargetState::kTentative ||
+        n.state == TargetState::kDeleted || step_ns - n.still_since < fromSeconds(kStandProof))
+      continue;
+    n.reclaim_checked = true;  // once per stay
+    // Made where it stands: a target come there and stopping is someone
+    // stepping into the place of a person who just left.
+    if (n.first_seen_ns < n.still_since - tolerance) continue;
+    const cv::Point2d at = n.still_sum / n.still_count;
+    Track3D* from = nullptr;
+    for (Track3D& o : targets) {
+      if (&o == &n || o.state == TargetState::kDeleted || o.state == TargetState::kTentative || o.left_ns < 0) continue;
+      if (std::abs(toSeconds(o.left_ns - n.still_since)) > kStealWindow || distance(o.left_from, at) > kStillRadius)
+        continue;
+      if (from == nullptr || o.left_ns > from->left_ns) from = &o;
+    }
+    if (from == nullptr) continue;
+    Track3D& o = *from;
+    const std::uint64_t reclaimed = o.id, given = n.id;
+    for (auto& mem : memory)
+      for (auto& [track, m] : mem) {
+        if (m.global_id == reclaimed)
+          m.global_id = given;
+        else if (m.global_id == given)
+          m.global_id = reclaimed;
+      }
+    std::swap(n.id, o.id);
+    std::swap(n.first_seen_ns, o.first_seen_ns);
+    // Its look and height so far are the standing person's too.
+    n.look = std::move(o.look);
+    n.look_weight = o.look_weight;
+    if (o.height_samples > 0) {
+      n.height_m = o.height_m;
+      n.height_samples = o.height_samples;
+    }
+    o.look = Appearance{};
+    o.look_weight = 0;
+    o.height_m = o.height_samples = 0;
+    n.still_since = o.left_still_since;
+    n.just_confirmed = false;  // it has its identity: reidentify() must not give it another
+    o.left_ns = o.left_still_since = -1;
   }
 }
 

@@ -442,6 +442,42 @@ TEST(FusionAssociation, ARunnerPassingAWalkerIsNotMergedIntoThem) {
   EXPECT_EQ(ids[1].size(), 1u);
 }
 
+TEST(FusionAssociation, AStandingPersonTakesBackTheIdAPasserByCarriedAway) {
+  // A stands at the origin; B walks past 0.1 m beside them at 1.3 m/s. As
+  // their boxes part (t = 4 s) the trackers of cameras 1-3 swap: B's box
+  // goes on with A's 2-D track ids. A, missed for a second by every
+  // camera, comes back with new ones. Fusion follows the remembered
+  // tracks, so A's target walks off with B and a new target is made where
+  // A stands; once it has stood there for a second it takes A's id back.
+  auto rig = ringRig(4);
+  Fusion fusion = makeFusion(rig);
+  constexpr double kSwap = 4.0;  // s
+  const std::vector<Walker> walkers = {{[](double) { return cv::Point2d(0, 0); }},
+                                       {[](double s) { return cv::Point2d(1.3 * (s - kSwap), 0.1); }}};
+  const Visibility visible = [](std::size_t c, std::size_t w, double s) -> std::uint64_t {
+    if (s < kSwap) return alwaysSeen(c, w, s);
+    if (w == 1) return alwaysSeen(c, c < 3 ? 0 : 1, s);
+    return s < kSwap + 1.0 ? 0 : 900 + c;
+  };
+  std::vector<Targets> all;
+  for (int k = 0; k < 8 * 15; ++k) {
+    const double s = k / 15.0;
+    Observations obs;
+    for (std::size_t c = 0; c < rig.size(); ++c) obs.push_back(frameOf(rig, c, walkers, s, visible));
+    all.push_back(fusion.fuse(obs, atSeconds(s)));
+  }
+  const auto idAt = [&](std::size_t w, double s) {
+    const Target* t = nearest(all.at(static_cast<std::size_t>(std::lround(s * 15))), walkers[w].at(s), 0.3);
+    return t ? t->global_id : 0;
+  };
+  const std::uint64_t a = idAt(0, 3.5);
+  ASSERT_NE(a, 0u);
+  ASSERT_NE(idAt(1, 3.5), 0u);
+  EXPECT_EQ(idAt(0, 6.5), a);
+  EXPECT_EQ(idAt(0, 7.9), a);
+  EXPECT_NE(idAt(1, 6.5), a);
+}
+
 TEST(FusionAssociation, RememberedViewsHaveAWiderGate) {
   // A standing walker's boxes in every camera jump by 0.55 m (a sidestep
   // between two steps, or the trackers re-fitting their boxes): beyond the
