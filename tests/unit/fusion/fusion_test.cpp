@@ -91,6 +91,13 @@ std::vector<std::set<std::uint64_t>> run(Fusion& fusion, const std::vector<geome
   return ids;
 }
 
+// The global id of walker `w` at time s in the outputs `all` of a run at
+// 15 fps: the live target within 0.3 m of it (0: none).
+std::uint64_t globalIdNear(const std::vector<Targets>& all, const Walker& w, double s) {
+  const Target* t = nearest(all.at(static_cast<std::size_t>(std::lround(s * 15))), w.at(s), 0.3);
+  return t ? t->global_id : 0;
+}
+
 TEST(FusionTracking, StandingTargetIsExactAndConfirmed) {
   auto rig = ringRig(4);
   Fusion fusion = makeFusion(rig);
@@ -288,10 +295,7 @@ TEST(FusionAssociation, MeetAndTurnBackKeepsIdsThroughTrackMemory) {
   std::vector<Targets> all;
   run(fusion, rig, walkers, alwaysSeen, 5.0, 15, 0.3, 0.5, &all);
   // Ids well before and well after the meeting (walkers 1.4 m apart or more).
-  const auto idAt = [&](std::size_t w, double s) {
-    const Target* t = nearest(all.at(static_cast<std::size_t>(std::lround(s * 15))), walkers[w].at(s), 0.3);
-    return t ? t->global_id : 0;
-  };
+  const auto idAt = [&](std::size_t w, double s) { return globalIdNear(all, walkers[w], s); };
   EXPECT_NE(idAt(0, 2.0), 0u);
   EXPECT_NE(idAt(0, 2.0), idAt(1, 2.0));
   EXPECT_EQ(idAt(0, 2.0), idAt(0, 3.0));
@@ -460,16 +464,8 @@ TEST(FusionAssociation, AStandingPersonTakesBackTheIdAPasserByCarriedAway) {
     return s < kSwap + 1.0 ? 0 : 900 + c;
   };
   std::vector<Targets> all;
-  for (int k = 0; k < 8 * 15; ++k) {
-    const double s = k / 15.0;
-    Observations obs;
-    for (std::size_t c = 0; c < rig.size(); ++c) obs.push_back(frameOf(rig, c, walkers, s, visible));
-    all.push_back(fusion.fuse(obs, atSeconds(s)));
-  }
-  const auto idAt = [&](std::size_t w, double s) {
-    const Target* t = nearest(all.at(static_cast<std::size_t>(std::lround(s * 15))), walkers[w].at(s), 0.3);
-    return t ? t->global_id : 0;
-  };
+  run(fusion, rig, walkers, visible, 8.0, 15, 10, 0.3, &all);  // settles after its end: no checks of its own
+  const auto idAt = [&](std::size_t w, double s) { return globalIdNear(all, walkers[w], s); };
   const std::uint64_t a = idAt(0, 3.5);
   ASSERT_NE(a, 0u);
   ASSERT_NE(idAt(1, 3.5), 0u);
