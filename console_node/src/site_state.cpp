@@ -256,13 +256,27 @@ std::map<std::string, std::uint64_t> SiteState::ackCounts() const { return ack_c
 
 // ---------------------------------------------------------------- cameras
 
+// A camera is as fresh as the newest frame the console has heard of, by
+// its capture time (the camera's clock), and since it first heard of it
+// (its own clock). A tracker behind (its queue full on a busy host) reports
+// frames older than those a viewer's page brought in directly: those say
+// nothing new, and counting their arrival kept a camera that had died up
+// for as long as the tracker was behind. A capture far older than the
+// newest is a camera restarted with its clock set back: it starts afresh.
+void SiteState::heardOf(Camera& c, Nanos capture_ns, Nanos now) {
+  constexpr Nanos kClockSetBack = 10 * kNsPerSecond;
+  const bool older = capture_ns > 0 && capture_ns <= c.last_capture_ns;
+  if (older && c.last_capture_ns - capture_ns < kClockSetBack) return;
+  c.last_frame_ns = std::max(c.last_frame_ns, now);
+  if (capture_ns > 0) c.last_capture_ns = capture_ns;
+}
+
 void SiteState::onFrame(const std::string& camera, std::uint64_t seq, Nanos capture_ns, std::uint32_t width,
                         std::uint32_t height, Nanos now) {
   const auto it = cameras_.find(camera);
   if (it == cameras_.end()) return;  // not a camera of the site
   Camera& c = it->second;
-  c.last_frame_ns = std::max(c.last_frame_ns, now);
-  c.last_capture_ns = std::max(c.last_capture_ns, capture_ns);
+  heardOf(c, capture_ns, now);
   c.seq = seq;
   c.width = width;
   c.height = height;
@@ -275,8 +289,7 @@ void SiteState::onTracks(const msg::Tracks2D& tracks, Nanos now) {
   // The tracker takes every frame: its output says the camera delivers,
   // and whether the picture changes (the console takes frames only while
   // a page shows the camera).
-  c.last_frame_ns = std::max(c.last_frame_ns, now);
-  c.last_capture_ns = std::max(c.last_capture_ns, tracks.capture_time_ns());
+  heardOf(c, tracks.capture_time_ns(), now);
   if (tracks.same_picture_frames() == 0 || c.same_frames == 0) c.same_since = now;
   c.same_frames = std::uint64_t{tracks.same_picture_frames()} + 1;  // the tracker counts every frame
   std::uint32_t confirmed = 0;

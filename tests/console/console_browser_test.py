@@ -174,14 +174,20 @@ def main():
         # ---- a camera killed: down within its timeout
         system.kill("camera-cam2")
         killed = time.monotonic()
+        killed_wall = time.time()
         down = cs.wait_until(lambda: driver.find_element(By.CSS_SELECTOR, ".camera[data-camera='cam2']")
                              .get_attribute("data-health") == "CAMERA_DOWN", CAMERA_TIMEOUT_S + 5, 0.05)
         took = time.monotonic() - killed
         figures["camera_down_shown_after_s"] = took
+        # Where the time went, when it is long: the console's decision (its
+        # log) and the page's showing of it.
+        decided = system.logged_at("console", "camera cam2: CAMERA_DOWN", killed_wall)
+        figures["camera_down_decided_after_s"] = decided - killed_wall if decided else None
         # Down means no frame for its timeout: it shows that long after the kill,
         # plus the health check (4 per second), the event and the page.
         f.check(bool(down) and took <= CAMERA_TIMEOUT_S + 1.5,
-                f"camera-cam2 killed shows as down on the page after {took:.2f} s (timeout {CAMERA_TIMEOUT_S} s)")
+                f"camera-cam2 killed shows as down on the page after {took:.2f} s (timeout {CAMERA_TIMEOUT_S} s; "
+                f"the console decided after " + (f"{decided - killed_wall:.2f} s)" if decided else "? s)"))
         # (cam4 has an outage in the scenario from 44 s on: this comes before.)
         cs.log(f"scenario at {system.scenario_seconds():.1f} s")
         others = {c: driver.find_element(By.CSS_SELECTOR, f".camera[data-camera='{c}']").get_attribute("data-health")

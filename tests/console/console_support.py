@@ -279,6 +279,23 @@ class System:
     def scenario_seconds(self):
         return time.time() - self.scenario_start
 
+    def logged_at(self, node_id, text, after):
+        """Wall time (s) of the first line of node_id's log after `after` (s) that holds `text`, or None.
+        The nodes' spdlog lines begin with an ISO time in UTC to the millisecond."""
+        import datetime
+        with open(os.path.join(self.out, node_id + ".log"), errors="replace") as f:
+            for line in f:
+                if text not in line:
+                    continue
+                try:
+                    t = datetime.datetime.strptime(line[:23], "%Y-%m-%dT%H:%M:%S.%f")
+                except ValueError:
+                    continue
+                s = t.replace(tzinfo=datetime.timezone.utc).timestamp()
+                if s > after:
+                    return s
+        return None
+
 
 def metric_values(text, name):
     """{labels string: value} of a metric in Prometheus text."""

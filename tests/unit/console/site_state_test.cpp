@@ -80,6 +80,44 @@ TEST(ConsoleCameras, DownAfterItsTimeoutWithoutFrames) {
   EXPECT_EQ(camera(st.health(t), "cam2").health(), CAMERA_DOWN);
 }
 
+// A page shows the camera (the console gets its frames) while its tracker
+// runs 2 s behind. The camera dies: its tracker goes on reporting the
+// frames it had queued, none newer than the last the console got; the
+// camera is down its timeout after its last frame, not after the tracker's.
+TEST(ConsoleCameras, DownAfterItsLastFrameEvenWithItsTrackerBehind) {
+  SiteState st = stateOf(twoCameras());
+  constexpr Nanos kBehind = 2 * kS;
+  const Nanos died = kT0 + 10 * kS;
+  std::uint64_t seq = 0;
+  Nanos last = 0;
+  for (Nanos t = kT0; t <= died + kBehind; t += kS / 15) {
+    if (t <= died) st.onFrame("cam1", ++seq, last = t, 640, 480, t + 20 * kNsPerMs);
+    msg::Tracks2D tr;
+    tr.set_camera_id("cam1");
+    tr.set_capture_time_ns(t - kBehind);
+    st.onTracks(tr, t);
+  }
+  EXPECT_EQ(camera(st.health(died + 2900 * kNsPerMs), "cam1").health(), CAMERA_UP);
+  const CameraView down = camera(st.health(died + 3100 * kNsPerMs), "cam1");
+  EXPECT_EQ(down.health(), CAMERA_DOWN) << down.reason();
+  EXPECT_EQ(down.last_frame_ns(), last);
+  // Without a page, the tracker behind is all the console hears: its
+  // reports keep the camera up while they come.
+  SiteState blind = stateOf(twoCameras());
+  Nanos t = kT0;
+  for (; t <= died; t += kS / 15) {
+    msg::Tracks2D tr;
+    tr.set_camera_id("cam1");
+    tr.set_capture_time_ns(t - kBehind);
+    blind.onTracks(tr, t);
+  }
+  EXPECT_EQ(camera(blind.health(t), "cam1").health(), CAMERA_UP);
+  // A camera restarted with its clock set back an hour is up at once.
+  for (int i = 0; i < 3; ++i, t += kS / 15) st.onFrame("cam1", ++seq, t - 3600 * kS, 640, 480, t);
+  EXPECT_EQ(camera(st.health(t), "cam1").health(), CAMERA_UP);
+  EXPECT_EQ(camera(st.health(t + 3100 * kNsPerMs), "cam1").health(), CAMERA_DOWN);
+}
+
 // The tracker says how many frames in a row repeated the picture
 // (Tracks2D.same_picture_frames); the console needs no frames of its own.
 TEST(ConsoleCameras, FrozenWhenItsTrackerSaysTheSamePictureCameForItsTimeout) {

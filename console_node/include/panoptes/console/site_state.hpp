@@ -129,8 +129,8 @@ class SiteState {
     // this console got), and the frames showing it.
     Nanos same_since = 0;
     std::uint64_t same_frames = 0;
-    Nanos last_frame_ns = 0;    // receipt of the latest frame or Tracks2D (wall clock)
-    Nanos last_capture_ns = 0;
+    Nanos last_frame_ns = 0;    // first receipt of the newest frame heard of (wall clock)
+    Nanos last_capture_ns = 0;  // its capture time, from a Frame or a Tracks2D
     std::uint64_t seq = 0;
     std::uint32_t width = 0, height = 0;
     std::uint32_t tracks = 0;
@@ -147,6 +147,7 @@ class SiteState {
   };
 
   CameraView cameraView(const std::string& id, Nanos now) const;
+  static void heardOf(Camera& c, Nanos capture_ns, Nanos now);
   void attachAck(AlarmEntry& e, const msg::AlarmAck& ack);
   void trimRecent();
 
