@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -42,7 +43,8 @@ constexpr double kReachSpeed = 2.0;
 // confirmed target that stood within kStillRadius metres for kStillFor
 // seconds and then moved off, while a new target was made where it stood
 // within kStealWindow seconds of its leaving and has stood there since
-// (within kStillRadius for kStandProof seconds).
+// (within kStillRadius for kStandProof seconds). Two targets with standing
+// places more than kStillRadius apart are two people (mergeDuplicates).
 constexpr double kStillRadius = 0.5;
 constexpr double kStillFor = 3.0;
 constexpr double kStealWindow = 2.0;
@@ -195,7 +197,7 @@ struct Fusion::State {
   void startTargets(Nanos step_ns);
   void updateTargets(Nanos step_ns);
   void weighEvidence(Nanos step_ns);
-  void mergeDuplicates();
+  void mergeDuplicates(Nanos step_ns);
   bool inseparable(const Track3D& a, const Track3D& b) const;
   bool measure(Track3D& t, cv::Vec2d* z, cv::Matx22d* R);
   void noteStanding(Nanos step_ns);
@@ -245,7 +247,7 @@ Targets Fusion::State::fuse(const Observations& arrived, Nanos step_ns) {
   startTargets(step_ns);
   updateTargets(step_ns);
   weighEvidence(step_ns);
-  mergeDuplicates();
+  mergeDuplicates(step_ns);
   noteStanding(step_ns);
   reclaimStolen(step_ns);
   reidentify(step_ns);
@@ -834,9 +836,17 @@ bool movingApart(const detail::GroundKalman& a, const detail::GroundKalman& b) {
 
 }  // namespace
 
-void Fusion::State::mergeDuplicates() {
+void Fusion::State::mergeDuplicates(Nanos step_ns) {
   const double limit = config.merge_distance_m();
   if (!(limit > 0)) return;
+  // Where a confirmed target stands, having stood there for kStillFor, or
+  // stood until it moved off within kStealWindow: a standing person's place.
+  const auto place = [&](const Track3D& t) -> std::optional<cv::Point2d> {
+    if (t.state == TargetState::kTentative) return std::nullopt;
+    if (t.still_since >= 0 && toSeconds(step_ns - t.still_since) >= kStillFor) return t.still_sum / t.still_count;
+    if (t.left_ns >= 0 && toSeconds(step_ns - t.left_ns) <= kStealWindow) return t.left_from;
+    return std::nullopt;
+  };
   for (std::size_t i = 0; i < targets.size(); ++i) {
     for (std::size_t j = i + 1; j < targets.size(); ++j) {
       Track3D& a = targets[i];
@@ -848,6 +858,13 @@ void Fusion::State::mergeDuplicates() {
       // be a split of one person: it is merged on place alone.
       if (a.state != TargetState::kTentative && b.state != TargetState::kTentative && movingApart(a.filter, b.filter))
         continue;
+      // Two that each stood still for kStillFor, at places further apart
+      // than kStillRadius, are two people side by side, even where every
+      // camera sees them as one box: one of them is pulled off its place
+      // by a 2-D track that a passer-by's box took over (platform: a
+      // person waiting lost their dwell so).
+      const auto pa = place(a), pb = place(b);
+      if (pa && pb && distance(*pa, *pb) > kStillRadius) continue;
       const bool keep_a = a.hits > b.hits || (a.hits == b.hits && a.id < b.id);
       Track3D& keep = keep_a ? a : b;
       Track3D& drop = keep_a ? b : a;

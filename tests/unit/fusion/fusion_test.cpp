@@ -474,6 +474,37 @@ TEST(FusionAssociation, AStandingPersonTakesBackTheIdAPasserByCarriedAway) {
   EXPECT_NE(idAt(1, 6.5), a);
 }
 
+TEST(FusionAssociation, TwoPeopleStandingSideBySideAreNotMergedWhenOneIsPulledOntoTheOther) {
+  // A and B stand 0.6 m apart. For a second cameras 1 and 2 lose A, and
+  // their trackers go on with A's 2-D track ids on B's box (the box of a
+  // passer-by, or of B, took A's track over); cameras 3 and 4 see B alone.
+  // A's target is pulled onto B: two targets, disjoint cameras, one place,
+  // one box in every camera. Each stood 4 s at its own place: two people,
+  // not a duplicate. Then every camera sees both again, and each has kept
+  // its id.
+  auto rig = ringRig(4);
+  Fusion fusion = makeFusion(rig);
+  constexpr double kPull = 4.0;  // s
+  const std::vector<Walker> walkers = {{[](double) { return cv::Point2d(0, 0); }},
+                                       {[](double) { return cv::Point2d(0.6, 0); }}};
+  const Visibility visible = [](std::size_t c, std::size_t w, double s) -> std::uint64_t {
+    if (s < kPull || s >= kPull + 1.0) return alwaysSeen(c, w, s);
+    if (w == 0) return 0;
+    return alwaysSeen(c, c < 2 ? 0 : 1, s);
+  };
+  std::vector<Targets> all;
+  run(fusion, rig, walkers, visible, 8.0, 15, 10, 0.3, &all);  // settles after its end: no checks of its own
+  const auto idAt = [&](std::size_t w, double s) { return globalIdNear(all, walkers[w], s); };
+  const std::uint64_t a = idAt(0, 3.5), b = idAt(1, 3.5);
+  ASSERT_NE(a, 0u);
+  ASSERT_NE(b, 0u);
+  ASSERT_NE(a, b);
+  EXPECT_EQ(idAt(0, 6.5), a);
+  EXPECT_EQ(idAt(1, 6.5), b);
+  EXPECT_EQ(idAt(0, 7.9), a);
+  EXPECT_EQ(idAt(1, 7.9), b);
+}
+
 TEST(FusionAssociation, RememberedViewsHaveAWiderGate) {
   // A standing walker's boxes in every camera jump by 0.55 m (a sidestep
   // between two steps, or the trackers re-fitting their boxes): beyond the
