@@ -103,6 +103,12 @@ struct Track3D {
   Nanos left_ns = -1, left_still_since = -1;
   cv::Point2d left_from;
   bool reclaim_checked = false;  // reclaimStolen has looked at this stay
+
+  cv::Point2d stillPlace() const { return still_sum / still_count; }
+  // Confirmed (or coasting) and standing for kStillFor at `step_ns`.
+  bool stoodLong(Nanos step_ns) const {
+    return state != TargetState::kTentative && still_since >= 0 && toSeconds(step_ns - still_since) >= kStillFor;
+  }
 };
 
 // A confirmed target that was deleted, for reidentify().
@@ -842,9 +848,9 @@ void Fusion::State::mergeDuplicates(Nanos step_ns) {
   // Where a confirmed target stands, having stood there for kStillFor, or
   // stood until it moved off within kStealWindow: a standing person's place.
   const auto place = [&](const Track3D& t) -> std::optional<cv::Point2d> {
-    if (t.state == TargetState::kTentative) return std::nullopt;
-    if (t.still_since >= 0 && toSeconds(step_ns - t.still_since) >= kStillFor) return t.still_sum / t.still_count;
-    if (t.left_ns >= 0 && toSeconds(step_ns - t.left_ns) <= kStealWindow) return t.left_from;
+    if (t.stoodLong(step_ns)) return t.stillPlace();
+    if (t.state != TargetState::kTentative && t.left_ns >= 0 && toSeconds(step_ns - t.left_ns) <= kStealWindow)
+      return t.left_from;
     return std::nullopt;
   };
   for (std::size_t i = 0; i < targets.size(); ++i) {
@@ -898,11 +904,10 @@ void Fusion::State::noteStanding(Nanos step_ns) {
       ++t.still_count;
       continue;
     }
-    if (t.still_since >= 0 && t.state != TargetState::kTentative &&
-        toSeconds(step_ns - t.still_since) >= kStillFor) {
+    if (t.stoodLong(step_ns)) {
       t.left_ns = step_ns;
       t.left_still_since = t.still_since;
-      t.left_from = t.still_sum / t.still_count;
+      t.left_from = t.stillPlace();
     }
     t.still_since = step_ns;
     t.still_at = t.still_sum = at;
@@ -931,7 +936,7 @@ void Fusion::State::reclaimStolen(Nanos step_ns) {
     // Made where it stands: a target come there and stopping is someone
     // stepping into the place of a person who just left.
     if (n.first_seen_ns < n.still_since - tolerance) continue;
-    const cv::Point2d at = n.still_sum / n.still_count;
+    const cv::Point2d at = n.stillPlace();
     Track3D* from = nullptr;
     for (Track3D& o : targets) {
       if (&o == &n || o.state == TargetState::kDeleted || o.state == TargetState::kTentative || o.left_ns < 0) continue;

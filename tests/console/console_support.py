@@ -8,6 +8,7 @@ its own; HTTP helpers for the console. Standard library only (Debian's
 Every server a test starts listens on 127.0.0.1; nothing is sent anywhere
 else.
 """
+import datetime
 import http.client
 import json
 import os
@@ -282,7 +283,6 @@ class System:
     def logged_at(self, node_id, text, after):
         """Wall time (s) of the first line of node_id's log after `after` (s) that holds `text`, or None.
         The nodes' spdlog lines begin with an ISO time in UTC to the millisecond."""
-        import datetime
         with open(os.path.join(self.out, node_id + ".log"), errors="replace") as f:
             for line in f:
                 if text not in line:

@@ -88,14 +88,18 @@ TEST(ConsoleCameras, DownAfterItsLastFrameEvenWithItsTrackerBehind) {
   SiteState st = stateOf(twoCameras());
   constexpr Nanos kBehind = 2 * kS;
   const Nanos died = kT0 + 10 * kS;
+  // cam1's tracker reports at `t` the frame captured kBehind before.
+  const auto trackerBehind = [&](SiteState& state, Nanos t) {
+    msg::Tracks2D tr;
+    tr.set_camera_id("cam1");
+    tr.set_capture_time_ns(t - kBehind);
+    state.onTracks(tr, t);
+  };
   std::uint64_t seq = 0;
   Nanos last = 0;
   for (Nanos t = kT0; t <= died + kBehind; t += kS / 15) {
     if (t <= died) st.onFrame("cam1", ++seq, last = t, 640, 480, t + 20 * kNsPerMs);
-    msg::Tracks2D tr;
-    tr.set_camera_id("cam1");
-    tr.set_capture_time_ns(t - kBehind);
-    st.onTracks(tr, t);
+    trackerBehind(st, t);
   }
   EXPECT_EQ(camera(st.health(died + 2900 * kNsPerMs), "cam1").health(), CAMERA_UP);
   const CameraView down = camera(st.health(died + 3100 * kNsPerMs), "cam1");
@@ -105,12 +109,7 @@ TEST(ConsoleCameras, DownAfterItsLastFrameEvenWithItsTrackerBehind) {
   // reports keep the camera up while they come.
   SiteState blind = stateOf(twoCameras());
   Nanos t = kT0;
-  for (; t <= died; t += kS / 15) {
-    msg::Tracks2D tr;
-    tr.set_camera_id("cam1");
-    tr.set_capture_time_ns(t - kBehind);
-    blind.onTracks(tr, t);
-  }
+  for (; t <= died; t += kS / 15) trackerBehind(blind, t);
   EXPECT_EQ(camera(blind.health(t), "cam1").health(), CAMERA_UP);
   // A camera restarted with its clock set back an hour is up at once.
   for (int i = 0; i < 3; ++i, t += kS / 15) st.onFrame("cam1", ++seq, t - 3600 * kS, 640, 480, t);
