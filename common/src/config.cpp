@@ -208,7 +208,12 @@ std::optional<std::string> readSecretFile(const std::filesystem::path& file, std
     return std::nullopt;
   }
   std::ifstream in(file, std::ios::binary);
-  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string text;
+  try {  // a read error throws from the iterator, whatever the exception mask
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  } catch (const std::ios_base::failure&) {
+    in.setstate(std::ios::badbit);
+  }
   if (!in.good() && !in.eof()) {
     *error = "cannot read " + name;
     return std::nullopt;

@@ -1,7 +1,7 @@
 # common/ unit tests: config, flags, time, assignment, geometry, frame codec,
 # the heap trim after a backlog,
 # the bus's payload checks, the recording file and track overlay, messages
-# of the next release (schema_upgrade_test) (no DDS).
+# of the next release (schema_upgrade_test), the tests' file helper (no DDS).
 add_executable(common_unit_tests
   appearance_test.cpp
   assignment_test.cpp
@@ -17,7 +17,8 @@ add_executable(common_unit_tests
   payload_checks_test.cpp
   recording_test.cpp
   schema_upgrade_test.cpp
-  sequence_tracker_test.cpp)
+  sequence_tracker_test.cpp
+  test_files_test.cpp)
 target_link_libraries(common_unit_tests PRIVATE panoptes_config panoptes_bus panoptes_node panoptes_geometry panoptes_appearance
   panoptes_frame_codec panoptes_frame_gate panoptes_recording
   opencv_calib3d opencv_imgproc opencv_imgcodecs GTest::gtest_main)
