@@ -15,6 +15,7 @@
 // confirmation time).
 //
 //   bench_alarm_eval [--scenario standard|FILE]... [--input gt,boxes,tracker] [--check] [--noise-m S] [--verbose]
+//                    [--record PATTERN | --replay PATTERN]
 //   --scenario the built-in standard scenario or a scenario file; repeatable
 //              (a table per scenario and input, then a line each)
 //   --input    which inputs, comma-separated (default all three)
@@ -28,6 +29,12 @@
 //   --verbose  every alarm as it is raised or cleared
 //   --trace IDS fusion inputs: every step of the targets with these global ids
 //              (state, position, velocity, nearest walker)
+//   --record PATTERN  tracker input: write the tracker's output, frame after
+//              frame, to a file ({scenario}: the scenario's name), as
+//              bench_fusion_eval --record does (the same format)
+//   --replay PATTERN  tracker input: read it from such a file instead of
+//              running the tracker (an alarm or fusion change measured in
+//              seconds on the tracker's output of an earlier run)
 //
 // Event kinds and the alarm that answers each:
 //   zone_enter -> RAISED of the zone_intrusion rule, zone_exit -> its CLEARED,
@@ -42,6 +49,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
 #include <map>
 #include <optional>
 #include <random>
@@ -118,8 +126,15 @@ struct Result {
   double seconds = 0;  // wall time of the run
 };
 
-std::optional<Result> evaluate(const sim::World& world, Input input, double noise_m, bool verbose,
-                               const std::set<std::uint64_t>& trace, bool raw) {
+// The tracker input's recording: written (record) or read instead of
+// running the tracker (replay); file names with the scenario's name in.
+struct TrackerFiles {
+  std::string record, replay;
+};
+
+std::optional<Result> evaluate(const sim::World& world, const std::string& scenario_name, Input input, double noise_m,
+                               bool verbose, const std::set<std::uint64_t>& trace, bool raw,
+                               const TrackerFiles& files) {
   const auto wall0 = std::chrono::steady_clock::now();
   std::mt19937 rng(6);
   std::normal_distribution<double> jitter(0.0, 1.0);
@@ -145,11 +160,29 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
 
   std::optional<bench::ObservationSource> source;
   std::optional<fusion::Fusion> fusion;
+  std::ifstream replay;
+  std::ofstream record;
+  const std::string replay_file = bench::withScenario(files.replay, scenario_name);
+  if (input == Input::Tracker && !files.replay.empty()) {
+    replay.open(replay_file, std::ios::binary);
+    if (!replay) {
+      std::fprintf(stderr, "--replay %s: cannot open\n", replay_file.c_str());
+      return std::nullopt;
+    }
+  } else if (input == Input::Tracker && !files.record.empty()) {
+    const std::string file = bench::withScenario(files.record, scenario_name);
+    record.open(file, std::ios::binary);
+    if (!record) {
+      std::fprintf(stderr, "--record %s: cannot write\n", file.c_str());
+      return std::nullopt;
+    }
+  }
   if (input != Input::GroundTruth) {
     std::string error;
+    // A replay needs the source only for the cameras' models.
+    const bool live_tracker = input == Input::Tracker && !replay.is_open();
     source = bench::ObservationSource::create(
-        world, input == Input::Tracker ? bench::FusionInput::Tracker : bench::FusionInput::GroundTruthBoxes, {},
-        &error);
+        world, live_tracker ? bench::FusionInput::Tracker : bench::FusionInput::GroundTruthBoxes, {}, &error);
     if (!source) {
       std::fprintf(stderr, "%s\n", error.c_str());
       return std::nullopt;
@@ -200,7 +233,19 @@ std::optional<Result> evaluate(const sim::World& world, Input input, double nois
         walker_of[w.id] = w.id;
       }
     } else {
-      targets = alarmTargets(fusion->fuse(source->observe(f), t));
+      fusion::Observations obs;
+      if (replay.is_open()) {
+        auto frame = bench::readObservations(replay);
+        if (!frame) {
+          std::fprintf(stderr, "--replay %s: ends at frame %d of %d\n", replay_file.c_str(), f, world.frameCount());
+          return std::nullopt;
+        }
+        obs = std::move(*frame);
+      } else {
+        obs = source->observe(f);
+        if (record.is_open()) bench::writeObservations(record, obs);
+      }
+      targets = alarmTargets(fusion->fuse(obs, t));
       // Global ids to walkers: this step's matching on the ground (every
       // target, tentative ones too: an alarm may name any).
       std::vector<const sim::WalkerState*> truth;
@@ -348,6 +393,7 @@ int main(int argc, char** argv) {
   bool raw = false;
   double noise_m = 0;
   std::set<std::uint64_t> trace;
+  TrackerFiles files;
   std::vector<Input> inputs = {Input::GroundTruth, Input::Boxes, Input::Tracker};
   std::vector<std::string> scenarios;
   for (int i = 1; i < argc; ++i) {
@@ -364,6 +410,10 @@ int main(int argc, char** argv) {
     } else if (std::strcmp(argv[i], "--trace") == 0 && i + 1 < argc) {
       std::stringstream list(argv[++i]);
       for (std::string id; std::getline(list, id, ',');) trace.insert(std::strtoull(id.c_str(), nullptr, 10));
+    } else if (std::strcmp(argv[i], "--record") == 0 && i + 1 < argc) {
+      files.record = argv[++i];
+    } else if (std::strcmp(argv[i], "--replay") == 0 && i + 1 < argc) {
+      files.replay = argv[++i];
     } else if (std::strcmp(argv[i], "--input") == 0 && i + 1 < argc) {
       inputs.clear();
       std::stringstream list(argv[++i]);
@@ -379,7 +429,8 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr,
                    "usage: bench_alarm_eval [--scenario standard|FILE]... [--input gt,boxes,tracker] [--check]\n"
-                   "                        [--noise-m S] [--raw] [--verbose] [--trace ID,ID...]\n");
+                   "                        [--noise-m S] [--raw] [--verbose] [--trace ID,ID...]\n"
+                   "                        [--record PATTERN | --replay PATTERN]\n");
       return 2;
     }
   }
@@ -402,7 +453,7 @@ int main(int argc, char** argv) {
     std::printf("bench_alarm_eval: scenario '%s' (%zu cameras, %d frames), rules of its site (gt noise %.3f m)\n",
                 world->site().name().c_str(), world->cameras().size(), world->frameCount(), noise_m);
     for (const Input in : inputs) {
-      auto r = evaluate(*world, in, noise_m, verbose, trace, raw);
+      auto r = evaluate(*world, scenario->name(), in, noise_m, verbose, trace, raw, files);
       if (!r) return 1;
       all_met = all_met && r->met;
       lines.push_back({world->site().name(), in, std::move(*r)});

@@ -1,5 +1,8 @@
 #include "observations.hpp"
 
+#include <istream>
+#include <ostream>
+
 #include "panoptes/common/config.hpp"
 #include "panoptes/tracker/geometry.hpp"
 
@@ -84,6 +87,84 @@ fusion::Observations ObservationSource::observe(int f) {
       }
     }
     obs.push_back(std::move(frame));
+  }
+  return obs;
+}
+
+std::string withScenario(const std::string& pattern, const std::string& scenario) {
+  const auto at = pattern.find("{scenario}");
+  return at == std::string::npos ? pattern : pattern.substr(0, at) + scenario + pattern.substr(at + 10);
+}
+
+namespace {
+
+constexpr std::uint32_t kMaxItems = 1 << 16;  // a count beyond it is a corrupt file, not a frame
+
+template <typename T>
+void put(std::ostream& out, const T& v) {
+  out.write(reinterpret_cast<const char*>(&v), sizeof v);
+}
+template <typename T>
+bool get(std::istream& in, T* v) {
+  return static_cast<bool>(in.read(reinterpret_cast<char*>(v), sizeof *v));
+}
+void putFloats(std::ostream& out, const std::vector<float>& v) {
+  put(out, static_cast<std::uint32_t>(v.size()));
+  out.write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(v.size() * sizeof(float)));
+}
+bool getFloats(std::istream& in, std::vector<float>* v) {
+  std::uint32_t n = 0;
+  if (!get(in, &n) || n > kMaxItems) return false;
+  v->resize(n);
+  return static_cast<bool>(in.read(reinterpret_cast<char*>(v->data()), static_cast<std::streamsize>(n * sizeof(float))));
+}
+
+}  // namespace
+
+void writeObservations(std::ostream& out, const fusion::Observations& obs) {
+  put(out, static_cast<std::uint32_t>(obs.size()));
+  for (const fusion::CameraTracks& f : obs) {
+    put(out, static_cast<std::uint32_t>(f.camera_id.size()));
+    out.write(f.camera_id.data(), static_cast<std::streamsize>(f.camera_id.size()));
+    put(out, f.frame_seq);
+    put(out, f.capture_time_ns);
+    put(out, static_cast<std::uint32_t>(f.tracks.size()));
+    for (const fusion::Track2D& t : f.tracks) {
+      put(out, t.id);
+      for (double v : {t.box.x, t.box.y, t.box.width, t.box.height, t.foot.x, t.foot.y, t.velocity.x, t.velocity.y,
+                       t.score})
+        put(out, v);
+      put(out, static_cast<int>(t.state));
+      putFloats(out, t.appearance.upper);
+      putFloats(out, t.appearance.lower);
+      put(out, t.appearance.weight);
+    }
+  }
+}
+
+std::optional<fusion::Observations> readObservations(std::istream& in) {
+  std::uint32_t cameras = 0;
+  if (!get(in, &cameras) || cameras > kMaxItems) return std::nullopt;
+  fusion::Observations obs(cameras);
+  for (fusion::CameraTracks& f : obs) {
+    std::uint32_t n = 0, tracks = 0;
+    if (!get(in, &n) || n > kMaxItems) return std::nullopt;
+    f.camera_id.resize(n);
+    in.read(f.camera_id.data(), n);
+    if (!get(in, &f.frame_seq) || !get(in, &f.capture_time_ns) || !get(in, &tracks) || tracks > kMaxItems)
+      return std::nullopt;
+    f.tracks.resize(tracks);
+    for (fusion::Track2D& t : f.tracks) {
+      int state = 0;
+      bool ok = get(in, &t.id);
+      for (double* v : {&t.box.x, &t.box.y, &t.box.width, &t.box.height, &t.foot.x, &t.foot.y, &t.velocity.x,
+                        &t.velocity.y, &t.score})
+        ok = ok && get(in, v);
+      ok = ok && get(in, &state) && getFloats(in, &t.appearance.upper) && getFloats(in, &t.appearance.lower) &&
+           get(in, &t.appearance.weight);
+      if (!ok) return std::nullopt;
+      t.state = static_cast<fusion::TrackState>(state);
+    }
   }
   return obs;
 }

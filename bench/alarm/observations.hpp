@@ -13,6 +13,7 @@
 // image's edge go in as the node would send them: the fusion core leaves
 // them out (their bottom is not the foot).
 #include <cstdint>
+#include <iosfwd>
 #include <map>
 #include <memory>
 #include <optional>
@@ -62,5 +63,13 @@ class ObservationSource {
   std::vector<std::map<std::uint32_t, cv::Point2d>> last_foot_;  // per camera, walker -> noisy foot
   cv::Mat bgr_;
 };
+
+// Fusion input of a run, frame after frame, in a binary file of this
+// machine (the benches' own cache, --record / --replay: not a format to
+// exchange). readObservations: nullopt at the end or on a frame cut short.
+void writeObservations(std::ostream& out, const fusion::Observations& obs);
+std::optional<fusion::Observations> readObservations(std::istream& in);
+// `pattern` with "{scenario}" replaced by the scenario's name.
+std::string withScenario(const std::string& pattern, const std::string& scenario);
 
 }  // namespace panoptes::bench

@@ -144,79 +144,6 @@ std::map<int, std::vector<Track2D>> readMot(const std::string& file, double min_
   return rows;
 }
 
-// Fusion input of a run, frame after frame, in a binary file of this
-// machine (the bench's own cache: not a format to exchange).
-std::string withScenario(const std::string& pattern, const std::string& scenario) {
-  const auto at = pattern.find("{scenario}");
-  return at == std::string::npos ? pattern : pattern.substr(0, at) + scenario + pattern.substr(at + 10);
-}
-
-template <typename T>
-void put(std::ostream& out, const T& v) {
-  out.write(reinterpret_cast<const char*>(&v), sizeof v);
-}
-template <typename T>
-bool get(std::istream& in, T* v) {
-  return static_cast<bool>(in.read(reinterpret_cast<char*>(v), sizeof *v));
-}
-void putFloats(std::ostream& out, const std::vector<float>& v) {
-  put(out, static_cast<std::uint32_t>(v.size()));
-  out.write(reinterpret_cast<const char*>(v.data()), static_cast<std::streamsize>(v.size() * sizeof(float)));
-}
-bool getFloats(std::istream& in, std::vector<float>* v) {
-  std::uint32_t n = 0;
-  if (!get(in, &n)) return false;
-  v->resize(n);
-  return static_cast<bool>(in.read(reinterpret_cast<char*>(v->data()), static_cast<std::streamsize>(n * sizeof(float))));
-}
-
-void writeFrame(std::ostream& out, const Observations& obs) {
-  put(out, static_cast<std::uint32_t>(obs.size()));
-  for (const CameraTracks& f : obs) {
-    put(out, static_cast<std::uint32_t>(f.camera_id.size()));
-    out.write(f.camera_id.data(), static_cast<std::streamsize>(f.camera_id.size()));
-    put(out, f.frame_seq);
-    put(out, f.capture_time_ns);
-    put(out, static_cast<std::uint32_t>(f.tracks.size()));
-    for (const Track2D& t : f.tracks) {
-      put(out, t.id);
-      for (double v : {t.box.x, t.box.y, t.box.width, t.box.height, t.foot.x, t.foot.y, t.velocity.x, t.velocity.y,
-                       t.score})
-        put(out, v);
-      put(out, static_cast<int>(t.state));
-      putFloats(out, t.appearance.upper);
-      putFloats(out, t.appearance.lower);
-      put(out, t.appearance.weight);
-    }
-  }
-}
-
-std::optional<Observations> readFrame(std::istream& in) {
-  std::uint32_t cameras = 0;
-  if (!get(in, &cameras)) return std::nullopt;
-  Observations obs(cameras);
-  for (CameraTracks& f : obs) {
-    std::uint32_t n = 0, tracks = 0;
-    if (!get(in, &n)) return std::nullopt;
-    f.camera_id.resize(n);
-    in.read(f.camera_id.data(), n);
-    if (!get(in, &f.frame_seq) || !get(in, &f.capture_time_ns) || !get(in, &tracks)) return std::nullopt;
-    f.tracks.resize(tracks);
-    for (Track2D& t : f.tracks) {
-      int state = 0;
-      bool ok = get(in, &t.id);
-      for (double* v : {&t.box.x, &t.box.y, &t.box.width, &t.box.height, &t.foot.x, &t.foot.y, &t.velocity.x,
-                        &t.velocity.y, &t.score})
-        ok = ok && get(in, v);
-      ok = ok && get(in, &state) && getFloats(in, &t.appearance.upper) && getFloats(in, &t.appearance.lower) &&
-           get(in, &t.appearance.weight);
-      if (!ok) return std::nullopt;
-      t.state = static_cast<TrackState>(state);
-    }
-  }
-  return obs;
-}
-
 // The 2-D tracks a target is made of, each with the walker whose
 // ground-truth box it overlaps most and that overlap (IoU): where a false
 // target comes from ("cam2:17=w5/0.81 cam3:4=-").
@@ -334,14 +261,14 @@ std::optional<Result> evaluate(const config::Scenario& scenario, const Options& 
   std::ifstream replay;
   std::ofstream record;
   if (!opt.replay.empty()) {
-    const std::string file = withScenario(opt.replay, scenario.name());
+    const std::string file = bench::withScenario(opt.replay, scenario.name());
     replay.open(file, std::ios::binary);
     if (!replay) {
       std::fprintf(stderr, "%s: cannot open\n", file.c_str());
       return std::nullopt;
     }
   } else if (!opt.record.empty()) {
-    const std::string file = withScenario(opt.record, scenario.name());
+    const std::string file = bench::withScenario(opt.record, scenario.name());
     record.open(file, std::ios::binary);
     if (!record) {
       std::fprintf(stderr, "%s: cannot write\n", file.c_str());
@@ -369,7 +296,7 @@ std::optional<Result> evaluate(const config::Scenario& scenario, const Options& 
     const sim::GroundTruthFrame gt = world->groundTruth(f);
     Observations obs;
     if (replay.is_open()) {
-      auto frame = readFrame(replay);
+      auto frame = bench::readObservations(replay);
       if (!frame) {
         std::fprintf(stderr, "%s: ends at frame %d of %d\n", opt.replay.c_str(), f, frames);
         return std::nullopt;
@@ -377,7 +304,7 @@ std::optional<Result> evaluate(const config::Scenario& scenario, const Options& 
       obs = std::move(*frame);
     } else if (source) {
       obs = source->observe(f);
-      if (record.is_open()) writeFrame(record, obs);
+      if (record.is_open()) bench::writeObservations(record, obs);
     } else {
       for (std::size_t c = 0; c < cameras.size(); ++c) {
         if (world->inOutage(c, f)) continue;
@@ -415,7 +342,7 @@ std::optional<Result> evaluate(const config::Scenario& scenario, const Options& 
   const double rmse = acc.rmse_m, moda = acc.moda;
   std::printf("bench_fusion_eval: scenario '%s', %d frames (%.1f s), %zu cameras, input %s\n",
               scenario.name().c_str(), frames, frames / world->fps(), cameras.size(),
-              !opt.replay.empty() ? ("replayed " + withScenario(opt.replay, scenario.name())).c_str()
+              !opt.replay.empty() ? ("replayed " + bench::withScenario(opt.replay, scenario.name())).c_str()
               : opt.tracker ? "2-D tracker on rendered frames"
               : opt.mot_dir.empty() ? "ground-truth boxes + noise" : ("MOT files " + opt.mot_dir).c_str());
   if (opt.mot_dir.empty() && !opt.tracker)
