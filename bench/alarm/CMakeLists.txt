@@ -28,8 +28,12 @@ target_link_libraries(bench_alarm_eval PRIVATE panoptes_alarm panoptes_alarm_mes
 panoptes_warnings(bench_alarm_eval)
 if(BUILD_TESTING)
   add_test(NAME bench_alarm_eval COMMAND bench_alarm_eval --input gt,boxes --check)
-  # The tracker on 4 x 900 rendered frames: about 50 s on one core.
-  add_test(NAME bench_alarm_eval_tracker COMMAND bench_alarm_eval --input tracker --check)
+  # The tracker's output on the 4 x 900 rendered frames, as
+  # bench_fusion_eval_tracker recorded it (the tracker is about 50 s on one
+  # core; the replay a second).
+  add_test(NAME bench_alarm_eval_tracker COMMAND bench_alarm_eval --input tracker --check
+           --replay ${CMAKE_BINARY_DIR}/bench_tracker_{scenario}.bin)
   set_tests_properties(bench_alarm_eval PROPERTIES LABELS bench TIMEOUT 120)
-  set_tests_properties(bench_alarm_eval_tracker PROPERTIES LABELS bench TIMEOUT 300)
+  set_tests_properties(bench_alarm_eval_tracker PROPERTIES LABELS bench TIMEOUT 300
+                       FIXTURES_REQUIRED standard_tracker_recording)
 endif()

@@ -18,7 +18,11 @@ if(BUILD_TESTING)
   # Fusion of the real 2-D tracker's output over the whole standard
   # scenario (RMSE <= 0.20 m, MODA >= 0.90): a tracker change that makes
   # second boxes on one person shows here as false 3-D targets.
-  add_test(NAME bench_fusion_eval_tracker COMMAND bench_fusion_eval --tracker --check)
+  # It records the tracker's output for bench_alarm_eval_tracker, which
+  # replays it (the tracker runs once; replayed alarms equal live ones).
+  add_test(NAME bench_fusion_eval_tracker COMMAND bench_fusion_eval --tracker --check
+           --record ${CMAKE_BINARY_DIR}/bench_tracker_{scenario}.bin)
+  set_tests_properties(bench_fusion_eval_tracker PROPERTIES FIXTURES_SETUP standard_tracker_recording)
   set_tests_properties(bench_fusion_eval bench_fusion_eval_tracker PROPERTIES LABELS bench)
   set_tests_properties(FusionBench.SpeedSmoke PROPERTIES LABELS "bench;smoke")
   set_tests_properties(bench_fusion_eval_tracker PROPERTIES TIMEOUT 900)
