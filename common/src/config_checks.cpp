@@ -5,7 +5,6 @@
 #include <array>
 #include <cmath>
 #include <iterator>
-#include <regex>
 #include <set>
 #include <string>
 
@@ -54,9 +53,15 @@ class Checker {
   Diagnostics* out_;
 };
 
-const std::regex& idPattern() {
-  static const std::regex re("[A-Za-z0-9][A-Za-z0-9_.-]{0,63}");
-  return re;
+bool isAsciiAlnum(char ch) { return (ch >= 'A' && ch <= 'Z') || (ch >= 'a' && ch <= 'z') || (ch >= '0' && ch <= '9'); }
+
+// [A-Za-z0-9][A-Za-z0-9_.-]{0,63}, written out (std::regex in GCC 12 draws
+// false -Wmaybe-uninitialized warnings from its own headers under ASan).
+bool validId(const std::string& id) {
+  if (id.empty() || id.size() > 64 || !isAsciiAlnum(id[0])) return false;
+  for (const char ch : id)
+    if (!isAsciiAlnum(ch) && ch != '_' && ch != '.' && ch != '-') return false;
+  return true;
 }
 
 void checkId(Checker& c, const std::string& path, const std::string& id, std::string_view what,
@@ -65,7 +70,7 @@ void checkId(Checker& c, const std::string& path, const std::string& id, std::st
     c.error(path, std::string(what) + " id is missing");
     return;
   }
-  if (!std::regex_match(id, idPattern()))
+  if (!validId(id))
     c.error(path, std::string(what) + " id '" + id +
                       "' must be 1-64 letters, digits, '_', '.' or '-', starting with a letter or digit");
   if (!seen.insert(id).second) c.error(path, "duplicate " + std::string(what) + " id '" + id + "'");
@@ -222,9 +227,11 @@ void checkZone(Checker& c, const std::string& p, const Zone& z) {
   if (std::abs(area2(z)) < 1e-6) c.error(p + ".points", "zone '" + z.id() + "' has no area (its points are on one line)");
 }
 
-const std::regex& hhmm() {
-  static const std::regex re("([01][0-9]|2[0-3]):[0-5][0-9]");
-  return re;
+// HH:MM, 00:00 to 23:59.
+bool isHhmm(const std::string& s) {
+  auto digit = [&](std::size_t i, char max) { return s[i] >= '0' && s[i] <= max; };
+  if (s.size() != 5 || s[2] != ':' || !digit(0, '2') || !digit(1, '9') || !digit(3, '5') || !digit(4, '9')) return false;
+  return s[0] < '2' || s[1] <= '3';
 }
 
 // The console section (console_node, docs/console.md). Files are read when
@@ -357,8 +364,8 @@ void checkAlarmRules(const Site& site, const Locations& where, Diagnostics* erro
     for (int k = 0; k < r.schedule_size(); ++k) {
       const std::string sp = idx(p + ".schedule", k);
       const auto& s = r.schedule(k);
-      if (!std::regex_match(s.start(), hhmm())) c.error(sp + ".start", "must be HH:MM (is '" + s.start() + "')");
-      if (!std::regex_match(s.end(), hhmm())) c.error(sp + ".end", "must be HH:MM (is '" + s.end() + "')");
+      if (!isHhmm(s.start())) c.error(sp + ".start", "must be HH:MM (is '" + s.start() + "')");
+      if (!isHhmm(s.end())) c.error(sp + ".end", "must be HH:MM (is '" + s.end() + "')");
       for (int d = 0; d < s.weekdays_size(); ++d)
         if (s.weekdays(d) > 6) c.error(idx(sp + ".weekdays", d), "weekday must be 0 (Sunday) .. 6");
     }

@@ -2,6 +2,9 @@
 // naming the place (file:line:column) and the field.
 #include <gtest/gtest.h>
 
+#include <string>
+#include <vector>
+
 #include "panoptes/common/config.hpp"
 
 namespace panoptes::config {
@@ -154,6 +157,24 @@ TEST(Config, BadIntrinsics) {
 
 TEST(Config, RuleNamingUnknownZone) {
   expectError(replace(kGood, "zone: \"east\"", "zone: \"west\""), "rules[0].zone", 22, "unknown zone 'west'");
+}
+
+// Ids: 1-64 of letters, digits, '_', '.', '-', the first a letter or digit.
+TEST(Config, IdsAreShortPlainNames) {
+  for (const std::string& id : std::vector<std::string>{"r", "r-door", "R_2.b", std::string(64, 'a')})
+    EXPECT_TRUE(parse(replace(kGood, "id: \"r-door\"", "id: \"" + id + "\"")).ok()) << id;
+  for (const std::string& id : std::vector<std::string>{"-east", "_r", ".r", "r east", "r/east", "r\u00e9", std::string(65, 'a')})
+    expectError(replace(kGood, "id: \"r-door\"", "id: \"" + id + "\""), "rules[1].id", 23, "must be 1-64 letters");
+}
+
+// Schedules: HH:MM from 00:00 to 23:59, two digits each.
+TEST(Config, ScheduleTimesAreHoursAndMinutes) {
+  auto with = [](const std::string& start) {
+    return replace(kGood, "zone: \"east\" }", "zone: \"east\" schedule { start: \"" + start + "\" end: \"07:00\" } }");
+  };
+  for (const char* ok : {"00:00", "09:59", "19:30", "23:59"}) EXPECT_TRUE(parse(with(ok)).ok()) << ok << all(parse(with(ok)));
+  for (const char* bad : {"24:00", "29:00", "19:60", "7:05", "07:5", "07-05", "07:05 ", "", "ab:cd"})
+    expectError(with(bad), "rules[0].schedule[0].start", 22, "must be HH:MM");
 }
 
 // The alarm rules are checked here only (alarm::Engine::create runs the
