@@ -49,7 +49,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
 #include <map>
 #include <optional>
 #include <random>
@@ -160,27 +159,19 @@ std::optional<Result> evaluate(const sim::World& world, const std::string& scena
 
   std::optional<bench::ObservationSource> source;
   std::optional<fusion::Fusion> fusion;
-  std::ifstream replay;
-  std::ofstream record;
-  const std::string replay_file = bench::withScenario(files.replay, scenario_name);
-  if (input == Input::Tracker && !files.replay.empty()) {
-    replay.open(replay_file, std::ios::binary);
-    if (!replay) {
-      std::fprintf(stderr, "--replay %s: cannot open\n", replay_file.c_str());
-      return std::nullopt;
-    }
-  } else if (input == Input::Tracker && !files.record.empty()) {
-    const std::string file = bench::withScenario(files.record, scenario_name);
-    record.open(file, std::ios::binary);
-    if (!record) {
-      std::fprintf(stderr, "--record %s: cannot write\n", file.c_str());
-      return std::nullopt;
-    }
-  }
+  std::optional<bench::Recording> recording;
   if (input != Input::GroundTruth) {
     std::string error;
+    // Only the tracker's output is recorded or replayed.
+    const TrackerFiles none;
+    const TrackerFiles& used = input == Input::Tracker ? files : none;
+    recording = bench::Recording::open(used.record, used.replay, scenario_name, &error);
+    if (!recording) {
+      std::fprintf(stderr, "%s\n", error.c_str());
+      return std::nullopt;
+    }
     // A replay needs the source only for the cameras' models.
-    const bool live_tracker = input == Input::Tracker && !replay.is_open();
+    const bool live_tracker = input == Input::Tracker && !recording->replaying();
     source = bench::ObservationSource::create(
         world, live_tracker ? bench::FusionInput::Tracker : bench::FusionInput::GroundTruthBoxes, {}, &error);
     if (!source) {
@@ -233,19 +224,13 @@ std::optional<Result> evaluate(const sim::World& world, const std::string& scena
         walker_of[w.id] = w.id;
       }
     } else {
-      fusion::Observations obs;
-      if (replay.is_open()) {
-        auto frame = bench::readObservations(replay);
-        if (!frame) {
-          std::fprintf(stderr, "--replay %s: ends at frame %d of %d\n", replay_file.c_str(), f, world.frameCount());
-          return std::nullopt;
-        }
-        obs = std::move(*frame);
-      } else {
-        obs = source->observe(f);
-        if (record.is_open()) bench::writeObservations(record, obs);
+      std::string error;
+      const auto obs = recording->next(&*source, f, world.frameCount(), &error);
+      if (!obs) {
+        std::fprintf(stderr, "%s\n", error.c_str());
+        return std::nullopt;
       }
-      targets = alarmTargets(fusion->fuse(obs, t));
+      targets = alarmTargets(fusion->fuse(*obs, t));
       // Global ids to walkers: this step's matching on the ground (every
       // target, tentative ones too: an alarm may name any).
       std::vector<const sim::WalkerState*> truth;

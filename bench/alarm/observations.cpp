@@ -169,4 +169,38 @@ std::optional<fusion::Observations> readObservations(std::istream& in) {
   return obs;
 }
 
+std::optional<Recording> Recording::open(const std::string& record, const std::string& replay,
+                                         const std::string& scenario, std::string* error) {
+  Recording r;
+  if (!replay.empty()) {
+    r.replay_file_ = withScenario(replay, scenario);
+    r.replay_.open(r.replay_file_, std::ios::binary);
+    if (!r.replay_) {
+      *error = "--replay " + r.replay_file_ + ": cannot open";
+      return std::nullopt;
+    }
+  } else if (!record.empty()) {
+    const std::string file = withScenario(record, scenario);
+    r.record_.open(file, std::ios::binary);
+    if (!r.record_) {
+      *error = "--record " + file + ": cannot write";
+      return std::nullopt;
+    }
+  }
+  return r;
+}
+
+std::optional<fusion::Observations> Recording::next(ObservationSource* source, int frame, int frames,
+                                                    std::string* error) {
+  if (replaying()) {
+    auto obs = readObservations(replay_);
+    if (!obs)
+      *error = "--replay " + replay_file_ + ": ends at frame " + std::to_string(frame) + " of " + std::to_string(frames);
+    return obs;
+  }
+  fusion::Observations obs = source->observe(frame);
+  if (record_.is_open()) writeObservations(record_, obs);
+  return obs;
+}
+
 }  // namespace panoptes::bench

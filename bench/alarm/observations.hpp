@@ -13,7 +13,7 @@
 // image's edge go in as the node would send them: the fusion core leaves
 // them out (their bottom is not the foot).
 #include <cstdint>
-#include <iosfwd>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <optional>
@@ -71,5 +71,24 @@ void writeObservations(std::ostream& out, const fusion::Observations& obs);
 std::optional<fusion::Observations> readObservations(std::istream& in);
 // `pattern` with "{scenario}" replaced by the scenario's name.
 std::string withScenario(const std::string& pattern, const std::string& scenario);
+
+// A bench run's --record / --replay files ({scenario} in the patterns): a
+// replay is read instead of observing, a record written after each frame.
+class Recording {
+ public:
+  // Opens `replay` when given, else `record` when given; nullopt and
+  // `error` set when the file cannot be opened.
+  static std::optional<Recording> open(const std::string& record, const std::string& replay,
+                                       const std::string& scenario, std::string* error);
+  bool replaying() const { return replay_.is_open(); }
+  // Frame `frame`: the replay's next one, or source.observe(frame),
+  // recorded; nullopt and `error` set when the replay ends before `frames`.
+  std::optional<fusion::Observations> next(ObservationSource* source, int frame, int frames, std::string* error);
+
+ private:
+  std::string replay_file_;
+  std::ifstream replay_;
+  std::ofstream record_;
+};
 
 }  // namespace panoptes::bench

@@ -258,22 +258,11 @@ std::optional<Result> evaluate(const config::Scenario& scenario, const Options& 
   // Ground-truth boxes with noise or the live tracker (shared with
   // bench_alarm_eval); MOT files are read here.
   std::optional<bench::ObservationSource> source;
-  std::ifstream replay;
-  std::ofstream record;
-  if (!opt.replay.empty()) {
-    const std::string file = bench::withScenario(opt.replay, scenario.name());
-    replay.open(file, std::ios::binary);
-    if (!replay) {
-      std::fprintf(stderr, "%s: cannot open\n", file.c_str());
-      return std::nullopt;
-    }
-  } else if (!opt.record.empty()) {
-    const std::string file = bench::withScenario(opt.record, scenario.name());
-    record.open(file, std::ios::binary);
-    if (!record) {
-      std::fprintf(stderr, "%s: cannot write\n", file.c_str());
-      return std::nullopt;
-    }
+  std::string recording_error;
+  auto recording = bench::Recording::open(opt.record, opt.replay, scenario.name(), &recording_error);
+  if (!recording) {
+    std::fprintf(stderr, "%s\n", recording_error.c_str());
+    return std::nullopt;
   }
   if (opt.mot_dir.empty() && opt.replay.empty()) {
     std::string source_error;
@@ -295,16 +284,13 @@ std::optional<Result> evaluate(const config::Scenario& scenario, const Options& 
   for (int f = 0; f < frames; ++f) {
     const sim::GroundTruthFrame gt = world->groundTruth(f);
     Observations obs;
-    if (replay.is_open()) {
-      auto frame = bench::readObservations(replay);
+    if (recording->replaying() || source) {
+      auto frame = recording->next(source ? &*source : nullptr, f, frames, &recording_error);
       if (!frame) {
-        std::fprintf(stderr, "%s: ends at frame %d of %d\n", opt.replay.c_str(), f, frames);
+        std::fprintf(stderr, "%s\n", recording_error.c_str());
         return std::nullopt;
       }
       obs = std::move(*frame);
-    } else if (source) {
-      obs = source->observe(f);
-      if (record.is_open()) bench::writeObservations(record, obs);
     } else {
       for (std::size_t c = 0; c < cameras.size(); ++c) {
         if (world->inOutage(c, f)) continue;
